@@ -1,0 +1,16 @@
+//! stance: reproduces, checks and extends two papers on humanoid standing balance.
+//!
+//! - [`lti`]: linear systems: Lyapunov, Riccati, LQR, pole placement, BT, FBR, MSR, minreal.
+//! - [`rbd`]: rigid-body dynamics on kinematic trees loaded from URDF.
+//! - [`humanoid`]: the foot-constrained humanoid, its linearisation and task outputs (TMSR).
+//! - [`pendulum`]: the sagittal n-link model with LQR, ATR and UTR (ATR/UTR paper).
+//! - [`study`]: TOML study files, the parallel sweep engine and its cache.
+//! - [`report`]: CSV tables, SVG figures, `summary.json` and the HTML index.
+
+pub mod humanoid;
+pub mod linalg;
+pub mod lti;
+pub mod pendulum;
+pub mod rbd;
+pub mod report;
+pub mod study;
