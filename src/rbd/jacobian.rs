@@ -1,0 +1,61 @@
+//! Frame Jacobians in the frame's own (LOCAL) coordinates and their drift `Jdot qdot`.
+
+use super::kinematics::{
+    forward_kinematics_second_order, frame_acceleration, frame_classical_acceleration,
+    frame_placement,
+};
+use super::model::{Data, Model};
+use super::spatial::Motion;
+use nalgebra::{DMatrix, DVector};
+
+/// `J` (6 x nv) with `[v; omega]_frame = J v` in LOCAL coordinates, after forward kinematics.
+/// Writes into `out` (resized if needed) so that a caller can reuse the buffer.
+pub fn frame_jacobian(model: &Model, data: &Data, frame: usize, out: &mut DMatrix<f64>) {
+    if out.nrows() != 6 || out.ncols() != model.nv {
+        *out = DMatrix::zeros(6, model.nv);
+    } else {
+        out.fill(0.0);
+    }
+    let Some(parent) = model.frames[frame].parent_joint else {
+        return;
+    };
+    let o_m_f_inv = frame_placement(model, data, frame).inverse();
+    let mut j = Some(parent);
+    while let Some(ji) = j {
+        let joint = &model.joints[ji];
+        let f_m_j = o_m_f_inv.compose(&data.o_m_i[ji]);
+        for k in 0..joint.nv() {
+            let col = f_m_j.act_motion(&joint.kind.subspace(k)).to_vector();
+            out.set_column(joint.idx_v + k, &col);
+        }
+        j = joint.parent;
+    }
+}
+
+/// `Jdot v` of the LOCAL frame Jacobian: the frame's spatial acceleration at zero joint
+/// acceleration. This is the drift of a 6-D weld that holds the frame's twist at zero.
+pub fn frame_jacobian_dot_times_v(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    frame: usize,
+) -> Motion {
+    let z = DVector::zeros(model.nv);
+    forward_kinematics_second_order(model, data, q, v, &z);
+    frame_acceleration(model, data, frame)
+}
+
+/// The classical acceleration bias of the frame origin (`a + omega x v` in the linear part), the
+/// drift of a point contact.
+pub fn frame_classical_acceleration_bias(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    frame: usize,
+) -> Motion {
+    let z = DVector::zeros(model.nv);
+    forward_kinematics_second_order(model, data, q, v, &z);
+    frame_classical_acceleration(model, data, frame)
+}
