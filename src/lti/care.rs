@@ -1,0 +1,341 @@
+//! Continuous algebraic Riccati equation `A^T X + X A - X B R^-1 B^T X + Q = 0`, stabilising
+//! solution, by the Hamiltonian's matrix sign function followed by Newton-Kleinman refinement.
+//!
+//! `W = sign(H)`, `H = [[A, -G], [-Q, -A^T]]`, `G = B R^-1 B^T`: the stable invariant subspace
+//! `[I; X]` of `H` is the null space of `W + I`, so `[W12; W22 + I] X = -[W11 + I; W21]`
+//! (least squares, Roberts 1971 / Byers 1987). The sign iteration needs no eigenvalue ordering
+//! and fails loudly (no convergence or a singular iterate) when `H` has eigenvalues on the
+//! imaginary axis. Newton-Kleinman steps (each a Lyapunov solve with the closed loop
+//! `A - G X`, Kleinman 1968) then bring the residual to rounding level. The result is accepted
+//! only if `A - G X` is Hurwitz, which is what "stabilising" means.
+
+use super::eig::{abscissa_of, eigvals};
+use super::error::LtiError;
+use super::lyap::LyapSolver;
+use super::util::{check_psd, check_shape, check_spd, check_square, fro, symmetrise};
+use crate::linalg::{C64, Mat};
+use faer::MatRef;
+use faer::linalg::solvers::{DenseSolveCore, Solve, SolveLstsq};
+
+const MAX_SIGN_ITER: usize = 100;
+const STEP_TOL: f64 = 1e-10;
+const SCALING_OFF: f64 = 1e-3;
+/// Newton-Kleinman steps stop when the relative residual is below this.
+const RESIDUAL_GOAL: f64 = 1e-14;
+/// A solution whose relative residual stays above this is rejected.
+const RESIDUAL_ACCEPT: f64 = 1e-8;
+
+/// How hard to work on the residual: `Full` (the public `care`) or a single Newton step
+/// (MSR's many small reduced problems, where only a stabilising gain matters).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Refine {
+    Full,
+    Light,
+}
+
+/// Stabilising solution of `A^T X + X A - X B R^-1 B^T X + Q = 0` (python-control `care`).
+/// Q must be symmetric positive semidefinite, R symmetric positive definite.
+pub fn care(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+) -> Result<Mat, LtiError> {
+    let g = check_and_gain_matrix(a, b, q, r)?;
+    Ok(care_g(a, g.as_ref(), q, Refine::Full)?.0)
+}
+
+/// Checks the CARE arguments and returns `G = B R^-1 B^T`.
+pub(crate) fn check_and_gain_matrix(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+) -> Result<Mat, LtiError> {
+    let n = check_square("care: A", a)?;
+    if b.nrows() != n {
+        return Err(LtiError::dims(
+            "care: B",
+            format!("{n} rows (A is {n}x{n})"),
+            super::util::shape(b),
+        ));
+    }
+    let m = b.ncols();
+    check_shape("care: B", b, n, m)?;
+    check_shape("care: Q", q, n, n)?;
+    check_shape("care: R", r, m, m)?;
+    check_psd("care: Q", q)?;
+    check_spd("care: R", r)?;
+    let rinv_bt = symmetrise(r)
+        .llt(faer::Side::Lower)
+        .map_err(|_| LtiError::NotPositiveDefinite {
+            what: "care: R".to_string(),
+        })?
+        .solve(b.transpose());
+    Ok(symmetrise((b * &rinv_bt).as_ref()))
+}
+
+/// Relative residual `|A^T X + X A - X G X + Q|_F / (2|A^T X|_F + |X G X|_F + |Q|_F)`.
+pub fn care_residual_g(
+    a: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    x: MatRef<'_, f64>,
+) -> f64 {
+    let (r, scale) = residual(a, g, q, x);
+    fro(r.as_ref()) / scale
+}
+
+/// Relative CARE residual for `B, R` (see [`care_residual_g`]).
+pub fn care_residual(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+    x: MatRef<'_, f64>,
+) -> Result<f64, LtiError> {
+    let g = check_and_gain_matrix(a, b, q, r)?;
+    Ok(care_residual_g(a, g.as_ref(), q, x))
+}
+
+fn residual(
+    a: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    x: MatRef<'_, f64>,
+) -> (Mat, f64) {
+    let xa = x * a;
+    let xgx = x * g * x;
+    let n = a.nrows();
+    let r = Mat::from_fn(n, n, |i, j| {
+        xa[(i, j)] + xa[(j, i)] - xgx[(i, j)] + q[(i, j)]
+    });
+    let scale = (2.0 * fro(xa.as_ref()) + fro(xgx.as_ref()) + fro(q)).max(f64::MIN_POSITIVE);
+    (symmetrise(r.as_ref()), scale)
+}
+
+/// The CARE with `G = B R^-1 B^T` given; returns `X` and the closed-loop poles of `A - G X`.
+pub(crate) fn care_g(
+    a: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    refine: Refine,
+) -> Result<(Mat, Vec<C64>), LtiError> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok((Mat::zeros(0, 0), Vec::new()));
+    }
+    let w = hamiltonian_sign(a, g, q)?;
+    // [W12; W22 + I] X = -[W11 + I; W21]
+    let lhs = Mat::from_fn(2 * n, n, |i, j| {
+        if i < n {
+            w[(i, n + j)]
+        } else {
+            w[(i, n + j)] + if i - n == j { 1.0 } else { 0.0 }
+        }
+    });
+    let rhs = Mat::from_fn(2 * n, n, |i, j| {
+        -(w[(i, j)] + if i == j { 1.0 } else { 0.0 })
+    });
+    let qr = lhs.col_piv_qr();
+    let rdiag = qr.R();
+    let (mut dmax, mut dmin) = (0.0f64, f64::INFINITY);
+    for i in 0..n {
+        let d = rdiag[(i, i)].abs();
+        dmax = dmax.max(d);
+        dmin = dmin.min(d);
+    }
+    if !(dmin > 1e-12 * dmax) {
+        return Err(LtiError::NoStabilisingSolution {
+            detail: format!(
+                "the stable invariant subspace of the Hamiltonian is not the graph of a matrix (rank test {:.2e})",
+                dmin / dmax
+            ),
+        });
+    }
+    let mut x = symmetrise(qr.solve_lstsq(&rhs).as_ref());
+    if !super::util::all_finite(x.as_ref()) {
+        return Err(LtiError::NoStabilisingSolution {
+            detail: "non-finite solution".to_string(),
+        });
+    }
+    let steps = match refine {
+        Refine::Full => 6,
+        Refine::Light => 1,
+    };
+    let (mut res, mut scale) = residual(a, g, q, x.as_ref());
+    for _ in 0..steps {
+        let rel = fro(res.as_ref()) / scale;
+        if rel < RESIDUAL_GOAL {
+            break;
+        }
+        let ac = a - g * &x;
+        // Ac^T E + E Ac + R(X) = 0 is the exact Newton step for the Riccati operator.
+        let e = match LyapSolver::new(ac.as_ref()).and_then(|s| s.solve_transposed(res.as_ref())) {
+            Ok(e) => e,
+            Err(_) => break,
+        };
+        let x1 = symmetrise((&x + &e).as_ref());
+        let (res1, scale1) = residual(a, g, q, x1.as_ref());
+        if fro(res1.as_ref()) / scale1 >= rel {
+            break;
+        }
+        x = x1;
+        res = res1;
+        scale = scale1;
+    }
+    let rel = fro(res.as_ref()) / scale;
+    if rel > RESIDUAL_ACCEPT {
+        return Err(LtiError::NoStabilisingSolution {
+            detail: format!("relative residual {rel:.2e} after refinement"),
+        });
+    }
+    let ac = a - g * &x;
+    let poles = eigvals(ac.as_ref())?;
+    let abscissa = abscissa_of(&poles);
+    if abscissa >= 0.0 {
+        return Err(LtiError::NoStabilisingSolution {
+            detail: format!(
+                "the closed loop A - G X has an eigenvalue with Re = {abscissa:.3e} >= 0"
+            ),
+        });
+    }
+    Ok((x, poles))
+}
+
+/// `sign(H)` by the scaled Newton iteration.
+fn hamiltonian_sign(
+    a: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+) -> Result<Mat, LtiError> {
+    let n = a.nrows();
+    let n2 = 2 * n;
+    let mut z = Mat::from_fn(n2, n2, |i, j| match (i < n, j < n) {
+        (true, true) => a[(i, j)],
+        (true, false) => -g[(i, j - n)],
+        (false, true) => -q[(i - n, j)],
+        (false, false) => -a[(j - n, i - n)],
+    });
+    let mut scaling = true;
+    let mut converged_once = false;
+    for _ in 0..MAX_SIGN_ITER {
+        let lu = z.partial_piv_lu();
+        let u = lu.U();
+        let mut log_det = 0.0;
+        for i in 0..n2 {
+            log_det += u[(i, i)].abs().ln();
+        }
+        if !log_det.is_finite() {
+            return Err(LtiError::NoStabilisingSolution {
+                detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),
+            });
+        }
+        let inv = lu.inverse();
+        if !super::util::all_finite(inv.as_ref()) {
+            return Err(LtiError::NoStabilisingSolution {
+                detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),
+            });
+        }
+        let c = if scaling {
+            (log_det / n2 as f64).exp()
+        } else {
+            1.0
+        };
+        let next = Mat::from_fn(n2, n2, |i, j| 0.5 * (z[(i, j)] / c + c * inv[(i, j)]));
+        let step = fro((&next - &z).as_ref()) / fro(next.as_ref()).max(f64::MIN_POSITIVE);
+        z = next;
+        if step < SCALING_OFF {
+            scaling = false;
+        }
+        if converged_once {
+            return Ok(z);
+        }
+        if step < STEP_TOL {
+            converged_once = true;
+        }
+    }
+    Err(LtiError::NoStabilisingSolution {
+        detail: format!("the Hamiltonian sign iteration did not converge in {MAX_SIGN_ITER} steps"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::from_rows;
+
+    #[test]
+    fn scalar_care_closed_form() {
+        // 2 a x - x^2 b^2 / r + q = 0 -> x = r (a + sqrt(a^2 + b^2 q / r)) / b^2.
+        let (a, b, q, r) = (1.5, 2.0, 3.0, 0.5);
+        let x = care(
+            from_rows(&[&[a]]).as_ref(),
+            from_rows(&[&[b]]).as_ref(),
+            from_rows(&[&[q]]).as_ref(),
+            from_rows(&[&[r]]).as_ref(),
+        )
+        .unwrap();
+        let expect = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
+        assert!((x[(0, 0)] - expect).abs() < 1e-14 * expect);
+    }
+
+    #[test]
+    fn double_integrator_closed_form() {
+        // xdd = u, Q = I, R = 1: X = [[sqrt3, 1], [1, sqrt3]].
+        let a = from_rows(&[&[0.0, 1.0], &[0.0, 0.0]]);
+        let b = from_rows(&[&[0.0], &[1.0]]);
+        let q = Mat::identity(2, 2);
+        let r = Mat::identity(1, 1);
+        let x = care(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()).unwrap();
+        let s3 = 3f64.sqrt();
+        assert!((x[(0, 0)] - s3).abs() < 1e-13);
+        assert!((x[(0, 1)] - 1.0).abs() < 1e-13);
+        assert!((x[(1, 1)] - s3).abs() < 1e-13);
+    }
+
+    #[test]
+    fn uncontrollable_unstable_mode_is_an_explicit_error() {
+        let a = from_rows(&[&[1.0, 0.0], &[0.0, -1.0]]);
+        let b = from_rows(&[&[0.0], &[1.0]]);
+        let q = Mat::identity(2, 2);
+        let r = Mat::identity(1, 1);
+        let e = care(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()).unwrap_err();
+        assert!(matches!(e, LtiError::NoStabilisingSolution { .. }), "{e}");
+    }
+
+    #[test]
+    fn undetectable_mode_on_the_axis_is_an_explicit_error() {
+        // An integrator that Q does not see: Hamiltonian eigenvalues 0, 0.
+        let a = from_rows(&[&[0.0]]);
+        let b = from_rows(&[&[1.0]]);
+        let q = from_rows(&[&[0.0]]);
+        let r = from_rows(&[&[1.0]]);
+        assert!(matches!(
+            care(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()),
+            Err(LtiError::NoStabilisingSolution { .. })
+        ));
+    }
+
+    #[test]
+    fn bad_weights_are_rejected() {
+        let a = from_rows(&[&[0.0]]);
+        let b = from_rows(&[&[1.0]]);
+        let q = from_rows(&[&[1.0]]);
+        let r = from_rows(&[&[-1.0]]);
+        assert!(matches!(
+            care(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()),
+            Err(LtiError::NotPositiveDefinite { .. })
+        ));
+        let q2 = from_rows(&[&[1.0, 0.0], &[0.0, 1.0]]);
+        assert!(matches!(
+            care(
+                a.as_ref(),
+                b.as_ref(),
+                q2.as_ref(),
+                from_rows(&[&[1.0]]).as_ref()
+            ),
+            Err(LtiError::DimensionMismatch { .. })
+        ));
+    }
+}

@@ -1,0 +1,246 @@
+//! Continuous Lyapunov equations `A X + X A^T + Q = 0` by the matrix-sign-function method.
+//!
+//! Why the sign function and not Bartels-Stewart: faer 0.24 keeps its (real or complex) Schur
+//! form private, and the sign iteration needs only LU inverses, which faer does fast. For a
+//! Hurwitz `A` the Newton iteration `A_{k+1} = (A_k / c_k + c_k A_k^{-1}) / 2` converges
+//! quadratically to `-I`, and the same iteration on the block upper triangular matrix
+//! `[[A, Q], [0, -A^T]]` carries `Q_{k+1} = (Q_k / c_k + c_k A_k^{-1} Q_k A_k^{-T}) / 2` to
+//! `2 X` (Roberts 1971; determinant scaling `c_k = |det A_k|^{1/n}`, Byers 1987). The sequence
+//! `(c_k, A_k^{-1})` does not depend on `Q`, so [`LyapSolver`] keeps it and solves any number of
+//! right-hand sides (both gramians of balanced truncation, the residual-correction step) with
+//! two matrix products per step. One step of residual correction follows every solve.
+
+use super::error::LtiError;
+use super::util::{check_shape, check_square, fro, symmetrise};
+use crate::linalg::Mat;
+use faer::MatRef;
+
+const MAX_ITER: usize = 100;
+/// Relative step size below which the iteration is considered converged (one more step follows,
+/// which with quadratic convergence reaches rounding level).
+const STEP_TOL: f64 = 1e-10;
+/// Determinant scaling is switched off once the iterate is this close to its limit; scaling
+/// near convergence only perturbs the quadratic phase.
+const SCALING_OFF: f64 = 1e-3;
+
+/// A factored Lyapunov operator of a Hurwitz (or anti-Hurwitz) matrix `A`.
+#[derive(Debug, Clone)]
+pub struct LyapSolver {
+    a: Mat,
+    /// `(c_k, A_k^{-1})` of every sign-function step.
+    steps: Vec<(f64, Mat)>,
+    /// -1 when A is Hurwitz (sign(A) = -I), +1 when anti-Hurwitz (sign(A) = +I).
+    sign: f64,
+}
+
+impl LyapSolver {
+    /// Runs the sign iteration on `A`. Errors if `A` has eigenvalues on both sides of (or on)
+    /// the imaginary axis.
+    pub fn new(a: MatRef<'_, f64>) -> Result<Self, LtiError> {
+        let n = check_square("lyap: A", a)?;
+        let mut steps = Vec::new();
+        if n == 0 {
+            return Ok(LyapSolver {
+                a: a.to_owned(),
+                steps,
+                sign: -1.0,
+            });
+        }
+        let mut ak = a.to_owned();
+        let mut scaling = true;
+        let mut converged_once = false;
+        for _ in 0..MAX_ITER {
+            let lu = ak.partial_piv_lu();
+            let u = lu.U();
+            let mut log_det = 0.0;
+            for i in 0..n {
+                log_det += u[(i, i)].abs().ln();
+            }
+            if !log_det.is_finite() {
+                return Err(LtiError::NotStable {
+                    detail: "a sign-function iterate is singular: A has an eigenvalue on the imaginary axis"
+                        .to_string(),
+                });
+            }
+            let inv = faer::linalg::solvers::DenseSolveCore::inverse(&lu);
+            if !super::util::all_finite(inv.as_ref()) {
+                return Err(LtiError::NotStable {
+                    detail: "a sign-function iterate is singular: A has an eigenvalue on the imaginary axis"
+                        .to_string(),
+                });
+            }
+            let c = if scaling {
+                (log_det / n as f64).exp()
+            } else {
+                1.0
+            };
+            let next = Mat::from_fn(n, n, |i, j| 0.5 * (ak[(i, j)] / c + c * inv[(i, j)]));
+            let step = fro((&next - &ak).as_ref()) / fro(next.as_ref()).max(f64::MIN_POSITIVE);
+            steps.push((c, inv));
+            ak = next;
+            if step < SCALING_OFF {
+                scaling = false;
+            }
+            if converged_once {
+                break;
+            }
+            if step < STEP_TOL {
+                converged_once = true;
+            }
+        }
+        if !converged_once {
+            return Err(LtiError::NotStable {
+                detail: format!(
+                    "the sign iteration did not converge in {MAX_ITER} steps (eigenvalues on or very near the imaginary axis)"
+                ),
+            });
+        }
+        // The limit is sign(A): -I for Hurwitz A, +I for anti-Hurwitz, anything else for a
+        // spectrum on both sides of the axis.
+        let sign = if ak[(0, 0)] < 0.0 { -1.0 } else { 1.0 };
+        let dev =
+            fro(Mat::from_fn(n, n, |i, j| ak[(i, j)] - if i == j { sign } else { 0.0 }).as_ref());
+        if dev > 1e-6 * (n as f64).sqrt() {
+            return Err(LtiError::NotStable {
+                detail: format!(
+                    "A has eigenvalues on both sides of the imaginary axis (|sign(A) -/+ I|_F = {dev:.3e})"
+                ),
+            });
+        }
+        Ok(LyapSolver {
+            a: a.to_owned(),
+            steps,
+            sign,
+        })
+    }
+
+    /// Order of `A`.
+    pub fn n(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// Number of sign-function steps the factorisation took.
+    pub fn iterations(&self) -> usize {
+        self.steps.len()
+    }
+
+    fn apply(&self, q: MatRef<'_, f64>, transposed: bool) -> Mat {
+        let mut qk = q.to_owned();
+        for (c, inv) in &self.steps {
+            let t = if transposed {
+                inv.transpose() * &qk * inv
+            } else {
+                inv * &qk * inv.transpose()
+            };
+            qk = Mat::from_fn(qk.nrows(), qk.ncols(), |i, j| {
+                0.5 * (qk[(i, j)] / c + c * t[(i, j)])
+            });
+        }
+        // X = -sign * Q_inf / 2.
+        let f = -0.5 * self.sign;
+        Mat::from_fn(qk.nrows(), qk.ncols(), |i, j| f * qk[(i, j)])
+    }
+
+    fn residual(&self, x: MatRef<'_, f64>, q: MatRef<'_, f64>, transposed: bool) -> Mat {
+        let ax = if transposed {
+            self.a.transpose() * x
+        } else {
+            &self.a * x
+        };
+        Mat::from_fn(x.nrows(), x.ncols(), |i, j| {
+            ax[(i, j)] + ax[(j, i)] + q[(i, j)]
+        })
+    }
+
+    fn solve_imp(&self, q: MatRef<'_, f64>, transposed: bool) -> Result<Mat, LtiError> {
+        let n = self.n();
+        check_shape("lyap: Q", q, n, n)?;
+        let symmetric = fro((q - q.transpose()).as_ref()) <= 1e-14 * fro(q);
+        // The residual formula A X + (A X)^T below assumes a symmetric X, i.e. a symmetric Q;
+        // a non-symmetric Q is solved without correction.
+        let mut x = self.apply(q, transposed);
+        if symmetric {
+            x = symmetrise(x.as_ref());
+            let r = self.residual(x.as_ref(), q, transposed);
+            let e = self.apply(r.as_ref(), transposed);
+            let x1 = symmetrise((&x + &e).as_ref());
+            let r1 = self.residual(x1.as_ref(), q, transposed);
+            if fro(r1.as_ref()) < fro(r.as_ref()) {
+                x = x1;
+            }
+        }
+        if !super::util::all_finite(x.as_ref()) {
+            return Err(LtiError::NonFinite {
+                what: "Lyapunov solution".to_string(),
+            });
+        }
+        Ok(x)
+    }
+
+    /// `A X + X A^T + Q = 0`.
+    pub fn solve(&self, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
+        self.solve_imp(q, false)
+    }
+
+    /// `A^T X + X A + Q = 0` (observability gramian form), from the same factorisation.
+    pub fn solve_transposed(&self, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
+        self.solve_imp(q, true)
+    }
+}
+
+/// Solves `A X + X A^T + Q = 0` (python-control's `lyap(A, Q)`), for `A` with all eigenvalues
+/// strictly on one side of the imaginary axis (Hurwitz in every use here: gramians, Newton
+/// steps). A symmetric `Q` gives a symmetric `X`.
+pub fn lyap(a: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
+    LyapSolver::new(a)?.solve(q)
+}
+
+/// Relative residual `|A X + X A^T + Q|_F / (2 |A|_F |X|_F + |Q|_F)`.
+pub fn lyap_residual(a: MatRef<'_, f64>, x: MatRef<'_, f64>, q: MatRef<'_, f64>) -> f64 {
+    let r = a * x + x * a.transpose() + q;
+    fro(r.as_ref()) / (2.0 * fro(a) * fro(x) + fro(q)).max(f64::MIN_POSITIVE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::from_rows;
+
+    #[test]
+    fn scalar_and_closed_form_2x2() {
+        // a x + x a + q = 0 -> x = -q / (2a).
+        let x = lyap(
+            from_rows(&[&[-2.0]]).as_ref(),
+            from_rows(&[&[3.0]]).as_ref(),
+        )
+        .unwrap();
+        assert!((x[(0, 0)] - 0.75).abs() < 1e-15);
+        // Controllability gramian of the damped oscillator xdd + 2 z w xd + w^2 x = u:
+        // P = diag(1 / (4 z w^3), 1 / (4 z w)).
+        let (w, z) = (3.0, 0.2);
+        let a = from_rows(&[&[0.0, 1.0], &[-w * w, -2.0 * z * w]]);
+        let q = from_rows(&[&[0.0, 0.0], &[0.0, 1.0]]);
+        let p = lyap(a.as_ref(), q.as_ref()).unwrap();
+        assert!((p[(0, 0)] - 1.0 / (4.0 * z * w * w * w)).abs() < 1e-14);
+        assert!((p[(1, 1)] - 1.0 / (4.0 * z * w)).abs() < 1e-14);
+        assert!(p[(0, 1)].abs() < 1e-14);
+    }
+
+    #[test]
+    fn anti_stable_matrix_is_solved_and_mixed_spectrum_is_an_error() {
+        let a = from_rows(&[&[1.0, 2.0], &[0.0, 3.0]]);
+        let q = from_rows(&[&[1.0, 0.5], &[0.5, 2.0]]);
+        let x = lyap(a.as_ref(), q.as_ref()).unwrap();
+        assert!(lyap_residual(a.as_ref(), x.as_ref(), q.as_ref()) < 1e-15);
+        let mixed = from_rows(&[&[1.0, 0.0], &[0.0, -1.0]]);
+        assert!(matches!(
+            lyap(mixed.as_ref(), q.as_ref()),
+            Err(LtiError::NotStable { .. })
+        ));
+        let axis = from_rows(&[&[0.0, 1.0], &[-1.0, 0.0]]);
+        assert!(matches!(
+            lyap(axis.as_ref(), q.as_ref()),
+            Err(LtiError::NotStable { .. })
+        ));
+    }
+}

@@ -1,0 +1,100 @@
+//! Small shared helpers: argument checks and symmetric-matrix chores.
+
+use super::error::LtiError;
+use crate::linalg::Mat;
+use faer::MatRef;
+
+pub(crate) fn shape(m: MatRef<'_, f64>) -> String {
+    format!("{}x{}", m.nrows(), m.ncols())
+}
+
+pub(crate) fn check_finite(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> {
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            if !m[(i, j)].is_finite() {
+                return Err(LtiError::NonFinite {
+                    what: what.to_string(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+pub(crate) fn check_shape(
+    what: &str,
+    m: MatRef<'_, f64>,
+    rows: usize,
+    cols: usize,
+) -> Result<(), LtiError> {
+    if m.nrows() != rows || m.ncols() != cols {
+        return Err(LtiError::dims(what, format!("{rows}x{cols}"), shape(m)));
+    }
+    check_finite(what, m)
+}
+
+pub(crate) fn check_square(what: &str, m: MatRef<'_, f64>) -> Result<usize, LtiError> {
+    if m.nrows() != m.ncols() {
+        return Err(LtiError::dims(what, "a square matrix", shape(m)));
+    }
+    check_finite(what, m)?;
+    Ok(m.nrows())
+}
+
+/// (M + M^T) / 2: solvers return symmetric matrices exactly, not up to rounding.
+pub(crate) fn symmetrise(m: MatRef<'_, f64>) -> Mat {
+    Mat::from_fn(m.nrows(), m.ncols(), |i, j| 0.5 * (m[(i, j)] + m[(j, i)]))
+}
+
+/// Frobenius norm.
+pub(crate) fn fro(m: MatRef<'_, f64>) -> f64 {
+    m.norm_l2()
+}
+
+pub(crate) fn all_finite(m: MatRef<'_, f64>) -> bool {
+    check_finite("", m).is_ok()
+}
+
+/// The symmetric positive definite check used for weights: symmetric to 1e-10 relative and a
+/// Cholesky factor exists.
+pub(crate) fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> {
+    let scale = fro(m).max(f64::MIN_POSITIVE);
+    let asym = fro((m - m.transpose()).as_ref());
+    if asym > 1e-10 * scale {
+        return Err(LtiError::NotPositiveDefinite {
+            what: format!("{what} (not symmetric: |M - M^T|_F = {asym:e})"),
+        });
+    }
+    symmetrise(m)
+        .llt(faer::Side::Lower)
+        .map(|_| ())
+        .map_err(|_| LtiError::NotPositiveDefinite {
+            what: what.to_string(),
+        })
+}
+
+/// Symmetric positive semidefinite check (smallest eigenvalue >= -1e-12 * scale).
+pub(crate) fn check_psd(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> {
+    let scale = fro(m).max(f64::MIN_POSITIVE);
+    let asym = fro((m - m.transpose()).as_ref());
+    if asym > 1e-10 * scale {
+        return Err(LtiError::InvalidArgument {
+            what: what.to_string(),
+            detail: format!("must be symmetric, |M - M^T|_F = {asym:e}"),
+        });
+    }
+    let ev = symmetrise(m)
+        .self_adjoint_eigenvalues(faer::Side::Lower)
+        .map_err(|_| LtiError::NoConvergence {
+            what: format!("symmetric eigenvalues of {what}"),
+        })?;
+    if let Some(&lo) = ev.first()
+        && lo < -1e-12 * scale
+    {
+        return Err(LtiError::InvalidArgument {
+            what: what.to_string(),
+            detail: format!("must be positive semidefinite, smallest eigenvalue {lo:e}"),
+        });
+    }
+    Ok(())
+}
