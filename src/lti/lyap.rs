@@ -119,6 +119,11 @@ impl LyapSolver {
         self.a.nrows()
     }
 
+    /// True when `A` is Hurwitz (all eigenvalues in the open left half plane).
+    pub fn is_hurwitz(&self) -> bool {
+        self.sign < 0.0
+    }
+
     /// Number of sign-function steps the factorisation took.
     pub fn iterations(&self) -> usize {
         self.steps.len()
