@@ -1,1 +1,175 @@
-//! (being written)
+//! Reports: CSV tables, SVG figures, `summary.json` and the HTML index, all written atomically.
+
+pub mod html;
+pub mod plot;
+
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+/// One cell of a CSV table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Cell {
+    I(i64),
+    F(f64),
+    S(String),
+}
+
+impl From<f64> for Cell {
+    fn from(v: f64) -> Self {
+        Cell::F(v)
+    }
+}
+impl From<i64> for Cell {
+    fn from(v: i64) -> Self {
+        Cell::I(v)
+    }
+}
+impl From<usize> for Cell {
+    fn from(v: usize) -> Self {
+        Cell::I(v as i64)
+    }
+}
+impl From<i32> for Cell {
+    fn from(v: i32) -> Self {
+        Cell::I(v as i64)
+    }
+}
+impl From<bool> for Cell {
+    fn from(v: bool) -> Self {
+        Cell::S(v.to_string())
+    }
+}
+impl From<&str> for Cell {
+    fn from(v: &str) -> Self {
+        Cell::S(v.to_string())
+    }
+}
+impl From<String> for Cell {
+    fn from(v: String) -> Self {
+        Cell::S(v)
+    }
+}
+
+impl std::fmt::Display for Cell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Cell::I(v) => write!(f, "{v}"),
+            // Shortest representation that round-trips: the CSV is the data, not a rounding of it.
+            Cell::F(v) if v.is_finite() => write!(f, "{v:?}"),
+            Cell::F(v) if v.is_nan() => write!(f, "NaN"),
+            Cell::F(v) if *v > 0.0 => write!(f, "inf"),
+            Cell::F(_) => write!(f, "-inf"),
+            Cell::S(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// Whether our reproduction agrees with a paper's claim; always computed from results.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    Reproduced,
+    Differs,
+    NotRun,
+}
+
+impl Verdict {
+    /// `Reproduced` when `holds`, `Differs` otherwise.
+    pub fn from_bool(holds: bool) -> Self {
+        if holds {
+            Verdict::Reproduced
+        } else {
+            Verdict::Differs
+        }
+    }
+}
+
+/// A paper's claim beside the value we obtained.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Claim {
+    pub id: String,
+    /// "TMSR" or "ATR/UTR".
+    pub paper: String,
+    pub claim: String,
+    pub paper_value: String,
+    pub ours: String,
+    pub verdict: Verdict,
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename, so a
+/// reader (or an interrupted run) never sees a half-written file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = dir {
+        std::fs::create_dir_all(dir)?;
+    }
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| std::io::Error::other(format!("{} is not a file path", path.display())))?;
+    let tmp = path.with_file_name(format!(
+        ".{}.{}.tmp",
+        file_name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Renders a CSV table (header row first) to bytes.
+pub fn csv_bytes(header: &[&str], rows: &[Vec<Cell>]) -> anyhow::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header)?;
+    for (i, row) in rows.iter().enumerate() {
+        anyhow::ensure!(
+            row.len() == header.len(),
+            "table row {} has {} cells but the header has {} columns",
+            i + 1,
+            row.len(),
+            header.len()
+        );
+        w.write_record(row.iter().map(|c| c.to_string()))?;
+    }
+    Ok(w.into_inner()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floats_round_trip_through_csv_text() {
+        let x = 0.1 + 0.2;
+        let s = Cell::F(x).to_string();
+        assert_eq!(s.parse::<f64>().unwrap(), x);
+        assert_eq!(Cell::F(f64::INFINITY).to_string(), "inf");
+    }
+
+    #[test]
+    fn csv_rejects_ragged_rows() {
+        let err = csv_bytes(&["a", "b"], &[vec![1.0.into()]]).unwrap_err();
+        assert!(err.to_string().contains("row 1"));
+    }
+
+    #[test]
+    fn atomic_write_leaves_only_the_target() {
+        let dir = std::env::temp_dir().join(format!("stance-atomic-{}", std::process::id()));
+        let p = dir.join("x.csv");
+        write_atomic(&p, b"a\n1\n").unwrap();
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(names, vec!["x.csv".to_string()]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

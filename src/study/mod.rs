@@ -1,1 +1,355 @@
-//! (being written)
+//! Studies: TOML files under `studies/`, each naming a kind that sweeps its axes in parallel and
+//! writes CSV tables, SVG figures and `summary.json` under `output/<study>/`.
+//!
+//! A study kind is a module with a `Config` (serde, `deny_unknown_fields`) and
+//! `fn run(ctx: &mut StudyContext, cfg: &Config) -> anyhow::Result<()>`, registered in [`KINDS`].
+
+pub mod cache;
+pub mod config;
+pub mod hsv_demo;
+
+use crate::report::plot::Figure;
+use crate::report::{Cell, Claim, Verdict};
+use anyhow::{Context, Result, anyhow, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub use config::Source;
+
+/// How a run is asked for on the command line.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub quick: bool,
+    /// Worker threads for sweeps; `None` = rayon's default (one per core).
+    pub jobs: Option<usize>,
+    /// Ignore cached point results (they are still written).
+    pub fresh: bool,
+    /// Progress bars on a terminal.
+    pub progress: bool,
+}
+
+/// Everything a study kind needs while it runs: its settings' origin, the sweep engine and the
+/// writers for tables, figures, claims and summary entries.
+pub struct StudyContext {
+    source: Source,
+    out_dir: PathBuf,
+    quick: bool,
+    progress: bool,
+    cache_enabled: bool,
+    claims: Vec<Claim>,
+    figures: Vec<String>,
+    tables: Vec<String>,
+    extra: serde_json::Map<String, serde_json::Value>,
+}
+
+impl StudyContext {
+    fn new(source: Source, opts: &RunOptions) -> Self {
+        let out_dir = opts.out.join(&source.name);
+        StudyContext {
+            source,
+            out_dir,
+            quick: opts.quick,
+            progress: opts.progress,
+            cache_enabled: !opts.fresh,
+            claims: Vec::new(),
+            figures: Vec::new(),
+            tables: Vec::new(),
+            extra: serde_json::Map::new(),
+        }
+    }
+
+    /// The study's name (its file stem and output folder).
+    pub fn name(&self) -> &str {
+        &self.source.name
+    }
+    pub fn kind(&self) -> &str {
+        &self.source.header.kind
+    }
+    pub fn quick(&self) -> bool {
+        self.quick
+    }
+    /// The folder of the study file; relative paths in it are resolved from here.
+    pub fn study_dir(&self) -> &Path {
+        self.source.path.parent().unwrap_or(Path::new("."))
+    }
+    /// A path written in the study file, resolved against the study's folder.
+    pub fn resolve(&self, p: &str) -> PathBuf {
+        self.source.resolve(p)
+    }
+    pub fn study_file(&self) -> &Path {
+        &self.source.path
+    }
+    pub fn out_dir(&self) -> &Path {
+        &self.out_dir
+    }
+
+    /// Maps `f` over `points` in parallel (rayon), in the order given, caching each result on
+    /// disk by a hash of the kind, `label` and the point's JSON. A point must therefore carry
+    /// everything its result depends on (settings included): then a re-run after an edit
+    /// recomputes only the points that changed, and an interrupted run resumes.
+    pub fn sweep<P, R, F>(&self, label: &str, points: &[P], f: F) -> Result<Vec<R>>
+    where
+        P: Serialize + Sync,
+        R: Serialize + DeserializeOwned + Send,
+        F: Fn(&P) -> Result<R> + Sync,
+    {
+        let cache = cache::Cache::new(
+            self.out_dir.join("cache").join(sanitize(label)),
+            self.cache_enabled,
+        );
+        let bar = if self.progress {
+            let bar = ProgressBar::with_draw_target(
+                Some(points.len() as u64),
+                ProgressDrawTarget::stderr(),
+            );
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{prefix:>24} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            bar.set_prefix(format!("{}/{}", self.name(), label));
+            bar
+        } else {
+            ProgressBar::hidden()
+        };
+        let kind = self.kind().to_string();
+        let results: Vec<Result<R>> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let key = cache::key(&kind, label, p)?;
+                let r = match cache.get::<R>(&key) {
+                    Some(r) => r,
+                    None => {
+                        let r = f(p).with_context(|| {
+                            format!(
+                                "{}: sweep `{label}`, point {} of {}: {}",
+                                self.name(),
+                                i + 1,
+                                points.len(),
+                                serde_json::to_string(p).unwrap_or_default()
+                            )
+                        })?;
+                        cache.put(&key, &r)?;
+                        r
+                    }
+                };
+                bar.inc(1);
+                Ok(r)
+            })
+            .collect();
+        bar.finish_and_clear();
+        results.into_iter().collect()
+    }
+
+    /// Writes `output/<study>/<file>` as CSV (header row first, SI units in column names).
+    pub fn write_csv(&mut self, file: &str, header: &[&str], rows: &[Vec<Cell>]) -> Result<()> {
+        let bytes =
+            crate::report::csv_bytes(header, rows).with_context(|| format!("table {file}"))?;
+        crate::report::write_atomic(&self.out_dir.join(file), &bytes)
+            .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
+        if !self.tables.iter().any(|t| t == file) {
+            self.tables.push(file.to_string());
+        }
+        Ok(())
+    }
+
+    /// Writes `output/<study>/<file>` as SVG.
+    pub fn write_figure(&mut self, file: &str, fig: &Figure) -> Result<()> {
+        let svg = fig.to_svg().with_context(|| format!("figure {file}"))?;
+        crate::report::write_atomic(&self.out_dir.join(file), svg.as_bytes())
+            .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
+        if !self.figures.iter().any(|t| t == file) {
+            self.figures.push(file.to_string());
+        }
+        Ok(())
+    }
+
+    /// Records a paper claim beside our value.
+    pub fn claim(&mut self, c: Claim) {
+        self.claims.push(c);
+    }
+
+    /// Shorthand for [`claim`](Self::claim).
+    pub fn claim_with(
+        &mut self,
+        id: &str,
+        paper: &str,
+        claim: &str,
+        paper_value: impl ToString,
+        ours: impl ToString,
+        verdict: Verdict,
+    ) {
+        self.claim(Claim {
+            id: id.to_string(),
+            paper: paper.to_string(),
+            claim: claim.to_string(),
+            paper_value: paper_value.to_string(),
+            ours: ours.to_string(),
+            verdict,
+        });
+    }
+
+    /// An extra entry in `summary.json`.
+    pub fn summary(&mut self, key: &str, value: serde_json::Value) {
+        self.extra.insert(key.to_string(), value);
+    }
+
+    fn write_summary(&self, seconds: f64) -> Result<()> {
+        let mut m = serde_json::Map::new();
+        m.insert("study".into(), self.name().into());
+        m.insert("kind".into(), self.kind().into());
+        m.insert(
+            "title".into(),
+            self.source
+                .header
+                .title
+                .clone()
+                .unwrap_or_else(|| self.name().to_string())
+                .into(),
+        );
+        m.insert(
+            "description".into(),
+            self.source
+                .header
+                .description
+                .clone()
+                .unwrap_or_default()
+                .into(),
+        );
+        m.insert("file".into(), self.source.path.display().to_string().into());
+        m.insert("quick".into(), self.quick.into());
+        m.insert("seconds".into(), seconds.into());
+        m.insert("claims".into(), serde_json::to_value(&self.claims)?);
+        m.insert("figures".into(), serde_json::to_value(&self.figures)?);
+        m.insert("tables".into(), serde_json::to_value(&self.tables)?);
+        for (k, v) in &self.extra {
+            m.entry(k.clone()).or_insert_with(|| v.clone());
+        }
+        let bytes = serde_json::to_vec_pretty(&serde_json::Value::Object(m))?;
+        crate::report::write_atomic(&self.out_dir.join("summary.json"), &bytes)?;
+        Ok(())
+    }
+}
+
+fn sanitize(label: &str) -> String {
+    label
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+type Runner = fn(&mut StudyContext, &Source, bool) -> Result<()>;
+
+fn runner<C: DeserializeOwned>(
+    run: fn(&mut StudyContext, &C) -> Result<()>,
+) -> impl Fn(&mut StudyContext, &Source, bool) -> Result<()> {
+    move |ctx, src, quick| {
+        let cfg: C = src.settings(quick)?;
+        run(ctx, &cfg)
+    }
+}
+
+/// Checks a study's settings without running it (so a typo fails before any output).
+type Checker = fn(&Source, bool) -> Result<()>;
+
+macro_rules! kinds {
+    ($($name:literal => $module:ident),* $(,)?) => {
+        /// Every study kind: its name in `[study] kind = ...`.
+        pub const KINDS: &[&str] = &[$($name),*];
+
+        fn dispatch(kind: &str) -> Option<(Checker, Runner)> {
+            match kind {
+                $($name => Some((
+                    (|src: &Source, quick: bool| src.settings::<$module::Config>(quick).map(|_| ())) as Checker,
+                    (|ctx: &mut StudyContext, src: &Source, quick: bool| runner::<$module::Config>($module::run)(ctx, src, quick)) as Runner,
+                )),)*
+                _ => None,
+            }
+        }
+    };
+}
+
+kinds! {
+    "hsv_demo" => hsv_demo,
+}
+
+/// Reads and checks a study file: its header, its kind and its settings (full and quick).
+pub fn load(path: &Path) -> Result<Source> {
+    let src = Source::read(path)?;
+    let (check, _) = dispatch(&src.header.kind).ok_or_else(|| {
+        anyhow!(
+            "{}: unknown study kind `{}` in [study]; known kinds: {}",
+            path.display(),
+            src.header.kind,
+            KINDS.join(", ")
+        )
+    })?;
+    check(&src, false)?;
+    check(&src, true)?;
+    Ok(src)
+}
+
+/// The outcome of one study.
+#[derive(Debug)]
+pub struct Outcome {
+    pub name: String,
+    pub seconds: f64,
+    pub error: Option<anyhow::Error>,
+}
+
+/// Runs study files: every file is read and checked first, so a bad file stops the run before
+/// anything is written; then each study runs, and the HTML index is rebuilt from every
+/// `summary.json` under the output folder.
+pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
+    if paths.is_empty() {
+        bail!("no study files given; e.g. `stance study studies/*.toml`");
+    }
+    let sources: Vec<Source> = paths.iter().map(|p| load(p)).collect::<Result<_>>()?;
+    let mut names = std::collections::HashSet::new();
+    for s in &sources {
+        if !names.insert(s.name.clone()) {
+            bail!(
+                "two study files are named `{}`; their outputs would collide",
+                s.name
+            );
+        }
+    }
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(j) = opts.jobs {
+            b = b.num_threads(j.max(1));
+        }
+        b.build().context("starting the worker threads")?
+    };
+    let mut outcomes = Vec::new();
+    for src in sources {
+        let (_, run) = dispatch(&src.header.kind).expect("checked by load");
+        let name = src.name.clone();
+        let start = Instant::now();
+        let mut ctx = StudyContext::new(src.clone(), opts);
+        let result = pool.install(|| run(&mut ctx, &src, opts.quick));
+        let seconds = start.elapsed().as_secs_f64();
+        let result = result.and_then(|()| ctx.write_summary(seconds));
+        outcomes.push(Outcome {
+            name,
+            seconds,
+            error: result.err(),
+        });
+    }
+    crate::report::html::write_index(&opts.out)?;
+    Ok(outcomes)
+}
