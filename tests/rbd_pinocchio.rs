@@ -47,8 +47,11 @@ fn humanoid34_matches_pinocchio() {
     let text = std::fs::read_to_string(root.join("tests/fixtures/rbd/humanoid34_pinocchio.json"))
         .expect("fixture present");
     let fx: Fixture = serde_json::from_str(&text).expect("fixture parses");
-    let model = rbd::load_urdf(&root.join("studies/models/humanoid34.urdf"), RootJoint::FreeFlyer)
-        .unwrap();
+    let model = rbd::load_urdf(
+        &root.join("studies/models/humanoid34.urdf"),
+        RootJoint::FreeFlyer,
+    )
+    .unwrap();
     assert_eq!(model.nv, fx.v.len());
     assert!((model.mass() - fx.mass).abs() < 1e-9);
 
@@ -56,7 +59,9 @@ fn humanoid34_matches_pinocchio() {
     let mut perm_v = vec![usize::MAX; model.nv];
     let mut q = DVector::zeros(model.nq);
     for jr in &fx.joints {
-        let id = model.joint_id(&jr.name).unwrap_or_else(|| panic!("joint {}", jr.name));
+        let id = model
+            .joint_id(&jr.name)
+            .unwrap_or_else(|| panic!("joint {}", jr.name));
         let j = &model.joints[id];
         assert_eq!(j.nv(), jr.nv);
         for k in 0..j.nv() {
@@ -89,17 +94,26 @@ fn humanoid34_matches_pinocchio() {
     rbd::forward_kinematics(&model, &mut data, &q);
     let place = rbd::frame_placement(&model, &data, f);
     let t_ref = Vector3::from_column_slice(&fx.frame_translation);
-    assert!((place.translation - t_ref).amax() < 1e-12, "frame placement");
+    assert!(
+        (place.translation - t_ref).amax() < 1e-12,
+        "frame placement"
+    );
     let mut j = DMatrix::zeros(6, model.nv);
     rbd::frame_jacobian(&model, &data, f, &mut j);
     let j_ref = cols_to_ours(&matrix(&fx.j_local));
     assert!((&j - &j_ref).amax() < 1e-12, "J: {}", (&j - &j_ref).amax());
     let drift = rbd::frame_jacobian_dot_times_v(&model, &mut data, &q, &v, f).to_vector();
     let d_ref = DVector::from_column_slice(&fx.drift_local);
-    assert!((DVector::from_column_slice(drift.as_slice()) - d_ref).amax() < 1e-10, "Jdot v");
+    assert!(
+        (DVector::from_column_slice(drift.as_slice()) - d_ref).amax() < 1e-10,
+        "Jdot v"
+    );
 
     let com = rbd::center_of_mass(&model, &mut data, &q);
-    assert!((com - Vector3::from_column_slice(&fx.com)).amax() < 1e-12, "com");
+    assert!(
+        (com - Vector3::from_column_slice(&fx.com)).amax() < 1e-12,
+        "com"
+    );
     let jcom = rbd::com_jacobian(&model, &mut data, &q);
     let jcom_ref = cols_to_ours(&matrix(&fx.jcom));
     assert!((&jcom - &jcom_ref).amax() < 1e-12, "Jcom");

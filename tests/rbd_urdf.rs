@@ -37,7 +37,13 @@ fn a_fixed_joint_merges_into_the_same_dynamics_as_one_body() {
         "{}{}{}{}{}",
         link("base", 2.0, "0 0 0", "0 0 0", [0.1, 0.1, 0.1]),
         link("arm", 1.0, "0 0 -0.2", "0 0 0", [0.02, 0.02, 0.001]),
-        link("tip", 0.5, "0.1 0 0", "0 1.5707963267948966 0", [0.003, 0.001, 0.002]),
+        link(
+            "tip",
+            0.5,
+            "0.1 0 0",
+            "0 1.5707963267948966 0",
+            [0.003, 0.001, 0.002]
+        ),
         joint("shoulder", "revolute", "base", "arm", "0 0.2 0", "0 1 0"),
         r#"<joint name="weld" type="fixed"><parent link="arm"/><child link="tip"/>
            <origin xyz="0 0 -0.4"/></joint>"#,
@@ -73,7 +79,10 @@ fn a_fixed_joint_merges_into_the_same_dynamics_as_one_body() {
     let b = load_urdf_str(&merged, "merged", RootJoint::FreeFlyer).unwrap();
     assert_eq!(a.nv, 7);
     assert!(a.frame_id("tip").is_some(), "merged links keep their frame");
-    let mut q = a.integrate(&a.neutral(), &DVector::from_fn(7, |i, _| 0.1 * i as f64 - 0.2));
+    let mut q = a.integrate(
+        &a.neutral(),
+        &DVector::from_fn(7, |i, _| 0.1 * i as f64 - 0.2),
+    );
     q[7] = 0.7;
     let (mut da, mut db) = (Data::new(&a), Data::new(&b));
     let ma = rbd::crba(&a, &mut da, &q).clone();
@@ -97,7 +106,11 @@ fn fixed_root_has_no_free_flyer() {
     assert_eq!((m.nq, m.nv), (1, 1));
     // A pendulum hanging straight down: no gravity torque; at 90 deg it is m g l.
     let mut d = Data::new(&m);
-    let g = rbd::gravity(&m, &mut d, &DVector::from_element(1, std::f64::consts::FRAC_PI_2));
+    let g = rbd::gravity(
+        &m,
+        &mut d,
+        &DVector::from_element(1, std::f64::consts::FRAC_PI_2),
+    );
     assert!((g[0].abs() - 1.0 * 9.81 * 0.2).abs() < 1e-12);
 }
 
@@ -124,7 +137,10 @@ fn bad_files_give_errors_naming_file_and_element() {
         "{base}{arm}{}",
         joint("j", "revolute", "nobody", "arm", "0 0 0", "0 1 0")
     )));
-    assert!(e.contains("bad.urdf") && e.contains("unknown parent link 'nobody'"), "{e}");
+    assert!(
+        e.contains("bad.urdf") && e.contains("unknown parent link 'nobody'"),
+        "{e}"
+    );
 
     let e = err_of(&robot(&format!(
         "{base}{arm}{}{}",
@@ -139,19 +155,43 @@ fn bad_files_give_errors_naming_file_and_element() {
     )));
     assert!(e.contains("root links") && e.contains("stray"), "{e}");
 
-    let e = err_of(&robot(&link("base", -1.0, "0 0 0", "0 0 0", [0.1, 0.1, 0.1])));
-    assert!(e.contains("<link name=\"base\">") && e.contains("mass"), "{e}");
+    let e = err_of(&robot(&link(
+        "base",
+        -1.0,
+        "0 0 0",
+        "0 0 0",
+        [0.1, 0.1, 0.1],
+    )));
+    assert!(
+        e.contains("<link name=\"base\">") && e.contains("mass"),
+        "{e}"
+    );
 
-    let e = err_of(&robot(&link("base", 1.0, "0 0 0", "0 0 0", [0.1, -0.1, 0.1])));
+    let e = err_of(&robot(&link(
+        "base",
+        1.0,
+        "0 0 0",
+        "0 0 0",
+        [0.1, -0.1, 0.1],
+    )));
     assert!(e.contains("not a physical inertia"), "{e}");
-    let e = err_of(&robot(&link("base", 1.0, "0 0 0", "0 0 0", [0.1, 0.1, 0.5])));
+    let e = err_of(&robot(&link(
+        "base",
+        1.0,
+        "0 0 0",
+        "0 0 0",
+        [0.1, 0.1, 0.5],
+    )));
     assert!(e.contains("not a physical inertia"), "{e}");
 
     let e = err_of(&robot(&format!(
         "{base}{arm}{}",
         joint("j", "revolute", "base", "arm", "0 0 0", "0 0 0")
     )));
-    assert!(e.contains("<joint name=\"j\">") && e.contains("axis"), "{e}");
+    assert!(
+        e.contains("<joint name=\"j\">") && e.contains("axis"),
+        "{e}"
+    );
 
     let e = err_of("<robot name='x'><link name='a'>");
     assert!(e.contains("bad.urdf"), "{e}");

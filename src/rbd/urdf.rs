@@ -201,7 +201,7 @@ fn visit(
         let axis = || -> Result<Vector3<f64>, RbdError> {
             let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
             let n = a.norm();
-            if !(n > 1e-12) || !n.is_finite() {
+            if n.is_nan() || n <= 1e-12 || !n.is_finite() {
                 return Err(err(format!(
                     "<joint name=\"{}\">: <axis xyz> must be a non-zero vector, got {:?}",
                     j.name, j.axis.xyz.0

@@ -5,8 +5,8 @@
   no wrist or facial DOF.
     legs  : hip_yaw (z), hip_roll (x), hip_pitch (y), knee_pitch (y), knee_yaw (z: tibial axial
             rotation, the 7th leg DOF), ankle_pitch (y), ankle_roll (x)
-    torso : waist_yaw (z), waist_roll (x), waist_pitch (y), chest_pitch (y), neck_yaw (z),
-            neck_pitch (y)
+    torso : waist_roll (x), waist_pitch (y), chest_roll (x), chest_pitch (y), neck_roll (x),
+            neck_pitch (y)  (no vertical-axis torso joint: see the generator's comment)
     arms  : shoulder_pitch (y), shoulder_roll (x), shoulder_yaw (z), elbow (y); hand welded
   Axes: x forward, y left, z up; every joint frame is aligned with the world at q = 0 (upright,
   legs straight, arms hanging). Sole frames l_sole / r_sole: fixed links on the sole plane
@@ -44,8 +44,6 @@
       <inertia ixx="0.065470" ixy="0" ixz="0" iyy="0.052553" iyz="0" izz="0.059645"/>
     </inertial>
   </link>
-  <link name="waist_yaw_link">
-  </link>
   <link name="waist_roll_link">
   </link>
   <link name="abdomen">
@@ -55,6 +53,8 @@
       <inertia ixx="0.128617" ixy="0" ixz="0" iyy="0.081208" iyz="0" izz="0.121254"/>
     </inertial>
   </link>
+  <link name="chest_roll_link">
+  </link>
   <link name="chest">
     <inertial>
       <origin xyz="0.00000 0.00000 0.11951" rpy="0 0 0"/>
@@ -62,7 +62,7 @@
       <inertia ixx="0.174040" ixy="0" ixz="0" iyy="0.069974" iyz="0" izz="0.147433"/>
     </inertial>
   </link>
-  <link name="neck_yaw_link">
+  <link name="neck_roll_link">
   </link>
   <link name="head">
     <inertial>
@@ -183,17 +183,10 @@
   </link>
   <link name="r_sole">
   </link>
-  <joint name="waist_yaw" type="revolute">
-    <parent link="pelvis"/>
-    <child link="waist_yaw_link"/>
-    <origin xyz="0.00000 0.00000 0.14570" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-1.0" upper="1.0" effort="300.0" velocity="10"/>
-  </joint>
   <joint name="waist_roll" type="revolute">
-    <parent link="waist_yaw_link"/>
+    <parent link="pelvis"/>
     <child link="waist_roll_link"/>
-    <origin xyz="0.00000 0.00000 0.00000" rpy="0 0 0"/>
+    <origin xyz="0.00000 0.00000 0.14570" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.6" upper="0.6" effort="300.0" velocity="10"/>
   </joint>
@@ -204,22 +197,29 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.8" upper="1.2" effort="300.0" velocity="10"/>
   </joint>
-  <joint name="chest_pitch" type="revolute">
+  <joint name="chest_roll" type="revolute">
     <parent link="abdomen"/>
-    <child link="chest"/>
+    <child link="chest_roll_link"/>
     <origin xyz="0.00000 0.00000 0.21550" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="-0.4" upper="0.4" effort="300.0" velocity="10"/>
+  </joint>
+  <joint name="chest_pitch" type="revolute">
+    <parent link="chest_roll_link"/>
+    <child link="chest"/>
+    <origin xyz="0.00000 0.00000 0.00000" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="-0.5" upper="0.8" effort="300.0" velocity="10"/>
   </joint>
-  <joint name="neck_yaw" type="revolute">
+  <joint name="neck_roll" type="revolute">
     <parent link="chest"/>
-    <child link="neck_yaw_link"/>
+    <child link="neck_roll_link"/>
     <origin xyz="0.00000 0.00000 0.19970" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit lower="-1.2" upper="1.2" effort="300.0" velocity="10"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="-0.6" upper="0.6" effort="300.0" velocity="10"/>
   </joint>
   <joint name="neck_pitch" type="revolute">
-    <parent link="neck_yaw_link"/>
+    <parent link="neck_roll_link"/>
     <child link="head"/>
     <origin xyz="0.00000 0.00000 0.00000" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>

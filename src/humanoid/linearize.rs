@@ -1,0 +1,149 @@
+//! Linearisation of the welded robot's constrained forward dynamics about the standing
+//! equilibrium `(q0, 0, tau0)`: `x = [dq; v]` with `q = q0 (+) dq` (the configuration perturbed
+//! through its tangent space, the free-flyer by its body twist), `u = tau - tau0`,
+//! `xdot = A x + B u`.
+//!
+//! The `dq` and `v` columns are central differences of the KKT dynamics (optionally Richardson
+//! extrapolated); they carry the geometric stiffness of the contact wrenches, the role of the
+//! paper's `G q`. `B` is exact: the accelerations are linear in `tau`, `qdd_tau = N2 S^T`.
+//! The top block row is `[0 I]` because `d/dt dq = v + O(|dq| |v|)`.
+
+use super::HumanoidError;
+use super::constraints::contact_jacobian;
+use super::equilibrium::equilibrium;
+use super::kkt::constrained_forward_dynamics;
+use super::robot::Robot;
+use crate::linalg::{Mat, from_na};
+use crate::rbd::{self, Data};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// Finite-difference settings of [`linearize`].
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinearizeOptions {
+    /// Central-difference step in the tangent space (rad, m, rad/s, m/s).
+    pub step: f64,
+    /// Combine steps `h` and `h/2` by Richardson extrapolation (error O(h^4) instead of O(h^2)).
+    pub richardson: bool,
+}
+
+impl Default for LinearizeOptions {
+    fn default() -> Self {
+        LinearizeOptions {
+            step: 1e-5,
+            richardson: false,
+        }
+    }
+}
+
+/// The linear model of the foot-constrained robot (full coordinates, `2 nv` states).
+#[derive(Clone, Debug)]
+pub struct LinearModel {
+    /// 2nv x 2nv.
+    pub a: Mat,
+    /// 2nv x na.
+    pub b: Mat,
+    pub nv: usize,
+    pub na: usize,
+    pub q0: DVector<f64>,
+    pub tau0: DVector<f64>,
+    pub fc0: DVector<f64>,
+    /// Contact Jacobian at `q0` (6k x nv).
+    pub jc: Mat,
+    /// CoM Jacobian at `q0` (3 x nv) and the CoM.
+    pub jcom: Mat,
+    pub com: [f64; 3],
+    /// Actuated joint names (the columns of `B`) and their velocity indices.
+    pub joint_names: Vec<String>,
+    pub actuated: Vec<usize>,
+    /// `|S^T tau0 + Jc^T fc0 - g|_inf` and `|qdd(q0, 0, tau0)|_inf` (both ~0 at equilibrium).
+    pub equilibrium_residual: f64,
+    pub rest_acceleration: f64,
+}
+
+/// Builds `A`, `B` of the welded robot standing at `robot.q0`.
+pub fn linearize(robot: &Robot, opts: &LinearizeOptions) -> Result<LinearModel, HumanoidError> {
+    if opts.step.is_nan() || opts.step <= 0.0 || !opts.step.is_finite() {
+        return Err(HumanoidError::Numerics(format!(
+            "linearisation step must be a positive number, got {}",
+            opts.step
+        )));
+    }
+    let model = &robot.model;
+    let (nv, na) = (model.nv, robot.na());
+    let mut data = Data::new(model);
+    let eq = equilibrium(robot, &mut data)?;
+    let q0 = &robot.q0;
+    let zero_v = DVector::zeros(nv);
+    let rest = constrained_forward_dynamics(robot, &mut data, q0, &zero_v, &eq.tau0)?;
+
+    let mut eval = |dq: &DVector<f64>, v: &DVector<f64>| -> Result<DVector<f64>, HumanoidError> {
+        let q = model.integrate(q0, dq);
+        Ok(constrained_forward_dynamics(robot, &mut data, &q, v, &eq.tau0)?.qdd)
+    };
+    let mut central =
+        |k: usize, of_velocity: bool, h: f64| -> Result<DVector<f64>, HumanoidError> {
+            let mut e = DVector::zeros(nv);
+            e[k] = h;
+            let (p, m) = if of_velocity {
+                (eval(&zero_v, &e)?, eval(&zero_v, &-&e)?)
+            } else {
+                (eval(&e, &zero_v)?, eval(&-&e, &zero_v)?)
+            };
+            Ok((p - m) / (2.0 * h))
+        };
+    let mut a = DMatrix::zeros(2 * nv, 2 * nv);
+    for i in 0..nv {
+        a[(i, nv + i)] = 1.0;
+    }
+    for of_velocity in [false, true] {
+        for k in 0..nv {
+            let col = if opts.richardson {
+                let d1 = central(k, of_velocity, opts.step)?;
+                let d2 = central(k, of_velocity, opts.step / 2.0)?;
+                (d2 * 4.0 - d1) / 3.0
+            } else {
+                central(k, of_velocity, opts.step)?
+            };
+            let c = k + if of_velocity { nv } else { 0 };
+            a.view_mut((nv, c), (nv, 1)).copy_from(&col);
+        }
+    }
+
+    // B = [0; N2 S^T] with N2 S^T = (I - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc) M^-1 S^T.
+    let mut d2 = Data::new(model);
+    let jc = contact_jacobian(robot, &mut d2, q0);
+    let m = rbd::crba(model, &mut d2, q0).clone();
+    let chol = m
+        .cholesky()
+        .ok_or_else(|| HumanoidError::Numerics("mass matrix is not positive definite".into()))?;
+    let st = robot.selection().transpose();
+    let minv_st = chol.solve(&st);
+    let minv_jct = chol.solve(&jc.transpose());
+    let schur = (&jc * &minv_jct)
+        .cholesky()
+        .ok_or_else(|| HumanoidError::Numerics("Jc M^-1 Jc^T is singular".into()))?;
+    let qdd_tau = &minv_st - &minv_jct * schur.solve(&(&jc * &minv_st));
+    let mut b = DMatrix::zeros(2 * nv, na);
+    b.view_mut((nv, 0), (nv, na)).copy_from(&qdd_tau);
+
+    let com = rbd::center_of_mass(model, &mut d2, q0);
+    let jcom = rbd::com_jacobian(model, &mut d2, q0);
+    Ok(LinearModel {
+        a: from_na(&a),
+        b: from_na(&b),
+        nv,
+        na,
+        q0: q0.clone(),
+        tau0: eq.tau0,
+        fc0: eq.fc0,
+        jc: from_na(&jc),
+        jcom: from_na(&jcom),
+        com: [com.x, com.y, com.z],
+        joint_names: robot.actuated_names.clone(),
+        actuated: robot.actuated.clone(),
+        equilibrium_residual: eq.residual,
+        rest_acceleration: rest.qdd.amax(),
+    })
+}
