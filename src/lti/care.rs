@@ -146,7 +146,7 @@ pub(crate) fn care_g(
         dmax = dmax.max(d);
         dmin = dmin.min(d);
     }
-    if !(dmin > 1e-12 * dmax) {
+    if dmin.is_nan() || dmin <= 1e-12 * dmax {
         return Err(LtiError::NoStabilisingSolution {
             detail: format!(
                 "the stable invariant subspace of the Hamiltonian is not the graph of a matrix (rank test {:.2e})",

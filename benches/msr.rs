@@ -1,0 +1,70 @@
+//! MSR (TMSR Algorithm 3) on random systems with C = I: n = 25, 46 (the humanoid's minimal
+//! order, 29 inputs), 50, 100, 200, single-threaded faer. Targets: n = 46 < 20 ms, n = 200 < 2 s.
+//!
+//! Needs in Cargo.toml:
+//! ```toml
+//! [[bench]]
+//! name = "msr"
+//! harness = false
+//! ```
+//! Run with `cargo bench --bench msr`.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use stance::linalg::Mat;
+use stance::lti::{MsrOptions, StateSpace, msr};
+use std::hint::black_box;
+use std::time::Duration;
+
+/// xorshift64* + Box-Muller: reproducible systems without a rand dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let v = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        (v >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// Random A with spectrum in the unit disc (about half of it unstable), B with m columns.
+fn system(n: usize, m: usize, seed: u64) -> StateSpace {
+    let mut rng = Rng(seed);
+    let s = 1.0 / (n as f64).sqrt();
+    let a = Mat::from_fn(n, n, |_, _| s * rng.normal());
+    let b = Mat::from_fn(n, m, |_, _| rng.normal());
+    StateSpace::new(a, b, Mat::identity(n, n)).expect("consistent shapes")
+}
+
+fn bench_msr(c: &mut Criterion) {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut group = c.benchmark_group("msr");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(5));
+    for &(n, m) in &[(25, 16), (46, 29), (50, 32), (100, 63), (200, 126)] {
+        let sys = system(n, m, 42 + n as u64);
+        let opts = MsrOptions::default();
+        let res = msr(&sys, &opts).expect("random systems are stabilisable");
+        eprintln!(
+            "n = {n}, m = {m}: {} unstable open-loop poles, r_min = {}, {} orders tried",
+            res.open_loop.unstable,
+            res.r_min,
+            res.abscissa.len()
+        );
+        group.bench_with_input(
+            BenchmarkId::new(format!("n{n}_m{m}"), n),
+            &sys,
+            |bch, sys| bch.iter(|| msr(black_box(sys), &opts).expect("stabilisable")),
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_msr);
+criterion_main!(benches);
