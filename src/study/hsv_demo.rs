@@ -1,8 +1,279 @@
-//! placeholder until lti lands
-use serde::Deserialize;
-#[derive(Debug, Deserialize)]
+//! `hsv_demo`: the engine's smallest real study. A chain of masses whose first mass sits on a
+//! negative spring (an unstable, inverted-pendulum-like mode) is reduced by MSR for several task
+//! outputs and FBR regularisations; the table gives `r_min`, the figure the normalised Hankel
+//! singular values of the stabilised system.
+
+use crate::linalg::Mat;
+use crate::lti::{self, MsrOptions, StateSpace};
+use crate::report::plot::{Figure, Panel, Scale, Series};
+use crate::report::{Cell, Verdict};
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+use super::StudyContext;
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-pub struct Config {}
-pub fn run(_ctx: &mut super::StudyContext, _cfg: &Config) -> anyhow::Result<()> {
-    anyhow::bail!("hsv_demo not yet written")
+pub struct Chain {
+    /// Number of masses (states = 2 x masses).
+    pub masses: usize,
+    /// Mass of each body [kg].
+    pub mass: f64,
+    /// Stiffness between neighbours [N/m].
+    pub stiffness: f64,
+    /// Stiffness of the first mass to the ground [N/m]; negative makes the chain unstable.
+    pub ground_stiffness: f64,
+    /// Viscous damping between neighbours [N s/m].
+    pub damping: f64,
+    /// Indices (0-based) of the actuated masses.
+    pub actuated: Vec<usize>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    /// FBR Riccati regularisation `eps` values.
+    pub regularizations: Vec<f64>,
+    /// Task outputs: `first` (position and velocity of mass 0), `last` (of the last mass),
+    /// `positions` (every position), `all_states` (C = I).
+    pub tasks: Vec<String>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MsrSettings {
+    /// MSR's pole tolerance (step 6).
+    #[serde(default = "default_pole_tol")]
+    pub pole_tol: f64,
+    /// Regularisation whose HSVs the figure shows (the nearest swept value).
+    #[serde(default = "default_reg")]
+    pub figure_regularization: f64,
+}
+
+impl Default for MsrSettings {
+    fn default() -> Self {
+        MsrSettings {
+            pole_tol: default_pole_tol(),
+            figure_regularization: default_reg(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub system: Chain,
+    pub sweep: Sweep,
+    #[serde(default)]
+    pub msr: MsrSettings,
+}
+
+fn default_pole_tol() -> f64 {
+    1e-9
+}
+fn default_reg() -> f64 {
+    1e-8
+}
+
+const TASKS: [&str; 4] = ["first", "last", "positions", "all_states"];
+
+impl Chain {
+    /// `x = [positions; velocities]`, `M xdd + D xd + K x = F u`.
+    pub fn system(&self, task: &str) -> Result<StateSpace> {
+        let n = self.masses;
+        if n == 0 || self.mass <= 0.0 {
+            bail!("system: `masses` must be at least 1 and `mass` positive");
+        }
+        if let Some(&bad) = self.actuated.iter().find(|&&i| i >= n) {
+            bail!("system.actuated: mass index {bad} is out of range 0..{}", n - 1);
+        }
+        let mut k = Mat::zeros(n, n);
+        let mut d = Mat::zeros(n, n);
+        k[(0, 0)] += self.ground_stiffness;
+        for i in 0..n.saturating_sub(1) {
+            for (mat, v) in [(&mut k, self.stiffness), (&mut d, self.damping)] {
+                mat[(i, i)] += v;
+                mat[(i + 1, i + 1)] += v;
+                mat[(i, i + 1)] -= v;
+                mat[(i + 1, i)] -= v;
+            }
+        }
+        let a = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+            (true, false) => f64::from(u8::from(j - n == i)),
+            (false, true) => -k[(i - n, j)] / self.mass,
+            (false, false) => -d[(i - n, j - n)] / self.mass,
+            (true, true) => 0.0,
+        });
+        let b = Mat::from_fn(2 * n, self.actuated.len(), |i, j| {
+            if i >= n && self.actuated[j] == i - n {
+                1.0 / self.mass
+            } else {
+                0.0
+            }
+        });
+        let rows: Vec<usize> = match task {
+            "first" => vec![0, n],
+            "last" => vec![n - 1, 2 * n - 1],
+            "positions" => (0..n).collect(),
+            "all_states" => (0..2 * n).collect(),
+            other => bail!("sweep.tasks: unknown task `{other}`; expected one of {}", TASKS.join(", ")),
+        };
+        let c = Mat::from_fn(rows.len(), 2 * n, |i, j| f64::from(u8::from(rows[i] == j)));
+        Ok(StateSpace::new(a, b, c)?)
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+struct Point {
+    system: Chain,
+    task: String,
+    regularization: f64,
+    pole_tol: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct PointResult {
+    n: usize,
+    unstable: usize,
+    stable: usize,
+    marginal: usize,
+    r_min: usize,
+    hsv: Vec<f64>,
+    closed_loop_abscissa: f64,
+}
+
+fn reduce(p: &Point) -> Result<PointResult> {
+    let sys = p.system.system(&p.task)?;
+    let opts = MsrOptions {
+        pole_tol: p.pole_tol,
+        fbr_regularization: p.regularization,
+        ..MsrOptions::default()
+    };
+    let r = lti::msr(&sys, &opts).context("minimum stable reduction")?;
+    Ok(PointResult {
+        n: r.n,
+        unstable: r.open_loop.unstable,
+        stable: r.open_loop.stable,
+        marginal: r.open_loop.marginal,
+        r_min: r.r_min,
+        hsv: r.hsv,
+        closed_loop_abscissa: lti::abscissa_of(&r.closed_loop_poles),
+    })
+}
+
+pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
+    for t in &cfg.sweep.tasks {
+        if !TASKS.contains(&t.as_str()) {
+            bail!("sweep.tasks: unknown task `{t}`; expected one of {}", TASKS.join(", "));
+        }
+    }
+    let points: Vec<Point> = cfg
+        .sweep
+        .tasks
+        .iter()
+        .flat_map(|t| {
+            cfg.sweep.regularizations.iter().map(move |&eps| Point {
+                system: cfg.system.clone(),
+                task: t.clone(),
+                regularization: eps,
+                pole_tol: cfg.msr.pole_tol,
+            })
+        })
+        .collect();
+    let results = ctx.sweep("msr", &points, reduce)?;
+
+    let rows: Vec<Vec<Cell>> = points
+        .iter()
+        .zip(&results)
+        .map(|(p, r)| {
+            vec![
+                p.task.clone().into(),
+                p.regularization.into(),
+                r.n.into(),
+                r.unstable.into(),
+                r.stable.into(),
+                r.marginal.into(),
+                r.r_min.into(),
+                r.hsv.first().copied().unwrap_or(f64::NAN).into(),
+                r.closed_loop_abscissa.into(),
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        "msr.csv",
+        &[
+            "task",
+            "regularization",
+            "n",
+            "unstable",
+            "stable",
+            "marginal",
+            "r_min",
+            "hsv_max",
+            "closed_loop_abscissa_1_per_s",
+        ],
+        &rows,
+    )?;
+
+    let mut hsv_panel = Panel::new(
+        format!("Normalised HSVs of the stabilised system (eps = {:e})", cfg.msr.figure_regularization),
+        "balanced state index",
+        "HSV / max HSV",
+    )
+    .y_scale(Scale::Log10);
+    let mut rmin_panel = Panel::new("Minimum stable order", "FBR regularisation eps", "r_min")
+        .x_scale(Scale::Log10);
+    let mut hsv_rows = Vec::new();
+    for (ti, task) in cfg.sweep.tasks.iter().enumerate() {
+        let of_task: Vec<(&Point, &PointResult)> =
+            points.iter().zip(&results).filter(|(p, _)| &p.task == task).collect();
+        rmin_panel = rmin_panel.series(
+            Series::line_points(task.clone(), of_task.iter().map(|(p, r)| (p.regularization, r.r_min as f64)).collect())
+                .color(ti),
+        );
+        let shown = of_task
+            .iter()
+            .min_by(|a, b| {
+                let da = (a.0.regularization.ln() - cfg.msr.figure_regularization.ln()).abs();
+                let db = (b.0.regularization.ln() - cfg.msr.figure_regularization.ln()).abs();
+                da.total_cmp(&db)
+            })
+            .map(|(_, r)| *r);
+        if let Some(r) = shown {
+            let top = r.hsv.first().copied().unwrap_or(1.0);
+            let pts: Vec<(f64, f64)> = r.hsv.iter().enumerate().map(|(i, h)| ((i + 1) as f64, h / top)).collect();
+            for &(i, h) in &pts {
+                hsv_rows.push(vec![task.clone().into(), (i as usize).into(), h.into()]);
+            }
+            hsv_panel = hsv_panel.series(Series::line_points(format!("{task} (r_min = {})", r.r_min), pts).color(ti));
+        }
+    }
+    ctx.write_csv("hsv.csv", &["task", "index", "hsv_normalised"], &hsv_rows)?;
+    ctx.write_figure("hsv.svg", &Figure::grid("MSR on an unstable mass chain", 2, vec![hsv_panel, rmin_panel]))?;
+
+    let all_stable = results.iter().all(|r| r.closed_loop_abscissa < 0.0);
+    let worst = results.iter().map(|r| r.closed_loop_abscissa).fold(f64::NEG_INFINITY, f64::max);
+    ctx.claim_with(
+        "msr_stabilises",
+        "TMSR",
+        "MSR's reduced-order LQR stabilises the full system (Algorithm 3), on a demo chain",
+        "all closed-loop poles in the open left half-plane",
+        format!("largest closed-loop real part {worst:.3e} 1/s over {} runs", results.len()),
+        Verdict::from_bool(all_stable),
+    );
+    let starts = results.iter().all(|r| r.r_min >= r.unstable);
+    ctx.claim_with(
+        "msr_at_least_unstable",
+        "TMSR",
+        "r_min is at least the number of unstable open-loop poles",
+        "r_min >= unstable",
+        format!(
+            "r_min - unstable in [{}, {}]",
+            results.iter().map(|r| r.r_min as i64 - r.unstable as i64).min().unwrap_or(0),
+            results.iter().map(|r| r.r_min as i64 - r.unstable as i64).max().unwrap_or(0)
+        ),
+        Verdict::from_bool(starts),
+    );
+    ctx.summary("points", serde_json::json!(results.len()));
+    Ok(())
 }
