@@ -29,7 +29,12 @@ fn every_study_runs_quick_and_writes_its_outputs() {
     };
     let outcomes = stance::study::run_files(&files, &opts).expect("study files load");
     for o in &outcomes {
-        assert!(o.error.is_none(), "{} failed: {:#}", o.name, o.error.as_ref().unwrap());
+        assert!(
+            o.error.is_none(),
+            "{} failed: {:#}",
+            o.name,
+            o.error.as_ref().unwrap()
+        );
         let dir = out.join(&o.name);
         let summary: serde_json::Value =
             serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
@@ -51,7 +56,10 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         }
         for f in summary["figures"].as_array().unwrap() {
             let svg = std::fs::read_to_string(dir.join(f.as_str().unwrap())).unwrap();
-            assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{f}");
+            assert!(
+                svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+                "{f}"
+            );
         }
         // No temporary files are left behind.
         for e in std::fs::read_dir(&dir).unwrap() {
@@ -72,7 +80,11 @@ fn a_bad_study_file_fails_before_anything_is_written() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.toml");
-    std::fs::write(&bad, "[study]\nkind = \"hsv_demo\"\n\n[sweep]\nregularisations = [1e-8]\n").unwrap();
+    std::fs::write(
+        &bad,
+        "[study]\nkind = \"hsv_demo\"\n\n[sweep]\nregularisations = [1e-8]\n",
+    )
+    .unwrap();
     let unknown = dir.join("unknown.toml");
     std::fs::write(&unknown, "[study]\nkind = \"no_such_kind\"\n").unwrap();
     let out = dir.join("out");
@@ -85,10 +97,20 @@ fn a_bad_study_file_fails_before_anything_is_written() {
     };
     let mut files = study_files();
     files.push(bad.clone());
-    let err = stance::study::run_files(&files, &opts).unwrap_err().to_string();
-    assert!(err.contains("bad.toml") && err.contains("line 5") && err.contains("regularisations"), "{err}");
-    let err = stance::study::run_files(&[unknown], &opts).unwrap_err().to_string();
-    assert!(err.contains("unknown study kind `no_such_kind`") && err.contains("hsv_demo"), "{err}");
+    let err = stance::study::run_files(&files, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("bad.toml") && err.contains("line 5") && err.contains("regularisations"),
+        "{err}"
+    );
+    let err = stance::study::run_files(&[unknown], &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("unknown study kind `no_such_kind`") && err.contains("hsv_demo"),
+        "{err}"
+    );
     assert!(!out.exists(), "nothing may be written for a bad study file");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -37,6 +37,14 @@ pub struct Sweep {
     /// Task outputs: `first` (position and velocity of mass 0), `last` (of the last mass),
     /// `positions` (every position), `all_states` (C = I).
     pub tasks: Vec<String>,
+    /// Required decay rates: MSR stops at the first `r` whose closed loop has every pole with
+    /// `Re < -margin` (0 is the paper's criterion, "no pole with positive real part").
+    #[serde(default = "default_margins")]
+    pub stability_margins: Vec<f64>,
+}
+
+fn default_margins() -> Vec<f64> {
+    vec![0.0]
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -85,7 +93,10 @@ impl Chain {
             bail!("system: `masses` must be at least 1 and `mass` positive");
         }
         if let Some(&bad) = self.actuated.iter().find(|&&i| i >= n) {
-            bail!("system.actuated: mass index {bad} is out of range 0..{}", n - 1);
+            bail!(
+                "system.actuated: mass index {bad} is out of range 0..{}",
+                n - 1
+            );
         }
         let mut k = Mat::zeros(n, n);
         let mut d = Mat::zeros(n, n);
@@ -116,7 +127,10 @@ impl Chain {
             "last" => vec![n - 1, 2 * n - 1],
             "positions" => (0..n).collect(),
             "all_states" => (0..2 * n).collect(),
-            other => bail!("sweep.tasks: unknown task `{other}`; expected one of {}", TASKS.join(", ")),
+            other => bail!(
+                "sweep.tasks: unknown task `{other}`; expected one of {}",
+                TASKS.join(", ")
+            ),
         };
         let c = Mat::from_fn(rows.len(), 2 * n, |i, j| f64::from(u8::from(rows[i] == j)));
         Ok(StateSpace::new(a, b, c)?)
@@ -128,6 +142,7 @@ struct Point {
     system: Chain,
     task: String,
     regularization: f64,
+    stability_margin: f64,
     pole_tol: f64,
 }
 
@@ -137,7 +152,8 @@ struct PointResult {
     unstable: usize,
     stable: usize,
     marginal: usize,
-    r_min: usize,
+    /// `None` when no order up to `n` meets the required margin.
+    r_min: Option<usize>,
     hsv: Vec<f64>,
     closed_loop_abscissa: f64,
 }
@@ -147,15 +163,32 @@ fn reduce(p: &Point) -> Result<PointResult> {
     let opts = MsrOptions {
         pole_tol: p.pole_tol,
         fbr_regularization: p.regularization,
+        stability_margin: p.stability_margin,
         ..MsrOptions::default()
     };
-    let r = lti::msr(&sys, &opts).context("minimum stable reduction")?;
+    let r = match lti::msr(&sys, &opts) {
+        Ok(r) => r,
+        // A margin the full-order LQR cannot reach is a result, not a failure of the study.
+        Err(lti::LtiError::MsrNotStabilised { n, best_abscissa }) => {
+            let counts = lti::pole_counts(&lti::eigvals(sys.a.as_ref())?, p.pole_tol);
+            return Ok(PointResult {
+                n,
+                unstable: counts.unstable,
+                stable: counts.stable,
+                marginal: counts.marginal,
+                r_min: None,
+                hsv: Vec::new(),
+                closed_loop_abscissa: best_abscissa,
+            });
+        }
+        Err(e) => return Err(e).context("minimum stable reduction"),
+    };
     Ok(PointResult {
         n: r.n,
         unstable: r.open_loop.unstable,
         stable: r.open_loop.stable,
         marginal: r.open_loop.marginal,
-        r_min: r.r_min,
+        r_min: Some(r.r_min),
         hsv: r.hsv,
         closed_loop_abscissa: lti::abscissa_of(&r.closed_loop_poles),
     })
@@ -164,7 +197,10 @@ fn reduce(p: &Point) -> Result<PointResult> {
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     for t in &cfg.sweep.tasks {
         if !TASKS.contains(&t.as_str()) {
-            bail!("sweep.tasks: unknown task `{t}`; expected one of {}", TASKS.join(", "));
+            bail!(
+                "sweep.tasks: unknown task `{t}`; expected one of {}",
+                TASKS.join(", ")
+            );
         }
     }
     let points: Vec<Point> = cfg
@@ -172,11 +208,17 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         .tasks
         .iter()
         .flat_map(|t| {
-            cfg.sweep.regularizations.iter().map(move |&eps| Point {
-                system: cfg.system.clone(),
-                task: t.clone(),
-                regularization: eps,
-                pole_tol: cfg.msr.pole_tol,
+            cfg.sweep.regularizations.iter().flat_map(move |&eps| {
+                cfg.sweep
+                    .stability_margins
+                    .iter()
+                    .map(move |&margin| Point {
+                        system: cfg.system.clone(),
+                        task: t.clone(),
+                        regularization: eps,
+                        stability_margin: margin,
+                        pole_tol: cfg.msr.pole_tol,
+                    })
             })
         })
         .collect();
@@ -189,11 +231,12 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             vec![
                 p.task.clone().into(),
                 p.regularization.into(),
+                p.stability_margin.into(),
                 r.n.into(),
                 r.unstable.into(),
                 r.stable.into(),
                 r.marginal.into(),
-                r.r_min.into(),
+                r.r_min.map_or(Cell::from("none"), Cell::from),
                 r.hsv.first().copied().unwrap_or(f64::NAN).into(),
                 r.closed_loop_abscissa.into(),
             ]
@@ -204,6 +247,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &[
             "task",
             "regularization",
+            "stability_margin_1_per_s",
             "n",
             "unstable",
             "stable",
@@ -215,53 +259,98 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &rows,
     )?;
 
+    // The figure shows the swept regularisation nearest to the requested one.
+    let shown_eps = cfg
+        .sweep
+        .regularizations
+        .iter()
+        .copied()
+        .min_by(|a, b| {
+            let d = |e: f64| (e.ln() - cfg.msr.figure_regularization.ln()).abs();
+            d(*a).total_cmp(&d(*b))
+        })
+        .unwrap_or(cfg.msr.figure_regularization);
+    let first_margin = cfg.sweep.stability_margins.first().copied().unwrap_or(0.0);
     let mut hsv_panel = Panel::new(
-        format!("Normalised HSVs of the stabilised system (eps = {:e})", cfg.msr.figure_regularization),
+        format!("Normalised HSVs of the stabilised system (eps = {shown_eps:e})"),
         "balanced state index",
         "HSV / max HSV",
     )
     .y_scale(Scale::Log10);
-    let mut rmin_panel = Panel::new("Minimum stable order", "FBR regularisation eps", "r_min")
-        .x_scale(Scale::Log10);
+    let mut rmin_panel = Panel::new(
+        format!("Minimum stable order (eps = {shown_eps:e})"),
+        "required decay rate (stability margin) [1/s]",
+        "r_min",
+    );
     let mut hsv_rows = Vec::new();
     for (ti, task) in cfg.sweep.tasks.iter().enumerate() {
-        let of_task: Vec<(&Point, &PointResult)> =
-            points.iter().zip(&results).filter(|(p, _)| &p.task == task).collect();
-        rmin_panel = rmin_panel.series(
-            Series::line_points(task.clone(), of_task.iter().map(|(p, r)| (p.regularization, r.r_min as f64)).collect())
-                .color(ti),
-        );
-        let shown = of_task
-            .iter()
-            .min_by(|a, b| {
-                let da = (a.0.regularization.ln() - cfg.msr.figure_regularization.ln()).abs();
-                let db = (b.0.regularization.ln() - cfg.msr.figure_regularization.ln()).abs();
-                da.total_cmp(&db)
-            })
-            .map(|(_, r)| *r);
-        if let Some(r) = shown {
+        let of_task = || {
+            points
+                .iter()
+                .zip(&results)
+                .filter(move |(p, _)| &p.task == task && p.regularization == shown_eps)
+        };
+        let pts = of_task()
+            .filter_map(|(p, r)| Some((p.stability_margin, r.r_min? as f64)))
+            .collect();
+        rmin_panel = rmin_panel.series(Series::line_points(task.clone(), pts).color(ti));
+        let shown =
+            of_task().find(|(p, r)| p.stability_margin == first_margin && r.r_min.is_some());
+        if let Some((_, r)) = shown {
             let top = r.hsv.first().copied().unwrap_or(1.0);
-            let pts: Vec<(f64, f64)> = r.hsv.iter().enumerate().map(|(i, h)| ((i + 1) as f64, h / top)).collect();
+            let pts: Vec<(f64, f64)> = r
+                .hsv
+                .iter()
+                .enumerate()
+                .map(|(i, h)| ((i + 1) as f64, h / top))
+                .collect();
             for &(i, h) in &pts {
                 hsv_rows.push(vec![task.clone().into(), (i as usize).into(), h.into()]);
             }
-            hsv_panel = hsv_panel.series(Series::line_points(format!("{task} (r_min = {})", r.r_min), pts).color(ti));
+            let name = format!("{task} (r_min = {})", r.r_min.unwrap_or(0));
+            hsv_panel = hsv_panel.series(Series::line_points(name, pts).color(ti));
         }
     }
     ctx.write_csv("hsv.csv", &["task", "index", "hsv_normalised"], &hsv_rows)?;
-    ctx.write_figure("hsv.svg", &Figure::grid("MSR on an unstable mass chain", 2, vec![hsv_panel, rmin_panel]))?;
+    ctx.write_figure(
+        "hsv.svg",
+        &Figure::grid(
+            "MSR on an unstable mass chain",
+            2,
+            vec![hsv_panel, rmin_panel],
+        ),
+    )?;
 
-    let all_stable = results.iter().all(|r| r.closed_loop_abscissa < 0.0);
-    let worst = results.iter().map(|r| r.closed_loop_abscissa).fold(f64::NEG_INFINITY, f64::max);
+    // At the paper's criterion (margin 0) MSR must always succeed and stabilise.
+    let at_zero: Vec<&PointResult> = points
+        .iter()
+        .zip(&results)
+        .filter(|(p, _)| p.stability_margin == 0.0)
+        .map(|(_, r)| r)
+        .collect();
+    let all_stable = !at_zero.is_empty()
+        && at_zero
+            .iter()
+            .all(|r| r.r_min.is_some() && r.closed_loop_abscissa <= cfg.msr.pole_tol);
+    let worst = at_zero
+        .iter()
+        .map(|r| r.closed_loop_abscissa)
+        .fold(f64::NEG_INFINITY, f64::max);
     ctx.claim_with(
         "msr_stabilises",
         "TMSR",
         "MSR's reduced-order LQR stabilises the full system (Algorithm 3), on a demo chain",
-        "all closed-loop poles in the open left half-plane",
-        format!("largest closed-loop real part {worst:.3e} 1/s over {} runs", results.len()),
+        "every closed-loop pole with Re <= 0",
+        format!(
+            "largest closed-loop real part {worst:.3e} 1/s over {} runs",
+            at_zero.len()
+        ),
         Verdict::from_bool(all_stable),
     );
-    let starts = results.iter().all(|r| r.r_min >= r.unstable);
+    let excess: Vec<i64> = results
+        .iter()
+        .filter_map(|r| Some(r.r_min? as i64 - r.unstable as i64))
+        .collect();
     ctx.claim_with(
         "msr_at_least_unstable",
         "TMSR",
@@ -269,10 +358,10 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         "r_min >= unstable",
         format!(
             "r_min - unstable in [{}, {}]",
-            results.iter().map(|r| r.r_min as i64 - r.unstable as i64).min().unwrap_or(0),
-            results.iter().map(|r| r.r_min as i64 - r.unstable as i64).max().unwrap_or(0)
+            excess.iter().min().unwrap_or(&0),
+            excess.iter().max().unwrap_or(&0)
         ),
-        Verdict::from_bool(starts),
+        Verdict::from_bool(excess.iter().all(|&d| d >= 0)),
     );
     ctx.summary("points", serde_json::json!(results.len()));
     Ok(())
