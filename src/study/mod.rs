@@ -7,6 +7,7 @@
 pub mod cache;
 pub mod config;
 pub mod hsv_demo;
+pub mod tmsr;
 
 use crate::report::plot::Figure;
 use crate::report::{Cell, Claim, Verdict};
@@ -285,6 +286,7 @@ macro_rules! kinds {
 
 kinds! {
     "hsv_demo" => hsv_demo,
+    "tmsr" => tmsr,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).

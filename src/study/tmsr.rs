@@ -1,0 +1,635 @@
+//! Study kind `tmsr`: Table I of the TMSR paper (Sec. IV) on a URDF humanoid. Builds the
+//! foot-constrained linear model and its minimal realisation, runs MSR with each task's output
+//! matrix, and writes the table, the HSV figures (Figs. 2b and 3), the pole map, the closed-loop
+//! spectral abscissa against the reduced order, and `r_min` for several stability margins.
+
+use super::StudyContext;
+use crate::humanoid::{
+    self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
+    task_output,
+};
+use crate::linalg::{C64, Mat, from_na, to_na};
+use crate::lti::{self, MsrOptions, StateSpace};
+use crate::report::plot::{Figure, Panel, Scale, Series};
+use crate::report::{Cell, Verdict};
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// URDF file, relative to the study file.
+    pub urdf: String,
+    /// Foot frames welded to the ground.
+    pub feet: Vec<String>,
+    /// Joint angles (rad) of the standing pose; unlisted joints at zero.
+    #[serde(default)]
+    pub pose: BTreeMap<String, f64>,
+    /// When set and the URDF is missing, the study is skipped with this hint instead of failing
+    /// (for third-party robots installed by `make models`).
+    #[serde(default)]
+    pub missing_hint: Option<String>,
+}
+
+/// MSR settings (CONVENTIONS.md defaults).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MsrConfig {
+    /// Unstable when Re > pole_tol inside MSR.
+    pub pole_tol: f64,
+    /// eps of FBR's regularised Riccati equation.
+    pub fbr_regularization: f64,
+    /// LQR weights `Q = q_weight I` (on the minimal states) and `R = r_weight I`.
+    pub q_weight: f64,
+    pub r_weight: f64,
+    /// Required decay `Re < -margin` of the closed loop (0: the paper's criterion).
+    pub stability_margin: f64,
+}
+
+impl Default for MsrConfig {
+    fn default() -> Self {
+        MsrConfig {
+            pole_tol: 1e-9,
+            fbr_regularization: 1e-8,
+            q_weight: 1.0,
+            r_weight: 1.0,
+            stability_margin: 0.0,
+        }
+    }
+}
+
+/// The paper's numbers for the claims (absent for robots the paper did not use).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperConfig {
+    pub n_minimal: usize,
+    pub unstable: usize,
+    pub stable: usize,
+    pub marginal: usize,
+    /// Task name -> the paper's r_min.
+    pub r_min: BTreeMap<String, usize>,
+    /// Task order that the paper's r_min grows along.
+    pub order: Vec<String>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub model: ModelConfig,
+    #[serde(default)]
+    pub linearize: LinearizeOptions,
+    #[serde(default)]
+    pub msr: MsrConfig,
+    /// Pole tolerance for counting poles in the report (Fig. 2b).
+    #[serde(default = "default_report_tol")]
+    pub report_pole_tol: f64,
+    /// Extra stability margins for which r_min is reported.
+    #[serde(default)]
+    pub stability_margins: Vec<f64>,
+    /// Evaluate every order r up to n for the abscissa-vs-r figure.
+    #[serde(default = "yes")]
+    pub scan_all: bool,
+    /// Task name -> outputs.
+    pub tasks: BTreeMap<String, TaskSpec>,
+    /// Task order in tables and figures (default: the table's order).
+    #[serde(default)]
+    pub task_order: Vec<String>,
+    #[serde(default)]
+    pub paper: Option<PaperConfig>,
+}
+
+fn default_report_tol() -> f64 {
+    1e-6
+}
+fn yes() -> bool {
+    true
+}
+
+/// One task's MSR run (the cached sweep point result).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TaskResult {
+    pub task: String,
+    pub outputs: usize,
+    pub r_min: Option<usize>,
+    pub error: Option<String>,
+    /// HSVs of the stabilised system `{A + BK, B, [C; K]}` (descending).
+    pub hsv: Vec<f64>,
+    /// `(r, max Re eig(A - B Kr Tr))`.
+    pub abscissa: Vec<(usize, f64)>,
+    /// `(margin, r_min)` for each extra stability margin.
+    pub margins: Vec<(f64, Option<usize>)>,
+    pub seconds: f64,
+}
+
+#[derive(Serialize)]
+struct Point<'a> {
+    task: &'a str,
+    spec: &'a TaskSpec,
+    model_text_hash: u64,
+    model: &'a ModelConfig,
+    linearize: &'a LinearizeOptions,
+    msr: &'a MsrConfig,
+    margins: &'a [f64],
+    scan_all: bool,
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
+}
+
+pub fn msr_options(cfg: &MsrConfig, n: usize, m: usize, margin: f64, scan_all: bool) -> MsrOptions {
+    MsrOptions {
+        q: Some(Mat::identity(n, n) * cfg.q_weight),
+        r: Some(Mat::identity(m, m) * cfg.r_weight),
+        pole_tol: cfg.pole_tol,
+        fbr_regularization: cfg.fbr_regularization,
+        stability_margin: margin,
+        scan_all,
+    }
+}
+
+/// MSR of one task on the minimal system.
+pub fn run_task(
+    lin: &LinearModel,
+    min: &MinimalModel,
+    name: &str,
+    spec: &TaskSpec,
+    cfg: &MsrConfig,
+    margins: &[f64],
+    scan_all: bool,
+) -> Result<TaskResult> {
+    let start = Instant::now();
+    let out = task_output(lin, name, spec)?;
+    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))?;
+    let (n, m) = (sys.n(), sys.m());
+    let main = lti::msr(
+        &sys,
+        &msr_options(cfg, n, m, cfg.stability_margin, scan_all),
+    );
+    let mut res = TaskResult {
+        task: name.to_string(),
+        outputs: out.c.nrows(),
+        r_min: None,
+        error: None,
+        hsv: Vec::new(),
+        abscissa: Vec::new(),
+        margins: Vec::new(),
+        seconds: 0.0,
+    };
+    match main {
+        Ok(r) => {
+            res.r_min = Some(r.r_min);
+            res.hsv = r.hsv;
+            res.abscissa = r.abscissa;
+        }
+        Err(e) => res.error = Some(e.to_string()),
+    }
+    for &mg in margins {
+        let r = lti::msr(&sys, &msr_options(cfg, n, m, mg, false))
+            .ok()
+            .map(|r| r.r_min);
+        res.margins.push((mg, r));
+    }
+    res.seconds = start.elapsed().as_secs_f64();
+    Ok(res)
+}
+
+/// Stable part `{W_s A V_s, W_s B, C V_s}` of a system with no pole in `(-shift, 0)`: the
+/// spectral projector `P = (I - sign(A + shift I)) / 2` onto the stable invariant subspace
+/// (Newton's iteration for the matrix sign function, determinant scaling).
+pub fn stable_part(sys: &StateSpace, shift: f64) -> Result<StateSpace> {
+    let n = sys.n();
+    let mut x = to_na(sys.a.as_ref()) + nalgebra::DMatrix::identity(n, n) * shift;
+    for _ in 0..100 {
+        let inv = x
+            .clone()
+            .try_inverse()
+            .context("sign function: A + shift I is singular (a pole at -shift)")?;
+        let det = x.determinant().abs();
+        let c = if det > 0.0 && det.is_finite() {
+            det.powf(-1.0 / n as f64)
+        } else {
+            1.0
+        };
+        let next = (&x * c + inv / c) * 0.5;
+        let delta = (&next - &x).norm() / next.norm();
+        x = next;
+        if delta < 1e-14 {
+            break;
+        }
+    }
+    let p = (nalgebra::DMatrix::identity(n, n) - x) * 0.5;
+    let svd = p.clone().svd(true, false);
+    let u = svd.u.context("SVD of the spectral projector")?;
+    let k = svd.singular_values.iter().filter(|&&s| s > 1e-8).count();
+    let vs = u.columns(0, k).into_owned();
+    let ws = vs.transpose() * &p;
+    let a = to_na(sys.a.as_ref());
+    let b = to_na(sys.b.as_ref());
+    let c = to_na(sys.c.as_ref());
+    Ok(StateSpace::new(
+        from_na(&(&ws * a * &vs)),
+        from_na(&(&ws * b)),
+        from_na(&(c * &vs)),
+    )?)
+}
+
+pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
+    let urdf = ctx.resolve(&cfg.model.urdf);
+    if !urdf.exists() {
+        if let Some(hint) = &cfg.model.missing_hint {
+            eprintln!(
+                "{}: skipped: {} is not installed ({hint})",
+                ctx.name(),
+                urdf.display()
+            );
+            ctx.claim_with(
+                "tmsr_urdf_available",
+                "TMSR",
+                "the robot's URDF is installed",
+                "-",
+                format!("missing: {}", urdf.display()),
+                Verdict::NotRun,
+            );
+            return Ok(());
+        }
+        bail!("{}: URDF {} not found", ctx.name(), urdf.display());
+    }
+    let text = std::fs::read(&urdf).with_context(|| format!("reading {}", urdf.display()))?;
+    let build = Instant::now();
+    let robot = Robot::from_urdf(&urdf, &cfg.model.feet, &cfg.model.pose)?;
+    let lin = humanoid::linearize(&robot, &cfg.linearize)?;
+    let min = minimal_realization(&lin)?;
+    let build_seconds = build.elapsed().as_secs_f64();
+
+    let order: Vec<String> = if cfg.task_order.is_empty() {
+        cfg.tasks.keys().cloned().collect()
+    } else {
+        for t in &cfg.task_order {
+            if !cfg.tasks.contains_key(t) {
+                bail!("task_order names '{t}', which is not a [tasks.{t}] table");
+            }
+        }
+        cfg.task_order.clone()
+    };
+    let hash = fnv1a(&text);
+    let points: Vec<Point> = order
+        .iter()
+        .map(|t| Point {
+            task: t,
+            spec: &cfg.tasks[t],
+            model_text_hash: hash,
+            model: &cfg.model,
+            linearize: &cfg.linearize,
+            msr: &cfg.msr,
+            margins: &cfg.stability_margins,
+            scan_all: cfg.scan_all,
+        })
+        .collect();
+    let results: Vec<TaskResult> = ctx.sweep("tasks", &points, |p| {
+        run_task(&lin, &min, p.task, p.spec, p.msr, p.margins, p.scan_all)
+    })?;
+
+    // Open-loop poles of the minimal system (same for every task).
+    let poles = lti::eigvals(min.a.as_ref())?;
+    let counts = lti::pole_counts(&poles, cfg.report_pole_tol);
+    let n_full = lin.a.nrows();
+    let n_min = min.n();
+
+    let mut rows = Vec::new();
+    for r in &results {
+        rows.push(vec![
+            Cell::from(r.task.as_str()),
+            Cell::from(r.outputs),
+            Cell::from(n_full),
+            Cell::from(n_min),
+            Cell::from(counts.unstable),
+            Cell::from(counts.stable),
+            Cell::from(counts.marginal),
+            r.r_min.map_or(Cell::from("none"), Cell::from),
+            Cell::from(r.seconds),
+        ]);
+    }
+    ctx.write_csv(
+        "table1.csv",
+        &[
+            "task",
+            "outputs",
+            "n_full",
+            "n_minimal",
+            "unstable",
+            "stable",
+            "marginal",
+            "r_min",
+            "seconds",
+        ],
+        &rows,
+    )?;
+
+    write_pole_outputs(ctx, &poles, cfg.report_pole_tol)?;
+    write_minimal_hsv(ctx, &min, &poles, cfg.report_pole_tol)?;
+    write_task_figures(ctx, &results, cfg)?;
+
+    let margin_rows: Vec<Vec<Cell>> = results
+        .iter()
+        .flat_map(|r| {
+            r.margins.iter().map(|(m, k)| {
+                vec![
+                    Cell::from(r.task.as_str()),
+                    Cell::from(*m),
+                    k.map_or(Cell::from("none"), Cell::from),
+                ]
+            })
+        })
+        .collect();
+    ctx.write_csv(
+        "r_min_vs_margin.csv",
+        &["task", "stability_margin_per_s", "r_min"],
+        &margin_rows,
+    )?;
+
+    ctx.summary(
+        "model",
+        serde_json::json!({
+            "urdf": urdf.display().to_string(),
+            "nv": lin.nv, "na": lin.na, "n_full": n_full, "n_minimal": n_min,
+            "mass_kg": robot.model.mass(),
+            "com_m": lin.com,
+            "equilibrium_residual": lin.equilibrium_residual,
+            "build_seconds": build_seconds,
+            "poles": {"unstable": counts.unstable, "stable": counts.stable, "marginal": counts.marginal},
+        }),
+    );
+    ctx.summary(
+        "tasks",
+        serde_json::to_value(
+            results
+                .iter()
+                .map(|r| {
+                    serde_json::json!({"task": r.task, "outputs": r.outputs, "r_min": r.r_min,
+                    "error": r.error, "margins": r.margins})
+                })
+                .collect::<Vec<_>>(),
+        )?,
+    );
+    add_claims(ctx, cfg, &results, n_min, counts);
+    for r in &results {
+        if let Some(e) = &r.error {
+            eprintln!("{}: task {}: {e}", ctx.name(), r.task);
+        }
+    }
+    Ok(())
+}
+
+fn class(p: &C64, tol: f64) -> &'static str {
+    if p.re > tol {
+        "unstable"
+    } else if p.re < -tol {
+        "stable"
+    } else {
+        "marginal"
+    }
+}
+
+fn write_pole_outputs(ctx: &mut StudyContext, poles: &[C64], tol: f64) -> Result<()> {
+    let rows: Vec<Vec<Cell>> = poles
+        .iter()
+        .map(|p| {
+            vec![
+                Cell::from(p.re),
+                Cell::from(p.im),
+                Cell::from(class(p, tol)),
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        "poles_minimal.csv",
+        &["re_per_s", "im_rad_per_s", "class"],
+        &rows,
+    )?;
+    let mut panel = Panel::new("Poles of the minimal system", "Re (1/s)", "Im (rad/s)");
+    for (i, c) in ["unstable", "stable", "marginal"].iter().enumerate() {
+        let pts: Vec<(f64, f64)> = poles
+            .iter()
+            .filter(|p| class(p, tol) == *c)
+            .map(|p| (p.re, p.im))
+            .collect();
+        panel = panel.series(Series::points(format!("{c} ({})", pts.len()), pts).color(i));
+    }
+    ctx.write_figure("poles_minimal.svg", &Figure::single(panel))
+}
+
+/// Fig. 2b: HSVs of the minimal system with all states as outputs; the unstable and marginal
+/// modes have infinite HSVs (as MATLAB's `hsvd`), drawn above the finite ones.
+fn write_minimal_hsv(
+    ctx: &mut StudyContext,
+    min: &MinimalModel,
+    poles: &[C64],
+    tol: f64,
+) -> Result<()> {
+    let n = min.n();
+    let sys = StateSpace::new(min.a.clone(), min.b.clone(), Mat::identity(n, n))?;
+    let slowest_stable = poles
+        .iter()
+        .filter(|p| p.re < -tol)
+        .map(|p| -p.re)
+        .fold(f64::INFINITY, f64::min);
+    let finite: Vec<f64> = if slowest_stable.is_finite() {
+        let s = stable_part(&sys, 0.5 * slowest_stable)?;
+        lti::hsvd(&s)?
+    } else {
+        Vec::new()
+    };
+    let n_inf = n - finite.len();
+    let mut rows = Vec::new();
+    for i in 0..n_inf {
+        rows.push(vec![Cell::from(i + 1), Cell::from(f64::INFINITY)]);
+    }
+    for (i, h) in finite.iter().enumerate() {
+        rows.push(vec![Cell::from(n_inf + i + 1), Cell::from(*h)]);
+    }
+    ctx.write_csv("hsv_minimal.csv", &["index", "hsv"], &rows)?;
+    let top = finite.iter().copied().fold(1.0, f64::max) * 10.0;
+    let inf_pts: Vec<(f64, f64)> = (0..n_inf).map(|i| ((i + 1) as f64, top)).collect();
+    let fin_pts: Vec<(f64, f64)> = finite
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| **h > 0.0)
+        .map(|(i, h)| ((n_inf + i + 1) as f64, *h))
+        .collect();
+    let panel = Panel::new(
+        format!("Fig. 2b: HSVs of the minimal system ({n} states, C = I)"),
+        "index",
+        "Hankel singular value",
+    )
+    .y_scale(Scale::Log10)
+    .series(Series::points(
+        format!("infinite: unstable + marginal modes ({n_inf}), drawn at the top"),
+        inf_pts,
+    ))
+    .series(Series::line_points(
+        format!("stable part ({})", finite.len()),
+        fin_pts,
+    ));
+    ctx.write_figure("fig2b_hsv_minimal.svg", &Figure::single(panel))
+}
+
+fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Config) -> Result<()> {
+    let mut rows = Vec::new();
+    let mut panel = Panel::new(
+        "Fig. 3: normalised HSVs of each task's stabilised system",
+        "index",
+        "HSV / max HSV",
+    )
+    .y_scale(Scale::Log10);
+    for (i, r) in results.iter().enumerate() {
+        let h0 = r.hsv.first().copied().unwrap_or(1.0);
+        let pts: Vec<(f64, f64)> = r
+            .hsv
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| **h > 0.0)
+            .map(|(k, h)| ((k + 1) as f64, h / h0))
+            .collect();
+        for (k, h) in r.hsv.iter().enumerate() {
+            rows.push(vec![
+                Cell::from(r.task.as_str()),
+                Cell::from(k + 1),
+                Cell::from(*h),
+                Cell::from(h / h0),
+            ]);
+        }
+        panel = panel.series(Series::line(r.task.clone(), pts).color(i));
+        if let Some(k) = r.r_min {
+            panel = panel.vline(k as f64, format!("r_min {} = {k}", r.task));
+        }
+    }
+    ctx.write_csv(
+        "hsv_stabilised.csv",
+        &["task", "index", "hsv", "hsv_normalised"],
+        &rows,
+    )?;
+    ctx.write_figure("fig3_hsv_tasks.svg", &Figure::single(panel))?;
+
+    let mut rows = Vec::new();
+    let mut panel = Panel::new(
+        "Spectral abscissa of A - B Kr Tr against the reduced order",
+        "reduced order r",
+        "max Re eig (1/s)",
+    )
+    .y_scale(Scale::SymLog {
+        linthresh: cfg.msr.pole_tol.max(1e-15),
+    })
+    .hline(
+        cfg.msr.pole_tol,
+        format!("pole_tol = {:e}", cfg.msr.pole_tol),
+    )
+    .hline(0.0, "0 (the paper's criterion)");
+    for (i, r) in results.iter().enumerate() {
+        for (k, a) in &r.abscissa {
+            rows.push(vec![
+                Cell::from(r.task.as_str()),
+                Cell::from(*k),
+                Cell::from(*a),
+            ]);
+        }
+        let pts = r
+            .abscissa
+            .iter()
+            .filter(|(_, a)| a.is_finite())
+            .map(|(k, a)| (*k as f64, *a))
+            .collect();
+        panel = panel.series(Series::line_points(r.task.clone(), pts).color(i));
+    }
+    ctx.write_csv("abscissa_vs_r.csv", &["task", "r", "abscissa_per_s"], &rows)?;
+    ctx.write_figure("abscissa_vs_r.svg", &Figure::single(panel))
+}
+
+fn add_claims(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    results: &[TaskResult],
+    n_min: usize,
+    counts: lti::PoleCounts,
+) {
+    let show = |r: Option<usize>| r.map_or("none".to_string(), |k| k.to_string());
+    let by_name: BTreeMap<&str, &TaskResult> =
+        results.iter().map(|r| (r.task.as_str(), r)).collect();
+    if let Some(com) = by_name.get("com") {
+        ctx.claim_with(
+            "tmsr_rmin_com_is_unstable_count",
+            "TMSR",
+            "r_min of the balancing (CoM) task equals the number of unstable poles",
+            "r_min(com) = #unstable = 14",
+            format!(
+                "r_min(com) = {}, #unstable = {}",
+                show(com.r_min),
+                counts.unstable
+            ),
+            Verdict::from_bool(com.r_min == Some(counts.unstable)),
+        );
+    }
+    let Some(paper) = &cfg.paper else {
+        return;
+    };
+    ctx.claim_with(
+        "tmsr_minimal_order",
+        "TMSR",
+        "the minimal realisation of the 34-DOF robot with 12 foot constraints has 44 states",
+        paper.n_minimal,
+        n_min,
+        Verdict::from_bool(n_min == paper.n_minimal),
+    );
+    ctx.claim_with(
+        "tmsr_pole_split",
+        "TMSR",
+        "poles of the minimal system: unstable / stable / marginal",
+        format!("{} / {} / {}", paper.unstable, paper.stable, paper.marginal),
+        format!(
+            "{} / {} / {}",
+            counts.unstable, counts.stable, counts.marginal
+        ),
+        Verdict::from_bool(
+            (counts.unstable, counts.stable, counts.marginal)
+                == (paper.unstable, paper.stable, paper.marginal),
+        ),
+    );
+    for (task, &pv) in &paper.r_min {
+        let ours = by_name.get(task.as_str()).and_then(|r| r.r_min);
+        ctx.claim_with(
+            &format!("tmsr_rmin_{task}"),
+            "TMSR",
+            &format!("Table I: minimum stable reduced order of task '{task}'"),
+            pv,
+            show(ours),
+            if by_name.contains_key(task.as_str()) {
+                Verdict::from_bool(ours == Some(pv))
+            } else {
+                Verdict::NotRun
+            },
+        );
+    }
+    let seq: Vec<Option<usize>> = paper
+        .order
+        .iter()
+        .map(|t| by_name.get(t.as_str()).and_then(|r| r.r_min))
+        .collect();
+    let increasing = seq.iter().all(Option::is_some) && seq.windows(2).all(|w| w[0] < w[1]);
+    ctx.claim_with(
+        "tmsr_rmin_grows_with_task",
+        "TMSR",
+        &format!("r_min grows strictly along {}", paper.order.join(" < ")),
+        paper
+            .order
+            .iter()
+            .map(|t| paper.r_min.get(t).map_or("?".into(), |v| v.to_string()))
+            .collect::<Vec<_>>()
+            .join(" < "),
+        seq.iter().map(|r| show(*r)).collect::<Vec<_>>().join(", "),
+        Verdict::from_bool(increasing),
+    );
+}
