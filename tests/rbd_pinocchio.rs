@@ -1,6 +1,6 @@
-//! Our rigid-body algorithms against pinocchio on the project's humanoid (fixture written by
-//! `tests/fixtures/rbd/make_fixtures.py`; rerun it after changing the URDF). Pinocchio orders the
-//! joints of the tree differently, so everything is mapped by joint name.
+//! Our rigid-body algorithms against pinocchio on the project's humanoid and on TALOS (fixtures
+//! written by `tests/fixtures/rbd/make_fixtures.py`; rerun it after changing a URDF). Pinocchio
+//! orders the joints of the tree differently, so everything is mapped by joint name.
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::Deserialize;
@@ -43,15 +43,30 @@ fn matrix(rows: &[Vec<f64>]) -> DMatrix<f64> {
 
 #[test]
 fn humanoid34_matches_pinocchio() {
+    check(
+        "humanoid34_pinocchio.json",
+        "studies/models/humanoid34.urdf",
+    );
+}
+
+/// TALOS has rotated joint and inertial origins and mimic tags; its URDF is installed by
+/// `make models` (not committed), so the check is skipped without it.
+#[test]
+fn talos_matches_pinocchio() {
+    let urdf = ".models/talos/talos_reduced.urdf";
+    if !Path::new(env!("CARGO_MANIFEST_DIR")).join(urdf).exists() {
+        eprintln!("skipped: {urdf} not installed (make models)");
+        return;
+    }
+    check("talos_pinocchio.json", urdf);
+}
+
+fn check(fixture: &str, urdf: &str) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("tests/fixtures/rbd/humanoid34_pinocchio.json"))
+    let text = std::fs::read_to_string(root.join("tests/fixtures/rbd").join(fixture))
         .expect("fixture present");
     let fx: Fixture = serde_json::from_str(&text).expect("fixture parses");
-    let model = rbd::load_urdf(
-        &root.join("studies/models/humanoid34.urdf"),
-        RootJoint::FreeFlyer,
-    )
-    .unwrap();
+    let model = rbd::load_urdf(&root.join(urdf), RootJoint::FreeFlyer).unwrap();
     assert_eq!(model.nv, fx.v.len());
     assert!((model.mass() - fx.mass).abs() < 1e-9);
 

@@ -241,22 +241,31 @@ pub fn exp3(w: &Vector3<f64>) -> Matrix3<f64> {
 
 /// `log` on SO(3): the rotation vector of `r` (angle in `[0, pi]`).
 pub fn log3(r: &Matrix3<f64>) -> Vector3<f64> {
-    // atan2 of (sin, cos) keeps full precision for small angles, where acos of the trace
-    // (nalgebra's route) loses half the digits; near pi the antisymmetric part vanishes and
-    // nalgebra's eigen-axis route is the accurate one.
+    // atan2 of (sin, cos) keeps full precision at every angle, where acos of the trace loses
+    // half the digits near 0 and pi. The axis comes from the antisymmetric part, except near pi
+    // where that vanishes and the symmetric part `(1 - c) n n^T` carries it.
     let vee = Vector3::new(
         r[(2, 1)] - r[(1, 2)],
         r[(0, 2)] - r[(2, 0)],
         r[(1, 0)] - r[(0, 1)],
     ) * 0.5;
-    let c = 0.5 * (r.trace() - 1.0);
-    if c < -0.9 {
-        return Rotation3::from_matrix_unchecked(*r).scaled_axis();
-    }
+    let c = (0.5 * (r.trace() - 1.0)).clamp(-1.0, 1.0);
     let s = vee.norm();
     let t = s.atan2(c);
-    let k = if s < 1e-12 { 1.0 + t * t / 6.0 } else { t / s };
-    vee * k
+    if c > -0.9 {
+        let k = if s < 1e-12 { 1.0 + t * t / 6.0 } else { t / s };
+        return vee * k;
+    }
+    let nn = (r + r.transpose() - Matrix3::identity() * (2.0 * c)) / (2.0 * (1.0 - c));
+    let i = (0..3)
+        .max_by(|&a, &b| nn[(a, a)].total_cmp(&nn[(b, b)]))
+        .unwrap_or(0);
+    let mut n: Vector3<f64> = nn.column(i).into_owned() / nn[(i, i)].max(f64::MIN_POSITIVE).sqrt();
+    n /= n.norm();
+    if n.dot(&vee) < 0.0 {
+        n = -n;
+    }
+    n * t
 }
 
 /// `exp` on SE(3) of the twist `[v; w]` (pinocchio's `exp6`): the transform reached after one
@@ -414,6 +423,22 @@ mod tests {
         assert!((back.to_vector() - m.to_vector()).norm() < 1e-12);
         let small = Motion::new(Vector3::new(0.3, -0.1, 0.8), Vector3::new(1e-8, 0.0, 2e-8));
         assert!((log6(&exp6(&small)).to_vector() - small.to_vector()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn log3_is_accurate_for_tiny_and_near_pi_angles() {
+        for w in [
+            Vector3::new(1e-9, -2e-9, 3e-9),
+            Vector3::new(0.3, -1.1, 0.4),
+            Vector3::new(0.0, 0.0, std::f64::consts::PI - 1e-7),
+            Vector3::new(1.8, 1.8, 1.0).normalize() * 3.1,
+        ] {
+            let back = log3(&exp3(&w));
+            assert!(
+                (back - w).norm() < 1e-12 * w.norm().max(1.0),
+                "{w} -> {back}"
+            );
+        }
     }
 
     #[test]
