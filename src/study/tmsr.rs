@@ -504,9 +504,16 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
             ]);
         }
         panel = panel.series(Series::line(r.task.clone(), pts).color(i));
+    }
+    // One marker per distinct r_min, naming every task that has it (labels would overlap).
+    let mut by_r: BTreeMap<usize, Vec<&str>> = BTreeMap::new();
+    for r in results {
         if let Some(k) = r.r_min {
-            panel = panel.vline(k as f64, format!("r_min {} = {k}", r.task));
+            by_r.entry(k).or_default().push(&r.task);
         }
+    }
+    for (k, names) in by_r {
+        panel = panel.vline(k as f64, format!("r_min = {k} ({})", names.join(", ")));
     }
     ctx.write_csv(
         "hsv_stabilised.csv",
@@ -632,4 +639,56 @@ fn add_claims(
         seq.iter().map(|r| show(*r)).collect::<Vec<_>>().join(", "),
         Verdict::from_bool(increasing),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::from_rows;
+
+    #[test]
+    fn stable_part_keeps_exactly_the_stable_modes() {
+        // Modal blocks -1, -2 (stable), 0 (marginal), 3 (unstable), mixed by a similarity.
+        let d = from_rows(&[
+            &[-1.0, 0.0, 0.0, 0.0],
+            &[0.0, -2.0, 0.0, 0.0],
+            &[0.0, 0.0, 0.0, 0.0],
+            &[0.0, 0.0, 0.0, 3.0],
+        ]);
+        let t = from_rows(&[
+            &[1.0, 0.2, 0.0, 0.1],
+            &[0.0, 1.0, 0.3, 0.0],
+            &[0.1, 0.0, 1.0, 0.2],
+            &[0.0, 0.4, 0.0, 1.0],
+        ]);
+        let tinv = from_na(&to_na(t.as_ref()).try_inverse().unwrap());
+        let b = from_rows(&[&[1.0], &[0.5], &[-1.0], &[2.0]]);
+        let c = Mat::identity(4, 4);
+        let sys = StateSpace::new(&t * &d * &tinv, &t * &b, c.clone()).unwrap();
+        let part = stable_part(&sys, 0.5).unwrap();
+        assert_eq!(part.n(), 2);
+        let mut ev: Vec<f64> = lti::eigvals(part.a.as_ref())
+            .unwrap()
+            .iter()
+            .map(|p| p.re)
+            .collect();
+        ev.sort_by(f64::total_cmp);
+        assert!(
+            (ev[0] + 2.0).abs() < 1e-10 && (ev[1] + 1.0).abs() < 1e-10,
+            "{ev:?}"
+        );
+        // Same HSVs as the stable modal subsystem written down directly.
+        let vs = Mat::from_fn(4, 2, |i, j| t[(i, j)]);
+        let ws = Mat::from_fn(2, 4, |i, j| tinv[(i, j)]);
+        let direct = StateSpace::new(
+            Mat::from_fn(2, 2, |i, j| d[(i, j)]),
+            &ws * &t * &b,
+            &c * &vs,
+        )
+        .unwrap();
+        let (h1, h2) = (lti::hsvd(&part).unwrap(), lti::hsvd(&direct).unwrap());
+        for (x, y) in h1.iter().zip(&h2) {
+            assert!((x - y).abs() < 1e-9 * h2[0], "{h1:?} vs {h2:?}");
+        }
+    }
 }
