@@ -30,6 +30,7 @@ struct Fixture {
     #[serde(rename = "J_local")]
     j_local: Vec<Vec<f64>>,
     drift_local: Vec<f64>,
+    classical_drift_local: Vec<f64>,
     frame_translation: Vec<f64>,
     com: Vec<f64>,
     #[serde(rename = "Jcom")]
@@ -123,6 +124,11 @@ fn check(fixture: &str, urdf: &str) {
         (DVector::from_column_slice(drift.as_slice()) - d_ref).amax() < 1e-10,
         "Jdot v"
     );
+
+    let classical = rbd::frame_classical_acceleration_bias(&model, &mut data, &q, &v, f);
+    let c_ref = DVector::from_column_slice(&fx.classical_drift_local);
+    let c_ours = DVector::from_column_slice(classical.to_vector().as_slice());
+    assert!((c_ours - c_ref).amax() < 1e-10, "classical Jdot v");
 
     let com = rbd::center_of_mass(&model, &mut data, &q);
     assert!(

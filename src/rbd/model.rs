@@ -322,6 +322,8 @@ pub struct Data {
     pub v: Vec<Motion>,
     /// Body spatial accelerations (LOCAL).
     pub a: Vec<Motion>,
+    /// The world's upward gravity acceleration seen in each body frame (RNEA).
+    pub a_gravity: Vec<Motion>,
     /// Body wrenches (RNEA backward pass).
     pub f: Vec<super::spatial::Force>,
     /// Composite rigid-body inertias (CRBA).
@@ -343,6 +345,7 @@ impl Data {
             o_m_i: vec![SE3::identity(); n],
             v: vec![Motion::ZERO; n],
             a: vec![Motion::ZERO; n],
+            a_gravity: vec![Motion::ZERO; n],
             f: vec![super::spatial::Force::ZERO; n],
             ycrb: vec![Inertia::zero(); n],
             m: DMatrix::zeros(model.nv, model.nv),

@@ -18,14 +18,13 @@ pub fn rnea(
     // Gravity enters as an upward acceleration of the world (Featherstone's trick); it is added
     // here rather than in the kinematics so that `data.a` stays the true body acceleration.
     let a_grav = Motion::new(-model.gravity, nalgebra::Vector3::zeros());
-    let mut ag = vec![Motion::ZERO; model.joints.len()];
     for (i, j) in model.joints.iter().enumerate() {
         let parent_g = match j.parent {
-            Some(p) => ag[p],
+            Some(p) => data.a_gravity[p],
             None => a_grav,
         };
-        ag[i] = data.li_m_i[i].act_inv_motion(&parent_g);
-        let acc = data.a[i] + ag[i];
+        data.a_gravity[i] = data.li_m_i[i].act_inv_motion(&parent_g);
+        let acc = data.a[i] + data.a_gravity[i];
         let inertia = &j.inertia;
         data.f[i] =
             inertia.mul_motion(&acc) + data.v[i].cross_force(&inertia.mul_motion(&data.v[i]));
