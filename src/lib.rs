@@ -7,6 +7,7 @@
 //! - [`study`]: TOML study files, the parallel sweep engine and its cache.
 //! - [`report`]: CSV tables, SVG figures, `summary.json` and the HTML index.
 
+pub mod cli;
 pub mod humanoid;
 pub mod linalg;
 pub mod lti;

@@ -43,6 +43,36 @@ enum Command {
         #[arg(long)]
         fresh: bool,
     },
+    /// Minimum stable reduction (MSR) of a system given as CSV matrices (no header).
+    #[command(
+        after_help = "Prints one JSON line {\"r_min\",\"n\",\"unstable\",\"stable\",\"marginal\",\"seconds\"}\nand writes Ar.csv Br.csv Cr.csv Tr.csv hsv.csv into --out.\n\nExample:\n  stance reduce --a A.csv --b B.csv --c C.csv --out reduced/"
+    )]
+    Reduce {
+        #[arg(long)]
+        a: PathBuf,
+        #[arg(long)]
+        b: PathBuf,
+        #[arg(long)]
+        c: PathBuf,
+        /// LQR state weight on the system's states (default I).
+        #[arg(long)]
+        q: Option<PathBuf>,
+        /// LQR input weight (default I).
+        #[arg(long)]
+        r: Option<PathBuf>,
+        /// Output folder for the reduced matrices.
+        #[arg(long)]
+        out: PathBuf,
+        /// Poles with Re > tol are unstable (MSR step 6).
+        #[arg(long, default_value_t = 1e-9)]
+        pole_tol: f64,
+        /// eps in the FBR Riccati equation A'N + NA - NBB'N + C'C + eps I = 0.
+        #[arg(long, default_value_t = 1e-8)]
+        regularization: f64,
+        /// Ask every closed-loop pole for Re < -margin (0: the paper's criterion).
+        #[arg(long, default_value_t = 0.0)]
+        stability_margin: f64,
+    },
 }
 
 fn main() -> ExitCode {
@@ -89,6 +119,31 @@ fn run(cli: Cli) -> Result<ExitCode> {
             } else {
                 ExitCode::FAILURE
             })
+        }
+        Command::Reduce {
+            a,
+            b,
+            c,
+            q,
+            r,
+            out,
+            pole_tol,
+            regularization,
+            stability_margin,
+        } => {
+            let args = stance::cli::reduce::ReduceArgs {
+                a,
+                b,
+                c,
+                q,
+                r,
+                out,
+                pole_tol,
+                regularization,
+                stability_margin,
+            };
+            println!("{}", stance::cli::reduce::reduce(&args)?);
+            Ok(ExitCode::SUCCESS)
         }
     }
 }

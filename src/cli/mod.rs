@@ -1,0 +1,3 @@
+//! Library side of the command-line tools that are not studies.
+
+pub mod reduce;

@@ -1,0 +1,138 @@
+//! `stance reduce`: MSR on matrices given as plain CSV files.
+
+use crate::linalg::Mat;
+use crate::lti::{self, MsrOptions, StateSpace};
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Inputs of `stance reduce`.
+#[derive(Clone, Debug)]
+pub struct ReduceArgs {
+    pub a: PathBuf,
+    pub b: PathBuf,
+    pub c: PathBuf,
+    pub q: Option<PathBuf>,
+    pub r: Option<PathBuf>,
+    pub out: PathBuf,
+    pub pole_tol: f64,
+    pub regularization: f64,
+    pub stability_margin: f64,
+}
+
+fn expect_shape(path: &Path, m: &Mat, rows: usize, cols: usize, why: &str) -> Result<()> {
+    if m.nrows() != rows || m.ncols() != cols {
+        bail!(
+            "{}: matrix is {}x{}, expected {rows}x{cols} ({why})",
+            path.display(),
+            m.nrows(),
+            m.ncols()
+        );
+    }
+    Ok(())
+}
+
+fn expect_symmetric(path: &Path, m: &Mat) -> Result<()> {
+    let n = m.nrows();
+    let scale = crate::linalg::max_abs(m.as_ref()).max(1.0);
+    for i in 0..n {
+        for j in 0..i {
+            if (m[(i, j)] - m[(j, i)]).abs() > 1e-12 * scale {
+                bail!(
+                    "{}: weight matrix is not symmetric (entries ({},{}) and ({},{}) differ)",
+                    path.display(),
+                    i + 1,
+                    j + 1,
+                    j + 1,
+                    i + 1
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Reads the matrices, runs MSR, writes `Ar.csv Br.csv Cr.csv Tr.csv hsv.csv` into `out` and
+/// returns the JSON summary line. Every input is checked, and the reduction done, before the
+/// first file is written, so bad input writes nothing.
+pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
+    let start = Instant::now();
+    let a = lti::read_matrix_csv(&args.a)?;
+    let b = lti::read_matrix_csv(&args.b)?;
+    let c = lti::read_matrix_csv(&args.c)?;
+    let n = a.nrows();
+    expect_shape(&args.a, &a, n, n, "A must be square")?;
+    expect_shape(
+        &args.b,
+        &b,
+        n,
+        b.ncols(),
+        &format!("B needs one row per state, A is {n}x{n}"),
+    )?;
+    expect_shape(
+        &args.c,
+        &c,
+        c.nrows(),
+        n,
+        &format!("C needs one column per state, A is {n}x{n}"),
+    )?;
+    let m = b.ncols();
+    let q = match &args.q {
+        Some(p) => {
+            let q = lti::read_matrix_csv(p)?;
+            expect_shape(p, &q, n, n, "Q weights the states")?;
+            expect_symmetric(p, &q)?;
+            Some(q)
+        }
+        None => None,
+    };
+    let r = match &args.r {
+        Some(p) => {
+            let r = lti::read_matrix_csv(p)?;
+            expect_shape(p, &r, m, m, "R weights the inputs")?;
+            expect_symmetric(p, &r)?;
+            Some(r)
+        }
+        None => None,
+    };
+    let sys = StateSpace::new(a, b, c)?;
+    let opts = MsrOptions {
+        q,
+        r,
+        pole_tol: args.pole_tol,
+        fbr_regularization: args.regularization,
+        stability_margin: args.stability_margin,
+        ..MsrOptions::default()
+    };
+    let res = lti::msr(&sys, &opts).with_context(|| {
+        format!(
+            "minimum stable reduction of the system in {}, {}, {}",
+            args.a.display(),
+            args.b.display(),
+            args.c.display()
+        )
+    })?;
+    let seconds = start.elapsed().as_secs_f64();
+    let hsv = Mat::from_fn(res.hsv.len(), 1, |i, _| res.hsv[i]);
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating output folder {}", args.out.display()))?;
+    for (name, mat) in [
+        ("Ar.csv", &res.ar),
+        ("Br.csv", &res.br),
+        ("Cr.csv", &res.cr),
+        ("Tr.csv", &res.tr),
+        ("hsv.csv", &hsv),
+    ] {
+        let p = args.out.join(name);
+        lti::write_matrix_csv(&p, mat.as_ref())
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(serde_json::json!({
+        "r_min": res.r_min,
+        "n": res.n,
+        "unstable": res.open_loop.unstable,
+        "stable": res.open_loop.stable,
+        "marginal": res.open_loop.marginal,
+        "seconds": seconds,
+    }))
+}

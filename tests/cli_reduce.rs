@@ -1,0 +1,91 @@
+//! `stance reduce` end to end: a good system gives the JSON line and the reduced matrices; bad
+//! input exits non-zero with a message naming the file and writes nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("stance-reduce-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn reduce(dir: &Path, a: &str, b: &str, c: &str, out: &Path) -> std::process::Output {
+    let a = write(dir, "A.csv", a);
+    let b = write(dir, "B.csv", b);
+    let c = write(dir, "C.csv", c);
+    Command::new(env!("CARGO_BIN_EXE_stance"))
+        .args(["reduce", "--a"])
+        .arg(&a)
+        .arg("--b")
+        .arg(&b)
+        .arg("--c")
+        .arg(&c)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
+    let dir = scratch("good");
+    let out = dir.join("out");
+    // Two decoupled modes: an unstable one the output sees, a stable one it does not.
+    let o = reduce(
+        &dir,
+        "0,1,0,0\n4,0,0,0\n0,0,0,1\n0,0,-9,-1\n",
+        "0\n1\n0\n1\n",
+        "1,0,0,0\n",
+        &out,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = String::from_utf8(o.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+    assert_eq!(v["n"], 4);
+    assert_eq!(v["unstable"], 1);
+    assert_eq!(v["stable"], 3);
+    assert_eq!(v["marginal"], 0);
+    let r_min = v["r_min"].as_u64().unwrap() as usize;
+    assert!(r_min >= 1 && r_min <= 4);
+    assert!(v["seconds"].as_f64().unwrap() >= 0.0);
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+    assert_eq!(keys, ["r_min", "n", "unstable", "stable", "marginal", "seconds"]);
+    let tr = stance::lti::read_matrix_csv(&out.join("Tr.csv")).unwrap();
+    assert_eq!((tr.nrows(), tr.ncols()), (r_min, 4));
+    let hsv = stance::lti::read_matrix_csv(&out.join("hsv.csv")).unwrap();
+    assert_eq!(hsv.ncols(), 1);
+    for f in ["Ar.csv", "Br.csv", "Cr.csv"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_input_names_the_file_and_writes_nothing() {
+    let cases = [
+        ("ragged", "0,1\n2\n", "0\n1\n", "1,0\n", "A.csv:2"),
+        ("nan", "0,1\n2,NaN\n", "0\n1\n", "1,0\n", "finite"),
+        ("rows", "0,1\n2,0\n", "0\n1\n1\n", "1,0\n", "B.csv"),
+        ("cols", "0,1\n2,0\n", "0\n1\n", "1,0,0\n", "C.csv"),
+        ("unstabilisable", "1,0\n0,1\n", "0\n0\n", "1,0\n", "stabilis"),
+    ];
+    for (name, a, b, c, needle) in cases {
+        let dir = scratch(name);
+        let out = dir.join("out");
+        let o = reduce(&dir, a, b, c, &out);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{name}: should fail");
+        assert!(err.contains(needle), "{name}: {err}");
+        assert!(!out.exists(), "{name}: wrote output");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
