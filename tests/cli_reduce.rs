@@ -57,7 +57,10 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
     assert!(r_min >= 1 && r_min <= 4);
     assert!(v["seconds"].as_f64().unwrap() >= 0.0);
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
-    assert_eq!(keys, ["r_min", "n", "unstable", "stable", "marginal", "seconds"]);
+    assert_eq!(
+        keys,
+        ["r_min", "n", "unstable", "stable", "marginal", "seconds"]
+    );
     let tr = stance::lti::read_matrix_csv(&out.join("Tr.csv")).unwrap();
     assert_eq!((tr.nrows(), tr.ncols()), (r_min, 4));
     let hsv = stance::lti::read_matrix_csv(&out.join("hsv.csv")).unwrap();
@@ -75,7 +78,13 @@ fn bad_input_names_the_file_and_writes_nothing() {
         ("nan", "0,1\n2,NaN\n", "0\n1\n", "1,0\n", "finite"),
         ("rows", "0,1\n2,0\n", "0\n1\n1\n", "1,0\n", "B.csv"),
         ("cols", "0,1\n2,0\n", "0\n1\n", "1,0,0\n", "C.csv"),
-        ("unstabilisable", "1,0\n0,1\n", "0\n0\n", "1,0\n", "stabilis"),
+        (
+            "unstabilisable",
+            "1,0\n0,1\n",
+            "0\n0\n",
+            "1,0\n",
+            "stabilis",
+        ),
     ];
     for (name, a, b, c, needle) in cases {
         let dir = scratch(name);
