@@ -41,6 +41,39 @@ fn system(n: usize, m: usize, seed: u64) -> StateSpace {
     StateSpace::new(a, b, Mat::identity(n, n)).expect("consistent shapes")
 }
 
+/// Humanoid-like `qdd = -G q + F u` with the paper's pole structure for 22 net DOF: 14
+/// negative-stiffness directions (14 unstable + 14 stable poles) and 8 unstiffened ones
+/// (16 marginal poles in double-zero Jordan blocks), 22 inputs, C = I (44 states).
+fn humanoid_like(seed: u64) -> StateSpace {
+    let mut rng = Rng(seed);
+    let (neg, zero, m) = (14, 8, 22);
+    let d = neg + zero;
+    let g = Mat::from_fn(d, d, |i, j| {
+        if i != j {
+            0.0
+        } else if i < neg {
+            -(1.0 + 20.0 * rng.uniform())
+        } else {
+            0.0
+        }
+    });
+    let v = Mat::from_fn(d, d, |_, _| rng.normal()).qr().compute_Q();
+    let g = &v * &g * v.transpose();
+    let n = 2 * d;
+    let a = Mat::from_fn(n, n, |i, j| {
+        if i < d {
+            if j == d + i { 1.0 } else { 0.0 }
+        } else if j < d {
+            -g[(i - d, j)]
+        } else {
+            0.0
+        }
+    });
+    let f = Mat::from_fn(d, m, |_, _| rng.normal());
+    let b = Mat::from_fn(n, m, |i, j| if i < d { 0.0 } else { f[(i - d, j)] });
+    StateSpace::new(a, b, Mat::identity(n, n)).expect("consistent shapes")
+}
+
 fn bench_msr(c: &mut Criterion) {
     faer::set_global_parallelism(faer::Par::Seq);
     let mut group = c.benchmark_group("msr");
@@ -63,6 +96,18 @@ fn bench_msr(c: &mut Criterion) {
             |bch, sys| bch.iter(|| msr(black_box(sys), &opts).expect("stabilisable")),
         );
     }
+    let sys = humanoid_like(7);
+    let opts = MsrOptions::default();
+    let res = msr(&sys, &opts).expect("stabilisable");
+    eprintln!(
+        "humanoid-like n = 44: open loop {:?}, r_min = {}, {} orders tried",
+        res.open_loop,
+        res.r_min,
+        res.abscissa.len()
+    );
+    group.bench_function("humanoid_like_n44_m22", |bch| {
+        bch.iter(|| msr(black_box(&sys), &opts).expect("stabilisable"))
+    });
     group.finish();
 }
 

@@ -30,7 +30,7 @@ pub use fbr::{Fbr, fbr};
 pub use io::{MatrixFileError, parse_matrix_csv, read_matrix_csv, write_matrix_csv};
 pub use lyap::{LyapSolver, lyap, lyap_residual};
 pub use minreal::{krylov_basis, minreal};
-pub use msr::{MsrOptions, MsrResult, msr};
+pub use msr::{MsrOptions, MsrResult, msr, tmsr};
 pub use place::place;
 pub use statefbk::{Lqr, ctrb, ctrb_rank, lqr, obsv, obsv_rank};
 pub use statespace::StateSpace;

@@ -167,3 +167,8 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
         abscissa,
     })
 }
+
+/// TMSR: [`msr`] of `{A, B, C_task}`, the system with its output replaced by a task output.
+pub fn tmsr(sys: &StateSpace, c_task: Mat, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
+    msr(&sys.with_output(c_task)?, opts)
+}
