@@ -193,11 +193,65 @@ impl LyapSolver {
     }
 }
 
-/// Solves `A X + X A^T + Q = 0` (python-control's `lyap(A, Q)`), for `A` with all eigenvalues
-/// strictly on one side of the imaginary axis (Hurwitz in every use here: gramians, Newton
-/// steps). A symmetric `Q` gives a symmetric `X`.
+/// Largest order for which [`lyap`] falls back to the Kronecker form when `A` has eigenvalues
+/// on both sides of the imaginary axis (an n^2 x n^2 LU).
+pub const KRONECKER_MAX_N: usize = 40;
+
+/// Solves `A X + X A^T + Q = 0` (python-control's `lyap(A, Q)`). `A` with all eigenvalues
+/// strictly on one side of the imaginary axis (every use here: gramians, Newton steps) goes
+/// through the sign function at any order; a mixed spectrum is solved in Kronecker form
+/// `(I (x) A + A (x) I) vec X = -vec Q` up to order [`KRONECKER_MAX_N`]. A unique solution needs
+/// `l_i + l_j != 0` for all eigenvalue pairs; otherwise the error says so.
 pub fn lyap(a: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
-    LyapSolver::new(a)?.solve(q)
+    match LyapSolver::new(a) {
+        Ok(s) => s.solve(q),
+        Err(LtiError::NotStable { detail }) if a.nrows() <= KRONECKER_MAX_N => {
+            kronecker(a, q).map_err(|e| match e {
+                LtiError::SingularMatrix { .. } => LtiError::NotStable {
+                    detail: format!(
+                        "{detail}; the Kronecker form is singular too (two eigenvalues with l_i + l_j = 0)"
+                    ),
+                },
+                e => e,
+            })
+        }
+        Err(e) => Err(e),
+    }
+}
+
+fn kronecker(a: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
+    use faer::linalg::solvers::Solve;
+    let n = a.nrows();
+    check_shape("lyap: Q", q, n, n)?;
+    // vec is column-major: X[(i, j)] -> i + n j; (A X)[(i, j)] = sum_k A[i,k] X[k,j],
+    // (X A^T)[(i, j)] = sum_k X[i,k] A[j,k].
+    let mut k = Mat::zeros(n * n, n * n);
+    for j in 0..n {
+        for i in 0..n {
+            let row = i + n * j;
+            for l in 0..n {
+                k[(row, l + n * j)] += a[(i, l)];
+                k[(row, i + n * l)] += a[(j, l)];
+            }
+        }
+    }
+    let lu = k.full_piv_lu();
+    let u = lu.U();
+    let (mut umax, mut umin) = (0.0f64, f64::INFINITY);
+    for i in 0..n * n {
+        umax = umax.max(u[(i, i)].abs());
+        umin = umin.min(u[(i, i)].abs());
+    }
+    if umin <= 1e-13 * umax {
+        return Err(LtiError::SingularMatrix {
+            what: "Kronecker Lyapunov operator".to_string(),
+        });
+    }
+    let rhs = Mat::from_fn(n * n, 1, |r, _| -q[(r % n, r / n)]);
+    let v = lu.solve(&rhs);
+    let x = Mat::from_fn(n, n, |i, j| v[(i + n * j, 0)]);
+    let symmetric = fro((q - q.transpose()).as_ref()) <= 1e-14 * fro(q);
+    Ok(if symmetric { symmetrise(x.as_ref()) } else { x })
 }
 
 /// Relative residual `|A X + X A^T + Q|_F / (2 |A|_F |X|_F + |Q|_F)`.
@@ -232,14 +286,23 @@ mod tests {
     }
 
     #[test]
-    fn anti_stable_matrix_is_solved_and_mixed_spectrum_is_an_error() {
+    fn anti_stable_and_mixed_spectra() {
         let a = from_rows(&[&[1.0, 2.0], &[0.0, 3.0]]);
         let q = from_rows(&[&[1.0, 0.5], &[0.5, 2.0]]);
         let x = lyap(a.as_ref(), q.as_ref()).unwrap();
         assert!(lyap_residual(a.as_ref(), x.as_ref(), q.as_ref()) < 1e-15);
-        let mixed = from_rows(&[&[1.0, 0.0], &[0.0, -1.0]]);
+        // Mixed spectrum: the Kronecker fallback; the LyapSolver itself refuses.
+        let mixed = from_rows(&[&[1.0, 0.3], &[0.0, -2.0]]);
+        let x = lyap(mixed.as_ref(), q.as_ref()).unwrap();
+        assert!(lyap_residual(mixed.as_ref(), x.as_ref(), q.as_ref()) < 1e-15);
         assert!(matches!(
-            lyap(mixed.as_ref(), q.as_ref()),
+            LyapSolver::new(mixed.as_ref()),
+            Err(LtiError::NotStable { .. })
+        ));
+        // Eigenvalues 1 and -1: l_1 + l_2 = 0, no unique solution.
+        let singular = from_rows(&[&[1.0, 0.0], &[0.0, -1.0]]);
+        assert!(matches!(
+            lyap(singular.as_ref(), q.as_ref()),
             Err(LtiError::NotStable { .. })
         ));
         let axis = from_rows(&[&[0.0, 1.0], &[-1.0, 0.0]]);

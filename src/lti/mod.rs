@@ -28,7 +28,7 @@ pub use eig::{
 pub use error::LtiError;
 pub use fbr::{Fbr, fbr};
 pub use io::{MatrixFileError, parse_matrix_csv, read_matrix_csv, write_matrix_csv};
-pub use lyap::{LyapSolver, lyap, lyap_residual};
+pub use lyap::{KRONECKER_MAX_N, LyapSolver, lyap, lyap_residual};
 pub use minreal::{krylov_basis, minreal};
 pub use msr::{MsrOptions, MsrResult, msr, tmsr};
 pub use place::place;
