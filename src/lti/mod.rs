@@ -4,6 +4,17 @@
 //!
 //! Vocabulary and argument order follow python-control (`lyap`, `care`, `lqr`, `place`,
 //! `hsvd`, `balred`, `minreal`, `ctrb`, `obsv`).
+//!
+//! Numerical methods (faer 0.24 exposes LU, QR, SVD and eigenvalues but not its Schur form):
+//! - `eigvals`: faer's Hessenberg QR; eigenvalues within `1e-6 |A|_F` of each other are
+//!   replaced by their mean so that defective (Jordan) eigenvalues are classified correctly.
+//! - `lyap`: scaled matrix-sign-function iteration + one residual-correction step (Kronecker
+//!   form for small mixed-spectrum matrices).
+//! - `care`: sign function of the Hamiltonian + Newton-Kleinman steps with exact line search;
+//!   the result must make `A - B R^-1 B^T X` Hurwitz or the call fails.
+//! - `place`: Kautsky-Nichols-Van Dooren method 0 on complex eigenvectors.
+//! - `balred`, `fbr`, `msr`: TMSR Algorithms 1-3 with CONVENTIONS.md's regularisation.
+//! - `minreal`: orthogonal staircase (controllable part, then observable part).
 
 mod bt;
 mod care;
