@@ -1,0 +1,123 @@
+//! Perturbation bounds `p+` and `p-` by bisection of the largest impulse a strategy recovers from.
+//!
+//! The admissible set is assumed to be an interval around 0 (CONVENTIONS); `p-` is reported as a
+//! signed, non-positive number so that `(p+ + p-)^2` measures asymmetry.
+
+use serde::{Deserialize, Serialize};
+
+use super::Result;
+use super::impulse::velocity_jump;
+use super::model::Model;
+use super::settings::Settings;
+use super::simulate::{SimOptions, SimResult, Workspace, simulate_in};
+use super::strategy::{Controller, Strategy};
+
+/// Bounds of one strategy at one pose (kg m/s); `p_minus <= 0`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Bounds {
+    pub p_plus: f64,
+    pub p_minus: f64,
+}
+
+impl Bounds {
+    /// The smaller magnitude (Fig. 6).
+    pub fn min_magnitude(&self) -> f64 {
+        self.p_plus.min(-self.p_minus)
+    }
+    /// `J = (p+ + p-)^2`.
+    pub fn asymmetry_cost(&self) -> f64 {
+        (self.p_plus + self.p_minus).powi(2)
+    }
+}
+
+/// One run from rest at `theta*` after an impulse `p` at the CoM.
+pub fn run_impulse(
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    p: f64,
+    opts: SimOptions,
+) -> Result<SimResult> {
+    let mut ws = Workspace::new(model.n());
+    run_impulse_in(&mut ws, model, ctrl, settings, p, opts)
+}
+
+fn run_impulse_in(
+    ws: &mut Workspace,
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    p: f64,
+    opts: SimOptions,
+) -> Result<SimResult> {
+    let qd0 = velocity_jump(model, &ctrl.theta_star, p)?;
+    Ok(simulate_in(
+        ws,
+        model,
+        ctrl,
+        settings,
+        &ctrl.theta_star,
+        qd0.as_slice(),
+        opts,
+    ))
+}
+
+/// Largest impulse magnitude in direction `sign` (+1 forward, -1 backward) the controller
+/// recovers from, to `p_tol` on `[0, p_max]`.
+pub fn bound(model: &Model, ctrl: &Controller, settings: &Settings, sign: f64) -> Result<f64> {
+    let mut ws = Workspace::new(model.n());
+    let jx = velocity_jump(model, &ctrl.theta_star, 1.0)?;
+    let mut qd = vec![0.0; model.n()];
+    let mut ok = |p: f64| {
+        // The jump is linear in p: scale the unit jump instead of re-solving M.
+        for (q, j) in qd.iter_mut().zip(jx.iter()) {
+            *q = j * p * sign;
+        }
+        simulate_in(
+            &mut ws,
+            model,
+            ctrl,
+            settings,
+            &ctrl.theta_star,
+            &qd,
+            SimOptions::default(),
+        )
+        .success()
+    };
+    if !ok(0.0) {
+        return Ok(0.0);
+    }
+    let (mut lo, mut hi) = (0.0, settings.p_max);
+    if ok(hi) {
+        return Ok(hi);
+    }
+    while hi - lo > settings.p_tol {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) { lo = mid } else { hi = mid }
+    }
+    Ok(lo)
+}
+
+/// Both bounds of a designed controller (the two bisections run in parallel).
+pub fn bounds_of(model: &Model, ctrl: &Controller, settings: &Settings) -> Result<Bounds> {
+    let (p, m) = rayon::join(
+        || bound(model, ctrl, settings, 1.0),
+        || bound(model, ctrl, settings, -1.0),
+    );
+    Ok(Bounds {
+        p_plus: p?,
+        p_minus: -m?,
+    })
+}
+
+/// Designs the LQR about `theta_star` and bisects both bounds of `strategy`.
+pub fn bounds(
+    model: &Model,
+    theta_star: &[f64],
+    strategy: Strategy,
+    settings: &Settings,
+) -> Result<Bounds> {
+    settings.validate()?;
+    let ctrl = Controller::design(model, theta_star, strategy, settings)?;
+    bounds_of(model, &ctrl, settings)
+}

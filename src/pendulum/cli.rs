@@ -1,0 +1,1 @@
+//! Library side of `stance pendulum bounds|pose`: JSON-ready results, clear errors.

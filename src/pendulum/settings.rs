@@ -1,0 +1,128 @@
+//! Every numerical choice of the ATR/UTR reproduction, with the `CONVENTIONS.md` defaults.
+
+use serde::{Deserialize, Serialize};
+
+use super::{PendulumError, Result};
+
+/// Settings of the model environment, simulation, controller design, bisection and pose
+/// optimisation. Study TOML files override any subset (unknown keys are errors).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Settings {
+    /// Gravitational acceleration (m/s^2).
+    pub g: f64,
+    /// Support polygon (massless flat foot) `[x_min, x_max]` (m).
+    pub foot: [f64; 2],
+    /// Region of Trust `[x_min, x_max]` (m) where the CoP must stay.
+    pub rot: [f64; 2],
+    /// RK4 step (s).
+    pub dt: f64,
+    /// Simulated time after the impulse (s).
+    pub horizon: f64,
+    /// Convergence at the horizon: `max|theta - theta*|` (rad).
+    pub theta_tol: f64,
+    /// Convergence at the horizon: `max|thetadot|` (rad/s).
+    pub thetadot_tol: f64,
+    /// Failure if any absolute link angle exceeds this in magnitude (rad).
+    pub max_link_angle: f64,
+    /// LQR state weight on angle deviations (`Q = diag(q_angle.., q_rate..)`).
+    pub q_angle: f64,
+    /// LQR state weight on angular rates.
+    pub q_rate: f64,
+    /// LQR input weight (`R = r I`).
+    pub r: f64,
+    /// Bisection range upper end (kg m/s); the range is `[0, p_max]`.
+    pub p_max: f64,
+    /// Bisection tolerance (kg m/s).
+    pub p_tol: f64,
+    /// Pose optimisation budgets.
+    pub pose: PoseSettings,
+}
+
+/// Budgets of the pose optimisers (see `pose.rs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PoseSettings {
+    /// Grid points per joint dimension of the global stage of the effort optimiser.
+    pub effort_grid: usize,
+    /// Nelder-Mead iterations of the effort optimiser's local stage.
+    pub effort_iters: u64,
+    /// Grid points per joint dimension of the global stage of the robust optimiser.
+    pub robust_grid: usize,
+    /// Number of best grid points refined locally by the robust optimiser.
+    pub robust_starts: usize,
+    /// Nelder-Mead iterations per local refinement of the robust optimiser.
+    pub robust_iters: u64,
+    /// Initial Nelder-Mead simplex edge (rad) of the robust refinement.
+    pub robust_step: f64,
+    /// Weight of the steady-state effort (N^2 m^2) added to `(p+ + p-)^2` to break ties.
+    pub tie_weight: f64,
+}
+
+impl Default for PoseSettings {
+    fn default() -> Self {
+        Self {
+            effort_grid: 41,
+            effort_iters: 200,
+            robust_grid: 6,
+            robust_starts: 2,
+            robust_iters: 25,
+            robust_step: 0.1,
+            tie_weight: 1e-8,
+        }
+    }
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            g: 9.81,
+            foot: [-0.05, 0.20],
+            rot: [-0.04, 0.18],
+            dt: 1e-3,
+            horizon: 5.0,
+            theta_tol: 0.01,
+            thetadot_tol: 0.01,
+            max_link_angle: std::f64::consts::FRAC_PI_2,
+            q_angle: 1.0,
+            q_rate: 0.0,
+            r: 0.1,
+            p_max: 300.0,
+            p_tol: 0.01,
+            pose: PoseSettings::default(),
+        }
+    }
+}
+
+impl Settings {
+    /// Rejects settings no simulation could run with.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: &str| Err(PendulumError::Settings(what.to_string()));
+        if !(self.g > 0.0) {
+            return bad("g must be > 0");
+        }
+        if !(self.rot[0] < self.rot[1])
+            || !(self.foot[0] <= self.rot[0] && self.rot[1] <= self.foot[1])
+        {
+            return bad("rot must be an interval [a, b], a < b, inside the foot");
+        }
+        if !(self.rot[0] < 0.0 && self.rot[1] > 0.0) {
+            return bad(
+                "rot must contain the ankle x = 0 (the strategies scale torques towards it)",
+            );
+        }
+        if !(self.dt > 0.0 && self.horizon >= self.dt) {
+            return bad("need dt > 0 and horizon >= dt");
+        }
+        if !(self.p_max > 0.0 && self.p_tol > 0.0) {
+            return bad("need p_max > 0 and p_tol > 0");
+        }
+        if !(self.r > 0.0 && self.q_angle >= 0.0 && self.q_rate >= 0.0) {
+            return bad("need r > 0, q_angle >= 0, q_rate >= 0");
+        }
+        if self.pose.effort_grid < 2 || self.pose.robust_grid < 2 {
+            return bad("pose grids need at least 2 points per dimension");
+        }
+        Ok(())
+    }
+}
