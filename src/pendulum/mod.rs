@@ -10,6 +10,7 @@
 
 pub mod bounds;
 mod care;
+pub mod neldermead;
 pub mod cli;
 pub mod grf;
 pub mod impulse;

@@ -1,1 +1,261 @@
-//! (being written)
+//! Steady-state poses for a CoM height: least effort (paper Eq. 15) and most symmetric-robust
+//! (`min (p+ + p-)^2`, ties by least effort) per strategy.
+//!
+//! The equality `y_com = y_des` is removed by parametrisation: for joint angles `theta2..n`,
+//! `m y_com = Rc cos(theta1 + gamma)` and `m x_com = Rc sin(theta1 + gamma)`, so `theta1` has the
+//! two closed-form solutions `-gamma +- acos(m y_des / Rc)`, one with the CoM in front of the ankle
+//! (branch +1) and one behind it (branch -1). What remains is a bounded search over
+//! `theta2..n in [0, pi]^(n-1)` per branch, with the inequalities as penalties: a dense grid
+//! (global stage) then Nelder-Mead (local stage, `neldermead.rs`).
+
+use std::collections::HashMap;
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::bounds::{Bounds, bounds_of};
+use super::model::Model;
+use super::settings::Settings;
+use super::strategy::{Controller, Strategy};
+use super::{PendulumError, Result};
+
+/// A steady-state pose with its CoM and effort `Phi^T Phi` (N^2 m^2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub theta: Vec<f64>,
+    pub x_com: f64,
+    pub y_com: f64,
+    pub effort: f64,
+}
+
+impl Pose {
+    pub fn new(model: &Model, theta: &[f64]) -> Result<Self> {
+        let c = model.com(theta)?;
+        Ok(Self { theta: theta.to_vec(), x_com: c.x, y_com: c.y, effort: effort(model, theta)? })
+    }
+}
+
+/// A robust pose with its bounds and cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobustPose {
+    pub pose: Pose,
+    pub strategy: Strategy,
+    pub bounds: Bounds,
+    /// `(p+ + p-)^2` (kg^2 m^2 / s^2).
+    pub cost: f64,
+    /// Distinct cost evaluations (each two bisections).
+    pub evaluations: usize,
+}
+
+/// Steady-state effort `Phi(theta)^T Phi(theta)`.
+pub fn effort(model: &Model, theta: &[f64]) -> Result<f64> {
+    Ok(model.gravity(theta)?.norm_squared())
+}
+
+/// Upright CoM height (the largest reachable).
+pub fn max_com_height(model: &Model) -> f64 {
+    model.mass_moments().iter().sum::<f64>() / model.total_mass()
+}
+
+/// Completes `theta2..n` with the `theta1` of the given branch (+1: CoM in front of the ankle),
+/// or returns how far `y_des` is out of reach (m) if it cannot be met.
+pub fn complete(model: &Model, rest: &[f64], y_des: f64, branch: f64) -> std::result::Result<Vec<f64>, f64> {
+    let h = model.mass_moments();
+    let mut beta = 0.0;
+    let (mut a, mut b) = (h[0], 0.0);
+    for (k, r) in rest.iter().enumerate() {
+        beta += model.signs()[k + 1] * r;
+        a += h[k + 1] * beta.cos();
+        b += h[k + 1] * beta.sin();
+    }
+    let rc = a.hypot(b);
+    let ratio = model.total_mass() * y_des / rc;
+    if !(ratio.abs() <= 1.0) {
+        return Err((model.total_mass() * y_des - rc).abs() / model.total_mass());
+    }
+    let t1 = -b.atan2(a) + branch * ratio.acos();
+    let mut theta = Vec::with_capacity(rest.len() + 1);
+    theta.push(t1);
+    theta.extend_from_slice(rest);
+    Ok(theta)
+}
+
+/// Total violation of the inequalities of Eq. 15 plus `x_com` in the RoT (0 if feasible).
+/// For n links the torso constraint `theta1 - theta2 + theta3 >= 0` reads "the last link does
+/// not lean back": `phi_n >= 0`.
+pub fn violation(model: &Model, theta: &[f64], settings: &Settings) -> f64 {
+    let below = |v: f64, lo: f64| (lo - v).max(0.0);
+    let mut v = below(theta[0], 0.0) + below(FRAC_PI_2, theta[0]);
+    for t in &theta[1..] {
+        v += below(*t, 0.0) + below(PI, *t);
+    }
+    let mut phi = vec![0.0; theta.len()];
+    model.absolute(theta, &mut phi);
+    v += below(phi[theta.len() - 1], 0.0);
+    let x = model.com_phi(&phi).x;
+    v + below(x, settings.rot[0]) + below(settings.rot[1], x)
+}
+
+const INFEASIBLE: f64 = 1e12;
+
+/// Grid over `[0, pi]^d` (at most ~20000 points whatever `d`).
+fn grid(d: usize, per_dim: usize, lo: &[f64], hi: &[f64]) -> Vec<Vec<f64>> {
+    let per_dim = if d == 0 { 1 } else { per_dim.min((20000f64.powf(1.0 / d as f64)) as usize).max(2) };
+    let total = per_dim.pow(d as u32);
+    (0..total)
+        .map(|mut idx| {
+            (0..d)
+                .map(|j| {
+                    let i = idx % per_dim;
+                    idx /= per_dim;
+                    lo[j] + (hi[j] - lo[j]) * i as f64 / (per_dim - 1) as f64
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Nelder-Mead from `x0` (simplex edge `step`, stepping inwards at the `pi` bound).
+fn nelder_mead<F: Fn(&[f64]) -> f64>(cost: F, x0: &[f64], step: f64, iters: u64) -> Result<(Vec<f64>, f64)> {
+    let step = if x0.iter().any(|x| x + step > PI) { -step } else { step };
+    Ok(super::neldermead::minimize(cost, x0, step, iters, 0.0))
+}
+
+/// The feasible joint-angle box at this height (from a dense feasibility scan), per branch.
+fn feasible_points(model: &Model, y_des: f64, settings: &Settings, per_dim: usize) -> Vec<(f64, Vec<f64>)> {
+    let d = model.n() - 1;
+    let pts = grid(d, per_dim, &vec![0.0; d], &vec![PI; d]);
+    let mut out = Vec::new();
+    for branch in [1.0, -1.0] {
+        for rest in &pts {
+            if let Ok(theta) = complete(model, rest, y_des, branch) {
+                if violation(model, &theta, settings) == 0.0 {
+                    out.push((branch, rest.clone()));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn unreachable(model: &Model, y_des: f64) -> PendulumError {
+    PendulumError::Unreachable { y_com: y_des, y_max: max_com_height(model) }
+}
+
+/// Least steady-state effort pose at CoM height `y_des` (Eq. 15 with `x_com` in the RoT).
+pub fn effort_pose(model: &Model, y_des: f64, settings: &Settings) -> Result<Pose> {
+    settings.validate()?;
+    if !y_des.is_finite() {
+        return Err(unreachable(model, y_des));
+    }
+    let cands = feasible_points(model, y_des, settings, settings.pose.effort_grid);
+    let score = |branch: f64, rest: &[f64]| -> f64 {
+        match complete(model, rest, y_des, branch) {
+            Ok(theta) => {
+                let v = violation(model, &theta, settings);
+                let e = effort(model, &theta).unwrap_or(INFEASIBLE);
+                if v > 0.0 { INFEASIBLE * (1.0 + v) } else { e }
+            }
+            Err(miss) => INFEASIBLE * (2.0 + miss),
+        }
+    };
+    let start = cands
+        .iter()
+        .map(|(b, r)| (score(*b, r), *b, r.clone()))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .ok_or_else(|| unreachable(model, y_des))?;
+    let step = PI / (settings.pose.effort_grid - 1) as f64;
+    let (best, cost) = nelder_mead(|r| score(start.1, r), &start.2, step, settings.pose.effort_iters)?;
+    let rest = if cost <= start.0 { best } else { start.2 };
+    let theta = complete(model, &rest, y_des, start.1).map_err(|_| unreachable(model, y_des))?;
+    Pose::new(model, &theta)
+}
+
+/// Cache of robust-cost evaluations keyed by the exact bits of (branch, theta2..n).
+type Memo = Mutex<HashMap<Vec<u64>, Option<(Bounds, f64)>>>;
+
+/// Most symmetric-robust pose of `strategy` at height `y_des`: `min (p+ + p-)^2` (`p-` signed,
+/// so the cost is the squared asymmetry) plus `tie_weight * effort` to prefer the least effort
+/// among equally symmetric poses. Global stage: a grid of `robust_grid` points per dimension in
+/// the feasible box plus the least-effort pose, evaluated in parallel; local stage: Nelder-Mead
+/// from the `robust_starts` best, in parallel. Every evaluation is memoised.
+pub fn robust_pose(model: &Model, y_des: f64, strategy: Strategy, settings: &Settings) -> Result<RobustPose> {
+    settings.validate()?;
+    let d = model.n() - 1;
+    let ps = &settings.pose;
+    let sse = effort_pose(model, y_des, settings)?;
+    let feas = feasible_points(model, y_des, settings, ps.effort_grid);
+    let memo: Memo = Mutex::new(HashMap::new());
+    let eval = |branch: f64, rest: &[f64]| -> Option<(Bounds, f64)> {
+        let theta = complete(model, rest, y_des, branch).ok()?;
+        if violation(model, &theta, settings) > 0.0 {
+            return None;
+        }
+        let key: Vec<u64> = std::iter::once(branch).chain(rest.iter().copied()).map(f64::to_bits).collect();
+        if let Some(hit) = memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return hit;
+        }
+        let out = Controller::design(model, &theta, strategy, settings)
+            .and_then(|c| bounds_of(model, &c, settings))
+            .ok()
+            .map(|b| (b, b.asymmetry_cost() + ps.tie_weight * effort(model, &theta).unwrap_or(0.0)));
+        if let Ok(mut m) = memo.lock() {
+            m.insert(key, out);
+        }
+        out
+    };
+    let penalised = |branch: f64, rest: &[f64]| -> f64 {
+        match eval(branch, rest) {
+            Some((_, c)) => c,
+            None => match complete(model, rest, y_des, branch) {
+                Ok(theta) => INFEASIBLE * (1.0 + violation(model, &theta, settings)),
+                Err(miss) => INFEASIBLE * (2.0 + miss),
+            },
+        }
+    };
+    // Global stage.
+    let sse_branch = if sse.x_com >= 0.0 { 1.0 } else { -1.0 };
+    let mut starts: Vec<(f64, Vec<f64>)> = vec![(sse_branch, sse.theta[1..].to_vec())];
+    for branch in [1.0, -1.0] {
+        let mine: Vec<&Vec<f64>> = feas.iter().filter(|(b, _)| *b == branch).map(|(_, r)| r).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let lo: Vec<f64> = (0..d).map(|j| mine.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min)).collect();
+        let hi: Vec<f64> = (0..d).map(|j| mine.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max)).collect();
+        for rest in grid(d, ps.robust_grid, &lo, &hi) {
+            starts.push((branch, rest));
+        }
+    }
+    let mut scored: Vec<(f64, f64, Vec<f64>)> =
+        starts.par_iter().map(|(b, r)| (penalised(*b, r), *b, r.clone())).collect();
+    scored.retain(|s| s.0 < INFEASIBLE);
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if scored.is_empty() {
+        return Err(unreachable(model, y_des));
+    }
+    // Local stage.
+    let refined: Vec<Result<(f64, f64, Vec<f64>)>> = scored
+        .iter()
+        .take(ps.robust_starts.max(1))
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|(c0, b, r)| {
+            let (best, c) = nelder_mead(|x| penalised(*b, x), r, ps.robust_step, ps.robust_iters)?;
+            Ok(if c <= *c0 { (c, *b, best) } else { (*c0, *b, r.clone()) })
+        })
+        .collect();
+    let mut best = scored[0].clone();
+    for r in refined {
+        let r = r?;
+        if r.0 < best.0 {
+            best = r;
+        }
+    }
+    let theta = complete(model, &best.2, y_des, best.1).map_err(|_| unreachable(model, y_des))?;
+    let (bounds, _) = eval(best.1, &best.2).ok_or_else(|| PendulumError::Optimiser("best pose lost its feasibility".into()))?;
+    let evaluations = memo.lock().map(|m| m.len()).unwrap_or(0);
+    Ok(RobustPose { pose: Pose::new(model, &theta)?, strategy, cost: bounds.asymmetry_cost(), bounds, evaluations })
+}
