@@ -65,6 +65,20 @@ fn run_impulse_in(
 /// Largest impulse magnitude in direction `sign` (+1 forward, -1 backward) the controller
 /// recovers from, to `p_tol` on `[0, p_max]`.
 pub fn bound(model: &Model, ctrl: &Controller, settings: &Settings, sign: f64) -> Result<f64> {
+    bound_near(model, ctrl, settings, sign, None)
+}
+
+/// [`bound`] with the bracket grown from a guess (steps `bracket_step`, doubling) instead of
+/// starting from `[0, p_max]`: fewer runs when a nearby pose's bound is known. The answer is the
+/// same boundary to `p_tol` (on an interval-shaped admissible set) but not bit-identical to the
+/// unguessed one, so callers that need determinism must derive the guess deterministically.
+pub fn bound_near(
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    sign: f64,
+    guess: Option<f64>,
+) -> Result<f64> {
     let mut ws = Workspace::new(model.n());
     let jx = velocity_jump(model, &ctrl.theta_star, 1.0)?;
     let mut qd = vec![0.0; model.n()];
@@ -87,10 +101,42 @@ pub fn bound(model: &Model, ctrl: &Controller, settings: &Settings, sign: f64) -
     if !ok(0.0) {
         return Ok(0.0);
     }
-    let (mut lo, mut hi) = (0.0, settings.p_max);
-    if ok(hi) {
-        return Ok(hi);
-    }
+    let p_max = settings.p_max;
+    let (mut lo, mut hi) = match guess.filter(|g| *g > 0.0 && *g < p_max) {
+        None => {
+            if ok(p_max) {
+                return Ok(p_max);
+            }
+            (0.0, p_max)
+        }
+        Some(g) => {
+            let mut step = settings.bracket_step.max(settings.p_tol);
+            if ok(g) {
+                let mut lo = g;
+                loop {
+                    let next = (lo + step).min(p_max);
+                    if !ok(next) {
+                        break (lo, next);
+                    }
+                    if next >= p_max {
+                        return Ok(p_max);
+                    }
+                    lo = next;
+                    step *= 2.0;
+                }
+            } else {
+                let mut hi = g;
+                loop {
+                    let next = (hi - step).max(0.0);
+                    if next <= 0.0 || ok(next) {
+                        break (next, hi);
+                    }
+                    hi = next;
+                    step *= 2.0;
+                }
+            }
+        }
+    };
     while hi - lo > settings.p_tol {
         let mid = 0.5 * (lo + hi);
         if ok(mid) { lo = mid } else { hi = mid }
@@ -100,9 +146,20 @@ pub fn bound(model: &Model, ctrl: &Controller, settings: &Settings, sign: f64) -
 
 /// Both bounds of a designed controller (the two bisections run in parallel).
 pub fn bounds_of(model: &Model, ctrl: &Controller, settings: &Settings) -> Result<Bounds> {
+    bounds_near(model, ctrl, settings, None)
+}
+
+/// [`bounds_of`] with guesses (see [`bound_near`]).
+pub fn bounds_near(
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    guess: Option<Bounds>,
+) -> Result<Bounds> {
+    let (gp, gm) = (guess.map(|g| g.p_plus), guess.map(|g| -g.p_minus));
     let (p, m) = rayon::join(
-        || bound(model, ctrl, settings, 1.0),
-        || bound(model, ctrl, settings, -1.0),
+        || bound_near(model, ctrl, settings, 1.0, gp),
+        || bound_near(model, ctrl, settings, -1.0, gm),
     );
     Ok(Bounds {
         p_plus: p?,

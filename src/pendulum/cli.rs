@@ -11,7 +11,10 @@ use super::{PendulumError, Result};
 
 /// Parses `"lqr,atr,utr"` (case-insensitive; empty entries ignored).
 pub fn parse_strategies(list: &str) -> Result<Vec<Strategy>> {
-    list.split(',').filter(|s| !s.trim().is_empty()).map(str::parse).collect()
+    list.split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(str::parse)
+        .collect()
 }
 
 /// Pose criterion of `stance pendulum pose`.
@@ -28,18 +31,28 @@ impl std::str::FromStr for Criterion {
     fn from_str(s: &str) -> Result<Self> {
         match s.trim().to_ascii_lowercase().as_str() {
             "sse" => Ok(Criterion::Sse),
-            other => other.parse().map(Criterion::Robust).map_err(|_| PendulumError::UnknownCriterion(s.to_string())),
+            other => other
+                .parse()
+                .map(Criterion::Robust)
+                .map_err(|_| PendulumError::UnknownCriterion(s.to_string())),
         }
     }
 }
 
 /// One JSON object per strategy: `{"strategy", "p_plus", "p_minus"}` (kg m/s, `p_minus <= 0`).
-pub fn bounds_json(pose: &[f64], strategies: &[Strategy], links: &str, settings: &Settings) -> Result<Vec<Value>> {
+pub fn bounds_json(
+    pose: &[f64],
+    strategies: &[Strategy],
+    links: &str,
+    settings: &Settings,
+) -> Result<Vec<Value>> {
     settings.validate()?;
     let model = Model::from_name(links, settings.g)?;
     model.check_len(pose)?;
     if pose.iter().any(|v| !v.is_finite()) {
-        return Err(PendulumError::Settings(format!("pose angles must be finite, got {pose:?}")));
+        return Err(PendulumError::Settings(format!(
+            "pose angles must be finite, got {pose:?}"
+        )));
     }
     strategies
         .iter()

@@ -9,18 +9,17 @@
 //! forwards). For n = 3 this is `[[1,0,0],[1,-1,0],[1,-1,1]]`.
 
 pub mod bounds;
-mod care;
-pub mod neldermead;
 pub mod cli;
 pub mod grf;
 pub mod impulse;
 pub mod model;
+pub mod neldermead;
 pub mod pose;
 pub mod settings;
 pub mod simulate;
 pub mod strategy;
 
-pub use bounds::{Bounds, bound, bounds};
+pub use bounds::{Bounds, bound, bound_near, bounds, bounds_near, bounds_of};
 pub use model::{Link, Model};
 pub use settings::Settings;
 pub use simulate::{Failure, SimOptions, SimResult, Trajectory, simulate};

@@ -6,7 +6,13 @@
 
 /// Minimises `f` from the simplex `x0 + step e_j`; returns the best point and value after at
 /// most `max_iters` iterations or once the simplex's value spread drops below `f_tol`.
-pub fn minimize<F: FnMut(&[f64]) -> f64>(mut f: F, x0: &[f64], step: f64, max_iters: u64, f_tol: f64) -> (Vec<f64>, f64) {
+pub fn minimize<F: FnMut(&[f64]) -> f64>(
+    mut f: F,
+    x0: &[f64],
+    step: f64,
+    max_iters: u64,
+    f_tol: f64,
+) -> (Vec<f64>, f64) {
     let d = x0.len();
     let mut pts: Vec<(Vec<f64>, f64)> = Vec::with_capacity(d + 1);
     pts.push((x0.to_vec(), f(x0)));
@@ -24,8 +30,14 @@ pub fn minimize<F: FnMut(&[f64]) -> f64>(mut f: F, x0: &[f64], step: f64, max_it
         if (pts[d].1 - pts[0].1).abs() <= f_tol {
             break;
         }
-        let centroid: Vec<f64> = (0..d).map(|j| pts[..d].iter().map(|p| p.0[j]).sum::<f64>() / d as f64).collect();
-        let along = |t: f64| -> Vec<f64> { (0..d).map(|j| centroid[j] + t * (pts[d].0[j] - centroid[j])).collect() };
+        let centroid: Vec<f64> = (0..d)
+            .map(|j| pts[..d].iter().map(|p| p.0[j]).sum::<f64>() / d as f64)
+            .collect();
+        let along = |t: f64| -> Vec<f64> {
+            (0..d)
+                .map(|j| centroid[j] + t * (pts[d].0[j] - centroid[j]))
+                .collect()
+        };
         let xr = along(-1.0);
         let fr = f(&xr);
         if fr < pts[0].1 {
@@ -67,6 +79,9 @@ mod tests {
         let rosen = |x: &[f64]| (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2);
         let (x, fx) = super::minimize(rosen, &[-1.2, 1.0], 0.5, 2000, 1e-16);
         assert!(fx < 1e-8, "f = {fx}");
-        assert!((x[0] - 1.0).abs() < 1e-3 && (x[1] - 1.0).abs() < 1e-3, "x = {x:?}");
+        assert!(
+            (x[0] - 1.0).abs() < 1e-3 && (x[1] - 1.0).abs() < 1e-3,
+            "x = {x:?}"
+        );
     }
 }

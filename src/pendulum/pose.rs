@@ -10,12 +10,11 @@
 
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
-use std::sync::Mutex;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::bounds::{Bounds, bounds_of};
+use super::bounds::{Bounds, bounds_near};
 use super::model::Model;
 use super::settings::Settings;
 use super::strategy::{Controller, Strategy};
@@ -33,7 +32,12 @@ pub struct Pose {
 impl Pose {
     pub fn new(model: &Model, theta: &[f64]) -> Result<Self> {
         let c = model.com(theta)?;
-        Ok(Self { theta: theta.to_vec(), x_com: c.x, y_com: c.y, effort: effort(model, theta)? })
+        Ok(Self {
+            theta: theta.to_vec(),
+            x_com: c.x,
+            y_com: c.y,
+            effort: effort(model, theta)?,
+        })
     }
 }
 
@@ -61,7 +65,12 @@ pub fn max_com_height(model: &Model) -> f64 {
 
 /// Completes `theta2..n` with the `theta1` of the given branch (+1: CoM in front of the ankle),
 /// or returns how far `y_des` is out of reach (m) if it cannot be met.
-pub fn complete(model: &Model, rest: &[f64], y_des: f64, branch: f64) -> std::result::Result<Vec<f64>, f64> {
+pub fn complete(
+    model: &Model,
+    rest: &[f64],
+    y_des: f64,
+    branch: f64,
+) -> std::result::Result<Vec<f64>, f64> {
     let h = model.mass_moments();
     let mut beta = 0.0;
     let (mut a, mut b) = (h[0], 0.0);
@@ -82,7 +91,8 @@ pub fn complete(model: &Model, rest: &[f64], y_des: f64, branch: f64) -> std::re
     Ok(theta)
 }
 
-/// Total violation of the inequalities of Eq. 15 plus `x_com` in the RoT (0 if feasible).
+/// Total violation of the inequalities of Eq. 15, `x_com` in the RoT and every absolute link
+/// angle within `max_link_angle - pose.link_margin` (0 if feasible).
 /// For n links the torso constraint `theta1 - theta2 + theta3 >= 0` reads "the last link does
 /// not lean back": `phi_n >= 0`.
 pub fn violation(model: &Model, theta: &[f64], settings: &Settings) -> f64 {
@@ -94,6 +104,12 @@ pub fn violation(model: &Model, theta: &[f64], settings: &Settings) -> f64 {
     let mut phi = vec![0.0; theta.len()];
     model.absolute(theta, &mut phi);
     v += below(phi[theta.len() - 1], 0.0);
+    // A pose on the simulation's link-angle failure boundary fails at the slightest push, so
+    // steady-state poses keep a margin from it.
+    let limit = settings.max_link_angle - settings.pose.link_margin;
+    for p in &phi {
+        v += (p.abs() - limit).max(0.0);
+    }
     let x = model.com_phi(&phi).x;
     v + below(x, settings.rot[0]) + below(settings.rot[1], x)
 }
@@ -102,7 +118,11 @@ const INFEASIBLE: f64 = 1e12;
 
 /// Grid over `[0, pi]^d` (at most ~20000 points whatever `d`).
 fn grid(d: usize, per_dim: usize, lo: &[f64], hi: &[f64]) -> Vec<Vec<f64>> {
-    let per_dim = if d == 0 { 1 } else { per_dim.min((20000f64.powf(1.0 / d as f64)) as usize).max(2) };
+    let per_dim = if d == 0 {
+        1
+    } else {
+        per_dim.min((20000f64.powf(1.0 / d as f64)) as usize).max(2)
+    };
     let total = per_dim.pow(d as u32);
     (0..total)
         .map(|mut idx| {
@@ -118,13 +138,27 @@ fn grid(d: usize, per_dim: usize, lo: &[f64], hi: &[f64]) -> Vec<Vec<f64>> {
 }
 
 /// Nelder-Mead from `x0` (simplex edge `step`, stepping inwards at the `pi` bound).
-fn nelder_mead<F: Fn(&[f64]) -> f64>(cost: F, x0: &[f64], step: f64, iters: u64) -> Result<(Vec<f64>, f64)> {
-    let step = if x0.iter().any(|x| x + step > PI) { -step } else { step };
-    Ok(super::neldermead::minimize(cost, x0, step, iters, 0.0))
+fn nelder_mead<F: FnMut(&[f64]) -> f64>(
+    cost: F,
+    x0: &[f64],
+    step: f64,
+    iters: u64,
+) -> (Vec<f64>, f64) {
+    let step = if x0.iter().any(|x| x + step > PI) {
+        -step
+    } else {
+        step
+    };
+    super::neldermead::minimize(cost, x0, step, iters, 0.0)
 }
 
 /// The feasible joint-angle box at this height (from a dense feasibility scan), per branch.
-fn feasible_points(model: &Model, y_des: f64, settings: &Settings, per_dim: usize) -> Vec<(f64, Vec<f64>)> {
+fn feasible_points(
+    model: &Model,
+    y_des: f64,
+    settings: &Settings,
+    per_dim: usize,
+) -> Vec<(f64, Vec<f64>)> {
     let d = model.n() - 1;
     let pts = grid(d, per_dim, &vec![0.0; d], &vec![PI; d]);
     let mut out = Vec::new();
@@ -141,7 +175,10 @@ fn feasible_points(model: &Model, y_des: f64, settings: &Settings, per_dim: usiz
 }
 
 fn unreachable(model: &Model, y_des: f64) -> PendulumError {
-    PendulumError::Unreachable { y_com: y_des, y_max: max_com_height(model) }
+    PendulumError::Unreachable {
+        y_com: y_des,
+        y_max: max_com_height(model),
+    }
 }
 
 /// Least steady-state effort pose at CoM height `y_des` (Eq. 15 with `x_com` in the RoT).
@@ -167,95 +204,200 @@ pub fn effort_pose(model: &Model, y_des: f64, settings: &Settings) -> Result<Pos
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .ok_or_else(|| unreachable(model, y_des))?;
     let step = PI / (settings.pose.effort_grid - 1) as f64;
-    let (best, cost) = nelder_mead(|r| score(start.1, r), &start.2, step, settings.pose.effort_iters)?;
+    let (best, cost) = nelder_mead(
+        |r| score(start.1, r),
+        &start.2,
+        step,
+        settings.pose.effort_iters,
+    );
     let rest = if cost <= start.0 { best } else { start.2 };
     let theta = complete(model, &rest, y_des, start.1).map_err(|_| unreachable(model, y_des))?;
     Pose::new(model, &theta)
 }
 
-/// Cache of robust-cost evaluations keyed by the exact bits of (branch, theta2..n).
-type Memo = Mutex<HashMap<Vec<u64>, Option<(Bounds, f64)>>>;
+/// Robust-cost evaluations keyed by the exact bits of (branch, theta2..n); `None` = infeasible.
+type Memo = HashMap<Vec<u64>, Option<(Bounds, f64)>>;
+
+/// Everything one robust optimisation evaluates, shared by its stages.
+struct RobustProblem<'a> {
+    model: &'a Model,
+    y_des: f64,
+    strategy: Strategy,
+    settings: &'a Settings,
+}
+
+impl RobustProblem<'_> {
+    fn key(branch: f64, rest: &[f64]) -> Vec<u64> {
+        std::iter::once(branch)
+            .chain(rest.iter().copied())
+            .map(f64::to_bits)
+            .collect()
+    }
+
+    /// Bounds and tie-broken cost of a pose, or `None` if infeasible.
+    fn eval(&self, branch: f64, rest: &[f64], guess: Option<Bounds>) -> Option<(Bounds, f64)> {
+        let theta = complete(self.model, rest, self.y_des, branch).ok()?;
+        if violation(self.model, &theta, self.settings) > 0.0 {
+            return None;
+        }
+        let ctrl = Controller::design(self.model, &theta, self.strategy, self.settings).ok()?;
+        let b = bounds_near(self.model, &ctrl, self.settings, guess).ok()?;
+        let e = effort(self.model, &theta).ok()?;
+        Some((b, b.asymmetry_cost() + self.settings.pose.tie_weight * e))
+    }
+
+    /// The penalised cost the optimisers see.
+    fn penalised(&self, branch: f64, rest: &[f64], hit: Option<(Bounds, f64)>) -> f64 {
+        match hit {
+            Some((_, c)) => c,
+            None => match complete(self.model, rest, self.y_des, branch) {
+                Ok(theta) => INFEASIBLE * (1.0 + violation(self.model, &theta, self.settings)),
+                Err(miss) => INFEASIBLE * (2.0 + miss),
+            },
+        }
+    }
+}
 
 /// Most symmetric-robust pose of `strategy` at height `y_des`: `min (p+ + p-)^2` (`p-` signed,
 /// so the cost is the squared asymmetry) plus `tie_weight * effort` to prefer the least effort
-/// among equally symmetric poses. Global stage: a grid of `robust_grid` points per dimension in
-/// the feasible box plus the least-effort pose, evaluated in parallel; local stage: Nelder-Mead
-/// from the `robust_starts` best, in parallel. Every evaluation is memoised.
-pub fn robust_pose(model: &Model, y_des: f64, strategy: Strategy, settings: &Settings) -> Result<RobustPose> {
+/// among equally symmetric poses.
+///
+/// Global stage: a grid of `robust_grid` points per dimension over the feasible box of each
+/// branch, plus the least-effort pose, evaluated in parallel (rayon) with full-range bisections.
+/// Local stage: Nelder-Mead from the `robust_starts` best, in parallel; inside one run each
+/// bisection starts from the previous evaluation's bounds (a deterministic warm start), and
+/// every pose is evaluated once (memoised). The result does not depend on the thread count.
+pub fn robust_pose(
+    model: &Model,
+    y_des: f64,
+    strategy: Strategy,
+    settings: &Settings,
+) -> Result<RobustPose> {
     settings.validate()?;
     let d = model.n() - 1;
     let ps = &settings.pose;
     let sse = effort_pose(model, y_des, settings)?;
     let feas = feasible_points(model, y_des, settings, ps.effort_grid);
-    let memo: Memo = Mutex::new(HashMap::new());
-    let eval = |branch: f64, rest: &[f64]| -> Option<(Bounds, f64)> {
-        let theta = complete(model, rest, y_des, branch).ok()?;
-        if violation(model, &theta, settings) > 0.0 {
-            return None;
-        }
-        let key: Vec<u64> = std::iter::once(branch).chain(rest.iter().copied()).map(f64::to_bits).collect();
-        if let Some(hit) = memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
-            return hit;
-        }
-        let out = Controller::design(model, &theta, strategy, settings)
-            .and_then(|c| bounds_of(model, &c, settings))
-            .ok()
-            .map(|b| (b, b.asymmetry_cost() + ps.tie_weight * effort(model, &theta).unwrap_or(0.0)));
-        if let Ok(mut m) = memo.lock() {
-            m.insert(key, out);
-        }
-        out
-    };
-    let penalised = |branch: f64, rest: &[f64]| -> f64 {
-        match eval(branch, rest) {
-            Some((_, c)) => c,
-            None => match complete(model, rest, y_des, branch) {
-                Ok(theta) => INFEASIBLE * (1.0 + violation(model, &theta, settings)),
-                Err(miss) => INFEASIBLE * (2.0 + miss),
-            },
-        }
+    let prob = RobustProblem {
+        model,
+        y_des,
+        strategy,
+        settings,
     };
     // Global stage.
     let sse_branch = if sse.x_com >= 0.0 { 1.0 } else { -1.0 };
     let mut starts: Vec<(f64, Vec<f64>)> = vec![(sse_branch, sse.theta[1..].to_vec())];
     for branch in [1.0, -1.0] {
-        let mine: Vec<&Vec<f64>> = feas.iter().filter(|(b, _)| *b == branch).map(|(_, r)| r).collect();
+        let mine: Vec<&Vec<f64>> = feas
+            .iter()
+            .filter(|(b, _)| *b == branch)
+            .map(|(_, r)| r)
+            .collect();
         if mine.is_empty() {
             continue;
         }
-        let lo: Vec<f64> = (0..d).map(|j| mine.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min)).collect();
-        let hi: Vec<f64> = (0..d).map(|j| mine.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max)).collect();
+        let lo: Vec<f64> = (0..d)
+            .map(|j| mine.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min))
+            .collect();
+        let hi: Vec<f64> = (0..d)
+            .map(|j| mine.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max))
+            .collect();
         for rest in grid(d, ps.robust_grid, &lo, &hi) {
             starts.push((branch, rest));
         }
     }
-    let mut scored: Vec<(f64, f64, Vec<f64>)> =
-        starts.par_iter().map(|(b, r)| (penalised(*b, r), *b, r.clone())).collect();
-    scored.retain(|s| s.0 < INFEASIBLE);
+    let evaluated: Vec<(Vec<u64>, Option<(Bounds, f64)>)> = starts
+        .par_iter()
+        .map(|(b, r)| (RobustProblem::key(*b, r), prob.eval(*b, r, None)))
+        .collect();
+    let global: Memo = evaluated.into_iter().collect();
+    let mut scored: Vec<(f64, f64, Vec<f64>)> = starts
+        .iter()
+        .filter_map(|(b, r)| {
+            global
+                .get(&RobustProblem::key(*b, r))
+                .copied()
+                .flatten()
+                .map(|(_, c)| (c, *b, r.clone()))
+        })
+        .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    scored.dedup_by(|a, b| a.1 == b.1 && a.2 == b.2);
     if scored.is_empty() {
         return Err(unreachable(model, y_des));
     }
     // Local stage.
-    let refined: Vec<Result<(f64, f64, Vec<f64>)>> = scored
+    let runs: Vec<(f64, f64, Vec<f64>, Memo)> = scored
         .iter()
         .take(ps.robust_starts.max(1))
         .collect::<Vec<_>>()
         .par_iter()
         .map(|(c0, b, r)| {
-            let (best, c) = nelder_mead(|x| penalised(*b, x), r, ps.robust_step, ps.robust_iters)?;
-            Ok(if c <= *c0 { (c, *b, best) } else { (*c0, *b, r.clone()) })
+            let mut local: Memo = HashMap::new();
+            let mut last = global
+                .get(&RobustProblem::key(*b, r))
+                .copied()
+                .flatten()
+                .map(|(bb, _)| bb);
+            let cost = |x: &[f64]| {
+                let key = RobustProblem::key(*b, x);
+                let hit = match global.get(&key).or_else(|| local.get(&key)) {
+                    Some(h) => *h,
+                    None => {
+                        let h = prob.eval(*b, x, last);
+                        local.insert(key, h);
+                        h
+                    }
+                };
+                if let Some((bb, _)) = hit {
+                    last = Some(bb);
+                }
+                prob.penalised(*b, x, hit)
+            };
+            let (best, c) = nelder_mead(cost, r, ps.robust_step, ps.robust_iters);
+            if c <= *c0 {
+                (c, *b, best, local)
+            } else {
+                (*c0, *b, r.clone(), local)
+            }
         })
         .collect();
-    let mut best = scored[0].clone();
-    for r in refined {
-        let r = r?;
-        if r.0 < best.0 {
-            best = r;
+    let mut evaluations = global.values().filter(|v| v.is_some()).count();
+    let mut best: (f64, f64, Vec<f64>, Option<Bounds>) = {
+        let s = &scored[0];
+        (
+            s.0,
+            s.1,
+            s.2.clone(),
+            global
+                .get(&RobustProblem::key(s.1, &s.2))
+                .copied()
+                .flatten()
+                .map(|h| h.0),
+        )
+    };
+    for (c, b, r, local) in runs {
+        evaluations += local.values().filter(|v| v.is_some()).count();
+        if c < best.0 {
+            let key = RobustProblem::key(b, &r);
+            let hit = global
+                .get(&key)
+                .or_else(|| local.get(&key))
+                .copied()
+                .flatten()
+                .map(|h| h.0);
+            best = (c, b, r, hit);
         }
     }
     let theta = complete(model, &best.2, y_des, best.1).map_err(|_| unreachable(model, y_des))?;
-    let (bounds, _) = eval(best.1, &best.2).ok_or_else(|| PendulumError::Optimiser("best pose lost its feasibility".into()))?;
-    let evaluations = memo.lock().map(|m| m.len()).unwrap_or(0);
-    Ok(RobustPose { pose: Pose::new(model, &theta)?, strategy, cost: bounds.asymmetry_cost(), bounds, evaluations })
+    let bounds = best
+        .3
+        .ok_or_else(|| PendulumError::Optimiser("the best pose has no recorded bounds".into()))?;
+    Ok(RobustPose {
+        pose: Pose::new(model, &theta)?,
+        strategy,
+        cost: bounds.asymmetry_cost(),
+        bounds,
+        evaluations,
+    })
 }

@@ -35,6 +35,8 @@ pub struct Settings {
     pub p_max: f64,
     /// Bisection tolerance (kg m/s).
     pub p_tol: f64,
+    /// First bracket step (kg m/s) when a bisection starts from a guess (pose refinement).
+    pub bracket_step: f64,
     /// Pose optimisation budgets.
     pub pose: PoseSettings,
 }
@@ -55,6 +57,9 @@ pub struct PoseSettings {
     pub robust_iters: u64,
     /// Initial Nelder-Mead simplex edge (rad) of the robust refinement.
     pub robust_step: f64,
+    /// Steady-state poses keep every absolute link angle this far (rad) inside the simulation's
+    /// `max_link_angle` failure limit.
+    pub link_margin: f64,
     /// Weight of the steady-state effort (N^2 m^2) added to `(p+ + p-)^2` to break ties.
     pub tie_weight: f64,
 }
@@ -64,11 +69,12 @@ impl Default for PoseSettings {
         Self {
             effort_grid: 41,
             effort_iters: 200,
-            robust_grid: 6,
-            robust_starts: 2,
-            robust_iters: 25,
+            robust_grid: 4,
+            robust_starts: 1,
+            robust_iters: 20,
             robust_step: 0.1,
-            tie_weight: 1e-8,
+            link_margin: 0.05,
+            tie_weight: 1e-10,
         }
     }
 }
@@ -89,6 +95,7 @@ impl Default for Settings {
             r: 0.1,
             p_max: 300.0,
             p_tol: 0.01,
+            bracket_step: 1.0,
             pose: PoseSettings::default(),
         }
     }

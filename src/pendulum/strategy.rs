@@ -146,8 +146,8 @@ impl Controller {
         }
         let r = DMatrix::identity(n, n) * settings.r;
         let (fa, fb, fq, fr) = (from_na(&a), from_na(&b), from_na(&q), from_na(&r));
-        let sol = super::care::lqr(fa.as_ref(), fb.as_ref(), fq.as_ref(), fr.as_ref())
-            .map_err(PendulumError::Lqr)?;
+        let sol = crate::lti::lqr(fa.as_ref(), fb.as_ref(), fq.as_ref(), fr.as_ref())
+            .map_err(|e| PendulumError::Lqr(e.to_string()))?;
         let k = to_na(sol.k.as_ref());
         if k.nrows() != n || k.ncols() != 2 * n || k.iter().any(|v| !v.is_finite()) {
             return Err(PendulumError::Lqr(format!(
