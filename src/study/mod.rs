@@ -6,6 +6,8 @@
 
 pub mod cache;
 pub mod config;
+pub mod atr_common;
+pub mod atr_poses;
 pub mod hsv_demo;
 
 use crate::report::plot::Figure;
@@ -285,6 +287,7 @@ macro_rules! kinds {
 
 kinds! {
     "hsv_demo" => hsv_demo,
+    "atr_poses" => atr_poses,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).
