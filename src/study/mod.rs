@@ -6,6 +6,8 @@
 
 pub mod cache;
 pub mod config;
+pub mod atr_common;
+pub mod atr_poses;
 pub mod hsv_demo;
 pub mod tmsr;
 
@@ -287,6 +289,7 @@ macro_rules! kinds {
 kinds! {
     "hsv_demo" => hsv_demo,
     "tmsr" => tmsr,
+    "atr_poses" => atr_poses,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).
