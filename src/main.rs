@@ -73,6 +73,42 @@ enum Command {
         #[arg(long, default_value_t = 0.0)]
         stability_margin: f64,
     },
+    /// The sagittal n-link model of the ATR/UTR paper.
+    Pendulum {
+        #[command(subcommand)]
+        command: PendulumCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum PendulumCommand {
+    /// Impulse bounds p+ and p- (kg m/s) at a pose, one JSON line per strategy.
+    #[command(
+        after_help = "Example:\n  stance pendulum bounds --pose 0.2,0.5,0.6 --strategies lqr,atr,utr"
+    )]
+    Bounds {
+        /// Joint angles theta1..thetan in rad (shank from vertical, knee, hip).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        pose: Vec<f64>,
+        /// Comma-separated strategies: lqr, atr, utr.
+        #[arg(long, default_value = "lqr,atr,utr")]
+        strategies: String,
+        /// Link set: atlas3 (the paper's Table I) or atlas3-locked (joint-locked one-link).
+        #[arg(long, default_value = "atlas3")]
+        links: String,
+    },
+    /// The optimal pose for a CoM height, as one JSON line.
+    #[command(after_help = "Example:\n  stance pendulum pose --y-com 0.76 --criterion atr")]
+    Pose {
+        /// Desired CoM height in m.
+        #[arg(long)]
+        y_com: f64,
+        /// sse (least steady-state effort) or lqr|atr|utr (most symmetric impulse bounds).
+        #[arg(long, default_value = "sse")]
+        criterion: String,
+        #[arg(long, default_value = "atlas3")]
+        links: String,
+    },
 }
 
 fn main() -> ExitCode {
@@ -143,6 +179,28 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 stability_margin,
             };
             println!("{}", stance::cli::reduce::reduce(&args)?);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Pendulum { command } => {
+            use stance::pendulum::{cli, settings::Settings};
+            let settings = Settings::default();
+            match command {
+                PendulumCommand::Bounds {
+                    pose,
+                    strategies,
+                    links,
+                } => {
+                    let strategies = cli::parse_strategies(&strategies)?;
+                    for line in cli::bounds_json(&pose, &strategies, &links, &settings)? {
+                        println!("{line}");
+                    }
+                }
+                PendulumCommand::Pose {
+                    y_com,
+                    criterion,
+                    links,
+                } => println!("{}", cli::pose_json(y_com, &criterion, &links, &settings)?),
+            }
             Ok(ExitCode::SUCCESS)
         }
     }

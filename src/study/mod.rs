@@ -4,10 +4,10 @@
 //! A study kind is a module with a `Config` (serde, `deny_unknown_fields`) and
 //! `fn run(ctx: &mut StudyContext, cfg: &Config) -> anyhow::Result<()>`, registered in [`KINDS`].
 
-pub mod cache;
-pub mod config;
 pub mod atr_common;
 pub mod atr_poses;
+pub mod cache;
+pub mod config;
 pub mod hsv_demo;
 pub mod tmsr;
 
