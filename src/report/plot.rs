@@ -134,6 +134,16 @@ pub struct Panel {
     pub hlines: Vec<RefLine>,
     pub vlines: Vec<RefLine>,
     pub legend: bool,
+    pub legend_position: Corner,
+}
+
+/// Where a panel's legend sits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Corner {
+    UpperRight,
+    UpperLeft,
+    LowerRight,
+    LowerLeft,
 }
 
 impl Panel {
@@ -154,6 +164,7 @@ impl Panel {
             hlines: Vec::new(),
             vlines: Vec::new(),
             legend: true,
+            legend_position: Corner::UpperRight,
         }
     }
     pub fn series(mut self, s: Series) -> Self {
@@ -188,6 +199,11 @@ impl Panel {
             value,
             label: label.into(),
         });
+        self
+    }
+    /// Moves the legend away from the data.
+    pub fn legend_at(mut self, corner: Corner) -> Self {
+        self.legend_position = corner;
         self
     }
     pub fn no_legend(mut self) -> Self {
@@ -410,44 +426,32 @@ fn draw_panel(
             });
         }
     }
+    // Reference lines: (segment end points, label anchor) in chart coordinates.
+    let horizontal = panel.hlines.iter().filter_map(|r| {
+        let v = ys.forward(r.value)?;
+        Some(((x0, v), (x1, v), (x0 + 0.01 * (x1 - x0), v), &r.label))
+    });
+    let vertical = panel.vlines.iter().filter_map(|r| {
+        let v = xs.forward(r.value)?;
+        Some(((v, y0), (v, y1), (v, y1 - 0.04 * (y1 - y0)), &r.label))
+    });
     let grey = RGBColor(90, 90, 90);
-    for r in &panel.hlines {
-        if let Some(v) = ys.forward(r.value) {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(x0, v), (x1, v)],
-                    4,
-                    4,
-                    grey.stroke_width(1),
-                ))
-                .map_err(plot_err)?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    r.label.clone(),
-                    (x0 + 0.01 * (x1 - x0), v),
-                    ("sans-serif", 12).into_font().color(&grey),
-                )))
-                .map_err(plot_err)?;
-        }
-    }
-    for r in &panel.vlines {
-        if let Some(v) = xs.forward(r.value) {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(v, y0), (v, y1)],
-                    4,
-                    4,
-                    grey.stroke_width(1),
-                ))
-                .map_err(plot_err)?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    r.label.clone(),
-                    (v, y1 - 0.04 * (y1 - y0)),
-                    ("sans-serif", 12).into_font().color(&grey),
-                )))
-                .map_err(plot_err)?;
-        }
+    for (from, to, anchor, label) in horizontal.chain(vertical) {
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![from, to],
+                4,
+                4,
+                grey.stroke_width(1),
+            ))
+            .map_err(plot_err)?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.clone(),
+                anchor,
+                ("sans-serif", 12).into_font().color(&grey),
+            )))
+            .map_err(plot_err)?;
     }
     if panel.legend && any_label {
         chart
@@ -455,7 +459,12 @@ fn draw_panel(
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .label_font(("sans-serif", 13))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(match panel.legend_position {
+                Corner::UpperRight => SeriesLabelPosition::UpperRight,
+                Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+                Corner::LowerRight => SeriesLabelPosition::LowerRight,
+                Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+            })
             .draw()
             .map_err(plot_err)?;
     }
