@@ -5,7 +5,7 @@
 
 use crate::linalg::Mat;
 use crate::lti::{self, MsrOptions, StateSpace};
-use crate::report::plot::{Figure, Panel, Scale, Series};
+use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -276,12 +276,14 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         "balanced state index",
         "HSV / max HSV",
     )
-    .y_scale(Scale::Log10);
+    .y_scale(Scale::Log10)
+    .legend_at(Corner::LowerLeft);
     let mut rmin_panel = Panel::new(
         format!("Minimum stable order (eps = {shown_eps:e})"),
         "required decay rate (stability margin) [1/s]",
         "r_min",
-    );
+    )
+    .legend_at(Corner::LowerRight);
     let mut hsv_rows = Vec::new();
     for (ti, task) in cfg.sweep.tasks.iter().enumerate() {
         let of_task = || {
