@@ -344,3 +344,50 @@ fn statespace_rejects_inconsistent_shapes() {
         Err(LtiError::NonFinite { .. })
     ));
 }
+
+#[test]
+fn empty_and_degenerate_systems_do_not_panic() {
+    let sys = StateSpace::new(Mat::zeros(0, 0), Mat::zeros(0, 2), Mat::zeros(1, 0)).unwrap();
+    assert!(hsvd(&sys).unwrap().is_empty());
+    assert!(eigvals(sys.a.as_ref()).unwrap().is_empty());
+    let (min, u) = minreal(&sys, 1e-9).unwrap();
+    assert_eq!((min.n(), u.nrows()), (0, 0));
+    let res = msr(&sys, &MsrOptions::default()).unwrap();
+    assert_eq!(res.r_min, 0);
+    assert_eq!(
+        place(sys.a.as_ref(), sys.b.as_ref(), &[]).unwrap().nrows(),
+        2
+    );
+    // A stable system needs no reduced controller: r_min = 0.
+    let stable = StateSpace::new(
+        stance::linalg::from_rows(&[&[-1.0, 0.0], &[0.0, -2.0]]),
+        stance::linalg::from_rows(&[&[1.0], &[1.0]]),
+        Mat::identity(2, 2),
+    )
+    .unwrap();
+    let res = msr(&stable, &MsrOptions::default()).unwrap();
+    assert_eq!(res.r_min, 0);
+    assert_eq!((res.kr.nrows(), res.kr.ncols()), (1, 0));
+    // ... unless a stability margin beyond the open-loop poles is asked for.
+    let res = msr(
+        &stable,
+        &MsrOptions {
+            stability_margin: 1.5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(res.r_min >= 1);
+    assert!(res.closed_loop_poles.iter().all(|p| p.re < -1.5));
+    // No inputs: nothing can be placed.
+    let no_input = Mat::zeros(2, 0);
+    assert!(
+        place(
+            stable.a.as_ref(),
+            no_input.as_ref(),
+            &[C64::new(-1.0, 0.0); 2]
+        )
+        .is_err()
+    );
+    assert!(balred(&stable, 3).is_err());
+}

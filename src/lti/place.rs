@@ -38,6 +38,14 @@ pub fn place(a: MatRef<'_, f64>, b: MatRef<'_, f64>, poles: &[C64]) -> Result<Ma
         });
     }
     let m = b.ncols();
+    if n == 0 {
+        return Ok(Mat::zeros(m, 0));
+    }
+    if m == 0 {
+        return Err(LtiError::PolePlacement {
+            detail: "B has no columns: no input to place poles with".to_string(),
+        });
+    }
     let scale = 1.0 + poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
     let pairs = pair_poles(poles, 1e-12 * scale)?;
     // QR of B: B = U [Z; 0].
