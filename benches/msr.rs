@@ -108,6 +108,19 @@ fn bench_msr(c: &mut Criterion) {
     group.bench_function("humanoid_like_n44_m22", |bch| {
         bch.iter(|| msr(black_box(&sys), &opts).expect("stabilisable"))
     });
+    // TMSR: the same system with a 6-row task output (like the CoM task): many orders tried.
+    let mut rng = Rng(99);
+    let c_task = Mat::from_fn(6, 44, |_, _| rng.normal());
+    let task = sys.with_output(c_task).expect("44 columns");
+    let res = msr(&task, &opts).expect("stabilisable");
+    eprintln!(
+        "humanoid-like n = 44, 6 task outputs: r_min = {}, {} orders tried",
+        res.r_min,
+        res.abscissa.len()
+    );
+    group.bench_function("tmsr_humanoid_like_n44_p6", |bch| {
+        bch.iter(|| msr(black_box(&task), &opts).expect("stabilisable"))
+    });
     group.finish();
 }
 
