@@ -391,3 +391,27 @@ fn empty_and_degenerate_systems_do_not_panic() {
     );
     assert!(balred(&stable, 3).is_err());
 }
+
+/// TMSR on the humanoid-like system with a 6-row task output: the loop of Algorithm 3 runs
+/// several orders, every order before r_min leaves an unstable closed-loop pole, r_min does not.
+#[test]
+fn tmsr_with_a_task_output_iterates_until_the_full_loop_is_stable() {
+    let mut rng = Rng(31);
+    let sys = mechanical(&mut rng, 5, 3, 2, 6);
+    let c_task = rng.mat(3, sys.n());
+    let opts = MsrOptions::default();
+    let res = tmsr(&sys, c_task, &opts).unwrap();
+    assert_eq!(res.open_loop.unstable, 5);
+    let (last, before) = res.abscissa.split_last().unwrap();
+    assert_eq!(last.0, res.r_min);
+    assert!(last.1 <= opts.pole_tol);
+    for (r, ab) in before {
+        assert!(*ab > opts.pole_tol, "order {r} < r_min is stable: {ab}");
+    }
+    assert_eq!(res.abscissa[0].0, 5);
+    assert_eq!((res.kr.nrows(), res.kr.ncols()), (6, res.r_min));
+    assert_eq!((res.cr.nrows(), res.cr.ncols()), (3, res.r_min));
+    let acl = &sys.a - &sys.b * &res.kr * &res.tr;
+    let direct = abscissa_of(&eigvals(acl.as_ref()).unwrap());
+    assert!((direct - last.1).abs() < 1e-12);
+}
