@@ -9,12 +9,15 @@ use faer::MatRef;
 ///
 /// Why: a defective eigenvalue (a Jordan block of size k, e.g. the double zero eigenvalues of
 /// a humanoid's unactuated, unstiffened directions) is perturbed by the QR algorithm's backward
-/// error `u |A|` into a ring of radius about `(u |A|)^(1/k)`; for k = 2 that is ~1e-8 |A|, far
-/// above a pole tolerance of 1e-9, so half of each double zero would be reported unstable. The
-/// mean of the ring (a trace) is well conditioned. Eigenvalues this close are numerically
-/// indistinguishable from a multiple one anyway. Blocks of size >= 3 spread further
-/// (~6e-6 |A|) and are not refined.
-pub const CLUSTER_RTOL: f64 = 1e-6;
+/// error `u |A|` into a ring of radius about `(u |A| c)^(1/k)` (c the block's coupling); for
+/// k = 2 that is up to ~1e-8 |A|, far above a pole tolerance of 1e-9, so half of each double
+/// zero would be reported unstable. The mean of the ring (a trace) is well conditioned.
+/// Measured on 44-state humanoid-like models with eight double-zero blocks: ring radius
+/// <= 2.6e-9 |A|_F, pairwise distance <= 5.2e-9 |A|_F, so 1e-7 leaves a factor of about 20.
+/// The price: genuinely distinct eigenvalues closer than this (numerically indistinguishable
+/// from a multiple eigenvalue anyway) are merged too. Blocks of size >= 3 spread further
+/// (~(u)^(1/3) |A|) and are not refined.
+pub const CLUSTER_RTOL: f64 = 1e-7;
 
 /// Eigenvalues of the square real matrix `a` (faer's Hessenberg-QR eigen solver), with tight
 /// clusters replaced by their mean (see [`CLUSTER_RTOL`]). Complex eigenvalues come in exactly
@@ -186,6 +189,28 @@ mod tests {
             spread > 1e-12,
             "the test matrix should be perturbed: {spread:e}"
         );
+    }
+
+    /// A genuine slow saddle (+-1e-3) in a matrix of norm ~2e3 stays one unstable and one
+    /// stable pole: the cluster radius (2e-4 here) is below their distance.
+    #[test]
+    fn a_slow_saddle_in_a_stiff_matrix_is_not_merged() {
+        let d = [1e-3, -1e-3, 1e3, -2e3];
+        let m = Mat::from_fn(4, 4, |i, k| {
+            ((i * 5 + k * 2) as f64).cos() + if i == k { 2.0 } else { 0.0 }
+        });
+        let q = m.qr().compute_Q();
+        let a = &q * Mat::from_fn(4, 4, |i, k| if i == k { d[i] } else { 0.0 }) * q.transpose();
+        let ev = eigvals(a.as_ref()).unwrap();
+        assert_eq!(
+            pole_counts(&ev, 1e-9),
+            PoleCounts {
+                unstable: 2,
+                stable: 2,
+                marginal: 0
+            }
+        );
+        assert!((ev[1].re + 1e-3).abs() < 1e-9 && (ev[2].re - 1e-3).abs() < 1e-9);
     }
 
     #[test]

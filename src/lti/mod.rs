@@ -6,7 +6,7 @@
 //! `hsvd`, `balred`, `minreal`, `ctrb`, `obsv`).
 //!
 //! Numerical methods (faer 0.24 exposes LU, QR, SVD and eigenvalues but not its Schur form):
-//! - `eigvals`: faer's Hessenberg QR; eigenvalues within `1e-6 |A|_F` of each other are
+//! - `eigvals`: faer's Hessenberg QR; eigenvalues within `1e-7 |A|_F` of each other are
 //!   replaced by their mean so that defective (Jordan) eigenvalues are classified correctly.
 //! - `lyap`: scaled matrix-sign-function iteration + one residual-correction step (Kronecker
 //!   form for small mixed-spectrum matrices).
