@@ -344,3 +344,74 @@ fn statespace_rejects_inconsistent_shapes() {
         Err(LtiError::NonFinite { .. })
     ));
 }
+
+#[test]
+fn empty_and_degenerate_systems_do_not_panic() {
+    let sys = StateSpace::new(Mat::zeros(0, 0), Mat::zeros(0, 2), Mat::zeros(1, 0)).unwrap();
+    assert!(hsvd(&sys).unwrap().is_empty());
+    assert!(eigvals(sys.a.as_ref()).unwrap().is_empty());
+    let (min, u) = minreal(&sys, 1e-9).unwrap();
+    assert_eq!((min.n(), u.nrows()), (0, 0));
+    let res = msr(&sys, &MsrOptions::default()).unwrap();
+    assert_eq!(res.r_min, 0);
+    assert_eq!(
+        place(sys.a.as_ref(), sys.b.as_ref(), &[]).unwrap().nrows(),
+        2
+    );
+    // A stable system needs no reduced controller: r_min = 0.
+    let stable = StateSpace::new(
+        stance::linalg::from_rows(&[&[-1.0, 0.0], &[0.0, -2.0]]),
+        stance::linalg::from_rows(&[&[1.0], &[1.0]]),
+        Mat::identity(2, 2),
+    )
+    .unwrap();
+    let res = msr(&stable, &MsrOptions::default()).unwrap();
+    assert_eq!(res.r_min, 0);
+    assert_eq!((res.kr.nrows(), res.kr.ncols()), (1, 0));
+    // ... unless a stability margin beyond the open-loop poles is asked for.
+    let res = msr(
+        &stable,
+        &MsrOptions {
+            stability_margin: 1.5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(res.r_min >= 1);
+    assert!(res.closed_loop_poles.iter().all(|p| p.re < -1.5));
+    // No inputs: nothing can be placed.
+    let no_input = Mat::zeros(2, 0);
+    assert!(
+        place(
+            stable.a.as_ref(),
+            no_input.as_ref(),
+            &[C64::new(-1.0, 0.0); 2]
+        )
+        .is_err()
+    );
+    assert!(balred(&stable, 3).is_err());
+}
+
+/// TMSR on the humanoid-like system with a 6-row task output: the loop of Algorithm 3 runs
+/// several orders, every order before r_min leaves an unstable closed-loop pole, r_min does not.
+#[test]
+fn tmsr_with_a_task_output_iterates_until_the_full_loop_is_stable() {
+    let mut rng = Rng(31);
+    let sys = mechanical(&mut rng, 5, 3, 2, 6);
+    let c_task = rng.mat(3, sys.n());
+    let opts = MsrOptions::default();
+    let res = tmsr(&sys, c_task, &opts).unwrap();
+    assert_eq!(res.open_loop.unstable, 5);
+    let (last, before) = res.abscissa.split_last().unwrap();
+    assert_eq!(last.0, res.r_min);
+    assert!(last.1 <= opts.pole_tol);
+    for (r, ab) in before {
+        assert!(*ab > opts.pole_tol, "order {r} < r_min is stable: {ab}");
+    }
+    assert_eq!(res.abscissa[0].0, 5);
+    assert_eq!((res.kr.nrows(), res.kr.ncols()), (6, res.r_min));
+    assert_eq!((res.cr.nrows(), res.cr.ncols()), (3, res.r_min));
+    let acl = &sys.a - &sys.b * &res.kr * &res.tr;
+    let direct = abscissa_of(&eigvals(acl.as_ref()).unwrap());
+    assert!((direct - last.1).abs() < 1e-12);
+}

@@ -4,6 +4,17 @@
 //!
 //! Vocabulary and argument order follow python-control (`lyap`, `care`, `lqr`, `place`,
 //! `hsvd`, `balred`, `minreal`, `ctrb`, `obsv`).
+//!
+//! Numerical methods (faer 0.24 exposes LU, QR, SVD and eigenvalues but not its Schur form):
+//! - `eigvals`: faer's Hessenberg QR; eigenvalues within `1e-7 |A|_F` of each other are
+//!   replaced by their mean so that defective (Jordan) eigenvalues are classified correctly.
+//! - `lyap`: scaled matrix-sign-function iteration + one residual-correction step (Kronecker
+//!   form for small mixed-spectrum matrices).
+//! - `care`: sign function of the Hamiltonian + Newton-Kleinman steps with exact line search;
+//!   the result must make `A - B R^-1 B^T X` Hurwitz or the call fails.
+//! - `place`: Kautsky-Nichols-Van Dooren method 0 on complex eigenvectors.
+//! - `balred`, `fbr`, `msr`: TMSR Algorithms 1-3 with CONVENTIONS.md's regularisation.
+//! - `minreal`: orthogonal staircase (controllable part, then observable part).
 
 mod bt;
 mod care;
@@ -28,9 +39,9 @@ pub use eig::{
 pub use error::LtiError;
 pub use fbr::{Fbr, fbr};
 pub use io::{MatrixFileError, parse_matrix_csv, read_matrix_csv, write_matrix_csv};
-pub use lyap::{LyapSolver, lyap, lyap_residual};
+pub use lyap::{KRONECKER_MAX_N, LyapSolver, lyap, lyap_residual};
 pub use minreal::{krylov_basis, minreal};
-pub use msr::{MsrOptions, MsrResult, msr};
+pub use msr::{MsrOptions, MsrResult, msr, tmsr};
 pub use place::place;
 pub use statefbk::{Lqr, ctrb, ctrb_rank, lqr, obsv, obsv_rank};
 pub use statespace::StateSpace;

@@ -4,6 +4,8 @@
 //! A study kind is a module with a `Config` (serde, `deny_unknown_fields`) and
 //! `fn run(ctx: &mut StudyContext, cfg: &Config) -> anyhow::Result<()>`, registered in [`KINDS`].
 
+pub mod atr_common;
+pub mod atr_poses;
 pub mod cache;
 pub mod config;
 pub mod hsv_demo;
@@ -287,6 +289,7 @@ macro_rules! kinds {
 kinds! {
     "hsv_demo" => hsv_demo,
     "tmsr" => tmsr,
+    "atr_poses" => atr_poses,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).
