@@ -7,7 +7,9 @@
 pub mod cache;
 pub mod config;
 pub mod atr_common;
+pub mod atr_locked;
 pub mod atr_poses;
+pub mod atr_response;
 pub mod hsv_demo;
 
 use crate::report::plot::Figure;
@@ -288,6 +290,8 @@ macro_rules! kinds {
 kinds! {
     "hsv_demo" => hsv_demo,
     "atr_poses" => atr_poses,
+    "atr_response" => atr_response,
+    "atr_locked" => atr_locked,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).

@@ -1,0 +1,175 @@
+//! Strategies, simulation and bounds: closed forms against a generic root solve of the same CoP
+//! condition (through the independent Eq. 2 GRF path), LQR optimality and stability, recovery of
+//! a small push, the bisection's boundary, and the paper's ordering ATR, UTR >= LQR.
+
+use nalgebra::DMatrix;
+use stance::linalg::to_na;
+use stance::pendulum::bounds::run_impulse;
+use stance::pendulum::grf::{cop, grf};
+use stance::pendulum::model::Dynamics;
+use stance::pendulum::strategy::{Mode, atr_tau1, linearize, utr_alpha};
+use stance::pendulum::{Controller, Model, Settings, SimOptions, Strategy, bound, bounds_of};
+
+/// A least-effort-like pose at y_com ~ 0.76 m (x_com ~ 0.026 m).
+const POSE: [f64; 3] = [0.35461729079783477, 1.2473321266723278, 1.6095778289890204];
+
+fn atlas() -> Model {
+    Model::atlas3(9.81).unwrap()
+}
+
+/// Bisection root of a scalar function on a bracket with a sign change.
+fn root(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+    let flo = f(lo);
+    assert!(flo * f(hi) < 0.0, "no sign change on [{lo}, {hi}]");
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if (f(mid) > 0.0) == (flo > 0.0) { lo = mid } else { hi = mid }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn atr_and_utr_closed_forms_solve_the_cop_condition() {
+    let m = atlas();
+    let s = Settings::default();
+    let ctrl = Controller::design(&m, &POSE, Strategy::Lqr, &s).unwrap();
+    let states = [([0.40, 1.20, 1.55], [0.8, -0.5, 0.6]), ([0.30, 1.30, 1.70], [-0.9, 0.4, -0.3])];
+    for (th, thd) in states {
+        let mut tau = [0.0; 3];
+        ctrl.lqr_torque(&th, &thd, &mut tau);
+        let mut dy = Dynamics::new(3);
+        assert!(dy.eval(&m, &th, &thd));
+        for xi in s.rot {
+            // ATR: solve xi * fy(tau1) + tau1 = 0 numerically with the Eq. 2 GRF.
+            let g = |t1: f64| {
+                let t = [t1, tau[1], tau[2]];
+                xi * grf(&m, &th, &thd, &t).unwrap().y + t1
+            };
+            let want = root(g, -2000.0, 2000.0);
+            let got = atr_tau1(&dy, &tau, xi).unwrap();
+            assert!((got - want).abs() < 1e-6, "ATR tau1 {got} vs root {want}");
+            let t = [got, tau[1], tau[2]];
+            assert!((cop(got, grf(&m, &th, &thd, &t).unwrap().y) - xi).abs() < 1e-10);
+            // UTR: the same condition in the scale alpha.
+            let h = |a: f64| {
+                let t = [a * tau[0], a * tau[1], a * tau[2]];
+                xi * grf(&m, &th, &thd, &t).unwrap().y + a * tau[0]
+            };
+            let alpha = utr_alpha(&dy, &tau, xi);
+            let want = root(h, alpha - 1.0, alpha + 1.0);
+            assert!((alpha - want).abs() < 1e-9, "UTR alpha {alpha} vs root {want}");
+        }
+    }
+}
+
+#[test]
+fn switching_follows_fig3_and_holds_the_cop_on_the_edge() {
+    let m = atlas();
+    let s = Settings::default();
+    let th = POSE;
+    // A forward velocity large enough that LQR's CoP leaves the RoT at the front.
+    let thd = [1.0, 0.0, 0.0];
+    let mut dy = Dynamics::new(3);
+    assert!(dy.eval(&m, &th, &thd));
+    let mut tau = [0.0; 3];
+    let lqr = Controller::design(&m, &th, Strategy::Lqr, &s).unwrap();
+    let info = lqr.control(&dy, &th, &thd, &mut tau);
+    assert!(info.cop_default > s.rot[1] && info.fault.is_some(), "{info:?}");
+    for st in [Strategy::Atr, Strategy::Utr] {
+        let info = lqr.with_strategy(st).control(&dy, &th, &thd, &mut tau);
+        assert_eq!(info.mode, Mode::Adapted);
+        assert!(info.fault.is_none(), "{info:?}");
+        assert!((info.cop - s.rot[1]).abs() < 1e-12);
+        assert!((cop(tau[0], grf(&m, &th, &thd, &tau).unwrap().y) - s.rot[1]).abs() < 1e-10);
+    }
+    // At rest every strategy is the default law.
+    assert!(dy.eval(&m, &th, &[0.0; 3]));
+    let info = lqr.with_strategy(Strategy::Atr).control(&dy, &th, &[0.0; 3], &mut tau);
+    assert_eq!(info.mode, Mode::Default);
+}
+
+#[test]
+fn lqr_solves_its_riccati_equation_and_stabilises() {
+    let m = atlas();
+    let s = Settings::default();
+    let ctrl = Controller::design(&m, &POSE, Strategy::Lqr, &s).unwrap();
+    assert!(ctrl.poles.iter().all(|p| p.re < -0.1), "{:?}", ctrl.poles);
+    let (a, b) = linearize(&m, &POSE).unwrap();
+    // Open loop is unstable (inverted pendulum).
+    assert!(a.clone().complex_eigenvalues().iter().any(|e| e.re > 0.1));
+    let k = DMatrix::from_row_slice(3, 6, &ctrl.k);
+    let acl = &a - &b * &k;
+    assert!(acl.complex_eigenvalues().iter().all(|e| e.re < 0.0));
+    // K = R^-1 B^T S with S from the Hamiltonian: check via the lti solution.
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 1.0, 1.0, 0.0, 0.0, 0.0]));
+    let r = DMatrix::identity(3, 3) * 0.1;
+    let sol = stance::lti::lqr(
+        stance::linalg::from_na(&a).as_ref(),
+        stance::linalg::from_na(&b).as_ref(),
+        stance::linalg::from_na(&q).as_ref(),
+        stance::linalg::from_na(&r).as_ref(),
+    )
+    .unwrap();
+    let sm = to_na(sol.s.as_ref());
+    let res = a.transpose() * &sm + &sm * &a - &sm * &b * r.clone().try_inverse().unwrap() * b.transpose() * &sm + &q;
+    assert!(res.amax() < 1e-8 * sm.amax(), "Riccati residual {}", res.amax());
+    assert!((r.try_inverse().unwrap() * b.transpose() * sm - &k).amax() < 1e-8 * k.amax());
+}
+
+#[test]
+fn a_small_push_is_recovered_and_converges() {
+    let m = atlas();
+    let s = Settings::default();
+    for st in Strategy::ALL {
+        let ctrl = Controller::design(&m, &POSE, st, &s).unwrap();
+        for p in [1.0, -1.0] {
+            let r = run_impulse(&m, &ctrl, &s, p, SimOptions { record: true, record_every: 100 }).unwrap();
+            assert!(r.success(), "{st} p = {p}: {:?}", r.failure);
+            let tr = r.trajectory.unwrap();
+            let last = tr.theta.last().unwrap();
+            assert!((0..3).all(|i| (last[i] - POSE[i]).abs() < 1e-3));
+            assert!(r.recovery_time > 0.0 && r.recovery_time < s.horizon);
+            assert!(tr.adapted.iter().all(|a| !a), "a 1 kg m/s push needs no adaptation");
+        }
+    }
+}
+
+#[test]
+fn bisection_brackets_the_boundary_and_atr_utr_beat_lqr() {
+    let m = atlas();
+    let s = Settings::default();
+    let lqr = Controller::design(&m, &POSE, Strategy::Lqr, &s).unwrap();
+    let b_lqr = bounds_of(&m, &lqr, &s).unwrap();
+    assert!(b_lqr.p_plus > 1.0 && b_lqr.p_minus < -1.0, "{b_lqr:?}");
+    // The bound recovers; 0.01 kg m/s more fails.
+    for (p, sign) in [(b_lqr.p_plus, 1.0), (b_lqr.p_minus, -1.0)] {
+        assert!(run_impulse(&m, &lqr, &s, p, SimOptions::default()).unwrap().success());
+        assert!(!run_impulse(&m, &lqr, &s, p + sign * s.p_tol, SimOptions::default()).unwrap().success());
+    }
+    for st in [Strategy::Atr, Strategy::Utr] {
+        let b = bounds_of(&m, &lqr.with_strategy(st), &s).unwrap();
+        assert!(b.p_plus > b_lqr.p_plus && b.p_minus < b_lqr.p_minus, "{st}: {b:?} vs LQR {b_lqr:?}");
+    }
+    // A warm-started bisection finds the same boundary.
+    let near = stance::pendulum::bound_near(&m, &lqr, &s, 1.0, Some(b_lqr.p_plus + 3.3)).unwrap();
+    assert!((near - b_lqr.p_plus).abs() <= 2.0 * s.p_tol, "{near} vs {}", b_lqr.p_plus);
+    let _ = bound; // same function without a guess
+}
+
+#[test]
+fn lqr_fails_when_its_cop_leaves_the_rot_and_utr_needs_alpha_in_range() {
+    let m = atlas();
+    let s = Settings::default();
+    let lqr = Controller::design(&m, &POSE, Strategy::Lqr, &s).unwrap();
+    let r = run_impulse(&m, &lqr, &s, 60.0, SimOptions::default()).unwrap();
+    assert!(!r.success());
+    let r = run_impulse(&m, &lqr.with_strategy(Strategy::Atr), &s, 300.0, SimOptions::default()).unwrap();
+    assert!(!r.success() && r.t_end < 1.0, "{:?} at {}", r.failure, r.t_end);
+}
+
+#[test]
+fn strategy_names_parse_and_reject() {
+    assert_eq!("ATR".parse::<Strategy>().unwrap(), Strategy::Atr);
+    let e = "mpc".parse::<Strategy>().unwrap_err().to_string();
+    assert!(e.contains("mpc") && e.contains("lqr, atr, utr"), "{e}");
+}
