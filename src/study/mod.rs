@@ -5,7 +5,9 @@
 //! `fn run(ctx: &mut StudyContext, cfg: &Config) -> anyhow::Result<()>`, registered in [`KINDS`].
 
 pub mod atr_common;
+pub mod atr_locked;
 pub mod atr_poses;
+pub mod atr_response;
 pub mod cache;
 pub mod config;
 pub mod hsv_demo;
@@ -290,6 +292,8 @@ kinds! {
     "hsv_demo" => hsv_demo,
     "tmsr" => tmsr,
     "atr_poses" => atr_poses,
+    "atr_response" => atr_response,
+    "atr_locked" => atr_locked,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).
