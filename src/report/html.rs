@@ -74,7 +74,7 @@ fn csv_preview(path: &Path) -> Option<String> {
         .from_path(path)
         .ok()?;
     let header = r.headers().ok()?.clone();
-    let mut html = String::from("<table class=\"data\"><tr>");
+    let mut html = String::from("<div class=\"scroll\"><table class=\"data\"><tr>");
     for h in header.iter() {
         let _ = write!(html, "<th>{}</th>", escape(h));
     }
@@ -97,7 +97,7 @@ fn csv_preview(path: &Path) -> Option<String> {
         }
         html.push_str("</tr>");
     }
-    html.push_str("</table>");
+    html.push_str("</table></div>");
     if n > PREVIEW_ROWS {
         let _ = write!(
             html,
@@ -119,7 +119,7 @@ pub fn write_index(out: &Path) -> Result<()> {
         "th{background:#f3f3f3}td.ok{background:#dff5df}td.bad{background:#fbe0e0}td.na{background:#eee}",
         "img{max-width:100%;border:1px solid #ddd;margin:.5em 0}.note{color:#666;font-size:.85em}",
         ".quick{background:#fff3c4;padding:0 .4em;border-radius:3px;font-size:.8em}",
-        "table.data td{font-family:ui-monospace,monospace;font-size:.8em}</style></head><body>\n",
+        "table.data td{font-family:ui-monospace,monospace;font-size:.8em}.scroll{overflow-x:auto}</style></head><body>\n",
         "<h1>stance: reproduction report</h1>\n",
         "<p>Each claim of the two papers beside the value this run obtained. Verdicts are computed ",
         "from the study results, never typed in. TMSR: Nagarajan &amp; Yamane, <i>Automatic ",
@@ -144,13 +144,18 @@ pub fn write_index(out: &Path) -> Result<()> {
         for c in &s.claims {
             let _ = writeln!(
                 h,
-                "<tr><td><a href=\"#{0}\">{0}</a></td><td>{1}</td><td>{2}</td><td>{3}</td><td>{4}</td>{5}</tr>",
+                "<tr><td><a href=\"#{0}\">{0}</a>{6}</td><td>{1}</td><td>{2}</td><td>{3}</td><td>{4}</td>{5}</tr>",
                 escape(&s.study),
                 escape(&c.paper),
                 escape(&c.claim),
                 escape(&c.paper_value),
                 escape(&c.ours),
-                verdict_cell(c)
+                verdict_cell(c),
+                if s.quick {
+                    " <span class=\"quick\">quick</span>"
+                } else {
+                    ""
+                }
             );
         }
     }
