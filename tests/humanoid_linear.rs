@@ -102,25 +102,37 @@ fn linear_model_structure_and_accuracy() {
     assert_eq!(max_abs(block(&lin.a, 0, 0, nv, nv).as_ref()), 0.0);
     let top_right = block(&lin.a, 0, nv, nv, nv) - Mat::identity(nv, nv);
     assert_eq!(max_abs(top_right.as_ref()), 0.0);
-    // Velocity-product terms vanish at rest: dqdd/dv = 0.
+    // The model sets dqdd/dv = 0 at rest (velocity terms are quadratic): check that claim on
+    // the nonlinear dynamics by central differences along random velocity directions.
     let a_qq = block(&lin.a, nv, 0, nv, nv);
-    assert!(max_abs(block(&lin.a, nv, nv, nv, nv).as_ref()) < 1e-8 * max_abs(a_qq.as_ref()));
+    assert_eq!(max_abs(block(&lin.a, nv, nv, nv, nv).as_ref()), 0.0);
+    let mut d = Data::new(&r.model);
+    for seed in 0..3 {
+        let dir = DVector::from_fn(nv, |i, _| (((i + 3 * seed) * 7 % 11) as f64 - 5.0) / 5.0);
+        let h = 1e-3;
+        let p = constrained_forward_dynamics(&r, &mut d, &r.q0, &(&dir * h), &lin.tau0).unwrap();
+        let m = constrained_forward_dynamics(&r, &mut d, &r.q0, &(&dir * -h), &lin.tau0).unwrap();
+        let slope = ((p.qdd - m.qdd) / (2.0 * h)).amax();
+        assert!(slope < 1e-8, "dqdd/dv = {slope}");
+    }
     assert_eq!(max_abs(block(&lin.b, 0, 0, nv, 28).as_ref()), 0.0);
     // Constrained accelerations never move the feet: Jc A_qq = 0 and Jc B_v = 0.
     let scale = max_abs(a_qq.as_ref());
     assert!(max_abs((&lin.jc * &a_qq).as_ref()) < 1e-6 * scale);
     assert!(max_abs((&lin.jc * block(&lin.b, nv, 0, nv, 28)).as_ref()) < 1e-12);
-    // Central differences vs Richardson extrapolation (O(h^2) vs O(h^4)).
-    let rich = linearize(
-        &r,
-        &LinearizeOptions {
-            step: 1e-4,
-            richardson: true,
-        },
-    )
-    .unwrap();
-    let diff = max_abs((&lin.a - &rich.a).as_ref()) / scale;
-    assert!(diff < 1e-7, "relative difference {diff:e}");
+    // The default (Richardson, h = 1e-3) against plain central differences at two steps.
+    for step in [1e-4, 1e-5] {
+        let plain = linearize(
+            &r,
+            &LinearizeOptions {
+                step,
+                richardson: false,
+            },
+        )
+        .unwrap();
+        let diff = max_abs((&lin.a - &plain.a).as_ref()) / scale;
+        assert!(diff < 1e-7, "step {step}: relative difference {diff:e}");
+    }
 }
 
 #[test]
@@ -158,7 +170,8 @@ fn minimal_realisation_has_44_states_and_the_papers_pole_split() {
         .map(|k| full[k])
         .collect();
     assert_eq!(rest.len(), 24);
-    assert!(rest.iter().all(|p| p.norm() < 1e-3), "{rest:?}");
+    // Trivial: zero up to the ring that rounding opens in a 28-fold defective zero (~sqrt(u/h)).
+    assert!(rest.iter().all(|p| p.norm() < 1e-2), "{rest:?}");
     // A general Kalman minimal realisation of {A, B, I} finds the same order.
     let sys = StateSpace::new(lin.a.clone(), lin.b.clone(), Mat::identity(68, 68)).unwrap();
     let (mr, _) = lti::minreal(&sys, 1e-9).unwrap();

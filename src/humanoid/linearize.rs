@@ -22,7 +22,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LinearizeOptions {
-    /// Central-difference step in the tangent space (rad, m, rad/s, m/s).
+    /// Central-difference step in the tangent space (rad, m). Two errors compete: truncation
+    /// (~h^2, or ~h^4 with Richardson) leaks the linear model out of the constraint null space
+    /// (`Jc A_qq != 0`), and rounding (~u/h) splits the double zero poles of modes without
+    /// gravity stiffness (a shoulder turning about the hanging arm) into a ring of radius
+    /// ~sqrt(u/h) that must stay inside the eigenvalue cluster radius of `lti::eigvals`.
+    /// Richardson at 1e-3 keeps both small on humanoid34 (leak ~1e-12, ring ~5e-6); plain
+    /// central differences at 1e-4 leak ~3e-9, at 1e-5 ring ~6e-5.
     pub step: f64,
     /// Combine steps `h` and `h/2` by Richardson extrapolation (error O(h^4) instead of O(h^2)).
     pub richardson: bool,
@@ -31,8 +37,8 @@ pub struct LinearizeOptions {
 impl Default for LinearizeOptions {
     fn default() -> Self {
         LinearizeOptions {
-            step: 1e-5,
-            richardson: false,
+            step: 1e-3,
+            richardson: true,
         }
     }
 }
@@ -78,37 +84,29 @@ pub fn linearize(robot: &Robot, opts: &LinearizeOptions) -> Result<LinearModel, 
     let zero_v = DVector::zeros(nv);
     let rest = constrained_forward_dynamics(robot, &mut data, q0, &zero_v, &eq.tau0)?;
 
-    let mut eval = |dq: &DVector<f64>, v: &DVector<f64>| -> Result<DVector<f64>, HumanoidError> {
+    // Accelerations at rest (v = 0) with the configuration perturbed by `dq`.
+    let mut eval = |dq: &DVector<f64>| -> Result<DVector<f64>, HumanoidError> {
         let q = model.integrate(q0, dq);
-        Ok(constrained_forward_dynamics(robot, &mut data, &q, v, &eq.tau0)?.qdd)
+        Ok(constrained_forward_dynamics(robot, &mut data, &q, &zero_v, &eq.tau0)?.qdd)
     };
-    let mut central =
-        |k: usize, of_velocity: bool, h: f64| -> Result<DVector<f64>, HumanoidError> {
-            let mut e = DVector::zeros(nv);
-            e[k] = h;
-            let (p, m) = if of_velocity {
-                (eval(&zero_v, &e)?, eval(&zero_v, &-&e)?)
-            } else {
-                (eval(&e, &zero_v)?, eval(&-&e, &zero_v)?)
-            };
-            Ok((p - m) / (2.0 * h))
-        };
+    let mut central = |k: usize, h: f64| -> Result<DVector<f64>, HumanoidError> {
+        let mut e = DVector::zeros(nv);
+        e[k] = h;
+        Ok((eval(&e)? - eval(&-&e)?) / (2.0 * h))
+    };
     let mut a = DMatrix::zeros(2 * nv, 2 * nv);
     for i in 0..nv {
         a[(i, nv + i)] = 1.0;
     }
-    for of_velocity in [false, true] {
-        for k in 0..nv {
-            let col = if opts.richardson {
-                let d1 = central(k, of_velocity, opts.step)?;
-                let d2 = central(k, of_velocity, opts.step / 2.0)?;
-                (d2 * 4.0 - d1) / 3.0
-            } else {
-                central(k, of_velocity, opts.step)?
-            };
-            let c = k + if of_velocity { nv } else { 0 };
-            a.view_mut((nv, c), (nv, 1)).copy_from(&col);
-        }
+    for k in 0..nv {
+        let col = if opts.richardson {
+            let d1 = central(k, opts.step)?;
+            let d2 = central(k, opts.step / 2.0)?;
+            (d2 * 4.0 - d1) / 3.0
+        } else {
+            central(k, opts.step)?
+        };
+        a.view_mut((nv, k), (nv, 1)).copy_from(&col);
     }
 
     // B = [0; N2 S^T] with N2 S^T = (I - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc) M^-1 S^T.

@@ -352,6 +352,33 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &margin_rows,
     )?;
 
+    // MATLAB-style strict test `Re > 0` (no tolerance) read off the same scan: undamped
+    // closed-loop modes sit at Re = +-1e-13 by rounding, so this order depends on the sign of
+    // rounding errors; it shows how fragile a zero-tolerance criterion is.
+    let strict_rows: Vec<Vec<Cell>> = results
+        .iter()
+        .map(|r| {
+            let strict = if cfg.scan_all {
+                r.abscissa
+                    .iter()
+                    .find(|(_, a)| *a <= 0.0)
+                    .map_or(Cell::from("none"), |(k, _)| Cell::from(*k))
+            } else {
+                Cell::from("not scanned")
+            };
+            vec![
+                Cell::from(r.task.as_str()),
+                r.r_min.map_or(Cell::from("none"), Cell::from),
+                strict,
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        "r_min_strict.csv",
+        &["task", "r_min_pole_tol", "r_min_strict_re_le_0"],
+        &strict_rows,
+    )?;
+
     ctx.summary(
         "model",
         serde_json::json!({
