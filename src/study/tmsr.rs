@@ -10,7 +10,7 @@ use crate::humanoid::{
 };
 use crate::linalg::{C64, Mat, from_na, to_na};
 use crate::lti::{self, MsrOptions, StateSpace};
-use crate::report::plot::{Figure, Panel, Scale, Series};
+use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -494,6 +494,7 @@ fn write_minimal_hsv(
         "Hankel singular value",
     )
     .y_scale(Scale::Log10)
+    .legend_at(Corner::LowerLeft)
     .series(Series::points(
         format!("infinite: unstable + marginal modes ({n_inf}), drawn at the top"),
         inf_pts,
@@ -512,7 +513,8 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
         "index",
         "HSV / max HSV",
     )
-    .y_scale(Scale::Log10);
+    .y_scale(Scale::Log10)
+    .legend_at(Corner::LowerLeft);
     for (i, r) in results.iter().enumerate() {
         let h0 = r.hsv.first().copied().unwrap_or(1.0);
         let pts: Vec<(f64, f64)> = r
