@@ -10,7 +10,7 @@ use crate::humanoid::{
 };
 use crate::linalg::{C64, Mat, from_na, to_na};
 use crate::lti::{self, MsrOptions, StateSpace};
-use crate::report::plot::{Figure, Panel, Scale, Series};
+use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -352,6 +352,33 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &margin_rows,
     )?;
 
+    // MATLAB-style strict test `Re > 0` (no tolerance) read off the same scan: undamped
+    // closed-loop modes sit at Re = +-1e-13 by rounding, so this order depends on the sign of
+    // rounding errors; it shows how fragile a zero-tolerance criterion is.
+    let strict_rows: Vec<Vec<Cell>> = results
+        .iter()
+        .map(|r| {
+            let strict = if cfg.scan_all {
+                r.abscissa
+                    .iter()
+                    .find(|(_, a)| *a <= 0.0)
+                    .map_or(Cell::from("none"), |(k, _)| Cell::from(*k))
+            } else {
+                Cell::from("not scanned")
+            };
+            vec![
+                Cell::from(r.task.as_str()),
+                r.r_min.map_or(Cell::from("none"), Cell::from),
+                strict,
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        "r_min_strict.csv",
+        &["task", "r_min_pole_tol", "r_min_strict_re_le_0"],
+        &strict_rows,
+    )?;
+
     ctx.summary(
         "model",
         serde_json::json!({
@@ -467,6 +494,7 @@ fn write_minimal_hsv(
         "Hankel singular value",
     )
     .y_scale(Scale::Log10)
+    .legend_at(Corner::LowerLeft)
     .series(Series::points(
         format!("infinite: unstable + marginal modes ({n_inf}), drawn at the top"),
         inf_pts,
@@ -485,7 +513,8 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
         "index",
         "HSV / max HSV",
     )
-    .y_scale(Scale::Log10);
+    .y_scale(Scale::Log10)
+    .legend_at(Corner::LowerLeft);
     for (i, r) in results.iter().enumerate() {
         let h0 = r.hsv.first().copied().unwrap_or(1.0);
         let pts: Vec<(f64, f64)> = r
