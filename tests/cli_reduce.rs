@@ -54,7 +54,7 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
     assert_eq!(v["stable"], 3);
     assert_eq!(v["marginal"], 0);
     let r_min = v["r_min"].as_u64().unwrap() as usize;
-    assert!(r_min >= 1 && r_min <= 4);
+    assert!((1..=4).contains(&r_min));
     assert!(v["seconds"].as_f64().unwrap() >= 0.0);
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
     assert_eq!(
