@@ -15,10 +15,15 @@ fn benches(c: &mut Criterion) {
     g.sample_size(20);
     for st in Strategy::ALL {
         let ctrl = Controller::design(&m, &POSE, st, &s).unwrap();
-        g.bench_function(format!("bound_plus_{st}"), |b| b.iter(|| bound(&m, black_box(&ctrl), &s, 1.0).unwrap()));
+        g.bench_function(format!("bound_plus_{st}"), |b| {
+            b.iter(|| bound(&m, black_box(&ctrl), &s, 1.0).unwrap())
+        });
     }
     // Single-threaded pool: the cost of one evaluation on one core.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     g.bench_function("pose_cost_atr", |b| {
         b.iter(|| {
             pool.install(|| {

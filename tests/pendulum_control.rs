@@ -23,7 +23,11 @@ fn root(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     assert!(flo * f(hi) < 0.0, "no sign change on [{lo}, {hi}]");
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if (f(mid) > 0.0) == (flo > 0.0) { lo = mid } else { hi = mid }
+        if (f(mid) > 0.0) == (flo > 0.0) {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     0.5 * (lo + hi)
 }
@@ -33,7 +37,10 @@ fn atr_and_utr_closed_forms_solve_the_cop_condition() {
     let m = atlas();
     let s = Settings::default();
     let ctrl = Controller::design(&m, &POSE, Strategy::Lqr, &s).unwrap();
-    let states = [([0.40, 1.20, 1.55], [0.8, -0.5, 0.6]), ([0.30, 1.30, 1.70], [-0.9, 0.4, -0.3])];
+    let states = [
+        ([0.40, 1.20, 1.55], [0.8, -0.5, 0.6]),
+        ([0.30, 1.30, 1.70], [-0.9, 0.4, -0.3]),
+    ];
     for (th, thd) in states {
         let mut tau = [0.0; 3];
         ctrl.lqr_torque(&th, &thd, &mut tau);
@@ -57,7 +64,10 @@ fn atr_and_utr_closed_forms_solve_the_cop_condition() {
             };
             let alpha = utr_alpha(&dy, &tau, xi);
             let want = root(h, alpha - 1.0, alpha + 1.0);
-            assert!((alpha - want).abs() < 1e-9, "UTR alpha {alpha} vs root {want}");
+            assert!(
+                (alpha - want).abs() < 1e-9,
+                "UTR alpha {alpha} vs root {want}"
+            );
         }
     }
 }
@@ -74,7 +84,10 @@ fn switching_follows_fig3_and_holds_the_cop_on_the_edge() {
     let mut tau = [0.0; 3];
     let lqr = Controller::design(&m, &th, Strategy::Lqr, &s).unwrap();
     let info = lqr.control(&dy, &th, &thd, &mut tau);
-    assert!(info.cop_default > s.rot[1] && info.fault.is_some(), "{info:?}");
+    assert!(
+        info.cop_default > s.rot[1] && info.fault.is_some(),
+        "{info:?}"
+    );
     for st in [Strategy::Atr, Strategy::Utr] {
         let info = lqr.with_strategy(st).control(&dy, &th, &thd, &mut tau);
         assert_eq!(info.mode, Mode::Adapted);
@@ -84,7 +97,9 @@ fn switching_follows_fig3_and_holds_the_cop_on_the_edge() {
     }
     // At rest every strategy is the default law.
     assert!(dy.eval(&m, &th, &[0.0; 3]));
-    let info = lqr.with_strategy(Strategy::Atr).control(&dy, &th, &[0.0; 3], &mut tau);
+    let info = lqr
+        .with_strategy(Strategy::Atr)
+        .control(&dy, &th, &[0.0; 3], &mut tau);
     assert_eq!(info.mode, Mode::Default);
 }
 
@@ -101,7 +116,9 @@ fn lqr_solves_its_riccati_equation_and_stabilises() {
     let acl = &a - &b * &k;
     assert!(acl.complex_eigenvalues().iter().all(|e| e.re < 0.0));
     // K = R^-1 B^T S with S from the Hamiltonian: check via the lti solution.
-    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 1.0, 1.0, 0.0, 0.0, 0.0]));
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
+        1.0, 1.0, 1.0, 0.0, 0.0, 0.0,
+    ]));
     let r = DMatrix::identity(3, 3) * 0.1;
     let sol = stance::lti::lqr(
         stance::linalg::from_na(&a).as_ref(),
@@ -111,8 +128,14 @@ fn lqr_solves_its_riccati_equation_and_stabilises() {
     )
     .unwrap();
     let sm = to_na(sol.s.as_ref());
-    let res = a.transpose() * &sm + &sm * &a - &sm * &b * r.clone().try_inverse().unwrap() * b.transpose() * &sm + &q;
-    assert!(res.amax() < 1e-8 * sm.amax(), "Riccati residual {}", res.amax());
+    let res = a.transpose() * &sm + &sm * &a
+        - &sm * &b * r.clone().try_inverse().unwrap() * b.transpose() * &sm
+        + &q;
+    assert!(
+        res.amax() < 1e-8 * sm.amax(),
+        "Riccati residual {}",
+        res.amax()
+    );
     assert!((r.try_inverse().unwrap() * b.transpose() * sm - &k).amax() < 1e-8 * k.amax());
 }
 
@@ -123,13 +146,26 @@ fn a_small_push_is_recovered_and_converges() {
     for st in Strategy::ALL {
         let ctrl = Controller::design(&m, &POSE, st, &s).unwrap();
         for p in [1.0, -1.0] {
-            let r = run_impulse(&m, &ctrl, &s, p, SimOptions { record: true, record_every: 100 }).unwrap();
+            let r = run_impulse(
+                &m,
+                &ctrl,
+                &s,
+                p,
+                SimOptions {
+                    record: true,
+                    record_every: 100,
+                },
+            )
+            .unwrap();
             assert!(r.success(), "{st} p = {p}: {:?}", r.failure);
             let tr = r.trajectory.unwrap();
             let last = tr.theta.last().unwrap();
             assert!((0..3).all(|i| (last[i] - POSE[i]).abs() < 1e-3));
             assert!(r.recovery_time > 0.0 && r.recovery_time < s.horizon);
-            assert!(tr.adapted.iter().all(|a| !a), "a 1 kg m/s push needs no adaptation");
+            assert!(
+                tr.adapted.iter().all(|a| !a),
+                "a 1 kg m/s push needs no adaptation"
+            );
         }
     }
 }
@@ -143,16 +179,31 @@ fn bisection_brackets_the_boundary_and_atr_utr_beat_lqr() {
     assert!(b_lqr.p_plus > 1.0 && b_lqr.p_minus < -1.0, "{b_lqr:?}");
     // The bound recovers; 0.01 kg m/s more fails.
     for (p, sign) in [(b_lqr.p_plus, 1.0), (b_lqr.p_minus, -1.0)] {
-        assert!(run_impulse(&m, &lqr, &s, p, SimOptions::default()).unwrap().success());
-        assert!(!run_impulse(&m, &lqr, &s, p + sign * s.p_tol, SimOptions::default()).unwrap().success());
+        assert!(
+            run_impulse(&m, &lqr, &s, p, SimOptions::default())
+                .unwrap()
+                .success()
+        );
+        assert!(
+            !run_impulse(&m, &lqr, &s, p + sign * s.p_tol, SimOptions::default())
+                .unwrap()
+                .success()
+        );
     }
     for st in [Strategy::Atr, Strategy::Utr] {
         let b = bounds_of(&m, &lqr.with_strategy(st), &s).unwrap();
-        assert!(b.p_plus > b_lqr.p_plus && b.p_minus < b_lqr.p_minus, "{st}: {b:?} vs LQR {b_lqr:?}");
+        assert!(
+            b.p_plus > b_lqr.p_plus && b.p_minus < b_lqr.p_minus,
+            "{st}: {b:?} vs LQR {b_lqr:?}"
+        );
     }
     // A warm-started bisection finds the same boundary.
     let near = stance::pendulum::bound_near(&m, &lqr, &s, 1.0, Some(b_lqr.p_plus + 3.3)).unwrap();
-    assert!((near - b_lqr.p_plus).abs() <= 2.0 * s.p_tol, "{near} vs {}", b_lqr.p_plus);
+    assert!(
+        (near - b_lqr.p_plus).abs() <= 2.0 * s.p_tol,
+        "{near} vs {}",
+        b_lqr.p_plus
+    );
     let _ = bound; // same function without a guess
 }
 
@@ -163,8 +214,20 @@ fn lqr_fails_when_its_cop_leaves_the_rot_and_utr_needs_alpha_in_range() {
     let lqr = Controller::design(&m, &POSE, Strategy::Lqr, &s).unwrap();
     let r = run_impulse(&m, &lqr, &s, 60.0, SimOptions::default()).unwrap();
     assert!(!r.success());
-    let r = run_impulse(&m, &lqr.with_strategy(Strategy::Atr), &s, 300.0, SimOptions::default()).unwrap();
-    assert!(!r.success() && r.t_end < 1.0, "{:?} at {}", r.failure, r.t_end);
+    let r = run_impulse(
+        &m,
+        &lqr.with_strategy(Strategy::Atr),
+        &s,
+        300.0,
+        SimOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        !r.success() && r.t_end < 1.0,
+        "{:?} at {}",
+        r.failure,
+        r.t_end
+    );
 }
 
 #[test]

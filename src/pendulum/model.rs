@@ -5,6 +5,9 @@
 //! chain form `M_phi[i][k] = A_ik cos(phi_i - phi_k)`, and mapped to `theta` by `M = L^T M_phi L`,
 //! `H = L^T C_phi`, `Phi = L^T G_phi` (torques conjugate to `theta`).
 
+// Index loops mirror the textbook formulas over links and stages.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{DMatrix, DVector, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -467,7 +470,7 @@ fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
         for k in 0..j {
             d -= a[j * n + k] * a[j * n + k];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();

@@ -81,7 +81,7 @@ pub fn complete(
     }
     let rc = a.hypot(b);
     let ratio = model.total_mass() * y_des / rc;
-    if !(ratio.abs() <= 1.0) {
+    if ratio.is_nan() || ratio.abs() > 1.0 {
         return Err((model.total_mass() * y_des - rc).abs() / model.total_mass());
     }
     let t1 = -b.atan2(a) + branch * ratio.acos();
@@ -164,10 +164,10 @@ fn feasible_points(
     let mut out = Vec::new();
     for branch in [1.0, -1.0] {
         for rest in &pts {
-            if let Ok(theta) = complete(model, rest, y_des, branch) {
-                if violation(model, &theta, settings) == 0.0 {
-                    out.push((branch, rest.clone()));
-                }
+            if let Ok(theta) = complete(model, rest, y_des, branch)
+                && violation(model, &theta, settings) == 0.0
+            {
+                out.push((branch, rest.clone()));
             }
         }
     }
@@ -306,11 +306,10 @@ pub fn robust_pose(
             starts.push((branch, rest));
         }
     }
-    let evaluated: Vec<(Vec<u64>, Option<(Bounds, f64)>)> = starts
+    let global: Memo = starts
         .par_iter()
         .map(|(b, r)| (RobustProblem::key(*b, r), prob.eval(*b, r, None)))
         .collect();
-    let global: Memo = evaluated.into_iter().collect();
     let mut scored: Vec<(f64, f64, Vec<f64>)> = starts
         .iter()
         .filter_map(|(b, r)| {

@@ -105,20 +105,22 @@ impl Settings {
     /// Rejects settings no simulation could run with.
     pub fn validate(&self) -> Result<()> {
         let bad = |what: &str| Err(PendulumError::Settings(what.to_string()));
-        if !(self.g > 0.0) {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !positive(self.g) {
             return bad("g must be > 0");
         }
-        if !(self.rot[0] < self.rot[1])
-            || !(self.foot[0] <= self.rot[0] && self.rot[1] <= self.foot[1])
-        {
+        let [a, b] = self.rot;
+        let [fa, fb] = self.foot;
+        let ordered = a.is_finite() && b.is_finite() && a < b;
+        if !ordered || fa > a || b > fb {
             return bad("rot must be an interval [a, b], a < b, inside the foot");
         }
-        if !(self.rot[0] < 0.0 && self.rot[1] > 0.0) {
+        if a >= 0.0 || b <= 0.0 {
             return bad(
                 "rot must contain the ankle x = 0 (the strategies scale torques towards it)",
             );
         }
-        if !(self.dt > 0.0 && self.horizon >= self.dt) {
+        if !(positive(self.dt) && self.horizon.is_finite() && self.horizon >= self.dt) {
             return bad("need dt > 0 and horizon >= dt");
         }
         if !(self.p_max > 0.0 && self.p_tol > 0.0) {

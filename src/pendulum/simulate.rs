@@ -4,6 +4,9 @@
 //! GRF / CoP / alpha rules: a stage is where a torque is actually commanded. The link-angle rule
 //! is checked on the step states. The inner loop allocates nothing.
 
+// Index loops mirror the textbook formulas over links and stages.
+#![allow(clippy::needless_range_loop)]
+
 use serde::{Deserialize, Serialize};
 
 use super::model::{Dynamics, Model};
@@ -206,16 +209,16 @@ pub fn simulate_in(
             );
             tau2[stage] = t2;
             max_tau1 = max_tau1.max(ws.tau[0].abs());
-            if stage == 0 {
-                if let Some(tr) = traj.as_mut().filter(|_| step % every == 0) {
-                    tr.t.push(t);
-                    tr.theta.push(ws.y[..n].to_vec());
-                    tr.thetadot.push(ws.y[n..].to_vec());
-                    tr.tau.push(ws.tau.clone());
-                    tr.cop.push(info.cop);
-                    tr.x_com.push(model.com_phi(&ws.dy.phi).x);
-                    tr.adapted.push(info.mode == Mode::Adapted);
-                }
+            if stage == 0
+                && let Some(tr) = traj.as_mut().filter(|_| step % every == 0)
+            {
+                tr.t.push(t);
+                tr.theta.push(ws.y[..n].to_vec());
+                tr.thetadot.push(ws.y[n..].to_vec());
+                tr.tau.push(ws.tau.clone());
+                tr.cop.push(info.cop);
+                tr.x_com.push(model.com_phi(&ws.dy.phi).x);
+                tr.adapted.push(info.mode == Mode::Adapted);
             }
             if fault.is_some() {
                 failure = fault;

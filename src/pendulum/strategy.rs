@@ -7,6 +7,9 @@
 //! - ATR (`tau2..n` kept):   `tau1 = -xi (f0 + c_2..n . tau_2..n) / (1 + xi c_1)` (our Eq. 14);
 //! - UTR (`tau = alpha tau_lqr`): `alpha = -xi f0 / (tau1_lqr + xi c . tau_lqr)`.
 
+// Index loops mirror the textbook formulas over links and stages.
+#![allow(clippy::needless_range_loop)]
+
 use std::fmt;
 use std::str::FromStr;
 
@@ -254,7 +257,7 @@ impl Controller {
         }
         info.fy = dy.fy(tau);
         info.cop = -tau[0] / info.fy;
-        if info.fault.is_none() && !(info.fy > 0.0) {
+        if info.fault.is_none() && (info.fy.is_nan() || info.fy <= 0.0) {
             info.fault = Some(ControlFault::GroundContactLost);
         }
         info

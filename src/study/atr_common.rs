@@ -16,7 +16,10 @@ pub struct Heights {
 impl Heights {
     pub fn values(&self) -> anyhow::Result<Vec<f64>> {
         anyhow::ensure!(self.count >= 1, "heights.count must be >= 1");
-        anyhow::ensure!(self.from.is_finite() && self.to.is_finite(), "heights must be finite");
+        anyhow::ensure!(
+            self.from.is_finite() && self.to.is_finite(),
+            "heights must be finite"
+        );
         if self.count == 1 {
             return Ok(vec![self.from]);
         }
@@ -50,12 +53,20 @@ pub fn range(v: impl IntoIterator<Item = f64>) -> (f64, f64) {
         lo = lo.min(x);
         hi = hi.max(x);
     }
-    if lo > hi { (f64::NAN, f64::NAN) } else { (lo, hi) }
+    if lo > hi {
+        (f64::NAN, f64::NAN)
+    } else {
+        (lo, hi)
+    }
 }
 
 /// Relative gain in percent, `100 (a / b - 1)`; NaN when `b` is 0.
 pub fn gain_percent(a: f64, b: f64) -> f64 {
-    if b.abs() > 0.0 { 100.0 * (a / b - 1.0) } else { f64::NAN }
+    if b.abs() > 0.0 {
+        100.0 * (a / b - 1.0)
+    } else {
+        f64::NAN
+    }
 }
 
 /// A percent range compared with the paper's: each end within `tol` percentage points.

@@ -51,7 +51,14 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let s = &cfg.settings;
     let m = model(&cfg.model.links, s)?;
     let ys = cfg.sweep.heights.values()?;
-    let points: Vec<Point> = ys.iter().map(|&y| Point { links: &cfg.model.links, y_com: y, settings: s }).collect();
+    let points: Vec<Point> = ys
+        .iter()
+        .map(|&y| Point {
+            links: &cfg.model.links,
+            y_com: y,
+            settings: s,
+        })
+        .collect();
     let outs: Vec<Out> = ctx.sweep("locked", &points, |p| {
         let pose = effort_pose(&m, p.y_com, s)?;
         let (lm, lth) = m.locked(&pose.theta)?;
@@ -62,7 +69,11 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         let p = unlocked_lqr.p_plus;
         let effort = |mm: &crate::pendulum::Model, c: &Controller| -> Result<f64> {
             let r = run_impulse(mm, c, s, p, SimOptions::default())?;
-            Ok(if r.success() { r.effort_recovery } else { f64::NAN })
+            Ok(if r.success() {
+                r.effort_recovery
+            } else {
+                f64::NAN
+            })
         };
         Ok(Out {
             theta: pose.theta.clone(),
@@ -108,18 +119,34 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         ],
         &rows,
     )?;
-    let series = |f: &dyn Fn(&Out) -> f64| ys.iter().zip(&outs).map(|(&y, o)| (y, f(o))).collect::<Vec<_>>();
-    let a = Panel::new("Fig. 7a: bounds at least-effort poses", "y_com (m)", "impulse bound (kg m/s)")
-        .series(Series::line("unlocked LQR p+", series(&|o| o.unlocked_lqr.p_plus)).color(0))
-        .series(Series::dashed("unlocked LQR p-", series(&|o| o.unlocked_lqr.p_minus)).color(0))
-        .series(Series::line("locked LQR p+", series(&|o| o.locked_lqr.p_plus)).color(1))
-        .series(Series::dashed("locked LQR p-", series(&|o| o.locked_lqr.p_minus)).color(1))
-        .series(Series::line("locked ATR p+", series(&|o| o.locked_atr.p_plus)).color(2))
-        .series(Series::dashed("locked ATR p-", series(&|o| o.locked_atr.p_minus)).color(2));
-    let b = Panel::new("Fig. 7b: recovery effort at the unlocked LQR bound p+", "y_com (m)", "int |tau|^2 dt (N^2 m^2 s)")
-        .series(Series::line_points("unlocked LQR", series(&|o| o.effort_unlocked_lqr)).color(0))
-        .series(Series::line_points("locked ATR", series(&|o| o.effort_locked_atr)).color(2));
-    ctx.write_figure("fig7_locked.svg", &Figure::grid("Fig. 7: joint-locked ATR vs unlocked LQR", 2, vec![a, b]))?;
+    let series = |f: &dyn Fn(&Out) -> f64| {
+        ys.iter()
+            .zip(&outs)
+            .map(|(&y, o)| (y, f(o)))
+            .collect::<Vec<_>>()
+    };
+    let a = Panel::new(
+        "Fig. 7a: bounds at least-effort poses",
+        "y_com (m)",
+        "impulse bound (kg m/s)",
+    )
+    .series(Series::line("unlocked LQR p+", series(&|o| o.unlocked_lqr.p_plus)).color(0))
+    .series(Series::dashed("unlocked LQR p-", series(&|o| o.unlocked_lqr.p_minus)).color(0))
+    .series(Series::line("locked LQR p+", series(&|o| o.locked_lqr.p_plus)).color(1))
+    .series(Series::dashed("locked LQR p-", series(&|o| o.locked_lqr.p_minus)).color(1))
+    .series(Series::line("locked ATR p+", series(&|o| o.locked_atr.p_plus)).color(2))
+    .series(Series::dashed("locked ATR p-", series(&|o| o.locked_atr.p_minus)).color(2));
+    let b = Panel::new(
+        "Fig. 7b: recovery effort at the unlocked LQR bound p+",
+        "y_com (m)",
+        "int |tau|^2 dt (N^2 m^2 s)",
+    )
+    .series(Series::line_points("unlocked LQR", series(&|o| o.effort_unlocked_lqr)).color(0))
+    .series(Series::line_points("locked ATR", series(&|o| o.effort_locked_atr)).color(2));
+    ctx.write_figure(
+        "fig7_locked.svg",
+        &Figure::grid("Fig. 7: joint-locked ATR vs unlocked LQR", 2, vec![a, b]),
+    )?;
 
     let gains: Vec<f64> = outs
         .iter()
@@ -144,7 +171,10 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         .filter(|o| o.effort_unlocked_lqr.is_finite())
         .map(|o| o.effort_locked_atr < o.effort_unlocked_lqr)
         .collect();
-    let ratio = range(outs.iter().map(|o| o.effort_locked_atr / o.effort_unlocked_lqr));
+    let ratio = range(
+        outs.iter()
+            .map(|o| o.effort_locked_atr / o.effort_unlocked_lqr),
+    );
     ctx.claim_with(
         "atr_locked_effort",
         "ATR/UTR",

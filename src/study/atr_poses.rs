@@ -3,6 +3,9 @@
 //! every strategy at every pose, the smaller bound against the steady-state effort, and the
 //! paper's robustness claims computed from them.
 
+// Index loops mirror the textbook formulas over links and stages.
+#![allow(clippy::needless_range_loop)]
+
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
@@ -79,7 +82,12 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let pose_points: Vec<PosePoint> = FAMILIES
         .iter()
         .flat_map(|f| ys.iter().map(move |&y| (f, y)))
-        .map(|(f, y)| PosePoint { links: &cfg.model.links, y_com: y, family: f, settings: s })
+        .map(|(f, y)| PosePoint {
+            links: &cfg.model.links,
+            y_com: y,
+            family: f,
+            settings: s,
+        })
         .collect();
     let poses: Vec<PoseOut> = ctx.sweep("poses", &pose_points, |p| {
         let res = match strategy_of(p.family) {
@@ -87,8 +95,22 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             Some(st) => robust_pose(&m, p.y_com, st, s).map(|r| (r.pose, r.evaluations)),
         };
         Ok(match res {
-            Ok((q, evaluations)) => PoseOut { theta: q.theta, x_com: q.x_com, y_com: q.y_com, effort: q.effort, evaluations, error: None },
-            Err(e) => PoseOut { theta: vec![], x_com: f64::NAN, y_com: p.y_com, effort: f64::NAN, evaluations: 0, error: Some(e.to_string()) },
+            Ok((q, evaluations)) => PoseOut {
+                theta: q.theta,
+                x_com: q.x_com,
+                y_com: q.y_com,
+                effort: q.effort,
+                evaluations,
+                error: None,
+            },
+            Err(e) => PoseOut {
+                theta: vec![],
+                x_com: f64::NAN,
+                y_com: p.y_com,
+                effort: f64::NAN,
+                evaluations: 0,
+                error: Some(e.to_string()),
+            },
         })
     })?;
     // Bounds of every strategy at every pose (full-range bisections, so every entry is computed
@@ -103,7 +125,12 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     }
     let bp: Vec<BoundPoint> = bound_points
         .iter()
-        .map(|&(i, st)| BoundPoint { links: &cfg.model.links, theta: &poses[i].theta, strategy: st, settings: s })
+        .map(|&(i, st)| BoundPoint {
+            links: &cfg.model.links,
+            theta: &poses[i].theta,
+            strategy: st,
+            settings: s,
+        })
         .collect();
     let bounds: Vec<BoundOut> = ctx.sweep("bounds", &bp, |p| {
         let ctrl = Controller::design(&m, p.theta, p.strategy, s)?;
@@ -112,7 +139,10 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             .iter()
             .map(|&pp| run_impulse(&m, &ctrl, s, pp, SimOptions::default()).map(|r| r.max_abs_tau1))
             .collect::<std::result::Result<Vec<_>, _>>()?;
-        Ok(BoundOut { bounds: b, peak_tau1: peak.into_iter().fold(0.0, f64::max) })
+        Ok(BoundOut {
+            bounds: b,
+            peak_tau1: peak.into_iter().fold(0.0, f64::max),
+        })
     })?;
     // Index: (family index, height index, strategy) -> bounds.
     let nf = FAMILIES.len();
@@ -122,7 +152,11 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     for (&(i, st), b) in bound_points.iter().zip(&bounds) {
         table[i * 3 + sidx(st)] = Some(b.clone());
     }
-    let get = |f: usize, y: usize, st: Strategy| table[(f * ny + y) * 3 + sidx(st)].as_ref().map(|b| b.bounds);
+    let get = |f: usize, y: usize, st: Strategy| {
+        table[(f * ny + y) * 3 + sidx(st)]
+            .as_ref()
+            .map(|b| b.bounds)
+    };
     let pose = |f: usize, y: usize| &poses[f * ny + y];
 
     // Fig. 4a: CoM locations; CSV with the full poses.
@@ -147,7 +181,18 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     }
     ctx.write_csv(
         "fig4a_poses.csv",
-        &["family", "y_com_target_m", "x_com_m", "y_com_m", "theta1_rad", "theta2_rad", "theta3_rad", "effort_N2m2", "evaluations", "error"],
+        &[
+            "family",
+            "y_com_target_m",
+            "x_com_m",
+            "y_com_m",
+            "theta1_rad",
+            "theta2_rad",
+            "theta3_rad",
+            "effort_N2m2",
+            "evaluations",
+            "error",
+        ],
         &rows,
     )?;
     let label = |f: &str| match f {
@@ -156,7 +201,11 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     };
     let mut panel = Panel::new("Fig. 4a: optimal CoM locations", "x_com (m)", "y_com (m)");
     for (f, fam) in FAMILIES.iter().enumerate() {
-        let pts = (0..ny).map(|y| pose(f, y)).filter(|p| p.error.is_none()).map(|p| (p.x_com, p.y_com)).collect();
+        let pts = (0..ny)
+            .map(|y| pose(f, y))
+            .filter(|p| p.error.is_none())
+            .map(|p| (p.x_com, p.y_com))
+            .collect();
         panel = panel.series(Series::line_points(label(fam), pts).color(f));
     }
     panel = panel.vline(s.rot[0], "RoT").vline(s.rot[1], "RoT");
@@ -167,12 +216,17 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         .sweep
         .stick_heights
         .iter()
-        .map(|h| (0..ny).min_by(|&a, &b| (ys[a] - h).abs().total_cmp(&(ys[b] - h).abs())).unwrap_or(0))
+        .map(|h| {
+            (0..ny)
+                .min_by(|&a, &b| (ys[a] - h).abs().total_cmp(&(ys[b] - h).abs()))
+                .unwrap_or(0)
+        })
         .collect();
     let mut rows = Vec::new();
     let mut panels = Vec::new();
     for (f, fam) in FAMILIES.iter().enumerate() {
-        let mut panel = Panel::new(format!("Fig. 4b: {} poses", label(fam)), "x (m)", "y (m)").no_legend();
+        let mut panel =
+            Panel::new(format!("Fig. 4b: {} poses", label(fam)), "x (m)", "y (m)").no_legend();
         for (k, &y) in nearest.iter().enumerate() {
             let p = pose(f, y);
             if p.error.is_some() {
@@ -180,15 +234,36 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             }
             let joints = m.joint_positions(&p.theta)?;
             for (j, q) in joints.iter().enumerate() {
-                rows.push(vec![Cell::from(*fam), ys[y].into(), j.into(), q.x.into(), q.y.into()]);
+                rows.push(vec![
+                    Cell::from(*fam),
+                    ys[y].into(),
+                    j.into(),
+                    q.x.into(),
+                    q.y.into(),
+                ]);
             }
-            panel = panel.series(Series::line(format!("y={:.2}", ys[y]), joints.iter().map(|q| (q.x, q.y)).collect()).color(k));
-            panel = panel.series(Series::points(format!("CoM y={:.2}", ys[y]), vec![(p.x_com, p.y_com)]).color(k));
+            panel = panel.series(
+                Series::line(
+                    format!("y={:.2}", ys[y]),
+                    joints.iter().map(|q| (q.x, q.y)).collect(),
+                )
+                .color(k),
+            );
+            panel = panel.series(
+                Series::points(format!("CoM y={:.2}", ys[y]), vec![(p.x_com, p.y_com)]).color(k),
+            );
         }
         panels.push(panel.hline(0.0, "ground"));
     }
-    ctx.write_csv("fig4b_sticks.csv", &["family", "y_com_m", "joint_index", "x_m", "y_m"], &rows)?;
-    ctx.write_figure("fig4b_sticks.svg", &Figure::grid("Fig. 4b: optimal poses (ankle at the origin)", 2, panels))?;
+    ctx.write_csv(
+        "fig4b_sticks.csv",
+        &["family", "y_com_m", "joint_index", "x_m", "y_m"],
+        &rows,
+    )?;
+    ctx.write_figure(
+        "fig4b_sticks.svg",
+        &Figure::grid("Fig. 4b: optimal poses (ankle at the origin)", 2, panels),
+    )?;
 
     // Fig. 4c-f: bounds.
     let mut rows = Vec::new();
@@ -208,13 +283,28 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             }
         }
     }
-    ctx.write_csv("fig4_bounds.csv", &["pose_family", "strategy", "y_com_m", "p_plus_kgm_per_s", "p_minus_kgm_per_s", "peak_abs_tau1_Nm"], &rows)?;
+    ctx.write_csv(
+        "fig4_bounds.csv",
+        &[
+            "pose_family",
+            "strategy",
+            "y_com_m",
+            "p_plus_kgm_per_s",
+            "p_minus_kgm_per_s",
+            "peak_abs_tau1_Nm",
+        ],
+        &rows,
+    )?;
     let strat_series = |panel: Panel, f_of: &dyn Fn(Strategy) -> usize| {
         let mut panel = panel;
         for (c, st) in Strategy::ALL.iter().enumerate() {
             let f = f_of(*st);
-            let plus = (0..ny).filter_map(|y| get(f, y, *st).map(|b| (ys[y], b.p_plus))).collect();
-            let minus = (0..ny).filter_map(|y| get(f, y, *st).map(|b| (ys[y], b.p_minus))).collect();
+            let plus = (0..ny)
+                .filter_map(|y| get(f, y, *st).map(|b| (ys[y], b.p_plus)))
+                .collect();
+            let minus = (0..ny)
+                .filter_map(|y| get(f, y, *st).map(|b| (ys[y], b.p_minus)))
+                .collect();
             panel = panel
                 .series(Series::line(format!("{} p+", st.name().to_uppercase()), plus).color(c))
                 .series(Series::dashed(format!("{} p-", st.name().to_uppercase()), minus).color(c));
@@ -223,18 +313,37 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     };
     let fam = |name: &str| FAMILIES.iter().position(|f| *f == name).unwrap_or(0);
     let mut panels = vec![strat_series(
-        Panel::new("Fig. 4c: each strategy at its own robust pose", "y_com (m)", "impulse bound (kg m/s)"),
+        Panel::new(
+            "Fig. 4c: each strategy at its own robust pose",
+            "y_com (m)",
+            "impulse bound (kg m/s)",
+        ),
         &|st: Strategy| fam(st.name()),
     )];
-    for (title, f) in [("Fig. 4d: least-effort poses", "sse"), ("Fig. 4e: LQR-robust poses", "lqr"), ("Fig. 4e': ATR-robust poses", "atr"), ("Fig. 4f: UTR-robust poses", "utr")] {
+    for (title, f) in [
+        ("Fig. 4d: least-effort poses", "sse"),
+        ("Fig. 4e: LQR-robust poses", "lqr"),
+        ("Fig. 4e': ATR-robust poses", "atr"),
+        ("Fig. 4f: UTR-robust poses", "utr"),
+    ] {
         let fi = fam(f);
-        panels.push(strat_series(Panel::new(title, "y_com (m)", "impulse bound (kg m/s)"), &move |_| fi));
+        panels.push(strat_series(
+            Panel::new(title, "y_com (m)", "impulse bound (kg m/s)"),
+            &move |_| fi,
+        ));
     }
-    ctx.write_figure("fig4cf_bounds.svg", &Figure::grid("Fig. 4c-f: perturbation bounds", 2, panels))?;
+    ctx.write_figure(
+        "fig4cf_bounds.svg",
+        &Figure::grid("Fig. 4c-f: perturbation bounds", 2, panels),
+    )?;
 
     // Fig. 6: the smaller bound against the steady-state effort.
     let mut rows = Vec::new();
-    let mut panel = Panel::new("Fig. 6: smaller bound vs steady-state effort", "steady-state effort Phi^T Phi (N^2 m^2)", "min(p+, |p-|) (kg m/s)");
+    let mut panel = Panel::new(
+        "Fig. 6: smaller bound vs steady-state effort",
+        "steady-state effort Phi^T Phi (N^2 m^2)",
+        "min(p+, |p-|) (kg m/s)",
+    );
     let mut c = 0;
     for st in [Strategy::Atr, Strategy::Utr, Strategy::Lqr] {
         for f in ["atr", "utr", "sse"] {
@@ -243,13 +352,35 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .filter_map(|y| get(fi, y, st).map(|b| (pose(fi, y).effort, b.min_magnitude())))
                 .collect();
             for (y, &(e, b)) in pts.iter().enumerate() {
-                rows.push(vec![Cell::from(st.name()), f.into(), ys[y].into(), e.into(), b.into()]);
+                rows.push(vec![
+                    Cell::from(st.name()),
+                    f.into(),
+                    ys[y].into(),
+                    e.into(),
+                    b.into(),
+                ]);
             }
-            panel = panel.series(Series::line_points(format!("{} str., {} pose", st.name().to_uppercase(), label(f)), pts).color(c));
+            panel = panel.series(
+                Series::line_points(
+                    format!("{} str., {} pose", st.name().to_uppercase(), label(f)),
+                    pts,
+                )
+                .color(c),
+            );
             c += 1;
         }
     }
-    ctx.write_csv("fig6_effort_bound.csv", &["strategy", "pose_family", "y_com_m", "effort_N2m2", "min_bound_kgm_per_s"], &rows)?;
+    ctx.write_csv(
+        "fig6_effort_bound.csv",
+        &[
+            "strategy",
+            "pose_family",
+            "y_com_m",
+            "effort_N2m2",
+            "min_bound_kgm_per_s",
+        ],
+        &rows,
+    )?;
     ctx.write_figure("fig6_tradeoff.svg", &Figure::single(panel))?;
 
     claims(ctx, &ys, &poses, &table, nf, ny)?;
@@ -259,16 +390,29 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     Ok(())
 }
 
-fn claims(ctx: &mut StudyContext, ys: &[f64], poses: &[PoseOut], table: &[Option<BoundOut>], nf: usize, ny: usize) -> Result<()> {
+fn claims(
+    ctx: &mut StudyContext,
+    ys: &[f64],
+    poses: &[PoseOut],
+    table: &[Option<BoundOut>],
+    nf: usize,
+    ny: usize,
+) -> Result<()> {
     let sidx = |st: Strategy| Strategy::ALL.iter().position(|x| *x == st).unwrap_or(0);
-    let get = |f: usize, y: usize, st: Strategy| table[(f * ny + y) * 3 + sidx(st)].as_ref().map(|b| b.bounds);
+    let get = |f: usize, y: usize, st: Strategy| {
+        table[(f * ny + y) * 3 + sidx(st)]
+            .as_ref()
+            .map(|b| b.bounds)
+    };
     let paper = "ATR/UTR";
     // Gains over LQR at the same pose, both directions, every family and height with an LQR bound.
     let mut gains = Vec::new();
     let (mut worse, mut compared) = (0usize, 0usize);
     for f in 0..nf {
         for y in 0..ny {
-            let Some(l) = get(f, y, Strategy::Lqr) else { continue };
+            let Some(l) = get(f, y, Strategy::Lqr) else {
+                continue;
+            };
             for st in [Strategy::Atr, Strategy::Utr] {
                 let Some(b) = get(f, y, st) else { continue };
                 for (a, r) in [(b.p_plus, l.p_plus), (-b.p_minus, -l.p_minus)] {
@@ -298,7 +442,11 @@ fn claims(ctx: &mut StudyContext, ys: &[f64], poses: &[PoseOut], table: &[Option
         "ATR and UTR are at least as robust as LQR at every pose, in both directions",
         "always",
         format!("{worse} of {compared} comparisons worse than LQR"),
-        if compared == 0 { Verdict::NotRun } else { Verdict::from_bool(worse == 0) },
+        if compared == 0 {
+            Verdict::NotRun
+        } else {
+            Verdict::from_bool(worse == 0)
+        },
     );
     // Each strategy at its own robust pose (symmetric bounds, so compare the smaller magnitude).
     let fam = |name: &str| FAMILIES.iter().position(|f| *f == name).unwrap_or(0);
@@ -334,15 +482,27 @@ fn claims(ctx: &mut StudyContext, ys: &[f64], poses: &[PoseOut], table: &[Option
         "ATR-robust CoM locations equal the LQR-robust ones (max |dx_com| <= 5 mm)",
         "equal within resolution",
         format!("max |dx_com| = {:.1} mm", 1e3 * max_dx),
-        if dx.is_empty() { Verdict::NotRun } else { Verdict::from_bool(max_dx <= 0.005) },
+        if dx.is_empty() {
+            Verdict::NotRun
+        } else {
+            Verdict::from_bool(max_dx <= 0.005)
+        },
     );
     // Effort / robustness trade-off (ATR strategy): the least-effort pose costs less and is less robust.
     let mut holds = 0;
     let mut n = 0;
     for y in 0..ny {
-        let (Some(bs), Some(ba)) = (get(fam("sse"), y, Strategy::Atr), get(fam("atr"), y, Strategy::Atr)) else { continue };
+        let (Some(bs), Some(ba)) = (
+            get(fam("sse"), y, Strategy::Atr),
+            get(fam("atr"), y, Strategy::Atr),
+        ) else {
+            continue;
+        };
         n += 1;
-        let (es, ea) = (poses[fam("sse") * ny + y].effort, poses[fam("atr") * ny + y].effort);
+        let (es, ea) = (
+            poses[fam("sse") * ny + y].effort,
+            poses[fam("atr") * ny + y].effort,
+        );
         if es <= ea && bs.min_magnitude() <= ba.min_magnitude() {
             holds += 1;
         }
@@ -358,7 +518,12 @@ fn claims(ctx: &mut StudyContext, ys: &[f64], poses: &[PoseOut], table: &[Option
     // Direction preference at the least-effort poses.
     let (mut neg, mut pos, mut n) = (0, 0, 0);
     for y in 0..ny {
-        let (Some(a), Some(u)) = (get(fam("sse"), y, Strategy::Atr), get(fam("sse"), y, Strategy::Utr)) else { continue };
+        let (Some(a), Some(u)) = (
+            get(fam("sse"), y, Strategy::Atr),
+            get(fam("sse"), y, Strategy::Utr),
+        ) else {
+            continue;
+        };
         n += 1;
         neg += usize::from(-a.p_minus >= -u.p_minus);
         pos += usize::from(u.p_plus >= a.p_plus || ys[y] >= 0.90);
@@ -371,14 +536,22 @@ fn claims(ctx: &mut StudyContext, ys: &[f64], poses: &[PoseOut], table: &[Option
         format!("backward: {neg} of {n} heights; forward: {pos} of {n}"),
         if n == 0 { Verdict::NotRun } else { Verdict::from_bool(neg == n && pos == n) },
     );
-    let peak = table.iter().flatten().map(|b| b.peak_tau1).fold(0.0, f64::max);
+    let peak = table
+        .iter()
+        .flatten()
+        .map(|b| b.peak_tau1)
+        .fold(0.0, f64::max);
     ctx.claim_with(
         "atr_peak_ankle_torque",
         paper,
         "Largest ankle torque magnitude in the runs at the bounds is close to 200 N m (150..250)",
         "~200 N m",
         format!("{peak:.0} N m"),
-        if peak > 0.0 { Verdict::from_bool((150.0..=250.0).contains(&peak)) } else { Verdict::NotRun },
+        if peak > 0.0 {
+            Verdict::from_bool((150.0..=250.0).contains(&peak))
+        } else {
+            Verdict::NotRun
+        },
     );
     Ok(())
 }

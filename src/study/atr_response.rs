@@ -37,7 +37,10 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let s = &cfg.settings;
     let m = model(&cfg.model.links, s)?;
     let pose = effort_pose(&m, cfg.response.y_com, s)?;
-    let opts = SimOptions { record: true, record_every: cfg.response.record_every.max(1) };
+    let opts = SimOptions {
+        record: true,
+        record_every: cfg.response.record_every.max(1),
+    };
     let mut results: Vec<(f64, Strategy, SimResult)> = Vec::new();
     for &p in &cfg.response.impulses {
         for &st in &cfg.response.strategies {
@@ -48,8 +51,16 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let mut rows = Vec::new();
     let mut panels = Vec::new();
     for &p in &cfg.response.impulses {
-        let mut torques = Panel::new(format!("Fig. 5a: joint torques, p = {p} kg m/s"), "t (s)", "torque (N m)");
-        let mut cop = Panel::new(format!("Fig. 5b: CoP and x_com, p = {p} kg m/s"), "t (s)", "x (m)");
+        let mut torques = Panel::new(
+            format!("Fig. 5a: joint torques, p = {p} kg m/s"),
+            "t (s)",
+            "torque (N m)",
+        );
+        let mut cop = Panel::new(
+            format!("Fig. 5b: CoP and x_com, p = {p} kg m/s"),
+            "t (s)",
+            "x (m)",
+        );
         for (c, (_, st, r)) in results.iter().filter(|r| r.0 == p).enumerate() {
             let Some(tr) = &r.trajectory else { continue };
             let name = st.name().to_uppercase();
@@ -72,27 +83,76 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             }
             for k in 0..m.n() {
                 let pts = tr.t.iter().zip(&tr.tau).map(|(t, u)| (*t, u[k])).collect();
-                let series = Series::new(format!("{name} tau{}", k + 1), pts, if c % 2 == 0 { crate::report::plot::Style::Line } else { crate::report::plot::Style::Dashed });
+                let series = Series::new(
+                    format!("{name} tau{}", k + 1),
+                    pts,
+                    if c % 2 == 0 {
+                        crate::report::plot::Style::Line
+                    } else {
+                        crate::report::plot::Style::Dashed
+                    },
+                );
                 torques = torques.series(series.color(k));
             }
             cop = cop
-                .series(Series::line(format!("{name} CoP"), tr.t.iter().copied().zip(tr.cop.iter().copied()).collect()).color(2 * c))
-                .series(Series::dashed(format!("{name} x_com"), tr.t.iter().copied().zip(tr.x_com.iter().copied()).collect()).color(2 * c + 1));
+                .series(
+                    Series::line(
+                        format!("{name} CoP"),
+                        tr.t.iter().copied().zip(tr.cop.iter().copied()).collect(),
+                    )
+                    .color(2 * c),
+                )
+                .series(
+                    Series::dashed(
+                        format!("{name} x_com"),
+                        tr.t.iter().copied().zip(tr.x_com.iter().copied()).collect(),
+                    )
+                    .color(2 * c + 1),
+                );
         }
         panels.push(torques);
         panels.push(cop.hline(s.rot[1], "RoT edge").hline(s.rot[0], "RoT edge"));
     }
     ctx.write_csv(
         "fig5_response.csv",
-        &["impulse_kgm_per_s", "strategy", "t_s", "tau1_Nm", "tau2_Nm", "tau3_Nm", "cop_m", "x_com_m", "adapted"],
+        &[
+            "impulse_kgm_per_s",
+            "strategy",
+            "t_s",
+            "tau1_Nm",
+            "tau2_Nm",
+            "tau3_Nm",
+            "cop_m",
+            "x_com_m",
+            "adapted",
+        ],
         &rows,
     )?;
-    ctx.write_figure("fig5_response.svg", &Figure::grid(format!("Fig. 5: response at y_com = {} m (least-effort pose)", cfg.response.y_com), 2, panels))?;
+    ctx.write_figure(
+        "fig5_response.svg",
+        &Figure::grid(
+            format!(
+                "Fig. 5: response at y_com = {} m (least-effort pose)",
+                cfg.response.y_com
+            ),
+            2,
+            panels,
+        ),
+    )?;
 
     // Claims on the paper's impulse (the first one).
     let p0 = cfg.response.impulses.first().copied().unwrap_or(f64::NAN);
-    let outcome = |st: Strategy| results.iter().find(|r| r.0 == p0 && r.1 == st).map(|r| r.2.success());
-    let (atr, utr, lqr) = (outcome(Strategy::Atr), outcome(Strategy::Utr), outcome(Strategy::Lqr));
+    let outcome = |st: Strategy| {
+        results
+            .iter()
+            .find(|r| r.0 == p0 && r.1 == st)
+            .map(|r| r.2.success())
+    };
+    let (atr, utr, lqr) = (
+        outcome(Strategy::Atr),
+        outcome(Strategy::Utr),
+        outcome(Strategy::Lqr),
+    );
     let show = |o: Option<bool>| o.map_or("not run", |b| if b { "recovers" } else { "fails" });
     ctx.claim_with(
         "atr_fig5_recovery",
@@ -113,7 +173,11 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         let mut last = None;
         for i in 0..tr.t.len() {
             if tr.adapted[i] {
-                let edge = if tr.cop[i] > 0.5 * (s.rot[0] + s.rot[1]) { s.rot[1] } else { s.rot[0] };
+                let edge = if tr.cop[i] > 0.5 * (s.rot[0] + s.rot[1]) {
+                    s.rot[1]
+                } else {
+                    s.rot[0]
+                };
                 worst = worst.max((tr.cop[i] - edge).abs());
                 last = Some(tr.t[i]);
             }
@@ -135,7 +199,10 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         "UTR switches back to LQR about 0.05 s earlier than ATR (within 0.05 s)",
         "0.05 s earlier",
         match (ta, tu) {
-            (Some(a), Some(u)) => format!("{:.3} s earlier (ATR last adapted at {a:.3} s, UTR at {u:.3} s)", a - u),
+            (Some(a), Some(u)) => format!(
+                "{:.3} s earlier (ATR last adapted at {a:.3} s, UTR at {u:.3} s)",
+                a - u
+            ),
             _ => "no adaptation recorded".into(),
         },
         match (ta, tu) {
