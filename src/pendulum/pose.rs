@@ -243,7 +243,9 @@ impl RobustProblem<'_> {
         let ctrl = Controller::design(self.model, &theta, self.strategy, self.settings).ok()?;
         let b = bounds_near(self.model, &ctrl, self.settings, guess).ok()?;
         let e = effort(self.model, &theta).ok()?;
-        Some((b, b.asymmetry_cost() + self.settings.pose.tie_weight * e))
+        // Asymmetry below the bisection's resolution is a tie, decided by effort.
+        let excess = ((b.p_plus + b.p_minus).abs() - 2.0 * self.settings.p_tol).max(0.0);
+        Some((b, excess * excess + self.settings.pose.tie_weight * e))
     }
 
     /// The penalised cost the optimisers see.
@@ -262,8 +264,10 @@ impl RobustProblem<'_> {
 /// so the cost is the squared asymmetry) plus `tie_weight * effort` to prefer the least effort
 /// among equally symmetric poses.
 ///
-/// Global stage: a grid of `robust_grid` points per dimension over the feasible box of each
-/// branch, plus the least-effort pose, evaluated in parallel (rayon) with full-range bisections.
+/// Asymmetries within `2 p_tol` (the bisection's resolution) count as ties.
+///
+/// Global stage: `robust_grid^(n-1)` feasible poses spread evenly over their CoM x, plus the
+/// least-effort pose, evaluated in parallel (rayon) with full-range bisections.
 /// Local stage: Nelder-Mead from the `robust_starts` best, in parallel; inside one run each
 /// bisection starts from the previous evaluation's bounds (a deterministic warm start), and
 /// every pose is evaluated once (memoised). The result does not depend on the thread count.
@@ -287,23 +291,21 @@ pub fn robust_pose(
     // Global stage.
     let sse_branch = if sse.x_com >= 0.0 { 1.0 } else { -1.0 };
     let mut starts: Vec<(f64, Vec<f64>)> = vec![(sse_branch, sse.theta[1..].to_vec())];
-    for branch in [1.0, -1.0] {
-        let mine: Vec<&Vec<f64>> = feas
-            .iter()
-            .filter(|(b, _)| *b == branch)
-            .map(|(_, r)| r)
-            .collect();
-        if mine.is_empty() {
-            continue;
-        }
-        let lo: Vec<f64> = (0..d)
-            .map(|j| mine.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min))
-            .collect();
-        let hi: Vec<f64> = (0..d)
-            .map(|j| mine.iter().map(|r| r[j]).fold(f64::NEG_INFINITY, f64::max))
-            .collect();
-        for rest in grid(d, ps.robust_grid, &lo, &hi) {
-            starts.push((branch, rest));
+    // Feasible scan points evenly spread over their CoM x (the asymmetry's main driver): the
+    // feasible set is a thin curved band at low heights, which a box grid would mostly miss.
+    let mut by_x: Vec<(f64, f64, &Vec<f64>)> = feas
+        .iter()
+        .filter_map(|(b, r)| {
+            let th = complete(model, r, y_des, *b).ok()?;
+            Some((model.com(&th).ok()?.x, *b, r))
+        })
+        .collect();
+    by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let k = ps.robust_grid.pow(d.min(2) as u32).max(2);
+    if !by_x.is_empty() {
+        for i in 0..k {
+            let idx = (i * (by_x.len() - 1)) / (k - 1);
+            starts.push((by_x[idx].1, by_x[idx].2.clone()));
         }
     }
     let global: Memo = starts
@@ -326,8 +328,23 @@ pub fn robust_pose(
         return Err(unreachable(model, y_des));
     }
     // Local stage.
+    // Refine from the best samples that are not degenerate: poses near a failure limit in both
+    // directions (e.g. a torso close to horizontal) can be nearly symmetric with tiny bounds and
+    // would trap the local search. They stay candidates for the final answer.
+    let strength = |b: f64, r: &[f64]| {
+        global
+            .get(&RobustProblem::key(b, r))
+            .copied()
+            .flatten()
+            .map_or(0.0, |(bb, _)| bb.min_magnitude())
+    };
+    let strongest = scored
+        .iter()
+        .map(|(_, b, r)| strength(*b, r))
+        .fold(0.0, f64::max);
     let runs: Vec<(f64, f64, Vec<f64>, Memo)> = scored
         .iter()
+        .filter(|(_, b, r)| strength(*b, r) >= ps.weak_fraction * strongest)
         .take(ps.robust_starts.max(1))
         .collect::<Vec<_>>()
         .par_iter()

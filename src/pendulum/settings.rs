@@ -49,7 +49,7 @@ pub struct PoseSettings {
     pub effort_grid: usize,
     /// Nelder-Mead iterations of the effort optimiser's local stage.
     pub effort_iters: u64,
-    /// Grid points per joint dimension of the global stage of the robust optimiser.
+    /// The robust optimiser's global stage evaluates `robust_grid^(n-1)` feasible poses.
     pub robust_grid: usize,
     /// Number of best grid points refined locally by the robust optimiser.
     pub robust_starts: usize,
@@ -57,6 +57,9 @@ pub struct PoseSettings {
     pub robust_iters: u64,
     /// Initial Nelder-Mead simplex edge (rad) of the robust refinement.
     pub robust_step: f64,
+    /// Local refinements start only from global samples whose smaller bound is at least this
+    /// fraction of the strongest sample's.
+    pub weak_fraction: f64,
     /// Steady-state poses keep every absolute link angle this far (rad) inside the simulation's
     /// `max_link_angle` failure limit.
     pub link_margin: f64,
@@ -71,10 +74,11 @@ impl Default for PoseSettings {
             effort_iters: 200,
             robust_grid: 4,
             robust_starts: 1,
-            robust_iters: 20,
+            robust_iters: 16,
             robust_step: 0.1,
+            weak_fraction: 0.25,
             link_margin: 0.05,
-            tie_weight: 1e-10,
+            tie_weight: 1e-8,
         }
     }
 }
