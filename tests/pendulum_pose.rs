@@ -46,10 +46,10 @@ fn least_effort_pose_beats_a_brute_force_scan() {
             for j in 0..=k {
                 let rest = [PI * i as f64 / k as f64, PI * j as f64 / k as f64];
                 for b in [1.0, -1.0] {
-                    if let Ok(th) = complete(&m, &rest, y, b) {
-                        if violation(&m, &th, &s) == 0.0 {
-                            best = best.min(effort(&m, &th).unwrap());
-                        }
+                    if let Ok(th) = complete(&m, &rest, y, b)
+                        && violation(&m, &th, &s) == 0.0
+                    {
+                        best = best.min(effort(&m, &th).unwrap());
                     }
                 }
             }

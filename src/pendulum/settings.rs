@@ -49,7 +49,7 @@ pub struct PoseSettings {
     pub effort_grid: usize,
     /// Nelder-Mead iterations of the effort optimiser's local stage.
     pub effort_iters: u64,
-    /// Grid points per joint dimension of the global stage of the robust optimiser.
+    /// The robust optimiser's global stage evaluates `robust_grid^(n-1)` feasible poses.
     pub robust_grid: usize,
     /// Number of best grid points refined locally by the robust optimiser.
     pub robust_starts: usize,
@@ -57,6 +57,9 @@ pub struct PoseSettings {
     pub robust_iters: u64,
     /// Initial Nelder-Mead simplex edge (rad) of the robust refinement.
     pub robust_step: f64,
+    /// Local refinements start only from global samples whose smaller bound is at least this
+    /// fraction of the strongest sample's.
+    pub weak_fraction: f64,
     /// Steady-state poses keep every absolute link angle this far (rad) inside the simulation's
     /// `max_link_angle` failure limit.
     pub link_margin: f64,
@@ -71,10 +74,11 @@ impl Default for PoseSettings {
             effort_iters: 200,
             robust_grid: 4,
             robust_starts: 1,
-            robust_iters: 20,
+            robust_iters: 16,
             robust_step: 0.1,
+            weak_fraction: 0.25,
             link_margin: 0.05,
-            tie_weight: 1e-10,
+            tie_weight: 1e-8,
         }
     }
 }
@@ -105,20 +109,22 @@ impl Settings {
     /// Rejects settings no simulation could run with.
     pub fn validate(&self) -> Result<()> {
         let bad = |what: &str| Err(PendulumError::Settings(what.to_string()));
-        if !(self.g > 0.0) {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !positive(self.g) {
             return bad("g must be > 0");
         }
-        if !(self.rot[0] < self.rot[1])
-            || !(self.foot[0] <= self.rot[0] && self.rot[1] <= self.foot[1])
-        {
+        let [a, b] = self.rot;
+        let [fa, fb] = self.foot;
+        let ordered = a.is_finite() && b.is_finite() && a < b;
+        if !ordered || fa > a || b > fb {
             return bad("rot must be an interval [a, b], a < b, inside the foot");
         }
-        if !(self.rot[0] < 0.0 && self.rot[1] > 0.0) {
+        if a >= 0.0 || b <= 0.0 {
             return bad(
                 "rot must contain the ankle x = 0 (the strategies scale torques towards it)",
             );
         }
-        if !(self.dt > 0.0 && self.horizon >= self.dt) {
+        if !(positive(self.dt) && self.horizon.is_finite() && self.horizon >= self.dt) {
             return bad("need dt > 0 and horizon >= dt");
         }
         if !(self.p_max > 0.0 && self.p_tol > 0.0) {

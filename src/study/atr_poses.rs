@@ -3,6 +3,9 @@
 //! every strategy at every pose, the smaller bound against the steady-state effort, and the
 //! paper's robustness claims computed from them.
 
+// Index loops mirror the textbook formulas over links and stages.
+#![allow(clippy::needless_range_loop)]
+
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
