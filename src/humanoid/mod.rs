@@ -2,12 +2,16 @@
 //! pose, foot welds, equilibrium torques, the linearised constrained dynamics, its minimal
 //! realisation and the task output matrices.
 
+pub mod closed_loop;
 pub mod constraints;
+pub mod control;
 pub mod equilibrium;
 pub mod kkt;
 pub mod linearize;
 pub mod minimal;
+pub mod motions;
 pub mod robot;
+pub mod sim;
 pub mod tasks;
 
 pub use constraints::{contact_drift, contact_jacobian};

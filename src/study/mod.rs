@@ -10,6 +10,7 @@ pub mod cache;
 pub mod config;
 pub mod hsv_demo;
 pub mod tmsr;
+pub mod tmsr_sim;
 
 use crate::report::plot::Figure;
 use crate::report::{Cell, Claim, Verdict};
@@ -290,6 +291,7 @@ kinds! {
     "hsv_demo" => hsv_demo,
     "tmsr" => tmsr,
     "atr_poses" => atr_poses,
+    "tmsr_sim" => tmsr_sim,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).

@@ -1,0 +1,610 @@
+//! Study kind `tmsr_sim`: the nonlinear half of the TMSR paper (Sec. V). The task-specific
+//! reduced models of Table I control a floating-base simulation of the humanoid on compliant
+//! feet, directly (reduced LQR + observer, Eq. 10) or through the analytic QP (Eqs. 11-24),
+//! through a push, fast and slow arm swings and a hip rock-and-roll. Failure is judged by the
+//! study file's rules; every verdict is computed from the simulations.
+
+use super::StudyContext;
+use super::tmsr::{ModelConfig, MsrConfig, msr_options};
+use crate::humanoid::closed_loop::{ControllerKind, Outcome, Plant, RunSettings, run_experiment};
+use crate::humanoid::control::ReducedModel;
+use crate::humanoid::motions::MotionSpec;
+use crate::humanoid::{
+    self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
+    task_output,
+};
+use crate::linalg::to_na;
+use crate::lti::{self, StateSpace};
+use crate::report::plot::{Figure, Panel, Series};
+use crate::report::{Cell, Verdict};
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// One experiment: a controller with a task's reduced model through a motion.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    pub name: String,
+    /// Task name (a `[tasks.<name>]` table).
+    pub task: String,
+    pub controller: ControllerKind,
+    pub motion: MotionSpec,
+    /// Simulated time (s); default `run.horizon`.
+    #[serde(default)]
+    pub horizon: Option<f64>,
+    /// The paper's outcome and what it says (for the claim).
+    #[serde(default)]
+    pub paper_success: Option<bool>,
+    #[serde(default)]
+    pub paper_note: String,
+}
+
+/// Largest push each (controller, task) survives, by bisection on the force.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PushBounds {
+    pub enabled: bool,
+    pub controllers: Vec<ControllerKind>,
+    pub tasks: Vec<String>,
+    /// Force interval (N) and resolution (N).
+    pub max_force: f64,
+    pub tolerance: f64,
+    /// Simulated time per trial (s).
+    pub horizon: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub model: ModelConfig,
+    #[serde(default)]
+    pub linearize: LinearizeOptions,
+    #[serde(default)]
+    pub msr: MsrConfig,
+    pub tasks: BTreeMap<String, TaskSpec>,
+    /// Task name -> the paper's label (R1..R4).
+    #[serde(default)]
+    pub labels: BTreeMap<String, String>,
+    /// Task name -> the paper's r.
+    #[serde(default)]
+    pub paper_r: BTreeMap<String, usize>,
+    #[serde(default)]
+    pub run: RunSettings,
+    pub experiments: Vec<Experiment>,
+    #[serde(default)]
+    pub push_bounds: Option<PushBounds>,
+    /// Caps every experiment's horizon (s), for the quick run.
+    #[serde(default)]
+    pub horizon_cap: Option<f64>,
+    /// Reduced states shown per figure (largest RMS).
+    #[serde(default = "five")]
+    pub states_shown: usize,
+}
+
+fn five() -> usize {
+    5
+}
+
+#[derive(Serialize)]
+struct Point<'a> {
+    experiment: &'a Experiment,
+    spec: &'a TaskSpec,
+    model: &'a ModelConfig,
+    model_text_hash: u64,
+    linearize: &'a LinearizeOptions,
+    msr: &'a MsrConfig,
+    run: &'a RunSettings,
+    horizon_cap: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct BoundPoint<'a> {
+    controller: ControllerKind,
+    task: &'a str,
+    spec: &'a TaskSpec,
+    model: &'a ModelConfig,
+    model_text_hash: u64,
+    linearize: &'a LinearizeOptions,
+    msr: &'a MsrConfig,
+    run: &'a RunSettings,
+    bounds: &'a PushBounds,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct BoundResult {
+    /// Largest force (N) that succeeded, the smallest that failed, and how the latter failed.
+    survived: f64,
+    failed: Option<f64>,
+    failure: Option<String>,
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
+}
+
+/// MSR of a task on the minimal system, in full-state coordinates for the controllers.
+pub fn reduced_model(
+    lin: &LinearModel,
+    min: &MinimalModel,
+    task: &str,
+    spec: &TaskSpec,
+    cfg: &MsrConfig,
+) -> Result<ReducedModel> {
+    let out = task_output(lin, task, spec)?;
+    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))?;
+    let (n, m) = (sys.n(), sys.m());
+    let r = lti::msr(&sys, &msr_options(cfg, n, m, cfg.stability_margin, false))
+        .with_context(|| format!("MSR of task '{task}'"))?;
+    let tr_um = &r.tr * &min.um;
+    if std::env::var("STANCE_DEBUG").is_ok() {
+        let acl = &min.a - &min.b * &r.kr * &r.tr;
+        let p = lti::eigvals(acl.as_ref())?;
+        let fastest = p.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let ab = p.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
+        let kt = &r.kr * &r.tr;
+        let mut kmax: f64 = 0.0;
+        for i in 0..kt.nrows() { for j in 0..kt.ncols() { kmax = kmax.max(kt[(i, j)].abs()); } }
+        let open = lti::eigvals(min.a.as_ref())?;
+        let ofast = open.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        eprintln!("task {task}: r {} full closed loop fastest {fastest:.3e} abscissa {ab:.3e} |K Tr| {kmax:.3e}, open fastest {ofast:.3e}", r.r_min);
+    }
+    Ok(ReducedModel {
+        ar: to_na(r.ar.as_ref()),
+        br: to_na(r.br.as_ref()),
+        tr_um: to_na(tr_um.as_ref()),
+        kr: to_na(r.kr.as_ref()),
+    })
+}
+
+fn motion_name(m: &MotionSpec) -> String {
+    match m {
+        MotionSpec::Stand => "stand".into(),
+        MotionSpec::Push { force, .. } => format!("push {force:.0} N"),
+        MotionSpec::ArmSwing { duration, .. } => format!("arm swing {duration:.1} s"),
+        MotionSpec::HipRock { duration, .. } => format!("hip rock {duration:.1} s"),
+    }
+}
+
+fn controller_name(c: ControllerKind) -> &'static str {
+    match c {
+        ControllerKind::Direct => "direct",
+        ControllerKind::Qp => "qp",
+    }
+}
+
+fn with_push(m: &MotionSpec, force: f64) -> MotionSpec {
+    MotionSpec::Push {
+        force,
+        start: 0.1,
+        duration: 0.1,
+        frame: match m {
+            MotionSpec::Push { frame, .. } => frame.clone(),
+            _ => "chest".into(),
+        },
+        direction: [1.0, 0.0],
+    }
+}
+
+pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
+    let urdf = ctx.resolve(&cfg.model.urdf);
+    if !urdf.exists() {
+        bail!("{}: URDF {} not found", ctx.name(), urdf.display());
+    }
+    let text = std::fs::read(&urdf).with_context(|| format!("reading {}", urdf.display()))?;
+    let hash = fnv1a(&text);
+    let robot = Robot::from_urdf(&urdf, &cfg.model.feet, &cfg.model.pose)?;
+    let lin = humanoid::linearize(&robot, &cfg.linearize)?;
+    let min = minimal_realization(&lin)?;
+    for e in &cfg.experiments {
+        if !cfg.tasks.contains_key(&e.task) {
+            bail!(
+                "experiment '{}' names task '{}', which is not a [tasks.{}] table",
+                e.name,
+                e.task,
+                e.task
+            );
+        }
+    }
+    let mut models: BTreeMap<String, ReducedModel> = BTreeMap::new();
+    for (name, spec) in &cfg.tasks {
+        models.insert(
+            name.clone(),
+            reduced_model(&lin, &min, name, spec, &cfg.msr)?,
+        );
+    }
+    let plant = Plant {
+        robot: &robot,
+        tau0: &lin.tau0,
+    };
+    let points: Vec<Point> = cfg
+        .experiments
+        .iter()
+        .map(|e| Point {
+            experiment: e,
+            spec: &cfg.tasks[&e.task],
+            model: &cfg.model,
+            model_text_hash: hash,
+            linearize: &cfg.linearize,
+            msr: &cfg.msr,
+            run: &cfg.run,
+            horizon_cap: cfg.horizon_cap,
+        })
+        .collect();
+    let outcomes: Vec<Outcome> = ctx.sweep("experiments", &points, |p| {
+        let mut settings = p.run.clone();
+        if let Some(h) = p.experiment.horizon {
+            settings.horizon = h;
+        }
+        if let Some(cap) = p.horizon_cap {
+            settings.horizon = settings.horizon.min(cap);
+        }
+        Ok(run_experiment(
+            &plant,
+            &models[&p.experiment.task],
+            p.experiment.controller,
+            &p.experiment.motion,
+            &settings,
+        )?)
+    })?;
+
+    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
+    let mut rows = Vec::new();
+    for (e, o) in cfg.experiments.iter().zip(&outcomes) {
+        rows.push(vec![
+            Cell::from(e.name.as_str()),
+            Cell::from(e.task.as_str()),
+            Cell::from(label(&e.task)),
+            Cell::from(models[&e.task].r()),
+            Cell::from(controller_name(e.controller)),
+            Cell::from(motion_name(&e.motion)),
+            Cell::from(if o.success { "success" } else { "failure" }),
+            Cell::from(o.failure.clone().unwrap_or_default()),
+            o.failure_time.map_or(Cell::from(""), Cell::from),
+            Cell::from(o.peak_foot_force),
+            Cell::from(o.max_lift),
+            Cell::from(o.max_com_drop),
+            Cell::from(o.final_com_shift),
+            e.paper_success
+                .map_or(Cell::from(""), |s| Cell::from(if s { "success" } else { "failure" })),
+            Cell::from(o.seconds),
+        ]);
+    }
+    ctx.write_csv(
+        "experiments.csv",
+        &[
+            "experiment",
+            "task",
+            "model",
+            "r",
+            "controller",
+            "motion",
+            "outcome",
+            "failure",
+            "failure_time_s",
+            "peak_foot_force_n",
+            "max_lift_m",
+            "max_com_drop_m",
+            "final_com_shift_m",
+            "paper_outcome",
+            "wall_seconds",
+        ],
+        &rows,
+    )?;
+    for (e, o) in cfg.experiments.iter().zip(&outcomes) {
+        write_experiment_outputs(ctx, cfg, e, o, models[&e.task].r(), &label(&e.task))?;
+    }
+    for (e, o) in cfg.experiments.iter().zip(&outcomes) {
+        let Some(paper) = e.paper_success else {
+            continue;
+        };
+        let what = |s: bool| if s { "succeeds" } else { "fails" };
+        let ours = match (&o.failure, o.failure_time) {
+            (Some(f), Some(t)) => format!("fails at {t:.2} s: {f}"),
+            _ => format!(
+                "succeeds (peak foot force {:.0} N, max lift {:.1} mm)",
+                o.peak_foot_force,
+                o.max_lift * 1e3
+            ),
+        };
+        ctx.claim_with(
+            &format!("tmsr_sim_{}", e.name),
+            "TMSR",
+            &format!(
+                "{} control with {} (r = {}), {}: {}",
+                controller_name(e.controller),
+                label(&e.task),
+                models[&e.task].r(),
+                motion_name(&e.motion),
+                what(paper)
+            ),
+            if e.paper_note.is_empty() {
+                what(paper).to_string()
+            } else {
+                format!("{} ({})", what(paper), e.paper_note)
+            },
+            ours,
+            Verdict::from_bool(o.success == paper),
+        );
+    }
+    for (task, &r_paper) in &cfg.paper_r {
+        if let Some(m) = models.get(task) {
+            ctx.claim_with(
+                &format!("tmsr_sim_r_{task}"),
+                "TMSR",
+                &format!("reduced order of {} used by the controllers", label(task)),
+                r_paper,
+                m.r(),
+                Verdict::from_bool(m.r() == r_paper),
+            );
+        }
+    }
+    ctx.summary(
+        "experiments",
+        serde_json::to_value(
+            cfg.experiments
+                .iter()
+                .zip(&outcomes)
+                .map(|(e, o)| {
+                    serde_json::json!({"name": e.name, "task": e.task, "r": models[&e.task].r(),
+                    "controller": controller_name(e.controller), "success": o.success,
+                    "failure": o.failure, "failure_time_s": o.failure_time,
+                    "peak_foot_force_n": o.peak_foot_force, "wall_seconds": o.seconds})
+                })
+                .collect::<Vec<_>>(),
+        )?,
+    );
+    ctx.summary(
+        "settings",
+        serde_json::json!({"run": cfg.run, "mass_kg": robot.model.mass()}),
+    );
+
+    if let Some(b) = cfg.push_bounds.as_ref().filter(|b| b.enabled) {
+        push_bounds(ctx, cfg, b, &plant, &models, hash)?;
+    }
+    Ok(())
+}
+
+fn push_bounds(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    b: &PushBounds,
+    plant: &Plant,
+    models: &BTreeMap<String, ReducedModel>,
+    hash: u64,
+) -> Result<()> {
+    if !(b.max_force > 0.0 && b.tolerance > 0.0 && b.horizon > 0.0) {
+        bail!("push_bounds: max_force, tolerance and horizon must be > 0");
+    }
+    let mut points = Vec::new();
+    for &c in &b.controllers {
+        for t in &b.tasks {
+            let spec = cfg
+                .tasks
+                .get(t)
+                .with_context(|| format!("push_bounds names task '{t}', not a [tasks] table"))?;
+            points.push(BoundPoint {
+                controller: c,
+                task: t,
+                spec,
+                model: &cfg.model,
+                model_text_hash: hash,
+                linearize: &cfg.linearize,
+                msr: &cfg.msr,
+                run: &cfg.run,
+                bounds: b,
+            });
+        }
+    }
+    let results: Vec<BoundResult> = ctx.sweep("push_bounds", &points, |p| {
+        let mut settings = p.run.clone();
+        settings.horizon = p.bounds.horizon;
+        settings.log_dt = settings.horizon;
+        let trial = |f: f64| -> Result<Outcome> {
+            Ok(run_experiment(
+                plant,
+                &models[p.task],
+                p.controller,
+                &with_push(&MotionSpec::Stand, f),
+                &settings,
+            )?)
+        };
+        // Assumes the survivable set is an interval [0, f*] (as the ATR/UTR bounds do).
+        let (mut lo, mut hi) = (0.0, p.bounds.max_force);
+        let top = trial(hi)?;
+        if top.success {
+            return Ok(BoundResult {
+                survived: hi,
+                failed: None,
+                failure: None,
+            });
+        }
+        let mut failure = top.failure;
+        if !trial(0.0)?.success {
+            return Ok(BoundResult {
+                survived: f64::NAN,
+                failed: Some(0.0),
+                failure: Some("fails without a push".into()),
+            });
+        }
+        while hi - lo > p.bounds.tolerance {
+            let mid = 0.5 * (lo + hi);
+            let o = trial(mid)?;
+            if o.success {
+                lo = mid;
+            } else {
+                hi = mid;
+                failure = o.failure;
+            }
+        }
+        Ok(BoundResult {
+            survived: lo,
+            failed: Some(hi),
+            failure,
+        })
+    })?;
+    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
+    let rows: Vec<Vec<Cell>> = points
+        .iter()
+        .zip(&results)
+        .map(|(p, r)| {
+            vec![
+                Cell::from(controller_name(p.controller)),
+                Cell::from(p.task),
+                Cell::from(label(p.task)),
+                Cell::from(models[p.task].r()),
+                Cell::from(r.survived),
+                r.failed.map_or(Cell::from(""), Cell::from),
+                Cell::from(r.failure.clone().unwrap_or_default()),
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        "push_bounds.csv",
+        &[
+            "controller",
+            "task",
+            "model",
+            "r",
+            "largest_survived_push_n",
+            "smallest_failed_push_n",
+            "failure",
+        ],
+        &rows,
+    )?;
+    Ok(())
+}
+
+fn write_experiment_outputs(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    e: &Experiment,
+    o: &Outcome,
+    r: usize,
+    label: &str,
+) -> Result<()> {
+    let tr = &o.trace;
+    let nfeet = cfg.model.feet.len();
+    // The most relevant reduced states: largest RMS over the run.
+    let mut rms: Vec<(usize, f64)> = (0..r)
+        .map(|i| {
+            let s: f64 = tr.xr.iter().map(|x| x[i] * x[i]).sum();
+            (i, (s / tr.xr.len().max(1) as f64).sqrt())
+        })
+        .collect();
+    rms.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let shown: Vec<usize> = rms.iter().take(cfg.states_shown).map(|x| x.0).collect();
+    let mut header: Vec<String> = vec![
+        "t_s".into(),
+        "com_x_m".into(),
+        "com_y_m".into(),
+        "com_z_m".into(),
+    ];
+    for f in &cfg.model.feet {
+        header.push(format!("{f}_normal_force_n"));
+        header.push(format!("{f}_min_point_height_m"));
+        header.push(format!("{f}_max_point_height_m"));
+    }
+    for &i in &shown {
+        header.push(format!("xr{}", i + 1));
+    }
+    let rows: Vec<Vec<Cell>> = (0..tr.t.len())
+        .map(|k| {
+            let mut row = vec![
+                Cell::from(tr.t[k]),
+                Cell::from(tr.com[k][0]),
+                Cell::from(tr.com[k][1]),
+                Cell::from(tr.com[k][2]),
+            ];
+            for f in 0..nfeet {
+                row.push(Cell::from(tr.foot_force[k][f]));
+                row.push(Cell::from(tr.foot_min_height[k][f]));
+                row.push(Cell::from(tr.foot_max_height[k][f]));
+            }
+            for &i in &shown {
+                row.push(Cell::from(tr.xr[k][i]));
+            }
+            row
+        })
+        .collect();
+    let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    ctx.write_csv(&format!("trace_{}.csv", e.name), &hdr, &rows)?;
+
+    let title = format!(
+        "{}: {} control, {} (r = {r}), {} - {}",
+        e.name,
+        controller_name(e.controller),
+        label,
+        motion_name(&e.motion),
+        match (&o.failure, o.failure_time) {
+            (Some(_), Some(t)) => format!("fails at {t:.2} s"),
+            _ => "succeeds".into(),
+        }
+    );
+    let mut states = Panel::new(
+        "Most relevant reduced states (largest RMS)",
+        "t (s)",
+        "x_r",
+    );
+    for &i in &shown {
+        states = states.series(Series::line(
+            format!("x_r{}", i + 1),
+            tr.t.iter().zip(&tr.xr).map(|(&t, x)| (t, x[i])).collect(),
+        ));
+    }
+    if let Some(t) = o.failure_time {
+        states = states.vline(t, "failure");
+    }
+    ctx.write_figure(
+        &format!("states_{}.svg", e.name),
+        &Figure::grid(title.clone(), 1, vec![states]),
+    )?;
+
+    let c0 = tr.com.first().copied().unwrap_or([0.0; 3]);
+    let mut com = Panel::new("CoM displacement", "t (s)", "m");
+    for (a, name) in ["x", "y", "z"].iter().enumerate() {
+        com = com.series(Series::line(
+            format!("com {name}"),
+            tr.t.iter()
+                .zip(&tr.com)
+                .map(|(&t, c)| (t, c[a] - c0[a]))
+                .collect(),
+        ));
+    }
+    let limit = cfg.run.rules.max_foot_force_weights * o.weight;
+    let mut forces = Panel::new("Foot normal force", "t (s)", "N").hline(limit, "limit");
+    let mut lift = Panel::new("Highest contact point per foot", "t (s)", "m").hline(
+        cfg.run.rules.lift_height,
+        "lift limit",
+    );
+    for (f, name) in cfg.model.feet.iter().enumerate() {
+        forces = forces.series(Series::line(
+            name.clone(),
+            tr.t.iter()
+                .zip(&tr.foot_force)
+                .map(|(&t, x)| (t, x[f]))
+                .collect(),
+        ));
+        lift = lift.series(Series::line(
+            format!("{name} max"),
+            tr.t.iter()
+                .zip(&tr.foot_max_height)
+                .map(|(&t, x)| (t, x[f]))
+                .collect(),
+        ));
+        lift = lift.series(Series::dashed(
+            format!("{name} min"),
+            tr.t.iter()
+                .zip(&tr.foot_min_height)
+                .map(|(&t, x)| (t, x[f]))
+                .collect(),
+        ));
+    }
+    ctx.write_figure(
+        &format!("contact_{}.svg", e.name),
+        &Figure::grid(title, 3, vec![com, forces, lift]),
+    )?;
+    Ok(())
+}
