@@ -68,7 +68,7 @@ impl Default for RunSettings {
     fn default() -> Self {
         RunSettings {
             horizon: 3.0,
-            control_dt: 1e-3,
+            control_dt: 1e-4,
             log_dt: 5e-3,
             settle: 0.05,
             sim: SimSettings::default(),

@@ -45,6 +45,9 @@ pub struct ObserverSettings {
     /// Every observer pole has `Re <= -min_rate` (rad/s): the closed loop has near-marginal
     /// poles (the regularised FBR) that a factor alone would leave far too slow.
     pub min_rate: f64,
+    /// Poles faster than `max_rate` (|p|, rad/s) are scaled down onto that circle (caps the
+    /// observer's bandwidth).
+    pub max_rate: f64,
 }
 
 impl Default for ObserverSettings {
@@ -52,6 +55,7 @@ impl Default for ObserverSettings {
         ObserverSettings {
             pole_factor: 3.0,
             min_rate: 20.0,
+            max_rate: 1.0e4,
         }
     }
 }
@@ -97,7 +101,12 @@ impl ReducedObserver {
                 if re > -settings.min_rate {
                     re = -settings.min_rate * (1.0 + 0.01 * k as f64);
                 }
-                C64::new(re, p.im * settings.pole_factor)
+                let z = C64::new(re, p.im * settings.pole_factor);
+                if z.norm() > settings.max_rate {
+                    z * (settings.max_rate / z.norm())
+                } else {
+                    z
+                }
             })
             .collect();
         // Conjugate pairs must stay exact conjugates after clipping.

@@ -69,7 +69,7 @@ pub struct SimSettings {
 impl Default for SimSettings {
     fn default() -> Self {
         SimSettings {
-            dt: 2.5e-4,
+            dt: 1e-4,
             joint_damping: 0.0,
             contact: ContactSettings::default(),
         }

@@ -149,6 +149,10 @@ pub fn reduced_model(
         for i in 0..kt.nrows() { for j in 0..kt.ncols() { kmax = kmax.max(kt[(i, j)].abs()); } }
         let open = lti::eigvals(min.a.as_ref())?;
         let ofast = open.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let ktu = &kt * &min.um;
+        let mut cols: Vec<(f64, usize)> = (0..ktu.ncols()).map(|j| ((0..ktu.nrows()).map(|i| ktu[(i, j)].abs()).fold(0.0, f64::max), j)).collect();
+        cols.sort_by(|a, b| b.0.total_cmp(&a.0));
+        eprintln!("largest full-state gains (col, value): {:?}", &cols[..8]);
         eprintln!("task {task}: r {} full closed loop fastest {fastest:.3e} abscissa {ab:.3e} |K Tr| {kmax:.3e}, open fastest {ofast:.3e}", r.r_min);
     }
     Ok(ReducedModel {
