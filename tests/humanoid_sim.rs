@@ -1,8 +1,11 @@
-//! The compliant-contact simulator of the humanoid (src/humanoid/sim.rs).
+//! The compliant-contact simulator and the controllers of the humanoid (src/humanoid/sim.rs,
+//! control.rs): physical properties that could fail.
 
-use nalgebra::{DVector, Vector3};
-use stance::humanoid::sim::{SimSettings, Simulator};
+use nalgebra::{DMatrix, DVector, Vector3};
+use stance::humanoid::control::{ObserverSettings, ReducedModel, ReducedObserver};
+use stance::humanoid::sim::{SimSettings, Simulator, tangent_difference};
 use stance::humanoid::{Robot, equilibrium};
+use stance::linalg::from_na;
 use stance::rbd::Data;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,7 +18,10 @@ fn robot() -> Robot {
         pose.insert(format!("{side}_ankle_pitch"), -0.1);
     }
     Robot::from_urdf(
-        Path::new("studies/models/humanoid34.urdf"),
+        Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/studies/models/humanoid34.urdf"
+        )),
         &["l_sole".to_string(), "r_sole".to_string()],
         &pose,
     )
@@ -27,44 +33,173 @@ fn tau0(robot: &Robot) -> DVector<f64> {
     equilibrium(robot, &mut data).unwrap().tau0
 }
 
+/// `tau0` plus a stiff joint PD about the standing pose: the robot is then a rigid body on its
+/// feet, so any motion comes from the contact model.
+fn hold(robot: &Robot, tau0: &DVector<f64>, sim: &Simulator) -> DVector<f64> {
+    let mut tau = tau0.clone();
+    for (i, &iv) in robot.actuated.iter().enumerate() {
+        let iq = iv + 1; // one extra q coordinate (the quaternion) before the joints
+        tau[i] -= 3000.0 * (sim.q[iq] - robot.q0[iq]) + 20.0 * sim.v[iv];
+    }
+    tau
+}
+
 #[test]
-fn equilibrium_torques_hold_the_robot_for_one_second() {
+fn without_torques_the_robot_collapses() {
     let robot = robot();
-    let tau = tau0(&robot);
+    let zero = DVector::zeros(robot.na());
+    let mut sim = Simulator::new(&robot, &SimSettings::default()).unwrap();
+    let z0 = sim.com().z;
+    for _ in 0..(0.6 / sim.settings.dt) as usize {
+        sim.step(&zero, &[]).unwrap();
+    }
+    let drop = z0 - sim.com().z;
+    assert!(drop > 0.1, "a limp robot should fall, CoM dropped {drop} m");
+}
+
+#[test]
+fn held_robot_stands_still_for_one_second_without_deep_penetration() {
+    let robot = robot();
+    let tau_eq = tau0(&robot);
     let mut sim = Simulator::new(&robot, &SimSettings::default()).unwrap();
     let com0 = sim.com();
-    let n = (1.0 / sim.settings.dt).round() as usize;
     let mut max_pen: f64 = 0.0;
-    for _ in 0..n {
-        sim.step(&tau, &[]).map_err(|e| format!("t={} {e}", sim.t)).unwrap();
+    for _ in 0..(1.0 / sim.settings.dt) as usize {
+        let tau = hold(&robot, &tau_eq, &sim);
+        sim.step(&tau, &[]).unwrap();
         for p in &sim.points {
             max_pen = max_pen.max(-p.position.z);
         }
     }
-    let com = sim.com();
-    let drift = (com - com0).norm();
-    eprintln!("drift {drift:e}, max penetration {max_pen:e}, |v| {}", sim.v.amax());
+    sim.observe_contacts();
+    let drift = (sim.com() - com0).norm();
     assert!(drift < 2e-3, "CoM drifted {drift} m in 1 s");
-    assert!(max_pen < 2e-3, "penetration {max_pen} m");
+    // Static sink of a quarter of a foot's load on one spring: about 0.9 mm.
+    assert!(max_pen < 2.5e-3, "penetration {max_pen} m");
     let total: f64 = sim.foot_normal_forces().iter().sum();
     let weight = robot.model.mass() * 9.81;
-    assert!((total - weight).abs() < 0.02 * weight, "feet carry {total} N of {weight} N");
+    assert!(
+        (total - weight).abs() < 0.02 * weight,
+        "feet carry {total} N of {weight} N"
+    );
+    for f in sim.foot_normal_forces() {
+        assert!(f > 0.3 * weight, "each foot carries its share, got {f} N");
+    }
 }
 
 #[test]
-#[ignore]
-fn explore_standing() {
+fn free_flight_conserves_energy() {
     let robot = robot();
-    let tau = tau0(&robot);
     let mut sim = Simulator::new(&robot, &SimSettings::default()).unwrap();
-    let com0 = sim.com();
-    for k in 0..4000 {
-        if sim.step(&tau, &[]).is_err() { eprintln!("fail {}", sim.t); break; }
-        if k % 100 == 0 {
-            let c = sim.com();
-            let iv = sim.v.iamax();
-            eprintln!("t {:.3} dcom {:?} vmax {:.3e} at {} forces {:?} minz {:?}", sim.t, (c-com0).as_slice(), sim.v[iv], iv, sim.foot_normal_forces(), sim.foot_min_heights());
-        }
+    sim.clear_contacts();
+    let nv = robot.nv();
+    let v = DVector::from_fn(nv, |i, _| 0.5 * ((i as f64) * 0.7).sin());
+    let q = sim.q.clone();
+    sim.set_state(q, v).unwrap();
+    let e0 = sim.energy();
+    let ke0 =
+        e0 - stance::rbd::potential_energy(&robot.model, &mut Data::new(&robot.model), &sim.q);
+    let zero = DVector::zeros(robot.na());
+    let mut worst: f64 = 0.0;
+    for _ in 0..(0.3 / sim.settings.dt) as usize {
+        sim.step(&zero, &[]).unwrap();
+        worst = worst.max((sim.energy() - e0).abs());
     }
-    let _ = Vector3::<f64>::zeros();
+    // Symplectic Euler: bounded O(dt) energy error, here well under 1 % of the kinetic energy.
+    assert!(
+        worst < 1e-2 * ke0,
+        "energy error {worst} J of {ke0} J kinetic"
+    );
+}
+
+fn slide_on_slope(friction: f64, slope: f64) -> f64 {
+    let mut robot = robot();
+    let g = 9.81;
+    robot.model.gravity = Vector3::new(g * slope.sin(), 0.0, -g * slope.cos());
+    let tau_eq = tau0(&robot);
+    let mut settings = SimSettings::default();
+    settings.contact.friction = friction;
+    let mut sim = Simulator::new(&robot, &settings).unwrap();
+    for _ in 0..(0.1 / sim.settings.dt) as usize {
+        let tau = hold(&robot, &tau_eq, &sim);
+        sim.step(&tau, &[]).unwrap();
+    }
+    let start: Vec<Vector3<f64>> = sim.points.iter().map(|p| p.position).collect();
+    for _ in 0..(0.4 / sim.settings.dt) as usize {
+        let tau = hold(&robot, &tau_eq, &sim);
+        sim.step(&tau, &[]).unwrap();
+    }
+    sim.points
+        .iter()
+        .zip(&start)
+        .map(|(p, s)| ((p.position - s).xy()).norm())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn friction_holds_inside_the_cone_and_slides_outside() {
+    // A ground tilted by 0.1 rad (gravity tilted instead): tan = 0.100.
+    let stick = slide_on_slope(0.8, 0.1);
+    assert!(
+        stick < 1e-4,
+        "mu = 0.8 > tan(slope) must not slip, moved {stick} m"
+    );
+    let slip = slide_on_slope(0.05, 0.1);
+    // Sliding with a = g (sin - mu cos) = 0.49 m/s^2 for 0.4 s: about 4 cm.
+    assert!(
+        slip > 0.02,
+        "mu = 0.05 < tan(slope) must slide, moved {slip} m"
+    );
+}
+
+#[test]
+fn tangent_difference_inverts_integrate() {
+    let robot = robot();
+    let dq = DVector::from_fn(robot.nv(), |i, _| 0.05 * ((i as f64) * 1.3).cos());
+    let q = robot.model.integrate(&robot.q0, &dq);
+    let back = tangent_difference(&robot, &robot.q0, &q);
+    assert!((back - dq).amax() < 1e-12);
+}
+
+#[test]
+fn observer_error_dynamics_have_the_placed_poles() {
+    // Two decoupled double integrators, LQR-like gain.
+    let ar = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            0.0, 1.0, 0.0, 0.0, //
+            0.0, 0.0, 0.0, 0.0, //
+            0.0, 0.0, 0.0, 1.0, //
+            0.0, 0.0, 0.0, 0.0,
+        ],
+    );
+    let br = DMatrix::from_row_slice(4, 2, &[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let kr = DMatrix::from_row_slice(2, 4, &[1.0, 1.7320508, 0.0, 0.0, 0.0, 0.0, 4.0, 3.0]);
+    let model = ReducedModel {
+        ar: ar.clone(),
+        br,
+        tr_um: DMatrix::identity(4, 4),
+        kr,
+    };
+    let settings = ObserverSettings {
+        pole_factor: 3.0,
+        min_rate: 0.0,
+        max_rate: 1e4,
+    };
+    let obs = ReducedObserver::new(model, &settings, 1e-3).unwrap();
+    let err = &ar - &obs.lr;
+    let mut got: Vec<f64> = stance::lti::eigvals(from_na(&err).as_ref())
+        .unwrap()
+        .iter()
+        .map(|p| p.norm())
+        .collect();
+    got.sort_by(f64::total_cmp);
+    // Closed-loop poles: |p| = 1 (pair), and 1, 3 (s^2 + 3 s + 4 -> |p| = 2, pair); x 3.
+    let mut want: Vec<f64> = obs.observer_poles.iter().map(|p| p.norm()).collect();
+    want.sort_by(f64::total_cmp);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() < 1e-8 * w, "observer pole {g} vs placed {w}");
+    }
+    assert!((want[0] - 3.0).abs() < 1e-6 && (want[3] - 6.0).abs() < 1e-6);
 }

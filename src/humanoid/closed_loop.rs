@@ -190,7 +190,13 @@ pub fn run_experiment(
             }
             let u = observer.update(&x_err);
             if std::env::var("STANCE_DEBUG").is_ok() && k < 40 {
-                eprintln!("t {t:.4} |x_err| {:.3e} |y| {:.3e} |xhat| {:.3e} |u| {:.3e}", x_err.amax(), observer.measure(&x_err).amax(), observer.xhat.amax(), u.amax());
+                eprintln!(
+                    "t {t:.4} |x_err| {:.3e} |y| {:.3e} |xhat| {:.3e} |u| {:.3e}",
+                    x_err.amax(),
+                    observer.measure(&x_err).amax(),
+                    observer.xhat.amax(),
+                    u.amax()
+                );
             }
             let u_cmd = plant.tau0 + &u;
             tau = match controller {
@@ -278,7 +284,9 @@ pub fn run_experiment(
                 hi[p.foot] = hi[p.foot].max(p.position.z);
             }
             trace.foot_max_height.push(hi);
-            trace.xr.push(observer.measure(&x_err).iter().cloned().collect());
+            trace
+                .xr
+                .push(observer.measure(&x_err).iter().cloned().collect());
         }
     }
     let c = sim.com();

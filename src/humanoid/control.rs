@@ -90,7 +90,10 @@ impl ReducedObserver {
         if std::env::var("STANCE_DEBUG").is_ok() {
             let fastest = cl.iter().map(|p| p.norm()).fold(0.0, f64::max);
             let slowest = cl.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
-            eprintln!("reduced closed loop: fastest |p| {fastest:.3e}, abscissa {slowest:.3e}, |K| {:.3e}", model.kr.amax());
+            eprintln!(
+                "reduced closed loop: fastest |p| {fastest:.3e}, abscissa {slowest:.3e}, |K| {:.3e}",
+                model.kr.amax()
+            );
         }
         // Distinct poles keep the placement well posed when several are clipped to min_rate.
         let mut poles: Vec<C64> = cl
@@ -112,8 +115,9 @@ impl ReducedObserver {
         // Conjugate pairs must stay exact conjugates after clipping.
         for k in 0..poles.len() {
             if poles[k].im < 0.0
-                && let Some(j) = (0..poles.len())
-                    .find(|&j| j != k && (cl[j] - cl[k].conj()).norm() < 1e-9 * (1.0 + cl[k].norm()))
+                && let Some(j) = (0..poles.len()).find(|&j| {
+                    j != k && (cl[j] - cl[k].conj()).norm() < 1e-9 * (1.0 + cl[k].norm())
+                })
             {
                 poles[k] = poles[j].conj();
             }

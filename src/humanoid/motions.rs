@@ -222,7 +222,7 @@ impl Motion {
                     }
                 })?;
                 let d = Vector3::new(direction[0], direction[1], 0.0);
-                if !(d.norm() > 0.0) || !force.is_finite() {
+                if d.norm() <= 0.0 || !d.norm().is_finite() || !force.is_finite() {
                     return Err(HumanoidError::Robot(
                         "push: direction must be a non-zero horizontal vector, force finite".into(),
                     ));

@@ -264,7 +264,11 @@ impl Simulator {
     }
 
     /// One semi-implicit Euler step with actuator torques `tau` (na) and external forces.
-    pub fn step(&mut self, tau: &DVector<f64>, external: &[ExternalForce]) -> Result<(), HumanoidError> {
+    pub fn step(
+        &mut self,
+        tau: &DVector<f64>,
+        external: &[ExternalForce],
+    ) -> Result<(), HumanoidError> {
         let na = self.robot.na();
         if tau.len() != na {
             return Err(HumanoidError::Robot(format!(

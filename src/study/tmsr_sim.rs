@@ -146,14 +146,30 @@ pub fn reduced_model(
         let ab = p.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
         let kt = &r.kr * &r.tr;
         let mut kmax: f64 = 0.0;
-        for i in 0..kt.nrows() { for j in 0..kt.ncols() { kmax = kmax.max(kt[(i, j)].abs()); } }
+        for i in 0..kt.nrows() {
+            for j in 0..kt.ncols() {
+                kmax = kmax.max(kt[(i, j)].abs());
+            }
+        }
         let open = lti::eigvals(min.a.as_ref())?;
         let ofast = open.iter().map(|p| p.norm()).fold(0.0, f64::max);
         let ktu = &kt * &min.um;
-        let mut cols: Vec<(f64, usize)> = (0..ktu.ncols()).map(|j| ((0..ktu.nrows()).map(|i| ktu[(i, j)].abs()).fold(0.0, f64::max), j)).collect();
+        let mut cols: Vec<(f64, usize)> = (0..ktu.ncols())
+            .map(|j| {
+                (
+                    (0..ktu.nrows())
+                        .map(|i| ktu[(i, j)].abs())
+                        .fold(0.0, f64::max),
+                    j,
+                )
+            })
+            .collect();
         cols.sort_by(|a, b| b.0.total_cmp(&a.0));
         eprintln!("largest full-state gains (col, value): {:?}", &cols[..8]);
-        eprintln!("task {task}: r {} full closed loop fastest {fastest:.3e} abscissa {ab:.3e} |K Tr| {kmax:.3e}, open fastest {ofast:.3e}", r.r_min);
+        eprintln!(
+            "task {task}: r {} full closed loop fastest {fastest:.3e} abscissa {ab:.3e} |K Tr| {kmax:.3e}, open fastest {ofast:.3e}",
+            r.r_min
+        );
     }
     Ok(ReducedModel {
         ar: to_na(r.ar.as_ref()),
@@ -271,8 +287,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             Cell::from(o.max_lift),
             Cell::from(o.max_com_drop),
             Cell::from(o.final_com_shift),
-            e.paper_success
-                .map_or(Cell::from(""), |s| Cell::from(if s { "success" } else { "failure" })),
+            e.paper_success.map_or(Cell::from(""), |s| {
+                Cell::from(if s { "success" } else { "failure" })
+            }),
             Cell::from(o.seconds),
         ]);
     }
@@ -547,11 +564,7 @@ fn write_experiment_outputs(
             _ => "succeeds".into(),
         }
     );
-    let mut states = Panel::new(
-        "Most relevant reduced states (largest RMS)",
-        "t (s)",
-        "x_r",
-    );
+    let mut states = Panel::new("Most relevant reduced states (largest RMS)", "t (s)", "x_r");
     for &i in &shown {
         states = states.series(Series::line(
             format!("x_r{}", i + 1),
@@ -579,10 +592,8 @@ fn write_experiment_outputs(
     }
     let limit = cfg.run.rules.max_foot_force_weights * o.weight;
     let mut forces = Panel::new("Foot normal force", "t (s)", "N").hline(limit, "limit");
-    let mut lift = Panel::new("Highest contact point per foot", "t (s)", "m").hline(
-        cfg.run.rules.lift_height,
-        "lift limit",
-    );
+    let mut lift = Panel::new("Highest contact point per foot", "t (s)", "m")
+        .hline(cfg.run.rules.lift_height, "lift limit");
     for (f, name) in cfg.model.feet.iter().enumerate() {
         forces = forces.series(Series::line(
             name.clone(),
