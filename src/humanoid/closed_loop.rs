@@ -7,7 +7,7 @@ use super::motions::{Motion, MotionSpec};
 use super::robot::Robot;
 use super::sim::{SimSettings, Simulator, tangent_difference};
 use crate::rbd::Data;
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
@@ -120,6 +120,34 @@ pub struct Plant<'a> {
     pub robot: &'a Robot,
     /// Equilibrium torques at the standing pose.
     pub tau0: &'a DVector<f64>,
+    /// `G` (6 x na): the root displacement that keeps the feet in place when the joints move by
+    /// `dq_j`, `dq_root = G dq_j` with `G = -Jc_root^+ Jc_joints` (first order). The desired
+    /// state of a joint motion moves the root with it (a hip sway moves the pelvis); without it
+    /// `x_d` would ask the pelvis to stay while the legs move it.
+    pub root_from_joints: DMatrix<f64>,
+}
+
+impl<'a> Plant<'a> {
+    /// `jc`: the contact Jacobian at the standing pose (6k x nv, root columns first).
+    pub fn new(
+        robot: &'a Robot,
+        tau0: &'a DVector<f64>,
+        jc: &DMatrix<f64>,
+    ) -> Result<Self, HumanoidError> {
+        let root: Vec<usize> = (0..robot.nv())
+            .filter(|i| !robot.actuated.contains(i))
+            .collect();
+        let jr = DMatrix::from_fn(jc.nrows(), root.len(), |i, j| jc[(i, root[j])]);
+        let jj = DMatrix::from_fn(jc.nrows(), robot.na(), |i, j| jc[(i, robot.actuated[j])]);
+        let pinv = jr
+            .pseudo_inverse(1e-10)
+            .map_err(|e| HumanoidError::Numerics(format!("pseudo-inverse of Jc_root: {e}")))?;
+        Ok(Plant {
+            robot,
+            tau0,
+            root_from_joints: -(pinv * jj),
+        })
+    }
 }
 
 pub fn run_experiment(
@@ -184,20 +212,22 @@ pub fn run_experiment(
                 x_err[iv] -= qr[i];
                 x_err[nv + iv] -= qdr[i];
             }
+            if motion.moves_joints() {
+                let (root_q, root_v) = (&plant.root_from_joints * &qr, &plant.root_from_joints * &qdr);
+                let mut k_root = 0;
+                for i in 0..nv {
+                    if !robot.actuated.contains(&i) {
+                        x_err[i] -= root_q[k_root];
+                        x_err[nv + i] -= root_v[k_root];
+                        k_root += 1;
+                    }
+                }
+            }
             if first {
                 observer.xhat = observer.measure(&x_err);
                 first = false;
             }
             let u = observer.update(&x_err);
-            if std::env::var("STANCE_DEBUG").is_ok() && k < 40 {
-                eprintln!(
-                    "t {t:.4} |x_err| {:.3e} |y| {:.3e} |xhat| {:.3e} |u| {:.3e}",
-                    x_err.amax(),
-                    observer.measure(&x_err).amax(),
-                    observer.xhat.amax(),
-                    u.amax()
-                );
-            }
             let u_cmd = plant.tau0 + &u;
             tau = match controller {
                 ControllerKind::Direct => u_cmd,

@@ -87,14 +87,6 @@ impl ReducedObserver {
         }
         let acl = &model.ar - &model.br * &model.kr;
         let cl = lti::eigvals(from_na(&acl).as_ref())?;
-        if std::env::var("STANCE_DEBUG").is_ok() {
-            let fastest = cl.iter().map(|p| p.norm()).fold(0.0, f64::max);
-            let slowest = cl.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
-            eprintln!(
-                "reduced closed loop: fastest |p| {fastest:.3e}, abscissa {slowest:.3e}, |K| {:.3e}",
-                model.kr.amax()
-            );
-        }
         // Distinct poles keep the placement well posed when several are clipped to min_rate.
         let mut poles: Vec<C64> = cl
             .iter()

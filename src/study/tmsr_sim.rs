@@ -139,38 +139,6 @@ pub fn reduced_model(
     let r = lti::msr(&sys, &msr_options(cfg, n, m, cfg.stability_margin, false))
         .with_context(|| format!("MSR of task '{task}'"))?;
     let tr_um = &r.tr * &min.um;
-    if std::env::var("STANCE_DEBUG").is_ok() {
-        let acl = &min.a - &min.b * &r.kr * &r.tr;
-        let p = lti::eigvals(acl.as_ref())?;
-        let fastest = p.iter().map(|p| p.norm()).fold(0.0, f64::max);
-        let ab = p.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
-        let kt = &r.kr * &r.tr;
-        let mut kmax: f64 = 0.0;
-        for i in 0..kt.nrows() {
-            for j in 0..kt.ncols() {
-                kmax = kmax.max(kt[(i, j)].abs());
-            }
-        }
-        let open = lti::eigvals(min.a.as_ref())?;
-        let ofast = open.iter().map(|p| p.norm()).fold(0.0, f64::max);
-        let ktu = &kt * &min.um;
-        let mut cols: Vec<(f64, usize)> = (0..ktu.ncols())
-            .map(|j| {
-                (
-                    (0..ktu.nrows())
-                        .map(|i| ktu[(i, j)].abs())
-                        .fold(0.0, f64::max),
-                    j,
-                )
-            })
-            .collect();
-        cols.sort_by(|a, b| b.0.total_cmp(&a.0));
-        eprintln!("largest full-state gains (col, value): {:?}", &cols[..8]);
-        eprintln!(
-            "task {task}: r {} full closed loop fastest {fastest:.3e} abscissa {ab:.3e} |K Tr| {kmax:.3e}, open fastest {ofast:.3e}",
-            r.r_min
-        );
-    }
     Ok(ReducedModel {
         ar: to_na(r.ar.as_ref()),
         br: to_na(r.br.as_ref()),
@@ -235,10 +203,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             reduced_model(&lin, &min, name, spec, &cfg.msr)?,
         );
     }
-    let plant = Plant {
-        robot: &robot,
-        tau0: &lin.tau0,
-    };
+    let plant = Plant::new(&robot, &lin.tau0, &to_na(lin.jc.as_ref()))?;
     let points: Vec<Point> = cfg
         .experiments
         .iter()
