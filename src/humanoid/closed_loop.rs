@@ -213,7 +213,10 @@ pub fn run_experiment(
                 x_err[nv + iv] -= qdr[i];
             }
             if motion.moves_joints() {
-                let (root_q, root_v) = (&plant.root_from_joints * &qr, &plant.root_from_joints * &qdr);
+                let (root_q, root_v) = (
+                    &plant.root_from_joints * &qr,
+                    &plant.root_from_joints * &qdr,
+                );
                 let mut k_root = 0;
                 for i in 0..nv {
                     if !robot.actuated.contains(&i) {

@@ -40,6 +40,19 @@ pub struct Experiment {
     pub paper_note: String,
 }
 
+/// A paper statement that compares experiments: the ones in `succeed` succeed and the ones in
+/// `fail` fail (e.g. "R2 achieves the hip rock, R1 and R3 do not").
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Comparison {
+    pub id: String,
+    pub claim: String,
+    #[serde(default)]
+    pub succeed: Vec<String>,
+    #[serde(default)]
+    pub fail: Vec<String>,
+}
+
 /// Largest push each (controller, task) survives, by bisection on the force.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -72,6 +85,8 @@ pub struct Config {
     #[serde(default)]
     pub run: RunSettings,
     pub experiments: Vec<Experiment>,
+    #[serde(default)]
+    pub comparisons: Vec<Comparison>,
     #[serde(default)]
     pub push_bounds: Option<PushBounds>,
     /// Caps every experiment's horizon (s), for the quick run.
@@ -313,6 +328,38 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             },
             ours,
             Verdict::from_bool(o.success == paper),
+        );
+    }
+    for c in &cfg.comparisons {
+        let mut ours = Vec::new();
+        let mut holds = true;
+        for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
+            for n in names {
+                let k = cfg
+                    .experiments
+                    .iter()
+                    .position(|e| &e.name == n)
+                    .with_context(|| {
+                        format!("comparison '{}' names unknown experiment '{n}'", c.id)
+                    })?;
+                let ok = outcomes[k].success;
+                holds &= ok == want;
+                ours.push(format!("{n}: {}", if ok { "succeeds" } else { "fails" }));
+            }
+        }
+        let paper: Vec<String> = c
+            .succeed
+            .iter()
+            .map(|n| format!("{n}: succeeds"))
+            .chain(c.fail.iter().map(|n| format!("{n}: fails")))
+            .collect();
+        ctx.claim_with(
+            &c.id,
+            "TMSR",
+            &c.claim,
+            paper.join("; "),
+            ours.join("; "),
+            Verdict::from_bool(holds),
         );
     }
     for (task, &r_paper) in &cfg.paper_r {
