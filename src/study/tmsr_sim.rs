@@ -30,6 +30,9 @@ pub struct Experiment {
     pub task: String,
     pub controller: ControllerKind,
     pub motion: MotionSpec,
+    /// Reduced order; default MSR's r_min for the task (e.g. the paper's r to compare).
+    #[serde(default)]
+    pub r: Option<usize>,
     /// Simulated time (s); default `run.horizon`.
     #[serde(default)]
     pub horizon: Option<f64>,
@@ -147,19 +150,54 @@ pub fn reduced_model(
     task: &str,
     spec: &TaskSpec,
     cfg: &MsrConfig,
+    order: Option<usize>,
 ) -> Result<ReducedModel> {
     let out = task_output(lin, task, spec)?;
     let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))?;
     let (n, m) = (sys.n(), sys.m());
-    let r = lti::msr(&sys, &msr_options(cfg, n, m, cfg.stability_margin, false))
-        .with_context(|| format!("MSR of task '{task}'"))?;
-    let tr_um = &r.tr * &min.um;
+    let (ar, br, tr, kr) = match order {
+        None => {
+            let r = lti::msr(&sys, &msr_options(cfg, n, m, cfg.stability_margin, false))
+                .with_context(|| format!("MSR of task '{task}'"))?;
+            (r.ar, r.br, r.tr, r.kr)
+        }
+        // A fixed order (e.g. the paper's r): FBR truncation and the reduced LQR exactly as
+        // MSR builds them (Qr = Tr Q Tr^T), without MSR's search for the smallest r.
+        Some(r) => {
+            if r == 0 || r > n {
+                bail!("task '{task}': order {r} must lie in 1..={n}");
+            }
+            let f = lti::fbr(&sys, r, cfg.fbr_regularization)
+                .with_context(|| format!("FBR of task '{task}' at r = {r}"))?;
+            let qr = &f.tr * f.tr.transpose() * cfg.q_weight;
+            let rw = crate::linalg::Mat::identity(m, m) * cfg.r_weight;
+            let l = lti::lqr(f.ar.as_ref(), f.br.as_ref(), qr.as_ref(), rw.as_ref())
+                .with_context(|| format!("reduced LQR of task '{task}' at r = {r}"))?;
+            let acl = &sys.a - (&sys.b * &l.k) * &f.tr;
+            let abscissa = lti::abscissa_of(&lti::eigvals(acl.as_ref())?);
+            if abscissa > cfg.pole_tol {
+                bail!(
+                    "task '{task}': the reduced LQR at r = {r} does not stabilise the minimal \
+                     system (abscissa {abscissa:.3e})"
+                );
+            }
+            (f.ar, f.br, f.tr, l.k)
+        }
+    };
+    let tr_um = &tr * &min.um;
     Ok(ReducedModel {
-        ar: to_na(r.ar.as_ref()),
-        br: to_na(r.br.as_ref()),
+        ar: to_na(ar.as_ref()),
+        br: to_na(br.as_ref()),
         tr_um: to_na(tr_um.as_ref()),
-        kr: to_na(r.kr.as_ref()),
+        kr: to_na(kr.as_ref()),
     })
+}
+
+fn model_key(e: &Experiment) -> String {
+    match e.r {
+        Some(r) => format!("{}@{r}", e.task),
+        None => e.task.clone(),
+    }
 }
 
 fn motion_name(m: &MotionSpec) -> String {
@@ -215,8 +253,18 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     for (name, spec) in &cfg.tasks {
         models.insert(
             name.clone(),
-            reduced_model(&lin, &min, name, spec, &cfg.msr)?,
+            reduced_model(&lin, &min, name, spec, &cfg.msr, None)?,
         );
+    }
+    // Experiments at a fixed order get their own model, keyed "task@r".
+    for e in &cfg.experiments {
+        if let Some(r) = e.r {
+            let key = model_key(e);
+            if !models.contains_key(&key) {
+                let m = reduced_model(&lin, &min, &e.task, &cfg.tasks[&e.task], &cfg.msr, Some(r))?;
+                models.insert(key, m);
+            }
+        }
     }
     let plant = Plant::new(&robot, &lin.tau0, &to_na(lin.jc.as_ref()))?;
     let points: Vec<Point> = cfg
@@ -243,7 +291,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         }
         Ok(run_experiment(
             &plant,
-            &models[&p.experiment.task],
+            &models[&model_key(p.experiment)],
             p.experiment.controller,
             &p.experiment.motion,
             &settings,
@@ -257,7 +305,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             Cell::from(e.name.as_str()),
             Cell::from(e.task.as_str()),
             Cell::from(label(&e.task)),
-            Cell::from(models[&e.task].r()),
+            Cell::from(models[&model_key(e)].r()),
             Cell::from(controller_name(e.controller)),
             Cell::from(motion_name(&e.motion)),
             Cell::from(if o.success { "success" } else { "failure" }),
@@ -295,7 +343,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &rows,
     )?;
     for (e, o) in cfg.experiments.iter().zip(&outcomes) {
-        write_experiment_outputs(ctx, cfg, e, o, models[&e.task].r(), &label(&e.task))?;
+        write_experiment_outputs(ctx, cfg, e, o, models[&model_key(e)].r(), &label(&e.task))?;
     }
     for (e, o) in cfg.experiments.iter().zip(&outcomes) {
         let Some(paper) = e.paper_success else {
@@ -317,7 +365,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 "{} control with {} (r = {}), {}: {}",
                 controller_name(e.controller),
                 label(&e.task),
-                models[&e.task].r(),
+                models[&model_key(e)].r(),
                 motion_name(&e.motion),
                 what(paper)
             ),
@@ -381,7 +429,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .iter()
                 .zip(&outcomes)
                 .map(|(e, o)| {
-                    serde_json::json!({"name": e.name, "task": e.task, "r": models[&e.task].r(),
+                    serde_json::json!({"name": e.name, "task": e.task, "r": models[&model_key(e)].r(),
                     "controller": controller_name(e.controller), "success": o.success,
                     "failure": o.failure, "failure_time_s": o.failure_time,
                     "peak_foot_force_n": o.peak_foot_force, "wall_seconds": o.seconds})
