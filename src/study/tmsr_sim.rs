@@ -636,7 +636,7 @@ fn write_experiment_outputs(
     }
     ctx.write_figure(
         &format!("states_{}.svg", e.name),
-        &Figure::grid(title.clone(), 1, vec![states]),
+        &Figure::grid(title.clone(), 1, vec![states]).size(1000, 560),
     )?;
 
     let c0 = tr.com.first().copied().unwrap_or([0.0; 3]);
