@@ -203,3 +203,45 @@ fn observer_error_dynamics_have_the_placed_poles() {
     }
     assert!((want[0] - 3.0).abs() < 1e-6 && (want[3] - 6.0).abs() < 1e-6);
 }
+
+#[test]
+fn qp_limits_reproduce_the_constrained_dynamics_and_the_lqr_torque() {
+    use stance::humanoid::constrained_forward_dynamics;
+    use stance::humanoid::control::{QpWeights, qp_torques};
+    let robot = robot();
+    let tau_eq = tau0(&robot);
+    let mut data = Data::new(&robot.model);
+    let nv = robot.nv();
+    let q = robot.model.integrate(
+        &robot.q0,
+        &DVector::from_fn(nv, |i, _| 0.01 * (i as f64).sin()),
+    );
+    let v = DVector::from_fn(nv, |i, _| 0.1 * (i as f64).cos());
+    let u_cmd = &tau_eq + DVector::from_fn(robot.na(), |i, _| (i as f64 * 0.3).sin());
+    // Only Z_u and Z_c matter: tau = u_cmd and fc = the weld's wrench for that tau.
+    let w = QpWeights {
+        w_u: 1.0,
+        w_q_joint: 0.0,
+        w_q_root: 0.0,
+        w_c: 1e4,
+        w_tau: 0.0,
+        w_f: 1e-8,
+        kp: 0.0,
+        kd: 0.0,
+    };
+    let zero = DVector::zeros(nv);
+    let sol = qp_torques(&robot, &mut data, &q, &v, &zero, &u_cmd, &w).unwrap();
+    let dtau = (&sol.tau - &u_cmd).amax();
+    assert!(dtau < 1e-3, "tau follows the LQR torque, off by {dtau} N m");
+    let exact = constrained_forward_dynamics(&robot, &mut data, &q, &v, &u_cmd).unwrap();
+    let rel = (&sol.qdd - &exact.qdd).amax() / exact.qdd.amax();
+    assert!(
+        rel < 1e-4,
+        "QP accelerations vs the KKT solve: relative error {rel}"
+    );
+    let relf = (&sol.fc - &exact.fc).amax() / exact.fc.amax();
+    assert!(
+        relf < 1e-4,
+        "QP foot wrenches vs the KKT solve: relative error {relf}"
+    );
+}
