@@ -258,12 +258,11 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     }
     // Experiments at a fixed order get their own model, keyed "task@r".
     for e in &cfg.experiments {
-        if let Some(r) = e.r {
-            let key = model_key(e);
-            if !models.contains_key(&key) {
-                let m = reduced_model(&lin, &min, &e.task, &cfg.tasks[&e.task], &cfg.msr, Some(r))?;
-                models.insert(key, m);
-            }
+        if let Some(r) = e.r
+            && let std::collections::btree_map::Entry::Vacant(slot) = models.entry(model_key(e))
+        {
+            let spec = &cfg.tasks[&e.task];
+            slot.insert(reduced_model(&lin, &min, &e.task, spec, &cfg.msr, Some(r))?);
         }
     }
     let plant = Plant::new(&robot, &lin.tau0, &to_na(lin.jc.as_ref()))?;
