@@ -12,6 +12,7 @@ pub mod cache;
 pub mod config;
 pub mod hsv_demo;
 pub mod tmsr;
+pub mod tmsr_sim;
 
 use crate::report::plot::Figure;
 use crate::report::{Cell, Claim, Verdict};
@@ -294,6 +295,7 @@ kinds! {
     "atr_poses" => atr_poses,
     "atr_response" => atr_response,
     "atr_locked" => atr_locked,
+    "tmsr_sim" => tmsr_sim,
 }
 
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).
