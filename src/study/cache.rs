@@ -5,8 +5,21 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
-/// Bumped whenever a change to the code changes results, so old caches are not reused.
+/// Bumped whenever the cache's format changes.
 pub const CACHE_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+1");
+
+/// A fingerprint of the running program: cached results are only reused by the same build, so
+/// a change to the code can never serve stale numbers. Hashing the executable costs a few
+/// milliseconds once per process.
+pub fn build_id() -> &'static str {
+    static ID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    ID.get_or_init(|| {
+        std::env::current_exe()
+            .and_then(std::fs::read)
+            .map(|bytes| format!("{:016x}", fnv1a64(&bytes)))
+            .unwrap_or_else(|_| "unknown-build".to_string())
+    })
+}
 
 /// 64-bit FNV-1a: stable across runs, platforms and Rust versions (unlike `DefaultHasher`).
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
@@ -19,11 +32,16 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 }
 
 /// Hex key of a point: the kind, the sweep label and the point's canonical JSON, plus the
-/// cache version. Two independent FNV lanes make accidental collisions negligible.
+/// cache version and the build. Two independent FNV lanes make accidental collisions negligible.
 pub fn key<P: Serialize>(kind: &str, label: &str, point: &P) -> anyhow::Result<String> {
     let json = serde_json::to_vec(point)?;
     let mut bytes = Vec::with_capacity(json.len() + 64);
-    for part in [CACHE_VERSION.as_bytes(), kind.as_bytes(), label.as_bytes()] {
+    for part in [
+        CACHE_VERSION.as_bytes(),
+        build_id().as_bytes(),
+        kind.as_bytes(),
+        label.as_bytes(),
+    ] {
         bytes.extend_from_slice(&(part.len() as u64).to_le_bytes());
         bytes.extend_from_slice(part);
     }
