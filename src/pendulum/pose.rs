@@ -270,7 +270,11 @@ impl RobustProblem<'_> {
 /// least-effort pose, evaluated in parallel (rayon) with full-range bisections.
 /// Local stage: Nelder-Mead from the `robust_starts` best, in parallel; inside one run each
 /// bisection starts from the previous evaluation's bounds (a deterministic warm start), and
-/// every pose is evaluated once (memoised). The result does not depend on the thread count.
+/// every pose is evaluated once (memoised). The answer is the least-cost evaluated pose whose
+/// smaller bound is at least `weak_fraction` of the strongest evaluated one: the paper's cost
+/// only measures asymmetry, and with our link-angle failure rule some poses are limited in both
+/// directions at once (nearly symmetric, tiny bounds), which the paper's search never met.
+/// The result does not depend on the thread count.
 pub fn robust_pose(
     model: &Model,
     y_des: f64,
@@ -379,32 +383,37 @@ pub fn robust_pose(
         })
         .collect();
     let mut evaluations = global.values().filter(|v| v.is_some()).count();
-    let mut best: (f64, f64, Vec<f64>, Option<Bounds>) = {
-        let s = &scored[0];
-        (
-            s.0,
-            s.1,
-            s.2.clone(),
-            global
-                .get(&RobustProblem::key(s.1, &s.2))
-                .copied()
-                .flatten()
-                .map(|h| h.0),
-        )
-    };
-    for (c, b, r, local) in runs {
-        evaluations += local.values().filter(|v| v.is_some()).count();
-        if c < best.0 {
-            let key = RobustProblem::key(b, &r);
-            let hit = global
-                .get(&key)
-                .or_else(|| local.get(&key))
-                .copied()
-                .flatten()
-                .map(|h| h.0);
-            best = (c, b, r, hit);
+    // Final choice: least cost among all evaluated poses that are not degenerate (same
+    // `weak_fraction` rule as the starts); a degenerate pose only if nothing else exists.
+    let mut all: Vec<(f64, f64, Vec<f64>, Bounds)> = Vec::new();
+    let mut collect = |memo: &Memo| {
+        for (key, hit) in memo {
+            if let Some((b, c)) = hit {
+                let branch = f64::from_bits(key[0]);
+                let rest: Vec<f64> = key[1..].iter().map(|k| f64::from_bits(*k)).collect();
+                all.push((*c, branch, rest, *b));
+            }
         }
+    };
+    collect(&global);
+    for (_, _, _, local) in &runs {
+        evaluations += local.values().filter(|v| v.is_some()).count();
+        collect(local);
     }
+    // Deterministic order whatever the hash maps' iteration order.
+    all.sort_by(|a, b| {
+        a.0.total_cmp(&b.0)
+            .then_with(|| a.2.partial_cmp(&b.2).unwrap_or(std::cmp::Ordering::Equal))
+            .then(a.1.total_cmp(&b.1))
+    });
+    let strongest_all = all.iter().map(|a| a.3.min_magnitude()).fold(0.0, f64::max);
+    let best = all
+        .iter()
+        .find(|a| a.3.min_magnitude() >= ps.weak_fraction * strongest_all)
+        .or_else(|| all.first())
+        .cloned()
+        .map(|(c, b, r, bb)| (c, b, r, Some(bb)))
+        .ok_or_else(|| unreachable(model, y_des))?;
     let theta = complete(model, &best.2, y_des, best.1).map_err(|_| unreachable(model, y_des))?;
     let bounds = best
         .3

@@ -74,7 +74,7 @@ impl Default for PoseSettings {
             effort_iters: 200,
             robust_grid: 4,
             robust_starts: 1,
-            robust_iters: 16,
+            robust_iters: 14,
             robust_step: 0.1,
             weak_fraction: 0.25,
             link_margin: 0.05,
