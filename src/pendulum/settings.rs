@@ -76,7 +76,7 @@ impl Default for PoseSettings {
             robust_starts: 1,
             robust_iters: 14,
             robust_step: 0.1,
-            weak_fraction: 0.25,
+            weak_fraction: 0.6,
             link_margin: 0.05,
             tie_weight: 1e-8,
         }
