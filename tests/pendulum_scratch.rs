@@ -52,3 +52,32 @@ fn probe_robust() {
         }
     }
 }
+
+#[test]
+#[ignore = "manual timing of one bound and one pose-cost evaluation on one core"]
+fn time_one_bound() {
+    use stance::pendulum::*;
+    let s = Settings::default();
+    let m = Model::atlas3(9.81).unwrap();
+    let pose = [0.35461729079783477, 1.2473321266723278, 1.6095778289890204];
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        for st in Strategy::ALL {
+            let c = Controller::design(&m, &pose, st, &s).unwrap();
+            let t = std::time::Instant::now();
+            for _ in 0..5 {
+                std::hint::black_box(bound(&m, &c, &s, 1.0).unwrap());
+            }
+            let t1 = t.elapsed() / 5;
+            let t = std::time::Instant::now();
+            for _ in 0..5 {
+                let c = Controller::design(&m, &pose, st, &s).unwrap();
+                std::hint::black_box(bounds_of(&m, &c, &s).unwrap());
+            }
+            println!("{st}: one bound {t1:?}, pose cost {:?}", t.elapsed() / 5);
+        }
+    });
+}
