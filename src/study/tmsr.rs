@@ -600,7 +600,7 @@ fn add_claims(
             "tmsr_rmin_com_is_unstable_count",
             "TMSR",
             "r_min of the balancing (CoM) task equals the number of unstable poles",
-            "r_min(com) = #unstable = 14",
+            "r_min(com) = #unstable (14 on the paper's robot)",
             format!(
                 "r_min(com) = {}, #unstable = {}",
                 show(com.r_min),
