@@ -1,75 +1,63 @@
-//! Nelder-Mead simplex minimisation (standard coefficients 1, 2, 1/2, 1/2).
-//!
-//! Why not argmin's: argmin 0.11 builds `argmin-math` without its `vec` backend and its nalgebra
-//! backend stops at 0.34, so no parameter type of this crate implements its vector traits.
-//! Adding `argmin-math = { version = "0.5", features = ["vec"] }` to Cargo.toml would allow it.
+//! Nelder-Mead simplex minimisation through argmin (standard coefficients 1, 2, 1/2, 1/2).
+
+use argmin::core::{CostFunction, Error, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// The objective as argmin sees it; `RefCell` because pose costs memoise (`FnMut`).
+struct Objective<F>(Rc<RefCell<F>>);
+
+impl<F: FnMut(&[f64]) -> f64> CostFunction for Objective<F> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, p: &Vec<f64>) -> Result<f64, Error> {
+        Ok((self.0.borrow_mut())(p))
+    }
+}
 
 /// Minimises `f` from the simplex `x0 + step e_j`; returns the best point and value after at
-/// most `max_iters` iterations or once the simplex's value spread drops below `f_tol`.
+/// most `max_iters` iterations or once the standard deviation of the simplex's values drops
+/// below `f_tol` (0: run all iterations).
 pub fn minimize<F: FnMut(&[f64]) -> f64>(
-    mut f: F,
+    f: F,
     x0: &[f64],
     step: f64,
     max_iters: u64,
     f_tol: f64,
 ) -> (Vec<f64>, f64) {
     let d = x0.len();
-    let mut pts: Vec<(Vec<f64>, f64)> = Vec::with_capacity(d + 1);
-    pts.push((x0.to_vec(), f(x0)));
-    if d == 0 {
-        return pts.remove(0);
+    let f = Rc::new(RefCell::new(f));
+    let eval = |x: &[f64]| (f.borrow_mut())(x);
+    if d == 0 || max_iters == 0 {
+        return (x0.to_vec(), eval(x0));
     }
+    let mut simplex = vec![x0.to_vec()];
     for j in 0..d {
         let mut v = x0.to_vec();
         v[j] += step;
-        let fv = f(&v);
-        pts.push((v, fv));
+        simplex.push(v);
     }
-    for _ in 0..max_iters {
-        pts.sort_by(|a, b| a.1.total_cmp(&b.1));
-        if (pts[d].1 - pts[0].1).abs() <= f_tol {
-            break;
+    let solver = match NelderMead::new(simplex).with_sd_tolerance(f_tol.max(0.0)) {
+        Ok(s) => s,
+        Err(_) => unreachable!("a non-negative tolerance is accepted"),
+    };
+    let result = Executor::new(Objective(Rc::clone(&f)), solver)
+        .configure(|state| state.max_iters(max_iters))
+        .run();
+    match result {
+        Ok(res) => {
+            let state = res.state();
+            let best = state
+                .get_best_param()
+                .cloned()
+                .unwrap_or_else(|| x0.to_vec());
+            (best, state.get_best_cost())
         }
-        let centroid: Vec<f64> = (0..d)
-            .map(|j| pts[..d].iter().map(|p| p.0[j]).sum::<f64>() / d as f64)
-            .collect();
-        let along = |t: f64| -> Vec<f64> {
-            (0..d)
-                .map(|j| centroid[j] + t * (pts[d].0[j] - centroid[j]))
-                .collect()
-        };
-        let xr = along(-1.0);
-        let fr = f(&xr);
-        if fr < pts[0].1 {
-            let xe = along(-2.0);
-            let fe = f(&xe);
-            pts[d] = if fe < fr { (xe, fe) } else { (xr, fr) };
-        } else if fr < pts[d - 1].1 {
-            pts[d] = (xr, fr);
-        } else {
-            let (xc, fc) = if fr < pts[d].1 {
-                let xc = along(-0.5);
-                let fc = f(&xc);
-                (xc, fc)
-            } else {
-                let xc = along(0.5);
-                let fc = f(&xc);
-                (xc, fc)
-            };
-            if fc < pts[d].1.min(fr) {
-                pts[d] = (xc, fc);
-            } else {
-                let best = pts[0].0.clone();
-                for p in pts.iter_mut().skip(1) {
-                    let v: Vec<f64> = (0..d).map(|j| best[j] + 0.5 * (p.0[j] - best[j])).collect();
-                    let fv = f(&v);
-                    *p = (v, fv);
-                }
-            }
-        }
+        // The objective never fails; argmin can only refuse a degenerate set-up, and then the
+        // starting point is the honest answer.
+        Err(_) => (x0.to_vec(), eval(x0)),
     }
-    pts.sort_by(|a, b| a.1.total_cmp(&b.1));
-    pts.remove(0)
 }
 
 #[cfg(test)]
