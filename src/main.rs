@@ -93,7 +93,7 @@ enum PendulumCommand {
         /// Comma-separated strategies: lqr, atr, utr.
         #[arg(long, default_value = "lqr,atr,utr")]
         strategies: String,
-        /// Link set: atlas3 (the paper's Table I) or atlas3-locked (joint-locked one-link).
+        /// Link set: atlas3 (the paper's Table I, the only built-in set).
         #[arg(long, default_value = "atlas3")]
         links: String,
     },
