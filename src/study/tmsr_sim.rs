@@ -653,27 +653,19 @@ fn write_experiment_outputs(
     let mut forces = Panel::new("Foot normal force", "t (s)", "N").hline(limit, "limit");
     let mut lift = Panel::new("Highest contact point per foot", "t (s)", "m")
         .hline(cfg.run.rules.lift_height, "lift limit");
+    // One foot's column of a per-foot trace, against time.
+    let foot = |trace: &[Vec<f64>], f: usize| -> Vec<(f64, f64)> {
+        tr.t.iter().zip(trace).map(|(&t, x)| (t, x[f])).collect()
+    };
     for (f, name) in cfg.model.feet.iter().enumerate() {
-        forces = forces.series(Series::line(
-            name.clone(),
-            tr.t.iter()
-                .zip(&tr.foot_force)
-                .map(|(&t, x)| (t, x[f]))
-                .collect(),
-        ));
+        forces = forces.series(Series::line(name.clone(), foot(&tr.foot_force, f)));
         lift = lift.series(Series::line(
             format!("{name} max"),
-            tr.t.iter()
-                .zip(&tr.foot_max_height)
-                .map(|(&t, x)| (t, x[f]))
-                .collect(),
+            foot(&tr.foot_max_height, f),
         ));
         lift = lift.series(Series::dashed(
             format!("{name} min"),
-            tr.t.iter()
-                .zip(&tr.foot_min_height)
-                .map(|(&t, x)| (t, x[f]))
-                .collect(),
+            foot(&tr.foot_min_height, f),
         ));
     }
     ctx.write_figure(
