@@ -72,6 +72,8 @@ fn tasks() -> Vec<(&'static str, TaskSpec)> {
 }
 
 fn bench(c: &mut Criterion) {
+    // One core, as the targets say (and as `stance study` runs faer).
+    faer::set_global_parallelism(faer::Par::Seq);
     let robot = robot();
     let opts = LinearizeOptions::default();
     let mut g = c.benchmark_group("humanoid34");

@@ -36,6 +36,15 @@ pub fn max_abs(m: faer::MatRef<'_, f64>) -> f64 {
     v
 }
 
+/// The inverse from a partial-pivoting LU, as `LU \ I`. faer's own `inverse()` forms the
+/// triangular inverses explicitly; at the sizes the sign iterations use (44..100, their hot
+/// path) solving against the identity takes about half the time.
+pub fn lu_inverse(lu: &faer::linalg::solvers::PartialPivLu<f64>) -> Mat {
+    use faer::linalg::solvers::Solve;
+    let n = lu.U().nrows();
+    lu.solve(Mat::identity(n, n))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -47,5 +56,13 @@ mod tests {
         assert_eq!(n[(1, 2)], 6.0);
         let b = from_na(&n);
         assert_eq!(max_abs((&a - &b).as_ref()), 0.0);
+    }
+
+    #[test]
+    fn lu_inverse_is_the_inverse() {
+        let a = from_rows(&[&[4.0, 1.0, 0.5], &[2.0, -3.0, 1.0], &[0.0, 1.0, 2.0]]);
+        let inv = lu_inverse(&a.partial_piv_lu());
+        let e = max_abs((&a * &inv - Mat::identity(3, 3)).as_ref());
+        assert!(e < 1e-15, "{e:e}");
     }
 }

@@ -16,7 +16,6 @@ use super::lyap::LyapSolver;
 use super::statespace::StateSpace;
 use crate::linalg::Mat;
 use faer::MatRef;
-use faer::linalg::solvers::DenseSolveCore;
 
 /// Hankel singular values at or below this fraction of the largest are treated as zero.
 pub const HSV_ZERO_RTOL: f64 = 1e-14;
@@ -84,7 +83,7 @@ pub(crate) fn balance(
             .subcols_mut(k, n - k)
             .copy_from(qfull.as_ref().subcols(k, n - k));
     }
-    let tb = t2.partial_piv_lu().inverse();
+    let tb = crate::linalg::lu_inverse(&t2.partial_piv_lu());
     if !super::util::all_finite(tb.as_ref()) {
         return Err(LtiError::SingularMatrix {
             what: "balancing transformation T2".to_string(),

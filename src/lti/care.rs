@@ -15,7 +15,7 @@ use super::lyap::LyapSolver;
 use super::util::{check_psd, check_shape, check_spd, check_square, fro, symmetrise};
 use crate::linalg::{C64, Mat};
 use faer::MatRef;
-use faer::linalg::solvers::{DenseSolveCore, Solve, SolveLstsq};
+use faer::linalg::solvers::{Solve, SolveLstsq};
 
 const MAX_SIGN_ITER: usize = 100;
 const STEP_TOL: f64 = 1e-10;
@@ -273,7 +273,7 @@ fn hamiltonian_sign(
                 detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),
             });
         }
-        let inv = lu.inverse();
+        let inv = crate::linalg::lu_inverse(&lu);
         if !super::util::all_finite(inv.as_ref()) {
             return Err(LtiError::NoStabilisingSolution {
                 detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),

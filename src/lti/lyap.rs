@@ -62,7 +62,7 @@ impl LyapSolver {
                         .to_string(),
                 });
             }
-            let inv = faer::linalg::solvers::DenseSolveCore::inverse(&lu);
+            let inv = crate::linalg::lu_inverse(&lu);
             if !super::util::all_finite(inv.as_ref()) {
                 return Err(LtiError::NotStable {
                     detail: "a sign-function iterate is singular: A has an eigenvalue on the imaginary axis"

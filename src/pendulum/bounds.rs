@@ -79,6 +79,36 @@ pub fn bound_near(
     sign: f64,
     guess: Option<f64>,
 ) -> Result<f64> {
+    if !recovers_unpushed(model, ctrl, settings) {
+        return Ok(0.0);
+    }
+    bisect(model, ctrl, settings, sign, guess)
+}
+
+/// The `p = 0` run both directions start from: a pose that fails unpushed has bounds 0.
+fn recovers_unpushed(model: &Model, ctrl: &Controller, settings: &Settings) -> bool {
+    let mut ws = Workspace::new(model.n());
+    let rest = vec![0.0; model.n()];
+    simulate_in(
+        &mut ws,
+        model,
+        ctrl,
+        settings,
+        &ctrl.theta_star,
+        &rest,
+        SimOptions::default(),
+    )
+    .success()
+}
+
+/// [`bound_near`] once the unpushed run is known to succeed.
+fn bisect(
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    sign: f64,
+    guess: Option<f64>,
+) -> Result<f64> {
     let mut ws = Workspace::new(model.n());
     let jx = velocity_jump(model, &ctrl.theta_star, 1.0)?;
     let mut qd = vec![0.0; model.n()];
@@ -98,9 +128,6 @@ pub fn bound_near(
         )
         .success()
     };
-    if !ok(0.0) {
-        return Ok(0.0);
-    }
     let p_max = settings.p_max;
     let (mut lo, mut hi) = match guess.filter(|g| *g > 0.0 && *g < p_max) {
         None => {
@@ -156,10 +183,17 @@ pub fn bounds_near(
     settings: &Settings,
     guess: Option<Bounds>,
 ) -> Result<Bounds> {
+    // One unpushed run serves both directions (it is a full-horizon success, the dearest kind).
+    if !recovers_unpushed(model, ctrl, settings) {
+        return Ok(Bounds {
+            p_plus: 0.0,
+            p_minus: 0.0,
+        });
+    }
     let (gp, gm) = (guess.map(|g| g.p_plus), guess.map(|g| -g.p_minus));
     let (p, m) = rayon::join(
-        || bound_near(model, ctrl, settings, 1.0, gp),
-        || bound_near(model, ctrl, settings, -1.0, gm),
+        || bisect(model, ctrl, settings, 1.0, gp),
+        || bisect(model, ctrl, settings, -1.0, gm),
     );
     Ok(Bounds {
         p_plus: p?,

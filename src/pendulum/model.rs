@@ -355,7 +355,7 @@ impl Model {
 
 /// Allocation-free evaluation of the dynamics at one state, for the RK4 inner loop.
 ///
-/// After [`Dynamics::eval`]: `phi`, `phid`, the Cholesky factor of `M_phi`, the drift
+/// After [`Dynamics::eval`]: `phi`, `phid`, the `L D L^T` factors of `M_phi`, the drift
 /// `b = C_phi + G_phi`, and the affine map of the vertical GRF in the joint torques,
 /// `fy = f0 + c^T tau` (see `grf.rs`).
 #[derive(Debug, Clone)]
@@ -365,7 +365,8 @@ pub struct Dynamics {
     pub phid: Vec<f64>,
     sin: Vec<f64>,
     cos: Vec<f64>,
-    chol: Vec<f64>,
+    ldlt: Vec<f64>,
+    ldlt_inv_diag: Vec<f64>,
     pub drift: Vec<f64>,
     /// `fy = f0 + c . tau`
     pub f0: f64,
@@ -382,7 +383,8 @@ impl Dynamics {
             phid: vec![0.0; n],
             sin: vec![0.0; n],
             cos: vec![0.0; n],
-            chol: vec![0.0; n * n],
+            ldlt: vec![0.0; n * n],
+            ldlt_inv_diag: vec![0.0; n],
             drift: vec![0.0; n],
             f0: 0.0,
             c: vec![0.0; n],
@@ -404,14 +406,14 @@ impl Dynamics {
         }
         let a = model.a_coeffs();
         let h = model.mass_moments();
-        // M_phi, lower triangle into chol, then factor in place.
+        // M_phi, lower triangle, then factored in place.
         for i in 0..n {
             for k in 0..=i {
                 let cik = self.cos[i] * self.cos[k] + self.sin[i] * self.sin[k];
-                self.chol[i * n + k] = a[i * n + k] * cik;
+                self.ldlt[i * n + k] = a[i * n + k] * cik;
             }
         }
-        if !cholesky_in_place(&mut self.chol, n) {
+        if !ldlt_in_place(&mut self.ldlt, &mut self.ldlt_inv_diag, n) {
             return false;
         }
         // drift = C_phi + G_phi
@@ -430,7 +432,7 @@ impl Dynamics {
             f0 -= h[k] * self.cos[k] * self.phid[k] * self.phid[k];
             self.tmp[k] = -h[k] * self.sin[k];
         }
-        chol_solve(&self.chol, n, &mut self.tmp);
+        ldlt_solve(&self.ldlt, &self.ldlt_inv_diag, n, &mut self.tmp);
         for k in 0..n {
             f0 -= self.tmp[k] * self.drift[k];
         }
@@ -450,7 +452,7 @@ impl Dynamics {
         for k in 0..self.n {
             self.tmp2[k] -= self.drift[k];
         }
-        chol_solve(&self.chol, self.n, &mut self.tmp2);
+        ldlt_solve(&self.ldlt, &self.ldlt_inv_diag, self.n, &mut self.tmp2);
         model.relative(&self.tmp2, thetadd);
     }
 
@@ -463,43 +465,46 @@ impl Dynamics {
     }
 }
 
-/// Lower Cholesky factor in place (row-major, lower triangle used). False if not SPD.
-fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+/// `M = L D L^T` in place (row-major; unit lower `L` below the diagonal, `D` on it), with
+/// `1 / D` in `inv_diag`. False if `M` is not positive definite. LDL^T rather than Cholesky:
+/// no square roots on the RK4 inner loop's dependent chain.
+fn ldlt_in_place(a: &mut [f64], inv_diag: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let mut d = a[j * n + j];
         for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+            d -= a[j * n + k] * a[j * n + k] * a[k * n + k];
         }
         if d.is_nan() || d <= 0.0 {
             return false;
         }
-        let d = d.sqrt();
         a[j * n + j] = d;
+        let inv = 1.0 / d;
+        inv_diag[j] = inv;
         for i in j + 1..n {
             let mut s = a[i * n + j];
             for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+                s -= a[i * n + k] * a[j * n + k] * a[k * n + k];
             }
-            a[i * n + j] = s / d;
+            a[i * n + j] = s * inv;
         }
     }
     true
 }
 
-/// Solves `L L^T x = b` in place.
-fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+/// Solves `L D L^T x = b` in place (factor from [`ldlt_in_place`]).
+fn ldlt_solve(l: &[f64], inv_diag: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
             s -= l[i * n + k] * b[k];
         }
-        b[i] = s / l[i * n + i];
+        b[i] = s;
     }
     for i in (0..n).rev() {
-        let mut s = b[i];
+        let mut s = b[i] * inv_diag[i];
         for k in i + 1..n {
             s -= l[k * n + i] * b[k];
         }
-        b[i] = s / l[i * n + i];
+        b[i] = s;
     }
 }

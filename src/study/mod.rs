@@ -339,6 +339,10 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
             );
         }
     }
+    // Parallelism lives at the level of sweep points. faer's own threads on the 44..100-state
+    // matrices of these studies cost more than they gain (MSR of the humanoid: 14 ms with
+    // them, 6 ms without) and would nest inside the sweep's workers.
+    faer::set_global_parallelism(faer::Par::Seq);
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(j) = opts.jobs {
