@@ -15,22 +15,9 @@ use stance::lti::{MsrOptions, StateSpace, msr};
 use std::hint::black_box;
 use std::time::Duration;
 
-/// xorshift64* + Box-Muller: reproducible systems without a rand dependency.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let v = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        (v >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
+#[path = "../tests/common/rng.rs"]
+mod rng;
+use rng::Rng;
 
 /// Random A with spectrum in the unit disc (about half of it unstable), B with m columns.
 fn system(n: usize, m: usize, seed: u64) -> StateSpace {

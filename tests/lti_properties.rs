@@ -6,28 +6,9 @@ use faer::linalg::solvers::Solve;
 use stance::linalg::{C64, Mat};
 use stance::lti::*;
 
-/// xorshift64*: deterministic test matrices without a rand dependency.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let v = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        (v >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u1, u2) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-    fn mat(&mut self, r: usize, c: usize) -> Mat {
-        Mat::from_fn(r, c, |_, _| self.normal())
-    }
-    fn orthogonal(&mut self, n: usize) -> Mat {
-        self.mat(n, n).qr().compute_Q()
-    }
-}
+#[path = "common/rng.rs"]
+mod rng;
+use rng::Rng;
 
 fn fro(m: &Mat) -> f64 {
     m.norm_l2()

@@ -204,7 +204,22 @@ fn bisection_brackets_the_boundary_and_atr_utr_beat_lqr() {
         "{near} vs {}",
         b_lqr.p_plus
     );
-    let _ = bound; // same function without a guess
+    // Both directions at once share one unpushed run; each alone bisects the same way.
+    assert_eq!(b_lqr.p_plus, bound(&m, &lqr, &s, 1.0).unwrap());
+    assert_eq!(b_lqr.p_minus, -bound(&m, &lqr, &s, -1.0).unwrap());
+}
+
+#[test]
+fn a_pose_that_fails_unpushed_has_zero_bounds() {
+    // Leaning 0.6 rad forward with straight joints puts the CoM far outside the RoT: even the
+    // unpushed run fails, so there is nothing to bisect.
+    let m = atlas();
+    let s = Settings::default();
+    let lean = [0.6, 0.0, 0.0];
+    let ctrl = Controller::design(&m, &lean, Strategy::Lqr, &s).unwrap();
+    let b = bounds_of(&m, &ctrl, &s).unwrap();
+    assert_eq!((b.p_plus, b.p_minus), (0.0, 0.0));
+    assert_eq!(bound(&m, &ctrl, &s, 1.0).unwrap(), 0.0);
 }
 
 #[test]

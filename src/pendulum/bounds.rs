@@ -79,60 +79,66 @@ pub fn bound_near(
     sign: f64,
     guess: Option<f64>,
 ) -> Result<f64> {
-    if !recovers_unpushed(model, ctrl, settings) {
+    let mut trials = Trials::new(model, ctrl, settings)?;
+    if !trials.recovers(0.0) {
         return Ok(0.0);
     }
-    bisect(model, ctrl, settings, sign, guess)
+    Ok(bisect(&mut trials, sign, guess))
 }
 
-/// The `p = 0` run both directions start from: a pose that fails unpushed has bounds 0.
-fn recovers_unpushed(model: &Model, ctrl: &Controller, settings: &Settings) -> bool {
-    let mut ws = Workspace::new(model.n());
-    let rest = vec![0.0; model.n()];
-    simulate_in(
-        &mut ws,
-        model,
-        ctrl,
-        settings,
-        &ctrl.theta_star,
-        &rest,
-        SimOptions::default(),
-    )
-    .success()
+/// Impulse runs of one controller from rest at `theta*`, with reused buffers.
+struct Trials<'a> {
+    model: &'a Model,
+    ctrl: &'a Controller,
+    settings: &'a Settings,
+    ws: Workspace,
+    /// Velocity jump of a unit impulse; the jump is linear in p, so it is solved once.
+    unit_jump: Vec<f64>,
+    qd: Vec<f64>,
 }
 
-/// [`bound_near`] once the unpushed run is known to succeed.
-fn bisect(
-    model: &Model,
-    ctrl: &Controller,
-    settings: &Settings,
-    sign: f64,
-    guess: Option<f64>,
-) -> Result<f64> {
-    let mut ws = Workspace::new(model.n());
-    let jx = velocity_jump(model, &ctrl.theta_star, 1.0)?;
-    let mut qd = vec![0.0; model.n()];
-    let mut ok = |p: f64| {
-        // The jump is linear in p: scale the unit jump instead of re-solving M.
-        for (q, j) in qd.iter_mut().zip(jx.iter()) {
-            *q = j * p * sign;
-        }
-        simulate_in(
-            &mut ws,
+impl<'a> Trials<'a> {
+    fn new(model: &'a Model, ctrl: &'a Controller, settings: &'a Settings) -> Result<Self> {
+        let unit_jump = velocity_jump(model, &ctrl.theta_star, 1.0)?
+            .as_slice()
+            .to_vec();
+        Ok(Self {
             model,
             ctrl,
             settings,
-            &ctrl.theta_star,
-            &qd,
+            ws: Workspace::new(model.n()),
+            qd: vec![0.0; model.n()],
+            unit_jump,
+        })
+    }
+
+    /// Whether the controller recovers from the signed impulse `p`.
+    fn recovers(&mut self, p: f64) -> bool {
+        for (q, j) in self.qd.iter_mut().zip(&self.unit_jump) {
+            *q = j * p;
+        }
+        simulate_in(
+            &mut self.ws,
+            self.model,
+            self.ctrl,
+            self.settings,
+            &self.ctrl.theta_star,
+            &self.qd,
             SimOptions::default(),
         )
         .success()
-    };
+    }
+}
+
+/// [`bound_near`] once the unpushed run is known to succeed.
+fn bisect(trials: &mut Trials, sign: f64, guess: Option<f64>) -> f64 {
+    let settings = trials.settings;
+    let mut ok = |p: f64| trials.recovers(p * sign);
     let p_max = settings.p_max;
     let (mut lo, mut hi) = match guess.filter(|g| *g > 0.0 && *g < p_max) {
         None => {
             if ok(p_max) {
-                return Ok(p_max);
+                return p_max;
             }
             (0.0, p_max)
         }
@@ -146,7 +152,7 @@ fn bisect(
                         break (lo, next);
                     }
                     if next >= p_max {
-                        return Ok(p_max);
+                        return p_max;
                     }
                     lo = next;
                     step *= 2.0;
@@ -168,7 +174,7 @@ fn bisect(
         let mid = 0.5 * (lo + hi);
         if ok(mid) { lo = mid } else { hi = mid }
     }
-    Ok(lo)
+    lo
 }
 
 /// Both bounds of a designed controller (the two bisections run in parallel).
@@ -184,20 +190,22 @@ pub fn bounds_near(
     guess: Option<Bounds>,
 ) -> Result<Bounds> {
     // One unpushed run serves both directions (it is a full-horizon success, the dearest kind).
-    if !recovers_unpushed(model, ctrl, settings) {
+    let mut forward = Trials::new(model, ctrl, settings)?;
+    if !forward.recovers(0.0) {
         return Ok(Bounds {
             p_plus: 0.0,
             p_minus: 0.0,
         });
     }
+    let mut backward = Trials::new(model, ctrl, settings)?;
     let (gp, gm) = (guess.map(|g| g.p_plus), guess.map(|g| -g.p_minus));
     let (p, m) = rayon::join(
-        || bisect(model, ctrl, settings, 1.0, gp),
-        || bisect(model, ctrl, settings, -1.0, gm),
+        || bisect(&mut forward, 1.0, gp),
+        || bisect(&mut backward, -1.0, gm),
     );
     Ok(Bounds {
-        p_plus: p?,
-        p_minus: -m?,
+        p_plus: p,
+        p_minus: -m,
     })
 }
 

@@ -21,14 +21,7 @@ pub fn joint_accelerations(
     let rhs = DVector::from_column_slice(tau)
         - model.coriolis(theta, thetadot)?
         - model.gravity(theta)?;
-    // M is SPD for valid links, so Cholesky cannot fail; fall back to LU to stay panic-free.
-    Ok(match m.clone().cholesky() {
-        Some(c) => c.solve(&rhs),
-        None => m
-            .lu()
-            .solve(&rhs)
-            .unwrap_or_else(|| DVector::from_element(rhs.len(), f64::NAN)),
-    })
+    Ok(super::model::solve_mass(m, &rhs))
 }
 
 /// Accelerations of the link CoMs (paper Eq. 9): each CoM accelerates with its lower joint plus

@@ -12,11 +12,5 @@ use super::model::Model;
 pub fn velocity_jump(model: &Model, theta: &[f64], p: f64) -> Result<DVector<f64>> {
     let m = model.mass_matrix(theta)?;
     let rhs = model.com_jacobian_x(theta)? * p;
-    Ok(match m.clone().cholesky() {
-        Some(c) => c.solve(&rhs),
-        None => m
-            .lu()
-            .solve(&rhs)
-            .unwrap_or_else(|| DVector::from_element(rhs.len(), f64::NAN)),
-    })
+    Ok(super::model::solve_mass(m, &rhs))
 }

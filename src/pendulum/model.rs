@@ -465,6 +465,18 @@ impl Dynamics {
     }
 }
 
+/// `M^-1 b` for the mass matrix: Cholesky, which cannot fail for valid links; LU (or NaN) as a
+/// panic-free fallback for states that made `M` lose definiteness.
+pub fn solve_mass(m: DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
+    match m.clone().cholesky() {
+        Some(c) => c.solve(b),
+        None => m
+            .lu()
+            .solve(b)
+            .unwrap_or_else(|| DVector::from_element(b.len(), f64::NAN)),
+    }
+}
+
 /// `M = L D L^T` in place (row-major; unit lower `L` below the diagonal, `D` on it), with
 /// `1 / D` in `inv_diag`. False if `M` is not positive definite. LDL^T rather than Cholesky:
 /// no square roots on the RK4 inner loop's dependent chain.
