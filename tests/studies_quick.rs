@@ -67,6 +67,19 @@ fn every_study_runs_quick_and_writes_its_outputs() {
             assert!(!name.ends_with(".tmp"), "left {name} behind");
         }
     }
+    // tmsr_sim's quick profile bisects one push bound and scans 50 N and 100 N: the scan's
+    // rows agree with its summary.
+    let sim = out.join("tmsr_sim");
+    let mut scan = csv::Reader::from_path(sim.join("push_scan.csv")).unwrap();
+    let pushes: Vec<f64> = scan
+        .records()
+        .map(|r| r.unwrap()[3].parse().unwrap())
+        .collect();
+    assert_eq!(pushes, [50.0, 100.0]);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(sim.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["push_scan"]["step_n"], 50.0);
+    assert!(summary["push_scan"]["interval_everywhere"].is_boolean());
     let index = std::fs::read_to_string(out.join("index.html")).unwrap();
     for o in &outcomes {
         assert!(index.contains(&format!("id=\"{}\"", o.name)));

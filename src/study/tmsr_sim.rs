@@ -15,7 +15,7 @@ use crate::humanoid::{
 };
 use crate::linalg::to_na;
 use crate::lti::{self, StateSpace};
-use crate::report::plot::{Figure, Panel, Series};
+use crate::report::plot::{Corner, Figure, Panel, Series};
 use crate::report::{Cell, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -68,6 +68,10 @@ pub struct PushBounds {
     pub tolerance: f64,
     /// Simulated time per trial (s).
     pub horizon: f64,
+    /// Also run every multiple of `scan_step` (N) up to `max_force`: the bisection assumes the
+    /// survived pushes form an interval `[0, f*]`, and the scan shows whether they do.
+    #[serde(default)]
+    pub scan_step: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -127,6 +131,20 @@ struct BoundPoint<'a> {
     msr: &'a MsrConfig,
     run: &'a RunSettings,
     bounds: &'a PushBounds,
+}
+
+#[derive(Serialize)]
+struct ScanPoint<'a> {
+    bound: &'a BoundPoint<'a>,
+    force: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct ScanResult {
+    success: bool,
+    failure: Option<String>,
+    failure_time: Option<f64>,
+    max_lift: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -478,19 +496,24 @@ fn push_bounds(
             });
         }
     }
-    let results: Vec<BoundResult> = ctx.sweep("push_bounds", &points, |p| {
+    // One push of `f` N on the standing robot, over the bound's horizon.
+    let push = |p: &BoundPoint, f: f64| -> Result<Outcome> {
         let mut settings = p.run.clone();
         settings.horizon = p.bounds.horizon;
         settings.log_dt = settings.horizon;
-        let trial = |f: f64| -> Result<Outcome> {
-            Ok(run_experiment(
-                plant,
-                &models[p.task],
-                p.controller,
-                &with_push(&MotionSpec::Stand, f),
-                &settings,
-            )?)
-        };
+        // Only the outcome counts here: stop at the first broken rule (the experiments run on
+        // for their plots).
+        settings.rules.after_failure = 0.0;
+        Ok(run_experiment(
+            plant,
+            &models[p.task],
+            p.controller,
+            &with_push(&MotionSpec::Stand, f),
+            &settings,
+        )?)
+    };
+    let results: Vec<BoundResult> = ctx.sweep("push_bounds", &points, |p| {
+        let trial = |f: f64| push(p, f);
         // Assumes the survivable set is an interval [0, f*] (as the ATR/UTR bounds do).
         let (mut lo, mut hi) = (0.0, p.bounds.max_force);
         let top = trial(hi)?;
@@ -526,11 +549,16 @@ fn push_bounds(
         })
     })?;
     let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
+    let scans = match b.scan_step {
+        Some(step) => Some(push_scan(ctx, cfg, &points, step, &push)?),
+        None => None,
+    };
     let rows: Vec<Vec<Cell>> = points
         .iter()
         .zip(&results)
-        .map(|(p, r)| {
-            vec![
+        .enumerate()
+        .map(|(i, (p, r))| {
+            let mut row = vec![
                 Cell::from(controller_name(p.controller)),
                 Cell::from(p.task),
                 Cell::from(label(p.task)),
@@ -538,23 +566,207 @@ fn push_bounds(
                 Cell::from(r.survived),
                 r.failed.map_or(Cell::from(""), Cell::from),
                 Cell::from(r.failure.clone().unwrap_or_default()),
+            ];
+            if let Some(scans) = &scans {
+                let sc = &scans[i];
+                row.push(Cell::from(
+                    sc.first_failure.map_or(String::new(), |f| f.to_string()),
+                ));
+                row.push(Cell::from(
+                    sc.survived_above
+                        .iter()
+                        .map(|f| f.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                ));
+            }
+            row
+        })
+        .collect();
+    let mut header = vec![
+        "controller",
+        "task",
+        "model",
+        "r",
+        "largest_survived_push_n",
+        "smallest_failed_push_n",
+        "failure",
+    ];
+    if scans.is_some() {
+        header.extend(["scan_first_failed_push_n", "scan_survived_above_it_n"]);
+    }
+    ctx.write_csv("push_bounds.csv", &header, &rows)?;
+    if let Some(scans) = &scans {
+        let broken: Vec<String> = points
+            .iter()
+            .zip(scans)
+            .filter(|(_, sc)| !sc.survived_above.is_empty())
+            .map(|(p, sc)| {
+                format!(
+                    "{} {}: fails at {} N, survives {} N",
+                    controller_name(p.controller),
+                    label(p.task),
+                    sc.first_failure.unwrap_or(f64::NAN),
+                    sc.survived_above
+                        .iter()
+                        .map(|f| f.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })
+            .collect();
+        ctx.claim_with(
+            "tmsr_sim_push_interval",
+            "TMSR",
+            "the pushes each configuration survives form an interval [0, f*] (what the bisection \
+             of push_bounds.csv assumes; an assumption of ours, not a claim of the paper)",
+            "-",
+            if broken.is_empty() {
+                format!(
+                    "an interval on the {} N grid for every configuration",
+                    b.scan_step.unwrap_or(f64::NAN)
+                )
+            } else {
+                broken.join("; ")
+            },
+            Verdict::from_bool(broken.is_empty()),
+        );
+        ctx.summary(
+            "push_scan",
+            serde_json::json!({
+                "step_n": b.scan_step,
+                "interval_everywhere": broken.is_empty(),
+                "not_an_interval": broken,
+            }),
+        );
+    }
+    Ok(())
+}
+
+/// What the grid of pushes says about one (controller, task).
+struct Scan {
+    /// Smallest grid force that failed.
+    first_failure: Option<f64>,
+    /// Grid forces above it that were survived again (empty: the survived set is an interval).
+    survived_above: Vec<f64>,
+}
+
+/// Runs every multiple of `step` up to `max_force` for every (controller, task), writes
+/// `push_scan.csv` and `push_scan.svg` (highest contact point against the push), and says for
+/// each whether the survived pushes form an interval as the bisection assumes.
+fn push_scan(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    points: &[BoundPoint],
+    step: f64,
+    push: &(dyn Fn(&BoundPoint, f64) -> Result<Outcome> + Sync),
+) -> Result<Vec<Scan>> {
+    if !(step > 0.0 && step.is_finite()) {
+        bail!("push_bounds.scan_step must be > 0, got {step}");
+    }
+    let mut scan_points = Vec::new();
+    for p in points {
+        let count = (p.bounds.max_force / step + 1e-9).floor() as usize;
+        for k in 1..=count {
+            scan_points.push(ScanPoint {
+                bound: p,
+                force: k as f64 * step,
+            });
+        }
+    }
+    let results: Vec<ScanResult> = ctx.sweep("push_scan", &scan_points, |sp| {
+        let o = push(sp.bound, sp.force)?;
+        Ok(ScanResult {
+            success: o.success,
+            failure: o.failure,
+            failure_time: o.failure_time,
+            max_lift: o.max_lift,
+        })
+    })?;
+    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
+    let rows: Vec<Vec<Cell>> = scan_points
+        .iter()
+        .zip(&results)
+        .map(|(sp, r)| {
+            vec![
+                Cell::from(controller_name(sp.bound.controller)),
+                Cell::from(sp.bound.task),
+                Cell::from(label(sp.bound.task)),
+                Cell::from(sp.force),
+                Cell::from(if r.success { "success" } else { "failure" }),
+                Cell::from(r.failure.clone().unwrap_or_default()),
+                r.failure_time.map_or(Cell::from(""), Cell::from),
+                Cell::from(r.max_lift),
             ]
         })
         .collect();
     ctx.write_csv(
-        "push_bounds.csv",
+        "push_scan.csv",
         &[
             "controller",
             "task",
             "model",
-            "r",
-            "largest_survived_push_n",
-            "smallest_failed_push_n",
+            "push_n",
+            "outcome",
             "failure",
+            "failure_time_s",
+            "max_lift_m",
         ],
         &rows,
     )?;
-    Ok(())
+    let owns: Vec<Vec<(f64, &ScanResult)>> = points
+        .iter()
+        .map(|p| {
+            scan_points
+                .iter()
+                .zip(&results)
+                .filter(|(sp, _)| std::ptr::eq(sp.bound, p))
+                .map(|(sp, r)| (sp.force, r))
+                .collect()
+        })
+        .collect();
+    let scans: Vec<Scan> = owns
+        .iter()
+        .map(|own| {
+            let first_failure = own.iter().find(|(_, r)| !r.success).map(|(f, _)| *f);
+            let survived_above = own
+                .iter()
+                .filter(|(f, r)| first_failure.is_some_and(|ff| *f > ff) && r.success)
+                .map(|(f, _)| *f)
+                .collect();
+            Scan {
+                first_failure,
+                survived_above,
+            }
+        })
+        .collect();
+    let mut panels = Vec::new();
+    let mut controllers: Vec<ControllerKind> = points.iter().map(|p| p.controller).collect();
+    controllers.dedup();
+    for c in controllers {
+        let mut panel = Panel::new(controller_name(c), "push (N)", "highest contact point (mm)")
+            .hline(1e3 * cfg.run.rules.lift_height, "lift limit")
+            .legend_at(Corner::LowerRight);
+        for (i, p) in points.iter().enumerate().filter(|(_, p)| p.controller == c) {
+            let pts = owns[i]
+                .iter()
+                .map(|(f, r)| (*f, 1e3 * r.max_lift))
+                .collect();
+            // A task keeps its colour across the controllers' panels.
+            let colour = p.bounds.tasks.iter().position(|t| t == p.task).unwrap_or(i);
+            panel = panel.series(Series::line_points(label(p.task), pts).color(colour));
+        }
+        panels.push(panel);
+    }
+    ctx.write_figure(
+        "push_scan.svg",
+        &Figure::grid(
+            format!("Highest contact point against the push ({step} N grid; a run stops at its first broken rule)"),
+            2,
+            panels,
+        ),
+    )?;
+    Ok(scans)
 }
 
 fn write_experiment_outputs(
