@@ -210,6 +210,23 @@ fn bisection_brackets_the_boundary_and_atr_utr_beat_lqr() {
 }
 
 #[test]
+fn an_impulse_grid_agrees_with_the_bisected_bound() {
+    // At this pose the recovered impulses form an interval: every grid impulse below p+ is
+    // recovered and every one above it fails.
+    let m = atlas();
+    let s = Settings::default();
+    let ctrl = Controller::design(&m, &POSE, Strategy::Atr, &s).unwrap();
+    let b = bounds_of(&m, &ctrl, &s).unwrap();
+    let grid =
+        stance::pendulum::bounds::scan_impulses(&m, &ctrl, &s, 1.0, 2.0, 1.5 * b.p_plus).unwrap();
+    assert_eq!(grid.len(), (0.75 * b.p_plus).floor() as usize);
+    for (p, ok) in grid {
+        assert_eq!(ok, p <= b.p_plus, "impulse {p} vs bound {}", b.p_plus);
+    }
+    assert!(stance::pendulum::bounds::scan_impulses(&m, &ctrl, &s, 1.0, 0.0, 10.0).is_err());
+}
+
+#[test]
 fn a_pose_that_fails_unpushed_has_zero_bounds() {
     // Leaning 0.6 rad forward with straight joints puts the CoM far outside the RoT: even the
     // unpushed run fails, so there is nothing to bisect.

@@ -177,6 +177,32 @@ fn bisect(trials: &mut Trials, sign: f64, guess: Option<f64>) -> f64 {
     lo
 }
 
+/// Outcomes of the impulses `k step` (k = 1, 2, ...) up to `upto` (kg m/s) in direction `sign`:
+/// `(p, recovered)`. The bisection assumes the recovered impulses form an interval around 0;
+/// a recovery above a failure on this grid shows where they do not.
+pub fn scan_impulses(
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    sign: f64,
+    step: f64,
+    upto: f64,
+) -> Result<Vec<(f64, bool)>> {
+    if !(step > 0.0 && step.is_finite() && upto.is_finite()) {
+        return Err(super::PendulumError::Settings(format!(
+            "an impulse scan needs a finite step > 0 and a finite end, got step {step}, end {upto}"
+        )));
+    }
+    let mut trials = Trials::new(model, ctrl, settings)?;
+    let count = (upto / step + 1e-9).floor().max(0.0) as usize;
+    Ok((1..=count)
+        .map(|k| {
+            let p = k as f64 * step;
+            (p, trials.recovers(sign * p))
+        })
+        .collect())
+}
+
 /// Both bounds of a designed controller (the two bisections run in parallel).
 pub fn bounds_of(model: &Model, ctrl: &Controller, settings: &Settings) -> Result<Bounds> {
     bounds_near(model, ctrl, settings, None)

@@ -32,6 +32,46 @@ pub struct Sweep {
     pub heights: Heights,
     /// Heights (m) of the stick figures of Fig. 4b (nearest computed heights are drawn).
     pub stick_heights: Vec<f64>,
+    /// Check the bisection's assumption on a grid of impulses (off when absent).
+    #[serde(default)]
+    pub interval_check: Option<IntervalCheck>,
+}
+
+/// Runs every impulse `k step` up to `range * |bound|` at the poses of `families`, for every
+/// strategy and both directions: CONVENTIONS.md assumes the recovered impulses form an interval
+/// around 0, which is what makes a bisection find the bound.
+#[derive(Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntervalCheck {
+    pub families: Vec<String>,
+    /// Grid step (kg m/s).
+    pub step: f64,
+    /// The grid ends at `range` times the bisected bound (at least one step).
+    #[serde(default = "two")]
+    pub range: f64,
+}
+
+fn two() -> f64 {
+    2.0
+}
+
+#[derive(Debug, Serialize)]
+struct IntervalPoint<'a> {
+    links: &'a str,
+    theta: &'a [f64],
+    strategy: Strategy,
+    sign: f64,
+    upto: f64,
+    step: f64,
+    settings: &'a Settings,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct IntervalOut {
+    /// Smallest grid impulse that failed, and the grid impulses above it that were recovered.
+    first_failure: Option<f64>,
+    recovered_above: Vec<f64>,
+    trials: usize,
 }
 
 /// Pose families: least effort, then robust per strategy.
@@ -384,9 +424,143 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     ctx.write_figure("fig6_tradeoff.svg", &Figure::single(panel))?;
 
     claims(ctx, &ys, &poses, &table, nf, ny)?;
+    if let Some(ic) = &cfg.sweep.interval_check {
+        interval_check(ctx, cfg, ic, &m, &ys, &poses, &table)?;
+    }
     let evals: usize = poses.iter().map(|p| p.evaluations).sum();
     ctx.summary("robust_cost_evaluations", evals.into());
     ctx.summary("heights", serde_json::to_value(&ys)?);
+    Ok(())
+}
+
+/// The grid check of [`IntervalCheck`]: `bound_intervals.csv` and a claims row.
+fn interval_check(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    ic: &IntervalCheck,
+    m: &crate::pendulum::Model,
+    ys: &[f64],
+    poses: &[PoseOut],
+    table: &[Option<BoundOut>],
+) -> Result<()> {
+    let s = &cfg.settings;
+    if !(ic.step > 0.0 && ic.step.is_finite() && ic.range >= 1.0 && ic.range.is_finite()) {
+        anyhow::bail!(
+            "sweep.interval_check: need step > 0 and range >= 1, got step {}, range {}",
+            ic.step,
+            ic.range
+        );
+    }
+    let ny = ys.len();
+    let mut rows_of = Vec::new();
+    for fam in &ic.families {
+        let Some(f) = FAMILIES.iter().position(|x| x == fam) else {
+            anyhow::bail!(
+                "sweep.interval_check.families: unknown family '{fam}' (expected one of {})",
+                FAMILIES.join(", ")
+            );
+        };
+        for y in 0..ny {
+            for (k, st) in Strategy::ALL.iter().enumerate() {
+                let Some(b) = table[(f * ny + y) * 3 + k].as_ref() else {
+                    continue;
+                };
+                for (sign, bound) in [(1.0, b.bounds.p_plus), (-1.0, b.bounds.p_minus)] {
+                    rows_of.push((f, y, *st, sign, bound));
+                }
+            }
+        }
+    }
+    let points: Vec<IntervalPoint> = rows_of
+        .iter()
+        .map(|&(f, y, st, sign, bound)| IntervalPoint {
+            links: &cfg.model.links,
+            theta: &poses[f * ny + y].theta,
+            strategy: st,
+            sign,
+            upto: (ic.range * bound.abs()).max(ic.step),
+            step: ic.step,
+            settings: s,
+        })
+        .collect();
+    let outs: Vec<IntervalOut> = ctx.sweep("interval_check", &points, |p| {
+        let ctrl = Controller::design(m, p.theta, p.strategy, s)?;
+        let grid = crate::pendulum::bounds::scan_impulses(m, &ctrl, s, p.sign, p.step, p.upto)?;
+        let first_failure = grid.iter().find(|(_, ok)| !ok).map(|(pp, _)| *pp);
+        let recovered_above = grid
+            .iter()
+            .filter(|(pp, ok)| *ok && first_failure.is_some_and(|ff| *pp > ff))
+            .map(|(pp, _)| *pp)
+            .collect();
+        Ok(IntervalOut {
+            first_failure,
+            recovered_above,
+            trials: grid.len(),
+        })
+    })?;
+    let mut rows = Vec::new();
+    let mut broken = Vec::new();
+    for (&(f, y, st, sign, bound), o) in rows_of.iter().zip(&outs) {
+        let above: Vec<String> = o.recovered_above.iter().map(|p| format!("{p}")).collect();
+        if !above.is_empty() {
+            broken.push(format!(
+                "{} pose {:.2} m, {} {}: fails at {}, recovers {}",
+                FAMILIES[f],
+                ys[y],
+                st.name().to_uppercase(),
+                if sign > 0.0 { "p+" } else { "p-" },
+                o.first_failure.unwrap_or(f64::NAN),
+                above.join(", ")
+            ));
+        }
+        rows.push(vec![
+            Cell::from(FAMILIES[f]),
+            st.name().into(),
+            ys[y].into(),
+            Cell::from(if sign > 0.0 { "forward" } else { "backward" }),
+            bound.into(),
+            o.first_failure.map_or(Cell::from(""), Cell::from),
+            Cell::from(above.join(" ")),
+        ]);
+    }
+    ctx.write_csv(
+        "bound_intervals.csv",
+        &[
+            "pose_family",
+            "strategy",
+            "y_com_m",
+            "direction",
+            "bisected_bound_kgm_per_s",
+            "first_failed_grid_impulse_kgm_per_s",
+            "recovered_above_it_kgm_per_s",
+        ],
+        &rows,
+    )?;
+    let checked = outs.len();
+    let trials: usize = outs.iter().map(|o| o.trials).sum();
+    ctx.claim_with(
+        "atr_impulse_interval",
+        "ATR/UTR",
+        "the impulses a strategy recovers from form an interval around 0, so bisection finds the \
+         bound (CONVENTIONS.md's assumption, not the paper's claim)",
+        "-",
+        if broken.is_empty() {
+            format!(
+                "an interval on a {} kg m/s grid up to {}x the bound in all {checked} cases \
+                 (poses: {}; {trials} runs)",
+                ic.step,
+                ic.range,
+                ic.families.join(", ")
+            )
+        } else {
+            format!(
+                "not an interval in {} of {checked} cases: {}",
+                broken.len(),
+                broken.join("; ")
+            )
+        },
+        Verdict::from_bool(broken.is_empty()),
+    );
     Ok(())
 }
 
