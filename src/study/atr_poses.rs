@@ -43,12 +43,28 @@ pub struct Sweep {
 #[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntervalCheck {
+    #[serde(deserialize_with = "families")]
     pub families: Vec<String>,
     /// Grid step (kg m/s).
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub step: f64,
     /// The grid ends at `range` times the bisected bound (at least one step).
-    #[serde(default = "two")]
+    #[serde(
+        default = "two",
+        deserialize_with = "super::config::value::at_least_one"
+    )]
     pub range: f64,
+}
+
+fn families<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<String>, D::Error> {
+    let v = Vec::<String>::deserialize(d)?;
+    match v.iter().find(|f| !FAMILIES.contains(&f.as_str())) {
+        Some(bad) => Err(serde::de::Error::custom(format!(
+            "unknown pose family '{bad}', expected some of {}",
+            FAMILIES.join(", ")
+        ))),
+        None => Ok(v),
+    }
 }
 
 fn two() -> f64 {
@@ -444,13 +460,6 @@ fn interval_check(
     table: &[Option<BoundOut>],
 ) -> Result<()> {
     let s = &cfg.settings;
-    if !(ic.step > 0.0 && ic.step.is_finite() && ic.range >= 1.0 && ic.range.is_finite()) {
-        anyhow::bail!(
-            "sweep.interval_check: need step > 0 and range >= 1, got step {}, range {}",
-            ic.step,
-            ic.range
-        );
-    }
     let ny = ys.len();
     let mut rows_of = Vec::new();
     for fam in &ic.families {

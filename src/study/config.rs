@@ -127,6 +127,44 @@ impl Source {
     }
 }
 
+/// Serde checks for values that TOML's types cannot express, so that a bad value fails when the
+/// file is checked, with toml's line and column, before any study runs or writes.
+pub mod value {
+    use serde::{Deserialize, Deserializer, de::Error};
+
+    fn finite_above<'de, D: Deserializer<'de>>(
+        d: D,
+        lo: f64,
+        strict: bool,
+    ) -> Result<f64, D::Error> {
+        let v = f64::deserialize(d)?;
+        let ok = v.is_finite() && if strict { v > lo } else { v >= lo };
+        if ok {
+            Ok(v)
+        } else {
+            Err(D::Error::custom(format!(
+                "expected a finite number {} {lo}, got {v}",
+                if strict { ">" } else { ">=" }
+            )))
+        }
+    }
+
+    /// A finite number > 0.
+    pub fn positive<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        finite_above(d, 0.0, true)
+    }
+
+    /// An optional finite number > 0 (use with `#[serde(default)]`).
+    pub fn positive_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        positive(d).map(Some)
+    }
+
+    /// A finite number >= 1.
+    pub fn at_least_one<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        finite_above(d, 1.0, false)
+    }
+}
+
 /// Deep merge: tables merge key by key, anything else is replaced.
 fn merge(base: &mut toml::Table, over: &toml::Table) {
     for (k, v) in over {
@@ -283,6 +321,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("line 5") && err.contains("horizn"), "{err}");
+    }
+
+    #[test]
+    fn a_value_check_names_the_line_and_what_was_expected() {
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct C {
+            #[serde(deserialize_with = "value::positive")]
+            step: f64,
+            #[serde(default, deserialize_with = "value::positive_opt")]
+            scan: Option<f64>,
+        }
+        let ok = src("step = 0.5\n[study]\nkind = \"tmsr\"\n").unwrap();
+        assert!(ok.settings::<C>(false).unwrap().scan.is_none());
+        for bad in [
+            "step = 0.0",
+            "step = -1.0\nscan = 2.0",
+            "step = 1.0\nscan = 0.0",
+        ] {
+            let s = src(&format!("{bad}\n[study]\nkind = \"tmsr\"\n")).unwrap();
+            let e = format!("{:#}", s.settings::<C>(false).unwrap_err());
+            assert!(
+                e.contains("line") && e.contains("expected a finite number > 0"),
+                "{e}"
+            );
+        }
     }
 
     #[test]

@@ -70,7 +70,7 @@ pub struct PushBounds {
     pub horizon: f64,
     /// Also run every multiple of `scan_step` (N) up to `max_force`: the bisection assumes the
     /// survived pushes form an interval `[0, f*]`, and the scan shows whether they do.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::config::value::positive_opt")]
     pub scan_step: Option<f64>,
 }
 
@@ -661,9 +661,6 @@ fn push_scan(
     step: f64,
     push: &(dyn Fn(&BoundPoint, f64) -> Result<Outcome> + Sync),
 ) -> Result<Vec<Scan>> {
-    if !(step > 0.0 && step.is_finite()) {
-        bail!("push_bounds.scan_step must be > 0, got {step}");
-    }
     let mut scan_points = Vec::new();
     for p in points {
         let count = (p.bounds.max_force / step + 1e-9).floor() as usize;
