@@ -92,6 +92,9 @@ fn rnea_equals_mass_matrix_times_acceleration_plus_bias() {
     let m = rbd::crba(&model, &mut data, &q).clone();
     let err = (&tau - (&m * &a + &h)).amax();
     assert!(err < 1e-10, "{err}");
+    // The simulator's shortcut: CRBA on the placements the bias pass left is the same matrix.
+    let _ = rbd::bias(&model, &mut data, &q, &v);
+    assert_eq!(rbd::crba_at_placements(&model, &mut data), &m);
     // And forward dynamics inverts it.
     let a2 = rbd::forward_dynamics(&model, &mut data, &q, &v, &tau).unwrap();
     assert!((&a2 - &a).amax() < 1e-9);

@@ -309,7 +309,8 @@ impl Simulator {
             let w = Motion::new(rot.transpose() * e.force, Vector3::zeros());
             self.add_frame_force(e.frame, &w);
         }
-        let m = rbd::crba(&self.robot.model, &mut self.data, &self.q);
+        // The bias pass above left the placements at q in `data`.
+        let m = rbd::crba_at_placements(&self.robot.model, &mut self.data);
         let chol = m.clone().cholesky().ok_or_else(|| {
             HumanoidError::Numerics("mass matrix is not positive definite".to_string())
         })?;

@@ -7,6 +7,12 @@ use nalgebra::{DMatrix, DVector};
 /// Fills `data.m` (both triangles) with `M(q)` and returns a reference to it.
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &DVector<f64>) -> &'a DMatrix<f64> {
     forward_kinematics(model, data, q);
+    crba_at_placements(model, data)
+}
+
+/// [`crba`] at the joint placements already in `data` (from any forward-kinematics pass at
+/// `q`, e.g. the bias pass of a simulation step), without recomputing them.
+pub fn crba_at_placements<'a>(model: &Model, data: &'a mut Data) -> &'a DMatrix<f64> {
     let n = model.joints.len();
     for i in 0..n {
         data.ycrb[i] = model.joints[i].inertia;

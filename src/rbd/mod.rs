@@ -15,7 +15,7 @@ pub mod spatial;
 pub mod urdf;
 
 pub use com::{center_of_mass, com_jacobian};
-pub use crba::crba;
+pub use crba::{crba, crba_at_placements};
 pub use dynamics::{forward_dynamics, kinetic_energy, potential_energy};
 pub use jacobian::{frame_classical_acceleration_bias, frame_jacobian, frame_jacobian_dot_times_v};
 pub use kinematics::{forward_kinematics, forward_kinematics_second_order, frame_placement};
