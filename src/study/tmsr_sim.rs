@@ -64,9 +64,12 @@ pub struct PushBounds {
     pub controllers: Vec<ControllerKind>,
     pub tasks: Vec<String>,
     /// Force interval (N) and resolution (N).
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub max_force: f64,
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub tolerance: f64,
     /// Simulated time per trial (s).
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub horizon: f64,
     /// Also run every multiple of `scan_step` (N) up to `max_force`: the bisection assumes the
     /// survived pushes form an interval `[0, f*]`, and the scan shows whether they do.
@@ -473,9 +476,6 @@ fn push_bounds(
     models: &BTreeMap<String, ReducedModel>,
     hash: u64,
 ) -> Result<()> {
-    if !(b.max_force > 0.0 && b.tolerance > 0.0 && b.horizon > 0.0) {
-        bail!("push_bounds: max_force, tolerance and horizon must be > 0");
-    }
     let mut points = Vec::new();
     for &c in &b.controllers {
         for t in &b.tasks {
