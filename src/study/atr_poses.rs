@@ -9,8 +9,8 @@
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
-use super::StudyContext;
 use super::atr_common::{Heights, ModelConfig, gain_percent, model, range, range_matches};
+use super::{IntervalBreaks, StudyContext, interval_breaks};
 use crate::pendulum::bounds::run_impulse;
 use crate::pendulum::pose::{effort_pose, robust_pose};
 use crate::pendulum::{Bounds, Controller, Settings, SimOptions, Strategy, bounds_of};
@@ -84,9 +84,7 @@ struct IntervalPoint<'a> {
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct IntervalOut {
-    /// Smallest grid impulse that failed, and the grid impulses above it that were recovered.
-    first_failure: Option<f64>,
-    recovered_above: Vec<f64>,
+    breaks: IntervalBreaks,
     trials: usize,
 }
 
@@ -495,22 +493,20 @@ fn interval_check(
     let outs: Vec<IntervalOut> = ctx.sweep("interval_check", &points, |p| {
         let ctrl = Controller::design(m, p.theta, p.strategy, s)?;
         let grid = crate::pendulum::bounds::scan_impulses(m, &ctrl, s, p.sign, p.step, p.upto)?;
-        let first_failure = grid.iter().find(|(_, ok)| !ok).map(|(pp, _)| *pp);
-        let recovered_above = grid
-            .iter()
-            .filter(|(pp, ok)| *ok && first_failure.is_some_and(|ff| *pp > ff))
-            .map(|(pp, _)| *pp)
-            .collect();
         Ok(IntervalOut {
-            first_failure,
-            recovered_above,
+            breaks: interval_breaks(&grid),
             trials: grid.len(),
         })
     })?;
     let mut rows = Vec::new();
     let mut broken = Vec::new();
     for (&(f, y, st, sign, bound), o) in rows_of.iter().zip(&outs) {
-        let above: Vec<String> = o.recovered_above.iter().map(|p| format!("{p}")).collect();
+        let above: Vec<String> = o
+            .breaks
+            .succeeded_above
+            .iter()
+            .map(|p| format!("{p}"))
+            .collect();
         if !above.is_empty() {
             broken.push(format!(
                 "{} pose {:.2} m, {} {}: fails at {}, recovers {}",
@@ -518,7 +514,7 @@ fn interval_check(
                 ys[y],
                 st.name().to_uppercase(),
                 if sign > 0.0 { "p+" } else { "p-" },
-                o.first_failure.unwrap_or(f64::NAN),
+                o.breaks.first_failure.unwrap_or(f64::NAN),
                 above.join(", ")
             ));
         }
@@ -528,7 +524,7 @@ fn interval_check(
             ys[y].into(),
             Cell::from(if sign > 0.0 { "forward" } else { "backward" }),
             bound.into(),
-            o.first_failure.map_or(Cell::from(""), Cell::from),
+            o.breaks.first_failure.map_or(Cell::from(""), Cell::from),
             Cell::from(above.join(" ")),
         ]);
     }

@@ -4,8 +4,8 @@
 //! through a push, fast and slow arm swings and a hip rock-and-roll. Failure is judged by the
 //! study file's rules; every verdict is computed from the simulations.
 
-use super::StudyContext;
 use super::tmsr::{ModelConfig, MsrConfig, msr_options};
+use super::{IntervalBreaks, StudyContext, interval_breaks};
 use crate::humanoid::closed_loop::{ControllerKind, Outcome, Plant, RunSettings, run_experiment};
 use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
@@ -573,7 +573,7 @@ fn push_bounds(
                     sc.first_failure.map_or(String::new(), |f| f.to_string()),
                 ));
                 row.push(Cell::from(
-                    sc.survived_above
+                    sc.succeeded_above
                         .iter()
                         .map(|f| f.to_string())
                         .collect::<Vec<_>>()
@@ -600,14 +600,14 @@ fn push_bounds(
         let broken: Vec<String> = points
             .iter()
             .zip(scans)
-            .filter(|(_, sc)| !sc.survived_above.is_empty())
+            .filter(|(_, sc)| !sc.succeeded_above.is_empty())
             .map(|(p, sc)| {
                 format!(
                     "{} {}: fails at {} N, survives {} N",
                     controller_name(p.controller),
                     label(p.task),
                     sc.first_failure.unwrap_or(f64::NAN),
-                    sc.survived_above
+                    sc.succeeded_above
                         .iter()
                         .map(|f| f.to_string())
                         .collect::<Vec<_>>()
@@ -643,14 +643,6 @@ fn push_bounds(
     Ok(())
 }
 
-/// What the grid of pushes says about one (controller, task).
-struct Scan {
-    /// Smallest grid force that failed.
-    first_failure: Option<f64>,
-    /// Grid forces above it that were survived again (empty: the survived set is an interval).
-    survived_above: Vec<f64>,
-}
-
 /// Runs every multiple of `step` up to `max_force` for every (controller, task), writes
 /// `push_scan.csv` and `push_scan.svg` (highest contact point against the push), and says for
 /// each whether the survived pushes form an interval as the bisection assumes.
@@ -660,7 +652,7 @@ fn push_scan(
     points: &[BoundPoint],
     step: f64,
     push: &(dyn Fn(&BoundPoint, f64) -> Result<Outcome> + Sync),
-) -> Result<Vec<Scan>> {
+) -> Result<Vec<IntervalBreaks>> {
     let mut scan_points = Vec::new();
     for p in points {
         let count = (p.bounds.max_force / step + 1e-9).floor() as usize;
@@ -722,19 +714,11 @@ fn push_scan(
                 .collect()
         })
         .collect();
-    let scans: Vec<Scan> = owns
+    let scans: Vec<IntervalBreaks> = owns
         .iter()
         .map(|own| {
-            let first_failure = own.iter().find(|(_, r)| !r.success).map(|(f, _)| *f);
-            let survived_above = own
-                .iter()
-                .filter(|(f, r)| first_failure.is_some_and(|ff| *f > ff) && r.success)
-                .map(|(f, _)| *f)
-                .collect();
-            Scan {
-                first_failure,
-                survived_above,
-            }
+            let grid: Vec<(f64, bool)> = own.iter().map(|(f, r)| (*f, r.success)).collect();
+            interval_breaks(&grid)
         })
         .collect();
     let mut panels = Vec::new();
