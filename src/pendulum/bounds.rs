@@ -30,7 +30,8 @@ impl Bounds {
     }
 }
 
-/// One run from rest at `theta*` after an impulse `p` at the CoM.
+/// One run from rest at `theta*` after an impulse `p` at the CoM: the same run the bisection
+/// judges at `p` (the velocity jump scaled from the unit jump).
 pub fn run_impulse(
     model: &Model,
     ctrl: &Controller,
@@ -38,28 +39,7 @@ pub fn run_impulse(
     p: f64,
     opts: SimOptions,
 ) -> Result<SimResult> {
-    let mut ws = Workspace::new(model.n());
-    run_impulse_in(&mut ws, model, ctrl, settings, p, opts)
-}
-
-fn run_impulse_in(
-    ws: &mut Workspace,
-    model: &Model,
-    ctrl: &Controller,
-    settings: &Settings,
-    p: f64,
-    opts: SimOptions,
-) -> Result<SimResult> {
-    let qd0 = velocity_jump(model, &ctrl.theta_star, p)?;
-    Ok(simulate_in(
-        ws,
-        model,
-        ctrl,
-        settings,
-        &ctrl.theta_star,
-        qd0.as_slice(),
-        opts,
-    ))
+    Ok(Trials::new(model, ctrl, settings)?.run(p, opts))
 }
 
 /// Largest impulse magnitude in direction `sign` (+1 forward, -1 backward) the controller
@@ -112,8 +92,8 @@ impl<'a> Trials<'a> {
         })
     }
 
-    /// Whether the controller recovers from the signed impulse `p`.
-    fn recovers(&mut self, p: f64) -> bool {
+    /// The run after the signed impulse `p`.
+    fn run(&mut self, p: f64, opts: SimOptions) -> SimResult {
         for (q, j) in self.qd.iter_mut().zip(&self.unit_jump) {
             *q = j * p;
         }
@@ -124,9 +104,13 @@ impl<'a> Trials<'a> {
             self.settings,
             &self.ctrl.theta_star,
             &self.qd,
-            SimOptions::default(),
+            opts,
         )
-        .success()
+    }
+
+    /// Whether the controller recovers from the signed impulse `p`.
+    fn recovers(&mut self, p: f64) -> bool {
+        self.run(p, SimOptions::default()).success()
     }
 }
 

@@ -654,8 +654,11 @@ fn push_scan(
     push: &(dyn Fn(&BoundPoint, f64) -> Result<Outcome> + Sync),
 ) -> Result<Vec<IntervalBreaks>> {
     let mut scan_points = Vec::new();
+    // Each (controller, task)'s grid is one contiguous run of `scan_points`.
+    let mut spans = Vec::new();
     for p in points {
         let count = (p.bounds.max_force / step + 1e-9).floor() as usize;
+        spans.push(scan_points.len()..scan_points.len() + count);
         for k in 1..=count {
             scan_points.push(ScanPoint {
                 bound: p,
@@ -703,13 +706,12 @@ fn push_scan(
         ],
         &rows,
     )?;
-    let owns: Vec<Vec<(f64, &ScanResult)>> = points
+    let owns: Vec<Vec<(f64, &ScanResult)>> = spans
         .iter()
-        .map(|p| {
-            scan_points
+        .map(|span| {
+            scan_points[span.clone()]
                 .iter()
-                .zip(&results)
-                .filter(|(sp, _)| std::ptr::eq(sp.bound, p))
+                .zip(&results[span.clone()])
                 .map(|(sp, r)| (sp.force, r))
                 .collect()
         })
