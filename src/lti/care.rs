@@ -9,7 +9,7 @@
 //! `A - G X`, Kleinman 1968) then bring the residual to rounding level. The result is accepted
 //! only if `A - G X` is Hurwitz, which is what "stabilising" means.
 
-use super::eig::{abscissa_of, eigvals};
+use super::eig::eig_bounded;
 use super::error::LtiError;
 use super::lyap::LyapSolver;
 use super::util::{check_psd, check_shape, check_spd, check_square, fro, symmetrise};
@@ -197,15 +197,20 @@ pub(crate) fn care_g(
         });
     }
     let ac = a - g * &x;
-    let poles = eigvals(ac.as_ref())?;
-    let abscissa = abscissa_of(&poles);
-    if abscissa >= 0.0 {
+    let bounded = eig_bounded(ac.as_ref())?;
+    // Hurwitz only when every pole's error disc lies in the open left half-plane.
+    if let Some(p) = bounded.iter().find(|p| p.value.re + p.bound >= 0.0) {
         return Err(LtiError::NoStabilisingSolution {
             detail: format!(
-                "the closed loop A - G X has an eigenvalue with Re = {abscissa:.3e} >= 0"
+                "the closed loop A - G X has an eigenvalue with Re = {:.3e} (error bound {:.1e}), not provably < 0",
+                p.value.re, p.bound
             ),
         });
     }
+    let poles = bounded
+        .iter()
+        .flat_map(|p| std::iter::repeat_n(p.value, p.multiplicity))
+        .collect();
     Ok((x, poles))
 }
 

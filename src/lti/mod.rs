@@ -6,8 +6,10 @@
 //! `hsvd`, `balred`, `minreal`, `ctrb`, `obsv`).
 //!
 //! Numerical methods (faer 0.24 exposes LU, QR, SVD and eigenvalues but not its Schur form):
-//! - `eigvals`: faer's Hessenberg QR; eigenvalues within `1e-7 |A|_F` of each other are
-//!   replaced by their mean so that defective (Jordan) eigenvalues are classified correctly.
+//! - `eig_bounded`: faer's Hessenberg QR with left and right eigenvectors; each eigenvalue
+//!   carries the error bound `cond u |A|_F`; only the ring of a defective eigenvalue
+//!   (ill-conditioned members whose error discs overlap) is replaced by its mean. Poles are
+//!   unstable, stable, marginal or undecided; `stability` answers "is every pole left of t?".
 //! - `lyap`: scaled matrix-sign-function iteration + one residual-correction step (Kronecker
 //!   form for small mixed-spectrum matrices).
 //! - `care`: sign function of the Hamiltonian + Newton-Kleinman steps with exact line search;
@@ -33,8 +35,8 @@ mod util;
 pub use bt::{Balred, HSV_ZERO_RTOL, balred, hsvd};
 pub use care::{care, care_residual, care_residual_g};
 pub use eig::{
-    CLUSTER_RTOL, PoleCounts, abscissa_of, eigvals, eigvals_unrefined, pole_counts,
-    spectral_abscissa,
+    DEFECTIVE_COND, Pole, PoleClass, PoleCounts, Stability, Verdict, abscissa_of, eig_bounded,
+    eigvals, eigvals_unrefined, pole_counts, spectral_abscissa, stability, stability_of,
 };
 pub use error::LtiError;
 pub use fbr::{Fbr, fbr};

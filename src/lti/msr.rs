@@ -6,7 +6,7 @@
 //! eigenvalues.
 
 use super::care::Refine;
-use super::eig::{PoleCounts, abscissa_of, eigvals, pole_counts};
+use super::eig::{PoleCounts, Stability, Verdict, eigvals, pole_counts, stability};
 use super::error::LtiError;
 use super::fbr::stabilise_and_balance;
 use super::statefbk::lqr_imp;
@@ -68,6 +68,22 @@ pub struct MsrResult {
     /// `(r, max Re eig(A - B Kr Tr))` for every r tried; NaN where the reduced Riccati
     /// equation had no stabilising solution.
     pub abscissa: Vec<(usize, f64)>,
+    /// The stability test of every order tried (None where the reduced Riccati equation had no
+    /// stabilising solution).
+    pub checks: Vec<(usize, Option<Stability>)>,
+    /// True when the numbers, not rounding, decided `r_min`: its closed loop is proven stable
+    /// and every lower order tried was proven unstable (or had no reduced LQR).
+    pub decided: bool,
+}
+
+impl MsrResult {
+    /// The stability test at `r` (None when r was not tried or had no reduced LQR).
+    pub fn check_at(&self, r: usize) -> Option<Stability> {
+        self.checks
+            .iter()
+            .find(|(k, _)| *k == r)
+            .and_then(|(_, s)| *s)
+    }
 }
 
 /// MSR / TMSR (Algorithm 3): the smallest r, starting at the number of unstable open-loop
@@ -102,21 +118,22 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
             });
         }
     }
-    let open_loop = pole_counts(&sys.poles()?, opts.pole_tol);
+    let open_loop = pole_counts(&sys.spectrum()?, opts.pole_tol);
     let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
     let tb = &fb.bal.tb;
     // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
     let qb = super::util::symmetrise((tb * &q * tb.transpose()).as_ref());
-    let stable_enough = |poles: &[C64]| {
-        if opts.stability_margin > 0.0 {
-            poles.iter().all(|p| p.re < -opts.stability_margin)
-        } else {
-            poles.iter().all(|p| p.re <= opts.pole_tol)
-        }
+    // Stable: every pole's error disc at or left of the threshold.
+    let threshold = if opts.stability_margin > 0.0 {
+        -opts.stability_margin
+    } else {
+        opts.pole_tol
     };
 
     let mut abscissa = Vec::new();
-    let mut found: Option<(usize, Mat, Vec<C64>)> = None;
+    let mut checks = Vec::new();
+    let mut decided = true;
+    let mut found: Option<(usize, Mat)> = None;
     for r in open_loop.unstable..=n {
         let (ar, br, _, _, tr) = fb.truncate(r);
         let kr = if r == 0 {
@@ -127,21 +144,29 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
                 Ok(l) => l.k,
                 Err(_) => {
                     abscissa.push((r, f64::NAN));
+                    checks.push((r, None));
                     continue;
                 }
             }
         };
         let acl = &sys.a - (&sys.b * &kr) * &tr;
-        let poles = eigvals(acl.as_ref())?;
-        abscissa.push((r, abscissa_of(&poles)));
-        if found.is_none() && stable_enough(&poles) {
-            found = Some((r, kr, poles));
-            if !opts.scan_all {
-                break;
+        let test = stability(acl.as_ref(), threshold)?;
+        abscissa.push((r, test.abscissa));
+        checks.push((r, Some(test)));
+        if found.is_none() {
+            match test.verdict {
+                Verdict::Stable => {
+                    found = Some((r, kr));
+                    if !opts.scan_all {
+                        break;
+                    }
+                }
+                Verdict::Undecided => decided = false,
+                Verdict::Unstable => {}
             }
         }
     }
-    let Some((r_min, kr, closed_loop_poles)) = found else {
+    let Some((r_min, kr)) = found else {
         let best = abscissa
             .iter()
             .map(|&(_, a)| a)
@@ -152,6 +177,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
             best_abscissa: best,
         });
     };
+    let closed_loop_poles = eigvals((&sys.a - (&sys.b * &kr) * &fb.truncate(r_min).4).as_ref())?;
     let (ar, br, cr, _, tr) = fb.truncate(r_min);
     Ok(MsrResult {
         r_min,
@@ -165,6 +191,8 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
         hsv: fb.bal.hsv.clone(),
         closed_loop_poles,
         abscissa,
+        checks,
+        decided,
     })
 }
 

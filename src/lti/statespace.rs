@@ -1,6 +1,6 @@
 //! The continuous-time state-space model `xdot = A x + B u, y = C x` (no feedthrough).
 
-use super::eig::{PoleCounts, eigvals, pole_counts};
+use super::eig::{Pole, PoleCounts, eig_bounded, eigvals, pole_counts};
 use super::error::LtiError;
 use super::util::{check_finite, shape};
 use crate::linalg::{C64, Mat};
@@ -64,9 +64,14 @@ impl StateSpace {
         eigvals(self.a.as_ref())
     }
 
-    /// Open-loop poles classified with `tol` (unstable Re > tol, stable Re < -tol).
+    /// Eigenvalues of A with their error bounds (see [`eig_bounded`]).
+    pub fn spectrum(&self) -> Result<Vec<Pole>, LtiError> {
+        eig_bounded(self.a.as_ref())
+    }
+
+    /// Open-loop poles classified with `tol` (unstable Re - bound > tol, ...).
     pub fn pole_counts(&self, tol: f64) -> Result<PoleCounts, LtiError> {
-        Ok(pole_counts(&self.poles()?, tol))
+        Ok(pole_counts(&self.spectrum()?, tol))
     }
 
     /// The same system with a different output matrix (TMSR's task outputs).

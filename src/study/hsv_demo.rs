@@ -170,7 +170,7 @@ fn reduce(p: &Point) -> Result<PointResult> {
         Ok(r) => r,
         // A margin the full-order LQR cannot reach is a result, not a failure of the study.
         Err(lti::LtiError::MsrNotStabilised { n, best_abscissa }) => {
-            let counts = lti::pole_counts(&lti::eigvals(sys.a.as_ref())?, p.pole_tol);
+            let counts = sys.pole_counts(p.pole_tol)?;
             return Ok(PointResult {
                 n,
                 unstable: counts.unstable,

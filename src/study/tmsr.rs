@@ -8,7 +8,7 @@ use crate::humanoid::{
     self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
     task_output,
 };
-use crate::linalg::{C64, Mat, from_na, to_na};
+use crate::linalg::{Mat, from_na, to_na};
 use crate::lti::{self, MsrOptions, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
@@ -118,8 +118,20 @@ pub struct TaskResult {
     pub hsv: Vec<f64>,
     /// `(r, max Re eig(A - B Kr Tr))`.
     pub abscissa: Vec<(usize, f64)>,
-    /// `(margin, r_min)` for each extra stability margin.
-    pub margins: Vec<(f64, Option<usize>)>,
+    /// `(r, error bound of that abscissa)` (NaN where no reduced LQR existed).
+    #[serde(default)]
+    pub abscissa_bound: Vec<(usize, f64)>,
+    /// True when r_min was decided by the numbers (proven stable at r_min, proven unstable
+    /// below), false when rounding decided it.
+    #[serde(default)]
+    pub decided: bool,
+    /// `(abscissa, bound)` of the closed loop at r_min and at r_min - 1.
+    #[serde(default)]
+    pub at_r_min: Option<(f64, f64)>,
+    #[serde(default)]
+    pub below_r_min: Option<(f64, f64)>,
+    /// `(margin, r_min, decided)` for each extra stability margin.
+    pub margins: Vec<(f64, Option<usize>, bool)>,
     pub seconds: f64,
 }
 
@@ -177,22 +189,36 @@ pub fn run_task(
         error: None,
         hsv: Vec::new(),
         abscissa: Vec::new(),
+        abscissa_bound: Vec::new(),
+        decided: false,
+        at_r_min: None,
+        below_r_min: None,
         margins: Vec::new(),
         seconds: 0.0,
     };
     match main {
         Ok(r) => {
+            let pair = |k: usize| r.check_at(k).map(|s| (s.abscissa, s.abscissa_bound));
             res.r_min = Some(r.r_min);
+            res.decided = r.decided;
+            res.at_r_min = pair(r.r_min);
+            res.below_r_min = r.r_min.checked_sub(1).and_then(pair);
+            res.abscissa_bound = r
+                .checks
+                .iter()
+                .map(|(k, s)| (*k, s.map_or(f64::NAN, |s| s.abscissa_bound)))
+                .collect();
             res.hsv = r.hsv;
             res.abscissa = r.abscissa;
         }
         Err(e) => res.error = Some(e.to_string()),
     }
     for &mg in margins {
-        let r = lti::msr(&sys, &msr_options(cfg, n, m, mg, false))
-            .ok()
-            .map(|r| r.r_min);
-        res.margins.push((mg, r));
+        let (r, d) = match lti::msr(&sys, &msr_options(cfg, n, m, mg, false)) {
+            Ok(r) => (Some(r.r_min), r.decided),
+            Err(_) => (None, false),
+        };
+        res.margins.push((mg, r, d));
     }
     res.seconds = start.elapsed().as_secs_f64();
     Ok(res)
@@ -295,13 +321,23 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     })?;
 
     // Open-loop poles of the minimal system (same for every task).
-    let poles = lti::eigvals(min.a.as_ref())?;
+    let poles = lti::eig_bounded(min.a.as_ref())?;
     let counts = lti::pole_counts(&poles, cfg.report_pole_tol);
     let n_full = lin.a.nrows();
     let n_min = min.n();
 
     let mut rows = Vec::new();
+    let opt = |v: Option<(f64, f64)>, bound: bool| {
+        v.map_or(Cell::from("none"), |(a, b)| {
+            Cell::from(if bound { b } else { a })
+        })
+    };
     for r in &results {
+        let paper_r = cfg
+            .paper
+            .as_ref()
+            .and_then(|p| p.r_min.get(&r.task))
+            .map_or(Cell::from("none"), |k| Cell::from(*k));
         rows.push(vec![
             Cell::from(r.task.as_str()),
             Cell::from(r.outputs),
@@ -310,7 +346,14 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             Cell::from(counts.unstable),
             Cell::from(counts.stable),
             Cell::from(counts.marginal),
+            Cell::from(counts.undecided),
             r.r_min.map_or(Cell::from("none"), Cell::from),
+            paper_r,
+            opt(r.at_r_min, false),
+            opt(r.at_r_min, true),
+            opt(r.below_r_min, false),
+            opt(r.below_r_min, true),
+            Cell::from(r.r_min.is_some() && r.decided),
             Cell::from(r.seconds),
         ]);
     }
@@ -324,7 +367,14 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             "unstable",
             "stable",
             "marginal",
+            "undecided",
             "r_min",
+            "paper_r_min",
+            "abscissa_r_min_per_s",
+            "abscissa_r_min_bound_per_s",
+            "abscissa_below_per_s",
+            "abscissa_below_bound_per_s",
+            "decided",
             "seconds",
         ],
         &rows,
@@ -337,18 +387,19 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let margin_rows: Vec<Vec<Cell>> = results
         .iter()
         .flat_map(|r| {
-            r.margins.iter().map(|(m, k)| {
+            r.margins.iter().map(|(m, k, d)| {
                 vec![
                     Cell::from(r.task.as_str()),
                     Cell::from(*m),
                     k.map_or(Cell::from("none"), Cell::from),
+                    Cell::from(k.is_some() && *d),
                 ]
             })
         })
         .collect();
     ctx.write_csv(
         "r_min_vs_margin.csv",
-        &["task", "stability_margin_per_s", "r_min"],
+        &["task", "stability_margin_per_s", "r_min", "decided"],
         &margin_rows,
     )?;
 
@@ -388,7 +439,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             "com_m": lin.com,
             "equilibrium_residual": lin.equilibrium_residual,
             "build_seconds": build_seconds,
-            "poles": {"unstable": counts.unstable, "stable": counts.stable, "marginal": counts.marginal},
+            "poles": {"unstable": counts.unstable, "stable": counts.stable, "marginal": counts.marginal, "undecided": counts.undecided},
         }),
     );
     ctx.summary(
@@ -398,6 +449,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .iter()
                 .map(|r| {
                     serde_json::json!({"task": r.task, "outputs": r.outputs, "r_min": r.r_min,
+                    "decided": r.decided, "at_r_min": r.at_r_min, "below_r_min": r.below_r_min,
                     "error": r.error, "margins": r.margins})
                 })
                 .collect::<Vec<_>>(),
@@ -412,38 +464,50 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     Ok(())
 }
 
-fn class(p: &C64, tol: f64) -> &'static str {
-    if p.re > tol {
-        "unstable"
-    } else if p.re < -tol {
-        "stable"
-    } else {
-        "marginal"
+fn class(p: &lti::Pole, tol: f64) -> &'static str {
+    match p.class(tol) {
+        lti::PoleClass::Unstable => "unstable",
+        lti::PoleClass::Stable => "stable",
+        lti::PoleClass::Marginal => "marginal",
+        lti::PoleClass::Undecided => "undecided",
     }
 }
 
-fn write_pole_outputs(ctx: &mut StudyContext, poles: &[C64], tol: f64) -> Result<()> {
+fn write_pole_outputs(ctx: &mut StudyContext, poles: &[lti::Pole], tol: f64) -> Result<()> {
     let rows: Vec<Vec<Cell>> = poles
         .iter()
         .map(|p| {
             vec![
-                Cell::from(p.re),
-                Cell::from(p.im),
+                Cell::from(p.value.re),
+                Cell::from(p.value.im),
+                Cell::from(p.bound),
+                Cell::from(p.cond),
+                Cell::from(p.multiplicity),
                 Cell::from(class(p, tol)),
             ]
         })
         .collect();
     ctx.write_csv(
         "poles_minimal.csv",
-        &["re_per_s", "im_rad_per_s", "class"],
+        &[
+            "re_per_s",
+            "im_rad_per_s",
+            "error_bound_per_s",
+            "condition",
+            "multiplicity",
+            "class",
+        ],
         &rows,
     )?;
     let mut panel = Panel::new("Poles of the minimal system", "Re (1/s)", "Im (rad/s)");
-    for (i, c) in ["unstable", "stable", "marginal"].iter().enumerate() {
+    for (i, c) in ["unstable", "stable", "marginal", "undecided"]
+        .iter()
+        .enumerate()
+    {
         let pts: Vec<(f64, f64)> = poles
             .iter()
             .filter(|p| class(p, tol) == *c)
-            .map(|p| (p.re, p.im))
+            .map(|p| (p.value.re, p.value.im))
             .collect();
         panel = panel.series(Series::points(format!("{c} ({})", pts.len()), pts).color(i));
     }
@@ -455,15 +519,15 @@ fn write_pole_outputs(ctx: &mut StudyContext, poles: &[C64], tol: f64) -> Result
 fn write_minimal_hsv(
     ctx: &mut StudyContext,
     min: &MinimalModel,
-    poles: &[C64],
+    poles: &[lti::Pole],
     tol: f64,
 ) -> Result<()> {
     let n = min.n();
     let sys = StateSpace::new(min.a.clone(), min.b.clone(), Mat::identity(n, n))?;
     let slowest_stable = poles
         .iter()
-        .filter(|p| p.re < -tol)
-        .map(|p| -p.re)
+        .filter(|p| p.class(tol) == lti::PoleClass::Stable)
+        .map(|p| -p.value.re)
         .fold(f64::INFINITY, f64::min);
     let finite: Vec<f64> = if slowest_stable.is_finite() {
         let s = stable_part(&sys, 0.5 * slowest_stable)?;
