@@ -145,10 +145,15 @@ fn minimal_realisation_has_44_states_and_the_papers_pole_split() {
     let orth = &min.um * min.um.transpose() - Mat::identity(44, 44);
     assert!(max_abs(orth.as_ref()) < 1e-12);
     let poles = lti::eigvals(min.a.as_ref()).unwrap();
-    let counts = lti::pole_counts(&poles, 1e-6);
+    let counts = lti::pole_counts(&lti::eig_bounded(min.a.as_ref()).unwrap(), 1e-6);
     assert_eq!(
-        (counts.unstable, counts.stable, counts.marginal),
-        (14, 14, 16)
+        (
+            counts.unstable,
+            counts.stable,
+            counts.marginal,
+            counts.undecided
+        ),
+        (14, 14, 16, 0)
     );
     // The full constrained A has the same eigenvalues plus 24 trivial zeros.
     let full = lti::eigvals(lin.a.as_ref()).unwrap();

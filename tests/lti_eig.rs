@@ -5,7 +5,9 @@ mod rng;
 use faer::linalg::solvers::DenseSolveCore;
 use rng::Rng;
 use stance::linalg::{C64, Mat};
-use stance::lti::{PoleCounts, Verdict, eig_bounded, eigvals_unrefined, pole_counts, stability};
+use stance::lti::{
+    PoleCounts, StabilityVerdict, eig_bounded, eigvals_unrefined, pole_counts, stability,
+};
 
 fn diag(d: &[f64]) -> Mat {
     Mat::from_fn(d.len(), d.len(), |i, j| if i == j { d[i] } else { 0.0 })
@@ -37,7 +39,7 @@ fn a_well_conditioned_slow_pole_in_a_huge_matrix_is_unstable() {
         assert_eq!(p.value, *r);
     }
     let s = stability(a.as_ref(), 1e-9).unwrap();
-    assert_eq!(s.verdict, Verdict::Unstable);
+    assert_eq!(s.verdict, StabilityVerdict::Unstable);
     assert!((s.abscissa - 1e-3).abs() < 1e-7);
 }
 
@@ -149,11 +151,11 @@ fn a_pole_on_the_tolerance_is_undecided() {
     assert_eq!(counts.undecided, 1, "{poles:?}");
     assert_eq!(
         stability(a.as_ref(), 1e-9).unwrap().verdict,
-        Verdict::Undecided
+        StabilityVerdict::Undecided
     );
     assert_eq!(
         stability(a.as_ref(), 1e-3).unwrap().verdict,
-        Verdict::Stable
+        StabilityVerdict::Stable
     );
 }
 
@@ -231,7 +233,7 @@ fn talos_sized_closed_loops_agree_with_scipy() {
         // The unstable pole decides the loop at any tolerance below it.
         assert_eq!(
             stability(a.as_ref(), 1e-9).unwrap().verdict,
-            Verdict::Unstable
+            StabilityVerdict::Unstable
         );
     }
 }

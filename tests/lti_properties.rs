@@ -176,7 +176,7 @@ fn minreal_removes_hidden_modes_and_keeps_the_transfer_function() {
         let d = &tf(&sys.a, &sys.b, &sys.c, s) - &tf(&min.a, &min.b, &min.c, s);
         assert!(sigma_max(&d) < 1e-10, "w={w}");
     }
-    let poles = min.poles().unwrap();
+    let poles = min.spectrum().unwrap();
     assert_eq!(pole_counts(&poles, 1e-9).unstable, 1);
 }
 
@@ -248,7 +248,8 @@ fn humanoid_like_jordan_blocks_classification_and_msr() {
         PoleCounts {
             unstable: neg,
             stable: neg,
-            marginal: 2 * zero + 2 * pos
+            marginal: 2 * zero + 2 * pos,
+            undecided: 0
         }
     );
     let res = msr(&sys, &MsrOptions::default()).unwrap();

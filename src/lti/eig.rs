@@ -121,7 +121,7 @@ pub fn eig_bounded(a: MatRef<'_, f64>) -> Result<Vec<Pole>, LtiError> {
             {
                 mean.im = 0.0;
             }
-            let pnorm = projector_norm(&ring, right.as_ref(), left.as_ref());
+            let pnorm = cluster_projector_norm(a, mean, k);
             poles.push(Pole {
                 value: mean,
                 bound: pnorm * unit,
@@ -376,17 +376,38 @@ fn sigma_min_estimate(a: MatRef<'_, f64>, z: C64) -> f64 {
     est
 }
 
-/// `|P|_2 = 1 / sigma_min(Yq^H Xq)` of the spectral projector onto the ring's invariant
-/// subspace, from orthonormal bases of its right (Xq) and left (Yq) eigenvectors: the
-/// condition number of the ring's mean (the perturbation of a trace over a subspace is
-/// bounded by `|P| |E|`).
-fn projector_norm(ring: &[usize], right: MatRef<'_, C64>, left: MatRef<'_, C64>) -> f64 {
-    let n = right.nrows();
-    let k = ring.len();
-    let xs = Mat64c::from_fn(n, k, |i, c| right[(i, ring[c])]);
-    let ys = Mat64c::from_fn(n, k, |i, c| left[(i, ring[c])]);
-    let xq = xs.qr().compute_thin_Q();
-    let yq = ys.qr().compute_thin_Q();
+/// `|P|_2 = 1 / sigma_min(Yq^H Xq)` of the spectral projector onto the invariant subspace of
+/// the `k` eigenvalues nearest `mu`: the condition number of their mean (the perturbation of
+/// a trace over a subspace is bounded by `|P| |E|`). Xq and Yq are orthonormal bases of the
+/// right and left subspaces from subspace inverse iteration with shift `mu`, because the
+/// members' own eigenvectors are nearly parallel and span the subspace only badly.
+fn cluster_projector_norm(a: MatRef<'_, f64>, mu: C64, k: usize) -> f64 {
+    let n = a.nrows();
+    let lu = shifted_lu(a, mu);
+    let start = Mat64c::from_fn(n, k, |i, j| {
+        C64::new(
+            (1.0 + (i * 7 + j * 13) as f64).sin(),
+            (0.5 + (i * 3 + j * 5) as f64).cos(),
+        )
+    });
+    let subspace = |adjoint: bool| {
+        let mut v = start.clone();
+        for _ in 0..4 {
+            v = if adjoint {
+                lu.solve_adjoint(&v)
+            } else {
+                lu.solve(&v)
+            };
+            if !v.as_ref().is_all_finite() {
+                return None;
+            }
+            v = v.qr().compute_thin_Q();
+        }
+        Some(v)
+    };
+    let (Some(xq), Some(yq)) = (subspace(false), subspace(true)) else {
+        return f64::INFINITY;
+    };
     let m = yq.adjoint() * &xq;
     match m.singular_values() {
         Ok(s) => {
@@ -401,33 +422,33 @@ fn projector_norm(ring: &[usize], right: MatRef<'_, C64>, left: MatRef<'_, C64>)
     }
 }
 
+/// LU of `A - mu I`; a shift exactly on an eigenvalue can make it singular, and a further
+/// shift of `u |A|` keeps the solves finite while changing converged directions by O(u).
+fn shifted_lu(a: MatRef<'_, f64>, mu: C64) -> faer::linalg::solvers::PartialPivLu<C64> {
+    let n = a.nrows();
+    let shifted = |z: C64| {
+        Mat64c::from_fn(n, n, |i, j| {
+            C64::new(a[(i, j)], 0.0) - if i == j { z } else { C64::new(0.0, 0.0) }
+        })
+    };
+    let lu = shifted(mu).partial_piv_lu();
+    let singular = (0..n).any(|i| {
+        let d = lu.U()[(i, i)];
+        d.norm() == 0.0 || !d.is_finite()
+    });
+    if singular {
+        shifted(mu + C64::new(f64::EPSILON * fro(a).max(f64::MIN_POSITIVE), 0.0)).partial_piv_lu()
+    } else {
+        lu
+    }
+}
+
 /// Condition number of the single eigenvalue `l` of `a` by two steps of inverse iteration on
 /// `A - l I` for its right and left eigenvectors: one complex LU instead of a full
 /// eigendecomposition, for deciding one pole.
 fn condition_of(a: MatRef<'_, f64>, l: C64) -> f64 {
     let n = a.nrows();
-    let scale = fro(a).max(f64::MIN_POSITIVE);
-    let shifted = |delta: f64| {
-        Mat64c::from_fn(n, n, |i, j| {
-            let d = if i == j {
-                l + C64::new(delta, 0.0)
-            } else {
-                C64::new(0.0, 0.0)
-            };
-            C64::new(a[(i, j)], 0.0) - d
-        })
-    };
-    let mut m = shifted(0.0);
-    let mut lu = m.partial_piv_lu();
-    // A computed eigenvalue can make the shifted matrix exactly singular; a shift of u |A|
-    // keeps the solve finite and changes the converged direction by O(u).
-    let singular = |lu: &faer::linalg::solvers::PartialPivLu<C64>| {
-        (0..n).any(|i| lu.U()[(i, i)].norm() == 0.0 || !lu.U()[(i, i)].is_finite())
-    };
-    if singular(&lu) {
-        m = shifted(f64::EPSILON * scale);
-        lu = m.partial_piv_lu();
-    }
+    let lu = shifted_lu(a, l);
     let start = Mat64c::from_fn(n, 1, |i, _| C64::new(1.0 + 0.37 * (i as f64).sin(), 0.0));
     let iterate = |adjoint: bool| {
         let mut v = start.clone();
@@ -488,7 +509,7 @@ pub fn pole_counts(poles: &[Pole], tol: f64) -> PoleCounts {
 /// Whether every pole of a matrix lies left of a threshold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Verdict {
+pub enum StabilityVerdict {
     /// Every pole's disc lies left of (or on) the threshold.
     Stable,
     /// Some pole's disc lies wholly right of it.
@@ -500,7 +521,7 @@ pub enum Verdict {
 /// The answer of [`stability`]: the verdict, and the rightmost pole with its bound.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Stability {
-    pub verdict: Verdict,
+    pub verdict: StabilityVerdict,
     /// Largest real part (refined).
     pub abscissa: f64,
     /// Error bound of the pole that attains it.
@@ -522,7 +543,7 @@ pub fn stability(a: MatRef<'_, f64>, threshold: f64) -> Result<Stability, LtiErr
         let b = condition_of(a, top) * unit;
         if top.re - b > threshold && b.is_finite() {
             return Ok(Stability {
-                verdict: Verdict::Unstable,
+                verdict: StabilityVerdict::Unstable,
                 abscissa: top.re,
                 abscissa_bound: b,
             });
@@ -538,17 +559,17 @@ pub fn stability_of(poles: &[Pole], threshold: f64) -> Stability {
         .max_by(|x, y| x.value.re.total_cmp(&y.value.re))
     else {
         return Stability {
-            verdict: Verdict::Stable,
+            verdict: StabilityVerdict::Stable,
             abscissa: f64::NEG_INFINITY,
             abscissa_bound: 0.0,
         };
     };
     let verdict = if poles.iter().any(|p| p.value.re - p.bound > threshold) {
-        Verdict::Unstable
+        StabilityVerdict::Unstable
     } else if poles.iter().all(|p| p.value.re + p.bound <= threshold) {
-        Verdict::Stable
+        StabilityVerdict::Stable
     } else {
-        Verdict::Undecided
+        StabilityVerdict::Undecided
     };
     Stability {
         verdict,

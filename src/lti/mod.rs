@@ -35,8 +35,9 @@ mod util;
 pub use bt::{Balred, HSV_ZERO_RTOL, balred, hsvd};
 pub use care::{care, care_residual, care_residual_g};
 pub use eig::{
-    DEFECTIVE_COND, Pole, PoleClass, PoleCounts, Stability, Verdict, abscissa_of, eig_bounded,
-    eigvals, eigvals_unrefined, pole_counts, spectral_abscissa, stability, stability_of,
+    DEFECTIVE_COND, Pole, PoleClass, PoleCounts, Stability, StabilityVerdict, abscissa_of,
+    eig_bounded, eigvals, eigvals_unrefined, pole_counts, spectral_abscissa, stability,
+    stability_of,
 };
 pub use error::LtiError;
 pub use fbr::{Fbr, fbr};

@@ -6,7 +6,7 @@
 //! eigenvalues.
 
 use super::care::Refine;
-use super::eig::{PoleCounts, Stability, Verdict, eigvals, pole_counts, stability};
+use super::eig::{PoleCounts, Stability, StabilityVerdict, eigvals, pole_counts, stability};
 use super::error::LtiError;
 use super::fbr::stabilise_and_balance;
 use super::statefbk::lqr_imp;
@@ -155,14 +155,14 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
         checks.push((r, Some(test)));
         if found.is_none() {
             match test.verdict {
-                Verdict::Stable => {
+                StabilityVerdict::Stable => {
                     found = Some((r, kr));
                     if !opts.scan_all {
                         break;
                     }
                 }
-                Verdict::Undecided => decided = false,
-                Verdict::Unstable => {}
+                StabilityVerdict::Undecided => decided = false,
+                StabilityVerdict::Unstable => {}
             }
         }
     }

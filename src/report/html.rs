@@ -42,6 +42,7 @@ fn verdict_cell(c: &Claim) -> String {
         super::Verdict::Reproduced => ("ok", "reproduced"),
         super::Verdict::Differs => ("bad", "differs"),
         super::Verdict::NotRun => ("na", "not run"),
+        super::Verdict::Undecided => ("na", "undecided"),
     };
     format!("<td class=\"{class}\">{text}</td>")
 }
@@ -127,17 +128,18 @@ pub fn write_index(out: &Path) -> Result<()> {
         "<i>Increased Robustness of Humanoid Standing Balance in the Sagittal Plane through Adaptive ",
         "Joint Torque Reduction</i>.</p>\n"
     ));
-    let (mut ok, mut bad, mut na) = (0, 0, 0);
+    let (mut ok, mut bad, mut na, mut und) = (0, 0, 0, 0);
     for c in studies.iter().flat_map(|s| &s.claims) {
         match c.verdict {
             super::Verdict::Reproduced => ok += 1,
             super::Verdict::Differs => bad += 1,
             super::Verdict::NotRun => na += 1,
+            super::Verdict::Undecided => und += 1,
         }
     }
     let _ = writeln!(
         h,
-        "<h2>Claims</h2><p>{ok} reproduced, {bad} differ, {na} not run.</p>"
+        "<h2>Claims</h2><p>{ok} reproduced, {bad} differ, {und} undecided (rounding decides our answer), {na} not run.</p>"
     );
     h.push_str("<table><tr><th>study</th><th>paper</th><th>claim</th><th>paper</th><th>ours</th><th>verdict</th></tr>\n");
     for s in &studies {

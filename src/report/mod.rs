@@ -73,6 +73,9 @@ pub enum Verdict {
     Reproduced,
     Differs,
     NotRun,
+    /// Our answer rests on a pole whose error bound straddles the tolerance: rounding, not the
+    /// numbers, would decide it, so it is compared with nothing.
+    Undecided,
 }
 
 impl Verdict {

@@ -88,6 +88,10 @@ pub struct Config {
     /// Extra stability margins for which r_min is reported.
     #[serde(default)]
     pub stability_margins: Vec<f64>,
+    /// Extra pole tolerances (margin 0) for which r_min is reported: the paper gives none, so
+    /// the study shows where each r_min is decided and what it is there.
+    #[serde(default)]
+    pub pole_tols: Vec<f64>,
     /// Evaluate every order r up to n for the abscissa-vs-r figure.
     #[serde(default = "yes")]
     pub scan_all: bool,
@@ -132,6 +136,9 @@ pub struct TaskResult {
     pub below_r_min: Option<(f64, f64)>,
     /// `(margin, r_min, decided)` for each extra stability margin.
     pub margins: Vec<(f64, Option<usize>, bool)>,
+    /// `(pole_tol, r_min, decided)` for each extra pole tolerance.
+    #[serde(default)]
+    pub tols: Vec<(f64, Option<usize>, bool)>,
     pub seconds: f64,
 }
 
@@ -144,6 +151,7 @@ struct Point<'a> {
     linearize: &'a LinearizeOptions,
     msr: &'a MsrConfig,
     margins: &'a [f64],
+    pole_tols: &'a [f64],
     scan_all: bool,
 }
 
@@ -164,6 +172,15 @@ pub fn msr_options(cfg: &MsrConfig, n: usize, m: usize, margin: f64, scan_all: b
     }
 }
 
+/// What MSR is run for beyond the main setting: extra margins and tolerances, and whether
+/// every order is scanned.
+#[derive(Clone, Copy)]
+pub struct Extra<'a> {
+    pub margins: &'a [f64],
+    pub pole_tols: &'a [f64],
+    pub scan_all: bool,
+}
+
 /// MSR of one task on the minimal system.
 pub fn run_task(
     lin: &LinearModel,
@@ -171,9 +188,13 @@ pub fn run_task(
     name: &str,
     spec: &TaskSpec,
     cfg: &MsrConfig,
-    margins: &[f64],
-    scan_all: bool,
+    extra: &Extra<'_>,
 ) -> Result<TaskResult> {
+    let Extra {
+        margins,
+        pole_tols,
+        scan_all,
+    } = *extra;
     let start = Instant::now();
     let out = task_output(lin, name, spec)?;
     let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))?;
@@ -194,6 +215,7 @@ pub fn run_task(
         at_r_min: None,
         below_r_min: None,
         margins: Vec::new(),
+        tols: Vec::new(),
         seconds: 0.0,
     };
     match main {
@@ -219,6 +241,17 @@ pub fn run_task(
             Err(_) => (None, false),
         };
         res.margins.push((mg, r, d));
+    }
+    for &tol in pole_tols {
+        let at = MsrConfig {
+            pole_tol: tol,
+            ..cfg.clone()
+        };
+        let (r, d) = match lti::msr(&sys, &msr_options(&at, n, m, 0.0, false)) {
+            Ok(r) => (Some(r.r_min), r.decided),
+            Err(_) => (None, false),
+        };
+        res.tols.push((tol, r, d));
     }
     res.seconds = start.elapsed().as_secs_f64();
     Ok(res)
@@ -313,11 +346,17 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             linearize: &cfg.linearize,
             msr: &cfg.msr,
             margins: &cfg.stability_margins,
+            pole_tols: &cfg.pole_tols,
             scan_all: cfg.scan_all,
         })
         .collect();
     let results: Vec<TaskResult> = ctx.sweep("tasks", &points, |p| {
-        run_task(&lin, &min, p.task, p.spec, p.msr, p.margins, p.scan_all)
+        let extra = Extra {
+            margins: p.margins,
+            pole_tols: p.pole_tols,
+            scan_all: p.scan_all,
+        };
+        run_task(&lin, &min, p.task, p.spec, p.msr, &extra)
     })?;
 
     // Open-loop poles of the minimal system (same for every task).
@@ -402,6 +441,24 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &["task", "stability_margin_per_s", "r_min", "decided"],
         &margin_rows,
     )?;
+    let tol_rows: Vec<Vec<Cell>> = results
+        .iter()
+        .flat_map(|r| {
+            r.tols.iter().map(|(t, k, d)| {
+                vec![
+                    Cell::from(r.task.as_str()),
+                    Cell::from(*t),
+                    k.map_or(Cell::from("none"), Cell::from),
+                    Cell::from(k.is_some() && *d),
+                ]
+            })
+        })
+        .collect();
+    ctx.write_csv(
+        "r_min_vs_pole_tol.csv",
+        &["task", "pole_tol_per_s", "r_min", "decided"],
+        &tol_rows,
+    )?;
 
     // MATLAB-style strict test `Re > 0` (no tolerance) read off the same scan: undamped
     // closed-loop modes sit at Re = +-1e-13 by rounding, so this order depends on the sign of
@@ -450,7 +507,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .map(|r| {
                     serde_json::json!({"task": r.task, "outputs": r.outputs, "r_min": r.r_min,
                     "decided": r.decided, "at_r_min": r.at_r_min, "below_r_min": r.below_r_min,
-                    "error": r.error, "margins": r.margins})
+                    "error": r.error, "margins": r.margins, "pole_tols": r.tols})
                 })
                 .collect::<Vec<_>>(),
         )?,
@@ -631,10 +688,16 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
     .hline(0.0, "0 (the paper's criterion)");
     for (i, r) in results.iter().enumerate() {
         for (k, a) in &r.abscissa {
+            let bound = r
+                .abscissa_bound
+                .iter()
+                .find(|(j, _)| j == k)
+                .map_or(f64::NAN, |(_, b)| *b);
             rows.push(vec![
                 Cell::from(r.task.as_str()),
                 Cell::from(*k),
                 Cell::from(*a),
+                Cell::from(bound),
             ]);
         }
         let pts = r
@@ -645,8 +708,65 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
             .collect();
         panel = panel.series(Series::line_points(r.task.clone(), pts).color(i));
     }
-    ctx.write_csv("abscissa_vs_r.csv", &["task", "r", "abscissa_per_s"], &rows)?;
+    ctx.write_csv(
+        "abscissa_vs_r.csv",
+        &["task", "r", "abscissa_per_s", "abscissa_bound_per_s"],
+        &rows,
+    )?;
     ctx.write_figure("abscissa_vs_r.svg", &Figure::single(panel))
+}
+
+/// The smallest value in one of a task's criterion lists (`margins` or `tols`) under which
+/// every task's r_min is decided (None when none is).
+fn deciding(
+    results: &[TaskResult],
+    list: fn(&TaskResult) -> &[(f64, Option<usize>, bool)],
+) -> Option<f64> {
+    let mut values: Vec<f64> = results
+        .iter()
+        .flat_map(|r| list(r).iter().map(|(m, _, _)| *m))
+        .collect();
+    values.sort_by(f64::total_cmp);
+    values.dedup();
+    values.into_iter().find(|m| {
+        results.iter().all(|r| {
+            list(r)
+                .iter()
+                .any(|(k, rm, d)| k == m && rm.is_some() && *d)
+        })
+    })
+}
+
+fn margins_of(r: &TaskResult) -> &[(f64, Option<usize>, bool)] {
+    &r.margins
+}
+fn tols_of(r: &TaskResult) -> &[(f64, Option<usize>, bool)] {
+    &r.tols
+}
+
+/// Our r_min as the claims show it: the number when decided, otherwise "undecided" with the
+/// r_min of the smallest pole tolerance (else stability margin) that decides this task.
+fn shown_r_min(r: &TaskResult, tol: f64) -> String {
+    let smallest = |list: &[(f64, Option<usize>, bool)]| {
+        list.iter()
+            .filter(|(_, rm, d)| rm.is_some() && *d)
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .map(|(m, rm, _)| (*m, rm.unwrap_or(0)))
+    };
+    match (r.r_min, r.decided) {
+        (None, _) => "none".to_string(),
+        (Some(k), true) => k.to_string(),
+        (Some(k), false) => {
+            let alt = if let Some((t, rm)) = smallest(&r.tols) {
+                format!("r_min = {rm} at pole_tol = {t:e} (decided)")
+            } else if let Some((m, rm)) = smallest(&r.margins) {
+                format!("r_min = {rm} at stability margin {m:e} (decided)")
+            } else {
+                "no configured pole_tol or margin decides it".to_string()
+            };
+            format!("undecided at pole_tol = {tol:e} (rounding picks {k}); {alt}")
+        }
+    }
 }
 
 fn add_claims(
@@ -656,9 +776,18 @@ fn add_claims(
     n_min: usize,
     counts: lti::PoleCounts,
 ) {
-    let show = |r: Option<usize>| r.map_or("none".to_string(), |k| k.to_string());
+    let tol = cfg.msr.pole_tol;
+    let decided = |r: &TaskResult| r.r_min.is_some() && r.decided;
     let by_name: BTreeMap<&str, &TaskResult> =
         results.iter().map(|r| (r.task.as_str(), r)).collect();
+    ctx.summary(
+        "smallest_deciding_margin_per_s",
+        serde_json::json!(deciding(results, margins_of)),
+    );
+    ctx.summary(
+        "smallest_deciding_pole_tol_per_s",
+        serde_json::json!(deciding(results, tols_of)),
+    );
     if let Some(com) = by_name.get("com") {
         ctx.claim_with(
             "tmsr_rmin_com_is_unstable_count",
@@ -667,10 +796,14 @@ fn add_claims(
             "r_min(com) = #unstable (14 on the paper's robot)",
             format!(
                 "r_min(com) = {}, #unstable = {}",
-                show(com.r_min),
+                shown_r_min(com, tol),
                 counts.unstable
             ),
-            Verdict::from_bool(com.r_min == Some(counts.unstable)),
+            if decided(com) && counts.undecided == 0 {
+                Verdict::from_bool(com.r_min == Some(counts.unstable))
+            } else {
+                Verdict::Undecided
+            },
         );
     }
     let Some(paper) = &cfg.paper else {
@@ -690,35 +823,48 @@ fn add_claims(
         "poles of the minimal system: unstable / stable / marginal",
         format!("{} / {} / {}", paper.unstable, paper.stable, paper.marginal),
         format!(
-            "{} / {} / {}",
-            counts.unstable, counts.stable, counts.marginal
+            "{} / {} / {}{}",
+            counts.unstable,
+            counts.stable,
+            counts.marginal,
+            if counts.undecided > 0 {
+                format!(" (+ {} undecided)", counts.undecided)
+            } else {
+                String::new()
+            }
         ),
-        Verdict::from_bool(
-            (counts.unstable, counts.stable, counts.marginal)
-                == (paper.unstable, paper.stable, paper.marginal),
-        ),
+        if counts.undecided > 0 {
+            Verdict::Undecided
+        } else {
+            Verdict::from_bool(
+                (counts.unstable, counts.stable, counts.marginal)
+                    == (paper.unstable, paper.stable, paper.marginal),
+            )
+        },
     );
     for (task, &pv) in &paper.r_min {
-        let ours = by_name.get(task.as_str()).and_then(|r| r.r_min);
+        let res = by_name.get(task.as_str());
         ctx.claim_with(
             &format!("tmsr_rmin_{task}"),
             "TMSR",
             &format!("Table I: minimum stable reduced order of task '{task}'"),
             pv,
-            show(ours),
-            if by_name.contains_key(task.as_str()) {
-                Verdict::from_bool(ours == Some(pv))
-            } else {
-                Verdict::NotRun
+            res.map_or("not run".to_string(), |r| shown_r_min(r, tol)),
+            match res {
+                None => Verdict::NotRun,
+                Some(r) if decided(r) => Verdict::from_bool(r.r_min == Some(pv)),
+                Some(_) => Verdict::Undecided,
             },
         );
     }
-    let seq: Vec<Option<usize>> = paper
+    let seq: Vec<Option<&&TaskResult>> = paper
         .order
         .iter()
-        .map(|t| by_name.get(t.as_str()).and_then(|r| r.r_min))
+        .map(|t| by_name.get(t.as_str()))
         .collect();
-    let increasing = seq.iter().all(Option::is_some) && seq.windows(2).all(|w| w[0] < w[1]);
+    let all_decided = seq.iter().all(|r| r.is_some_and(|r| decided(r)));
+    let values: Vec<Option<usize>> = seq.iter().map(|r| r.and_then(|r| r.r_min)).collect();
+    let increasing = values.iter().all(Option::is_some) && values.windows(2).all(|w| w[0] < w[1]);
     ctx.claim_with(
         "tmsr_rmin_grows_with_task",
         "TMSR",
@@ -729,8 +875,15 @@ fn add_claims(
             .map(|t| paper.r_min.get(t).map_or("?".into(), |v| v.to_string()))
             .collect::<Vec<_>>()
             .join(" < "),
-        seq.iter().map(|r| show(*r)).collect::<Vec<_>>().join(", "),
-        Verdict::from_bool(increasing),
+        seq.iter()
+            .map(|r| r.map_or("not run".to_string(), |r| shown_r_min(r, tol)))
+            .collect::<Vec<_>>()
+            .join(", "),
+        if all_decided {
+            Verdict::from_bool(increasing)
+        } else {
+            Verdict::Undecided
+        },
     );
 }
 
