@@ -59,8 +59,24 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
     assert_eq!(
         keys,
-        ["r_min", "n", "unstable", "stable", "marginal", "seconds"]
+        [
+            "r_min",
+            "decided",
+            "abscissa_r_min",
+            "abscissa_below",
+            "n",
+            "unstable",
+            "stable",
+            "marginal",
+            "undecided",
+            "seconds"
+        ]
     );
+    // The inverted pendulum chain's answer is decided: proven stable at r_min, and the loop
+    // below it (if r_min > 1 was reached) proven unstable.
+    assert_eq!(v["decided"], true);
+    let at = &v["abscissa_r_min"];
+    assert!(at["abscissa_per_s"].as_f64().unwrap() + at["bound_per_s"].as_f64().unwrap() <= 1e-9);
     let tr = stance::lti::read_matrix_csv(&out.join("Tr.csv")).unwrap();
     assert_eq!((tr.nrows(), tr.ncols()), (r_min, 4));
     let hsv = stance::lti::read_matrix_csv(&out.join("hsv.csv")).unwrap();

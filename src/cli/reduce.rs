@@ -132,12 +132,20 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
         lti::write_matrix_csv(&p, mat.as_ref())
             .with_context(|| format!("writing {}", p.display()))?;
     }
+    let at = |r: Option<usize>| {
+        r.and_then(|k| res.check_at(k))
+            .map(|s| serde_json::json!({"abscissa_per_s": s.abscissa, "bound_per_s": s.abscissa_bound}))
+    };
     Ok(serde_json::json!({
         "r_min": res.r_min,
+        "decided": res.decided,
+        "abscissa_r_min": at(Some(res.r_min)),
+        "abscissa_below": at(res.r_min.checked_sub(1)),
         "n": res.n,
         "unstable": res.open_loop.unstable,
         "stable": res.open_loop.stable,
         "marginal": res.open_loop.marginal,
+        "undecided": res.open_loop.undecided,
         "seconds": seconds,
     }))
 }
