@@ -125,6 +125,7 @@ fn linear_model_structure_and_accuracy() {
         let plain = linearize(
             &r,
             &LinearizeOptions {
+                method: LinearizeMethod::Central,
                 step,
                 richardson: false,
             },

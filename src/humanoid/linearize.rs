@@ -3,32 +3,61 @@
 //! through its tangent space, the free-flyer by its body twist), `u = tau - tau0`,
 //! `xdot = A x + B u`.
 //!
-//! The `dq` and `v` columns are central differences of the KKT dynamics (optionally Richardson
-//! extrapolated); they carry the geometric stiffness of the contact wrenches, the role of the
-//! paper's `G q`. `B` is exact: the accelerations are linear in `tau`, `qdd_tau = N2 S^T`.
-//! The top block row is `[0 I]` because `d/dt dq = v + O(|dq| |v|)`.
+//! The `dq` columns carry the geometric stiffness of the contact wrenches, the role of the
+//! paper's `G q`. By default they are exact ([`LinearizeMethod::Exact`]): modes without gravity
+//! stiffness (a shoulder turning about the hanging arm) are double zero poles, and any error
+//! `eps` in `A` splits them into a real pair `+-sqrt(eps c)` that no eigenvalue solver can tell
+//! from a saddle, so `A` must be right to rounding. Central differences (optionally Richardson
+//! extrapolated) leave `1e-10..1e-13` there and split the zeros to `1e-6..1e-4`; they stay as a
+//! setting and as the independent check of the exact path.
+//!
+//! The exact derivatives are analytic (`rbd::derivatives`, the `v = 0` case of Carpentier and
+//! Mansard) rather than forward-mode automatic differentiation through an `rbd` made generic over
+//! its scalar: at rest only `d(M a + g)/dq` and `dJc/dq` are needed, and each is a one-line rigid
+//! transport rule in world coordinates, reusing the `f64` kinematics; making all of `rbd` generic
+//! (spatial algebra, placements, CRBA, RNEA, Jacobians, `Data`) with a dual type satisfying
+//! nalgebra's scalar traits would touch every file of it, and its one-direction-per-pass cost is
+//! `nv` full dynamics evaluations, where the analytic form costs about one.
+//!
+//! `B` is exact: the accelerations are linear in `tau`, `qdd_tau = N2 S^T`. The velocity block
+//! is zero: the bias and the drift are quadratic in `v`. The top block row is `[0 I]` because
+//! `d/dt dq = v + O(|dq| |v|)`.
 
 use super::HumanoidError;
 use super::constraints::contact_jacobian;
 use super::equilibrium::equilibrium;
-use super::kkt::constrained_forward_dynamics;
+use super::kkt::{constrained_dynamics_derivative_at_rest, constrained_forward_dynamics};
 use super::robot::Robot;
 use crate::linalg::{Mat, from_na};
 use crate::rbd::{self, Data};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-/// Finite-difference settings of [`linearize`].
+/// How [`linearize`] obtains the configuration columns of `A`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LinearizeMethod {
+    /// Analytic derivatives of the KKT dynamics, exact to rounding.
+    #[default]
+    Exact,
+    /// Central differences with [`LinearizeOptions::step`] (and optionally Richardson).
+    Central,
+}
+
+/// Settings of [`linearize`]. `step` and `richardson` only matter for
+/// `method = "central"`; study files written before the exact path keep parsing, and then
+/// linearise exactly unless they ask for `central`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LinearizeOptions {
+    /// `"exact"` (default) or `"central"`.
+    pub method: LinearizeMethod,
     /// Central-difference step in the tangent space (rad, m). Two errors compete: truncation
     /// (~h^2, or ~h^4 with Richardson) leaks the linear model out of the constraint null space
     /// (`Jc A_qq != 0`), and rounding (~u/h) splits the double zero poles of modes without
-    /// gravity stiffness (a shoulder turning about the hanging arm) into a ring of radius
-    /// ~sqrt(u/h) that must stay inside the eigenvalue cluster radius of `lti::eigvals`.
-    /// Richardson at 1e-3 keeps both small on humanoid34 (leak ~1e-12, ring ~5e-6); plain
-    /// central differences at 1e-4 leak ~3e-9, at 1e-5 ring ~6e-5.
+    /// gravity stiffness into pairs ~sqrt(u/h). Richardson at 1e-3 keeps both smallest on
+    /// humanoid34 (leak ~1e-12) but still splits the zeros far above rounding (see the module
+    /// doc); only the exact method avoids that.
     pub step: f64,
     /// Combine steps `h` and `h/2` by Richardson extrapolation (error O(h^4) instead of O(h^2)).
     pub richardson: bool,
@@ -37,6 +66,7 @@ pub struct LinearizeOptions {
 impl Default for LinearizeOptions {
     fn default() -> Self {
         LinearizeOptions {
+            method: LinearizeMethod::Exact,
             step: 1e-3,
             richardson: true,
         }
@@ -70,7 +100,8 @@ pub struct LinearModel {
 
 /// Builds `A`, `B` of the welded robot standing at `robot.q0`.
 pub fn linearize(robot: &Robot, opts: &LinearizeOptions) -> Result<LinearModel, HumanoidError> {
-    if opts.step.is_nan() || opts.step <= 0.0 || !opts.step.is_finite() {
+    let central = opts.method == LinearizeMethod::Central;
+    if central && (opts.step.is_nan() || opts.step <= 0.0 || !opts.step.is_finite()) {
         return Err(HumanoidError::Numerics(format!(
             "linearisation step must be a positive number, got {}",
             opts.step
@@ -81,33 +112,18 @@ pub fn linearize(robot: &Robot, opts: &LinearizeOptions) -> Result<LinearModel, 
     let mut data = Data::new(model);
     let eq = equilibrium(robot, &mut data)?;
     let q0 = &robot.q0;
-    let zero_v = DVector::zeros(nv);
-    let rest = constrained_forward_dynamics(robot, &mut data, q0, &zero_v, &eq.tau0)?;
-
-    // Accelerations at rest (v = 0) with the configuration perturbed by `dq`.
-    let mut eval = |dq: &DVector<f64>| -> Result<DVector<f64>, HumanoidError> {
-        let q = model.integrate(q0, dq);
-        Ok(constrained_forward_dynamics(robot, &mut data, &q, &zero_v, &eq.tau0)?.qdd)
-    };
-    let mut central = |k: usize, h: f64| -> Result<DVector<f64>, HumanoidError> {
-        let mut e = DVector::zeros(nv);
-        e[k] = h;
-        Ok((eval(&e)? - eval(&-&e)?) / (2.0 * h))
+    let (rest, a_qq) = if central {
+        let rest =
+            constrained_forward_dynamics(robot, &mut data, q0, &DVector::zeros(nv), &eq.tau0)?;
+        (rest, central_differences(robot, &mut data, &eq.tau0, opts)?)
+    } else {
+        constrained_dynamics_derivative_at_rest(robot, &mut data, q0, &eq.tau0)?
     };
     let mut a = DMatrix::zeros(2 * nv, 2 * nv);
     for i in 0..nv {
         a[(i, nv + i)] = 1.0;
     }
-    for k in 0..nv {
-        let col = if opts.richardson {
-            let d1 = central(k, opts.step)?;
-            let d2 = central(k, opts.step / 2.0)?;
-            (d2 * 4.0 - d1) / 3.0
-        } else {
-            central(k, opts.step)?
-        };
-        a.view_mut((nv, k), (nv, 1)).copy_from(&col);
-    }
+    a.view_mut((nv, 0), (nv, nv)).copy_from(&a_qq);
 
     // B = [0; N2 S^T] with N2 S^T = (I - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc) M^-1 S^T.
     let mut d2 = Data::new(model);
@@ -144,4 +160,37 @@ pub fn linearize(robot: &Robot, opts: &LinearizeOptions) -> Result<LinearModel, 
         equilibrium_residual: eq.residual,
         rest_acceleration: rest.qdd.amax(),
     })
+}
+
+/// `d qdd / d dq` at rest by central differences (optionally Richardson extrapolated).
+fn central_differences(
+    robot: &Robot,
+    data: &mut Data,
+    tau0: &DVector<f64>,
+    opts: &LinearizeOptions,
+) -> Result<DMatrix<f64>, HumanoidError> {
+    let model = &robot.model;
+    let nv = model.nv;
+    let zero_v = DVector::zeros(nv);
+    let mut eval = |dq: &DVector<f64>| -> Result<DVector<f64>, HumanoidError> {
+        let q = model.integrate(&robot.q0, dq);
+        Ok(constrained_forward_dynamics(robot, data, &q, &zero_v, tau0)?.qdd)
+    };
+    let mut central = |k: usize, h: f64| -> Result<DVector<f64>, HumanoidError> {
+        let mut e = DVector::zeros(nv);
+        e[k] = h;
+        Ok((eval(&e)? - eval(&-&e)?) / (2.0 * h))
+    };
+    let mut a_qq = DMatrix::zeros(nv, nv);
+    for k in 0..nv {
+        let col = if opts.richardson {
+            let d1 = central(k, opts.step)?;
+            let d2 = central(k, opts.step / 2.0)?;
+            (d2 * 4.0 - d1) / 3.0
+        } else {
+            central(k, opts.step)?
+        };
+        a_qq.set_column(k, &col);
+    }
+    Ok(a_qq)
 }

@@ -16,8 +16,10 @@ pub mod tasks;
 
 pub use constraints::{contact_drift, contact_jacobian};
 pub use equilibrium::{Equilibrium, equilibrium};
-pub use kkt::{ConstrainedAcceleration, constrained_forward_dynamics};
-pub use linearize::{LinearModel, LinearizeOptions, linearize};
+pub use kkt::{
+    ConstrainedAcceleration, constrained_dynamics_derivative_at_rest, constrained_forward_dynamics,
+};
+pub use linearize::{LinearModel, LinearizeMethod, LinearizeOptions, linearize};
 pub use minimal::{MinimalModel, minimal_realization};
 pub use robot::Robot;
 pub use tasks::{TaskOutput, TaskSpec, glob_match, task_output};

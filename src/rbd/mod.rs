@@ -6,6 +6,7 @@
 
 pub mod com;
 pub mod crba;
+pub mod derivatives;
 pub mod dynamics;
 pub mod jacobian;
 pub mod kinematics;
@@ -16,6 +17,7 @@ pub mod urdf;
 
 pub use com::{center_of_mass, com_jacobian};
 pub use crba::{crba, crba_at_placements};
+pub use derivatives::{frame_jacobian_derivative, rnea_derivative_at_rest};
 pub use dynamics::{forward_dynamics, kinetic_energy, potential_energy};
 pub use jacobian::{frame_classical_acceleration_bias, frame_jacobian, frame_jacobian_dot_times_v};
 pub use kinematics::{forward_kinematics, forward_kinematics_second_order, frame_placement};
