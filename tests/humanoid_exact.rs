@@ -208,3 +208,44 @@ fn constrained_dynamics_derivative_matches_finite_differences_at_random_configur
         assert!(e < FD_RTOL, "A: {e:e}");
     }
 }
+
+/// `(count, largest |lambda|)` of the raw eigenvalues of the minimal A below `group`.
+fn near_zero(robot: &Robot, opts: &LinearizeOptions, group: f64) -> (usize, f64, f64) {
+    let (m, f) = moduli(robot, opts);
+    let small: Vec<f64> = m.into_iter().filter(|&x| x < group).collect();
+    (small.len(), small.iter().copied().fold(0.0, f64::max), f)
+}
+
+#[test]
+fn exact_double_zeros_stay_at_rounding_level() {
+    // The pole group of the zero-stiffness modes: the next poles are above 2 on humanoid34.
+    let mut cases = vec![
+        (humanoid34(&study_pose()), 4, 1e-3),
+        (humanoid34(&BTreeMap::new()), 8, 1e-3),
+    ];
+    // TALOS also has a genuine soft pair at 5.8e-4 (every method agrees on it): group below it.
+    if let Some(t) = talos() {
+        cases.push((t, 2, 1e-4));
+    }
+    for (robot, count, group) in cases {
+        let (n, exact, fro) = near_zero(&robot, &LinearizeOptions::default(), group);
+        // A double zero perturbed by rounding of size u |A|_F (the eigensolver's own backward
+        // error, even for an exact A) opens to +-sqrt(u |A|_F c); with c ~ 1 that is ~5e-7 here.
+        let radius = (f64::EPSILON * fro).sqrt();
+        let fd = LinearizeOptions {
+            method: LinearizeMethod::Central,
+            ..Default::default()
+        };
+        let (nfd, central, _) = near_zero(&robot, &fd, group);
+        println!(
+            "{count} zeros: exact max |lambda| {exact:.1e}, Richardson 1e-3 {central:.1e}, \
+             radius {radius:.1e}"
+        );
+        assert_eq!((n, nfd), (count, count));
+        assert!(exact < radius, "exact: {exact:e} >= {radius:e}");
+        assert!(
+            exact < central / 10.0,
+            "exact {exact:e}, central {central:e}"
+        );
+    }
+}
