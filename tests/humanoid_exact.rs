@@ -249,3 +249,34 @@ fn exact_double_zeros_stay_at_rounding_level() {
         );
     }
 }
+
+#[test]
+fn every_study_linearize_table_still_parses() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let mut seen = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let doc: toml::Table = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        if let Some(t) = doc.get("linearize") {
+            let opts: LinearizeOptions = t
+                .clone()
+                .try_into()
+                .unwrap_or_else(|e| panic!("{}: [linearize] does not parse: {e}", path.display()));
+            // Files written before the exact path name only FD settings: they now linearise
+            // exactly.
+            assert_eq!(opts.method, LinearizeMethod::Exact, "{}", path.display());
+            seen += 1;
+        }
+    }
+    assert!(seen >= 3, "only {seen} [linearize] tables");
+    let central: LinearizeOptions = toml::from_str("method = \"central\"\nstep = 1e-4").unwrap();
+    assert_eq!(
+        (central.method, central.step),
+        (LinearizeMethod::Central, 1e-4)
+    );
+    assert!(toml::from_str::<LinearizeOptions>("method = \"forward\"").is_err());
+    assert!(toml::from_str::<LinearizeOptions>("stepp = 1e-4").is_err());
+}
