@@ -1,6 +1,7 @@
-//! The 34-DOF humanoid of TMSR Table I: building its linear model (equilibrium, central-
-//! difference linearisation of the KKT dynamics, null-space minimal realisation; target
-//! < 20 ms) and running MSR for all four Table-I tasks on it (target < 50 ms), one core.
+//! The 34-DOF humanoid of TMSR Table I: building its linear model (equilibrium, exact
+//! linearisation of the KKT dynamics, null-space minimal realisation; target < 20 ms; central
+//! differences beside it for comparison) and running MSR for all four Table-I tasks on it
+//! (target < 50 ms), one core.
 //!
 //! Needs in Cargo.toml:
 //! ```toml
@@ -12,7 +13,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use stance::humanoid::{
-    LinearizeOptions, Robot, TaskSpec, linearize, minimal_realization, task_output,
+    LinearizeMethod, LinearizeOptions, Robot, TaskSpec, linearize, minimal_realization, task_output,
 };
 use stance::lti::{MsrOptions, StateSpace, msr};
 use std::collections::BTreeMap;
@@ -81,6 +82,17 @@ fn bench(c: &mut Criterion) {
     g.bench_function("linearize_and_minimal", |b| {
         b.iter(|| {
             let lin = linearize(black_box(&robot), &opts).expect("linearize");
+            minimal_realization(&lin).expect("minimal")
+        })
+    });
+    // The finite-difference path, for comparison with the exact default.
+    let central = LinearizeOptions {
+        method: LinearizeMethod::Central,
+        ..Default::default()
+    };
+    g.bench_function("linearize_central_and_minimal", |b| {
+        b.iter(|| {
+            let lin = linearize(black_box(&robot), &central).expect("linearize");
             minimal_realization(&lin).expect("minimal")
         })
     });

@@ -120,7 +120,7 @@ fn linear_model_structure_and_accuracy() {
     let scale = max_abs(a_qq.as_ref());
     assert!(max_abs((&lin.jc * &a_qq).as_ref()) < 1e-6 * scale);
     assert!(max_abs((&lin.jc * block(&lin.b, nv, 0, nv, 28)).as_ref()) < 1e-12);
-    // The default (Richardson, h = 1e-3) against plain central differences at two steps.
+    // The default (exact derivatives) against plain central differences at two steps.
     for step in [1e-4, 1e-5] {
         let plain = linearize(
             &r,
@@ -171,7 +171,7 @@ fn minimal_realisation_has_44_states_and_the_papers_pole_split() {
         .map(|k| full[k])
         .collect();
     assert_eq!(rest.len(), 24);
-    // Trivial: zero up to the ring that rounding opens in a 28-fold defective zero (~sqrt(u/h)).
+    // Trivial: zero up to the ring that rounding opens in a 28-fold defective zero.
     assert!(rest.iter().all(|p| p.norm() < 1e-2), "{rest:?}");
     // A general Kalman minimal realisation of {A, B, I} finds the same order.
     let sys = StateSpace::new(lin.a.clone(), lin.b.clone(), Mat::identity(68, 68)).unwrap();

@@ -8,8 +8,10 @@
 //! stiffness (a shoulder turning about the hanging arm) are double zero poles, and any error
 //! `eps` in `A` splits them into a real pair `+-sqrt(eps c)` that no eigenvalue solver can tell
 //! from a saddle, so `A` must be right to rounding. Central differences (optionally Richardson
-//! extrapolated) leave `1e-10..1e-13` there and split the zeros to `1e-6..1e-4`; they stay as a
-//! setting and as the independent check of the exact path.
+//! extrapolated) leave `1e-10..1e-13` there and split humanoid34's zeros to `8e-7..1.3e-4` over
+//! steps `1e-2..1e-6` (TALOS: `5e-6..2.5e-3`), where the exact `A` leaves them at `~1e-7`, the
+//! eigensolver's own rounding, inside `sqrt(u |A|_F) ~ 5e-7` (`tests/humanoid_exact.rs`).
+//! Central differences stay as a setting and as the independent check of the exact path.
 //!
 //! The exact derivatives are analytic (`rbd::derivatives`, the `v = 0` case of Carpentier and
 //! Mansard) rather than forward-mode automatic differentiation through an `rbd` made generic over
@@ -55,9 +57,8 @@ pub struct LinearizeOptions {
     /// Central-difference step in the tangent space (rad, m). Two errors compete: truncation
     /// (~h^2, or ~h^4 with Richardson) leaks the linear model out of the constraint null space
     /// (`Jc A_qq != 0`), and rounding (~u/h) splits the double zero poles of modes without
-    /// gravity stiffness into pairs ~sqrt(u/h). Richardson at 1e-3 keeps both smallest on
-    /// humanoid34 (leak ~1e-12) but still splits the zeros far above rounding (see the module
-    /// doc); only the exact method avoids that.
+    /// gravity stiffness into pairs ~sqrt(u/h). Richardson at 1e-3 keeps the leak ~1e-12 on
+    /// humanoid34 but splits those zeros to ~5e-6, 50 times the exact method's (module doc).
     pub step: f64,
     /// Combine steps `h` and `h/2` by Richardson extrapolation (error O(h^4) instead of O(h^2)).
     pub richardson: bool,
