@@ -133,8 +133,9 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
             .with_context(|| format!("writing {}", p.display()))?;
     }
     let at = |r: Option<usize>| {
-        r.and_then(|k| res.check_at(k))
-            .map(|s| serde_json::json!({"abscissa_per_s": s.abscissa, "bound_per_s": s.abscissa_bound}))
+        r.and_then(|k| res.check_at(k)).map(
+            |s| serde_json::json!({"abscissa_per_s": s.abscissa, "bound_per_s": s.abscissa_bound}),
+        )
     };
     Ok(serde_json::json!({
         "r_min": res.r_min,

@@ -121,7 +121,11 @@ pub fn eig_bounded(a: MatRef<'_, f64>) -> Result<Vec<Pole>, LtiError> {
             {
                 mean.im = 0.0;
             }
-            let pnorm = cluster_projector_norm(a, mean, k);
+            let sep = (0..n)
+                .filter(|j| !ring.contains(j))
+                .map(|j| (values[j] - mean).norm())
+                .fold(f64::INFINITY, f64::min);
+            let pnorm = cluster_projector_norm(a, mean, k, sep);
             poles.push(Pole {
                 value: mean,
                 bound: pnorm * unit,
@@ -379,11 +383,16 @@ fn sigma_min_estimate(a: MatRef<'_, f64>, z: C64) -> f64 {
 /// `|P|_2 = 1 / sigma_min(Yq^H Xq)` of the spectral projector onto the invariant subspace of
 /// the `k` eigenvalues nearest `mu`: the condition number of their mean (the perturbation of
 /// a trace over a subspace is bounded by `|P| |E|`). Xq and Yq are orthonormal bases of the
-/// right and left subspaces from subspace inverse iteration with shift `mu`, because the
-/// members' own eigenvectors are nearly parallel and span the subspace only badly.
-fn cluster_projector_norm(a: MatRef<'_, f64>, mu: C64, k: usize) -> f64 {
+/// right and left subspaces from subspace inverse iteration, because the members' own
+/// eigenvectors are nearly parallel and span the subspace only badly. The shift stands
+/// `sep / 100` off the ring (sep: distance to the nearest other eigenvalue): on the ring's
+/// centre one solve would amplify a Jordan block's eigenvector `1/u` times more than its
+/// generalised vectors and lose them; off it, each solve damps the other eigenvalues' part by
+/// 1/100 and scales the block's parts by at most 100 against each other.
+fn cluster_projector_norm(a: MatRef<'_, f64>, mu: C64, k: usize, sep: f64) -> f64 {
     let n = a.nrows();
-    let lu = shifted_lu(a, mu);
+    let offset = if sep.is_finite() { sep / 100.0 } else { 1.0 };
+    let lu = shifted_lu(a, mu + C64::new(offset, 0.0));
     let start = Mat64c::from_fn(n, k, |i, j| {
         C64::new(
             (1.0 + (i * 7 + j * 13) as f64).sin(),
