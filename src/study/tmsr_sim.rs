@@ -195,11 +195,15 @@ pub fn reduced_model(
             let l = lti::lqr(f.ar.as_ref(), f.br.as_ref(), qr.as_ref(), rw.as_ref())
                 .with_context(|| format!("reduced LQR of task '{task}' at r = {r}"))?;
             let acl = &sys.a - (&sys.b * &l.k) * &f.tr;
-            let abscissa = lti::abscissa_of(&lti::eigvals(acl.as_ref())?);
-            if abscissa > cfg.pole_tol {
+            let test = lti::stability(acl.as_ref(), cfg.pole_tol)?;
+            if test.verdict != lti::StabilityVerdict::Stable {
                 bail!(
-                    "task '{task}': the reduced LQR at r = {r} does not stabilise the minimal \
-                     system (abscissa {abscissa:.3e})"
+                    "task '{task}': the reduced LQR at r = {r} is not proven to stabilise the \
+                     minimal system at pole_tol = {:e} ({:?}: abscissa {:.3e} +- {:.1e})",
+                    cfg.pole_tol,
+                    test.verdict,
+                    test.abscissa,
+                    test.abscissa_bound
                 );
             }
             (f.ar, f.br, f.tr, l.k)
