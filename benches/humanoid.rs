@@ -114,6 +114,25 @@ fn bench(c: &mut Criterion) {
                 .collect::<Vec<_>>()
         })
     });
+    // At pole_tol 1e-9 rounding cannot decide humanoid34's orders 14..26, so MSR scans on to
+    // the first proven-stable order; at 1e-8 (the smallest that decides) it stops at 14.
+    let tol_1e8 = MsrOptions {
+        pole_tol: 1e-8,
+        ..MsrOptions::default()
+    };
+    g.bench_function("table1_four_tasks_pole_tol_1e-8", |b| {
+        b.iter(|| {
+            tasks
+                .iter()
+                .map(|(name, spec)| {
+                    let out = task_output(&lin, name, spec).expect("task");
+                    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))
+                        .expect("system");
+                    msr(black_box(&sys), &tol_1e8).expect("msr").r_min
+                })
+                .collect::<Vec<_>>()
+        })
+    });
     g.finish();
 }
 

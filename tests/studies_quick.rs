@@ -42,7 +42,10 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         assert_eq!(summary["quick"], true);
         for c in summary["claims"].as_array().unwrap() {
             let v = c["verdict"].as_str().unwrap();
-            assert!(["reproduced", "differs", "not_run"].contains(&v), "{v}");
+            assert!(
+                ["reproduced", "differs", "not_run", "undecided"].contains(&v),
+                "{v}"
+            );
             for k in ["id", "paper", "claim", "paper_value", "ours"] {
                 assert!(c[k].is_string(), "claim field {k} in {}", o.name);
             }
@@ -80,6 +83,32 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         serde_json::from_slice(&std::fs::read(sim.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["push_scan"]["step_n"], 50.0);
     assert!(summary["push_scan"]["interval_everywhere"].is_boolean());
+    // Table I's numbers against stored references: the paper's pole split 14 / 14 / 16 with
+    // nothing undecided, and every task's r_min decided at pole_tol = 1e-8 (the smallest that
+    // decides them all on humanoid34) equal to the 14 unstable poles.
+    let t1 = out.join("tmsr_table1");
+    let mut table = csv::Reader::from_path(t1.join("table1.csv")).unwrap();
+    let head = table.headers().unwrap().clone();
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    for rec in table.records() {
+        let rec = rec.unwrap();
+        let split: Vec<&str> = ["unstable", "stable", "marginal", "undecided"]
+            .iter()
+            .map(|c| &rec[col(c)])
+            .collect();
+        assert_eq!(split, ["14", "14", "16", "0"], "{rec:?}");
+    }
+    let mut tols = csv::Reader::from_path(t1.join("r_min_vs_pole_tol.csv")).unwrap();
+    let at_1e8: Vec<(String, String, String)> = tols
+        .records()
+        .map(|r| r.unwrap())
+        .filter(|r| r[1].parse::<f64>().unwrap() == 1e-8)
+        .map(|r| (r[0].to_string(), r[2].to_string(), r[3].to_string()))
+        .collect();
+    assert_eq!(at_1e8.len(), 4, "{at_1e8:?}");
+    for (task, r_min, decided) in &at_1e8 {
+        assert_eq!((r_min.as_str(), decided.as_str()), ("14", "true"), "{task}");
+    }
     let index = std::fs::read_to_string(out.join("index.html")).unwrap();
     for o in &outcomes {
         assert!(index.contains(&format!("id=\"{}\"", o.name)));

@@ -331,7 +331,12 @@ fn defective_rings(a: MatRef<'_, f64>, values: &[C64], cond: &[f64]) -> Vec<Vec<
             if root(&mut parent, i) == root(&mut parent, j) {
                 continue;
             }
-            if (values[i] - values[j]).norm() <= reach
+            // First-order discs of radius cond * eps reach about half-way across a Jordan ring
+            // split by eps (a third for k = 3): a factor 4 keeps every ring and spares the
+            // pseudospectral test (three LU factorisations) for pairs that cannot be one.
+            let d = (values[i] - values[j]).norm();
+            if d <= reach
+                && d <= 4.0 * (cond[i] + cond[j]) * eps
                 && ring_connected(a, values[i], values[j], eps)
             {
                 link(&mut parent, i, j);

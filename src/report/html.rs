@@ -25,6 +25,9 @@ struct Summary {
     figures: Vec<String>,
     #[serde(default)]
     tables: Vec<String>,
+    /// Sentences a study states about its own results (not paper claims).
+    #[serde(default)]
+    findings: Vec<String>,
 }
 
 /// Rows of a table shown inline; longer tables are linked only.
@@ -180,6 +183,13 @@ pub fn write_index(out: &Path) -> Result<()> {
         );
         if !s.description.is_empty() {
             let _ = writeln!(h, "<p>{}</p>", escape(&s.description));
+        }
+        if !s.findings.is_empty() {
+            h.push_str("<ul class=\"findings\">");
+            for f in &s.findings {
+                let _ = write!(h, "<li>{}</li>", escape(f));
+            }
+            h.push_str("</ul>\n");
         }
         for f in &s.figures {
             let _ = writeln!(

@@ -780,14 +780,48 @@ fn add_claims(
     let decided = |r: &TaskResult| r.r_min.is_some() && r.decided;
     let by_name: BTreeMap<&str, &TaskResult> =
         results.iter().map(|r| (r.task.as_str(), r)).collect();
-    ctx.summary(
-        "smallest_deciding_margin_per_s",
-        serde_json::json!(deciding(results, margins_of)),
-    );
-    ctx.summary(
-        "smallest_deciding_pole_tol_per_s",
-        serde_json::json!(deciding(results, tols_of)),
-    );
+    let (dm, dt) = (deciding(results, margins_of), deciding(results, tols_of));
+    ctx.summary("smallest_deciding_margin_per_s", serde_json::json!(dm));
+    ctx.summary("smallest_deciding_pole_tol_per_s", serde_json::json!(dt));
+    let at = |v: f64, list: fn(&TaskResult) -> &[(f64, Option<usize>, bool)]| {
+        results
+            .iter()
+            .map(|r| {
+                let k = list(r).iter().find(|(m, _, _)| *m == v).and_then(|x| x.1);
+                format!("{} {}", r.task, k.map_or("none".into(), |k| k.to_string()))
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let undecided: Vec<&str> = results
+        .iter()
+        .filter(|r| !decided(r))
+        .map(|r| r.task.as_str())
+        .collect();
+    let mut findings = vec![if undecided.is_empty() {
+        format!("Every task's r_min is decided at MSR's pole_tol = {tol:e}.")
+    } else {
+        format!(
+            "At MSR's pole_tol = {tol:e} rounding decides r_min of: {} (a closed-loop pole's error \
+             bound straddles the tolerance).",
+            undecided.join(", ")
+        )
+    }];
+    findings.push(match dt {
+        Some(t) => format!(
+            "Smallest configured pole_tol that decides every task: {t:e} (r_min: {}).",
+            at(t, tols_of)
+        ),
+        None => "No configured pole_tol decides every task.".to_string(),
+    });
+    findings.push(match dm {
+        Some(m) => format!(
+            "Smallest configured stability margin that decides every task: {m:e} (r_min: {}).",
+            at(m, margins_of)
+        ),
+        None => "No configured stability margin decides every task.".to_string(),
+    });
+    ctx.summary("findings", serde_json::json!(findings));
     if let Some(com) = by_name.get("com") {
         ctx.claim_with(
             "tmsr_rmin_com_is_unstable_count",
