@@ -1,5 +1,8 @@
 //! MSR (TMSR Algorithm 3) on random systems with C = I: n = 25, 46 (the humanoid's minimal
 //! order, 29 inputs), 50, 100, 200, single-threaded faer. Targets: n = 46 < 20 ms, n = 200 < 2 s.
+//! Also TMSR on TALOS (`talos_whole_n52_m32`: minimal system at the zero pose, task `whole`,
+//! the system of `examples/talos_system.rs` and `tools/msr_scipy.py`) when `make models` has
+//! installed its URDF; the matrices are built here rather than committed.
 //!
 //! Needs in Cargo.toml:
 //! ```toml
@@ -10,6 +13,7 @@
 //! Run with `cargo bench --bench msr`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use stance::humanoid::{LinearizeOptions, Robot, linearize, minimal_realization};
 use stance::linalg::Mat;
 use stance::lti::{MsrOptions, StateSpace, msr};
 use std::hint::black_box;
@@ -61,6 +65,22 @@ fn humanoid_like(seed: u64) -> StateSpace {
     StateSpace::new(a, b, Mat::identity(n, n)).expect("consistent shapes")
 }
 
+/// TALOS standing on both soles at the zero pose, all 2 nv full states as outputs mapped to
+/// the minimal states (`C = Um^T`); None when the URDF is not installed.
+fn talos_whole() -> Option<StateSpace> {
+    let urdf = std::path::Path::new(".models/talos/talos_reduced.urdf");
+    if !urdf.exists() {
+        eprintln!("{} not installed (make models): TALOS bench skipped", urdf.display());
+        return None;
+    }
+    let feet = ["left_sole_link".to_string(), "right_sole_link".to_string()];
+    let robot = Robot::from_urdf(urdf, &feet, &Default::default()).expect("TALOS loads");
+    let lin = linearize(&robot, &LinearizeOptions::default()).expect("TALOS linearises");
+    let min = minimal_realization(&lin).expect("minimal realisation");
+    let c = min.um.transpose().to_owned();
+    Some(StateSpace::new(min.a, min.b, c).expect("consistent shapes"))
+}
+
 fn bench_msr(c: &mut Criterion) {
     faer::set_global_parallelism(faer::Par::Seq);
     let mut group = c.benchmark_group("msr");
@@ -108,6 +128,21 @@ fn bench_msr(c: &mut Criterion) {
     group.bench_function("tmsr_humanoid_like_n44_p6", |bch| {
         bch.iter(|| msr(black_box(&task), &opts).expect("stabilisable"))
     });
+    if let Some(talos) = talos_whole() {
+        let res = msr(&talos, &opts).expect("TALOS is stabilisable");
+        eprintln!(
+            "TALOS n = {}, m = {}, p = {}: open loop {:?}, r_min = {}",
+            talos.n(),
+            talos.m(),
+            talos.p(),
+            res.open_loop,
+            res.r_min
+        );
+        let name = format!("talos_whole_n{}_m{}", talos.n(), talos.m());
+        group.bench_function(name, |bch| {
+            bch.iter(|| msr(black_box(&talos), &opts).expect("stabilisable"))
+        });
+    }
     group.finish();
 }
 

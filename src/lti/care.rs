@@ -22,6 +22,14 @@ const STEP_TOL: f64 = 1e-10;
 const SCALING_OFF: f64 = 1e-3;
 /// Newton-Kleinman steps stop when the relative residual is below this.
 const RESIDUAL_GOAL: f64 = 1e-14;
+/// Below this relative residual, a Newton-Kleinman step that did not halve the residual ends
+/// the refinement. Why: near the solution Newton converges quadratically, so a step that gains
+/// less than a factor of two means the residual sits at the accuracy floor of the Lyapunov
+/// solves; the next step would cost a whole closed-loop sign iteration to gain nothing (on
+/// TALOS's FBR Riccati, n = 52, rel 9.1e-12 -> 9.0e-12, then no gain: a third of the
+/// refinement's cost). Above it the line-searched steps of an ill-conditioned start may
+/// legitimately gain slowly, and refinement goes on.
+const STAGNATION_LEVEL: f64 = 1e-10;
 /// A solution whose relative residual stays above this is rejected. Not tighter: on badly
 /// conditioned problems (|X| ~ 1e11) scipy's Schur method also stops near 1e-6.
 const RESIDUAL_ACCEPT: f64 = 1e-5;
@@ -183,12 +191,16 @@ pub(crate) fn care_g(
         let t = line_search(res.as_ref(), v.as_ref());
         let x1 = symmetrise(Mat::from_fn(n, n, |i, j| x[(i, j)] + t * e[(i, j)]).as_ref());
         let (res1, scale1) = residual(a, g, q, x1.as_ref());
-        if fro(res1.as_ref()) / scale1 >= rel {
+        let rel1 = fro(res1.as_ref()) / scale1;
+        if rel1 >= rel {
             break;
         }
         x = x1;
         res = res1;
         scale = scale1;
+        if rel1 < STAGNATION_LEVEL && rel1 > 0.5 * rel {
+            break;
+        }
     }
     let rel = fro(res.as_ref()) / scale;
     if rel > RESIDUAL_ACCEPT {
