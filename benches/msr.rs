@@ -70,7 +70,10 @@ fn humanoid_like(seed: u64) -> StateSpace {
 fn talos_whole() -> Option<StateSpace> {
     let urdf = std::path::Path::new(".models/talos/talos_reduced.urdf");
     if !urdf.exists() {
-        eprintln!("{} not installed (make models): TALOS bench skipped", urdf.display());
+        eprintln!(
+            "{} not installed (make models): TALOS bench skipped",
+            urdf.display()
+        );
         return None;
     }
     let feet = ["left_sole_link".to_string(), "right_sole_link".to_string()];
