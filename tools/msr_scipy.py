@@ -15,7 +15,9 @@ Rerun (needs `pip install numpy scipy`):
         --c /tmp/talos/C.csv --out /tmp/talos/out     # three times, fastest "seconds"
 Prints r_min, the open-loop unstable count and the fastest of --runs (default 3) timings.
 Single-threaded BLAS is the fair comparison with `stance reduce` (sequential faer): the script
-sets OMP/OPENBLAS/MKL_NUM_THREADS=1 unless they are set already.
+sets OMP/OPENBLAS/MKL_NUM_THREADS=1 unless they are set already. Measured on the 2-core VM of
+issue 8 (TALOS, n = 52, m = 32, p = 76, r_min = 15): 1 thread 33-46 ms, OpenBLAS's default
+threads 0.41-1.6 s; the default is what inflates scipy to the "0.16-0.32 s" of the issue.
 """
 
 import os

@@ -348,6 +348,37 @@ mod tests {
         assert!((x[(1, 1)] - s3).abs() < 1e-13);
     }
 
+    /// The stagnation stop must not end the refinement while the residual is still large: on a
+    /// random stiff system (entries spanning six decades) the result is accurate and
+    /// stabilising.
+    #[test]
+    fn refinement_with_the_stagnation_stop_reaches_a_small_residual() {
+        let n = 30;
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let a = Mat::from_fn(n, n, |i, j| {
+            next() * 10f64.powi((i % 4) as i32 - (j % 3) as i32)
+        });
+        let b = Mat::from_fn(n, 4, |_, _| next());
+        let q = Mat::from_fn(
+            n,
+            n,
+            |i, j| if i == j { 1e-8 + (i % 2) as f64 } else { 0.0 },
+        );
+        let r = Mat::identity(4, 4);
+        let x = care(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref()).unwrap();
+        let res =
+            care_residual(a.as_ref(), b.as_ref(), q.as_ref(), r.as_ref(), x.as_ref()).unwrap();
+        assert!(res < 1e-10, "{res:e}");
+        let ac = &a - &b * b.transpose() * &x;
+        assert!(crate::lti::spectral_abscissa(ac.as_ref()).unwrap() < 0.0);
+    }
+
     #[test]
     fn uncontrollable_unstable_mode_is_an_explicit_error() {
         let a = from_rows(&[&[1.0, 0.0], &[0.0, -1.0]]);
