@@ -372,7 +372,7 @@ fn sigma_min_estimate(a: MatRef<'_, f64>, z: C64) -> f64 {
     let mut est = f64::INFINITY;
     for _ in 0..4 {
         let nv = v.norm_l2();
-        v = v * faer::Scale(C64::new(1.0 / nv, 0.0));
+        v *= faer::Scale(C64::new(1.0 / nv, 0.0));
         let w = lu.solve_adjoint(lu.solve(&v));
         let nw = w.norm_l2();
         if !(nw.is_finite() && nw > 0.0) {
@@ -476,7 +476,7 @@ fn condition_of(a: MatRef<'_, f64>, l: C64) -> f64 {
             if !(nrm > 0.0 && nrm.is_finite()) {
                 return None;
             }
-            v = v * faer::Scale(C64::new(1.0 / nrm, 0.0));
+            v *= faer::Scale(C64::new(1.0 / nrm, 0.0));
         }
         Some(v)
     };

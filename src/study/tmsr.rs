@@ -111,6 +111,12 @@ fn yes() -> bool {
     true
 }
 
+/// `(setting, r_min, decided)`: MSR's answer under one extra margin or pole tolerance.
+pub type Criterion = (f64, Option<usize>, bool);
+
+/// The list of a task's answers under one kind of criterion.
+type CriterionList = fn(&TaskResult) -> &[Criterion];
+
 /// One task's MSR run (the cached sweep point result).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TaskResult {
@@ -135,10 +141,10 @@ pub struct TaskResult {
     #[serde(default)]
     pub below_r_min: Option<(f64, f64)>,
     /// `(margin, r_min, decided)` for each extra stability margin.
-    pub margins: Vec<(f64, Option<usize>, bool)>,
+    pub margins: Vec<Criterion>,
     /// `(pole_tol, r_min, decided)` for each extra pole tolerance.
     #[serde(default)]
-    pub tols: Vec<(f64, Option<usize>, bool)>,
+    pub tols: Vec<Criterion>,
     pub seconds: f64,
 }
 
@@ -718,10 +724,7 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
 
 /// The smallest value in one of a task's criterion lists (`margins` or `tols`) under which
 /// every task's r_min is decided (None when none is).
-fn deciding(
-    results: &[TaskResult],
-    list: fn(&TaskResult) -> &[(f64, Option<usize>, bool)],
-) -> Option<f64> {
+fn deciding(results: &[TaskResult], list: CriterionList) -> Option<f64> {
     let mut values: Vec<f64> = results
         .iter()
         .flat_map(|r| list(r).iter().map(|(m, _, _)| *m))
@@ -737,17 +740,17 @@ fn deciding(
     })
 }
 
-fn margins_of(r: &TaskResult) -> &[(f64, Option<usize>, bool)] {
+fn margins_of(r: &TaskResult) -> &[Criterion] {
     &r.margins
 }
-fn tols_of(r: &TaskResult) -> &[(f64, Option<usize>, bool)] {
+fn tols_of(r: &TaskResult) -> &[Criterion] {
     &r.tols
 }
 
 /// Our r_min as the claims show it: the number when decided, otherwise "undecided" with the
 /// r_min of the smallest pole tolerance (else stability margin) that decides this task.
 fn shown_r_min(r: &TaskResult, tol: f64) -> String {
-    let smallest = |list: &[(f64, Option<usize>, bool)]| {
+    let smallest = |list: &[Criterion]| {
         list.iter()
             .filter(|(_, rm, d)| rm.is_some() && *d)
             .min_by(|x, y| x.0.total_cmp(&y.0))
@@ -783,7 +786,7 @@ fn add_claims(
     let (dm, dt) = (deciding(results, margins_of), deciding(results, tols_of));
     ctx.summary("smallest_deciding_margin_per_s", serde_json::json!(dm));
     ctx.summary("smallest_deciding_pole_tol_per_s", serde_json::json!(dt));
-    let at = |v: f64, list: fn(&TaskResult) -> &[(f64, Option<usize>, bool)]| {
+    let at = |v: f64, list: CriterionList| {
         results
             .iter()
             .map(|r| {
