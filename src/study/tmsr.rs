@@ -111,6 +111,15 @@ fn yes() -> bool {
     true
 }
 
+/// A tolerance or margin as the claims and findings print it ("0", not "0e0").
+fn sci(v: f64) -> String {
+    if v == 0.0 {
+        "0".to_string()
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// `(setting, r_min, decided)`: MSR's answer under one extra margin or pole tolerance.
 pub type Criterion = (f64, Option<usize>, bool);
 
@@ -761,13 +770,16 @@ fn shown_r_min(r: &TaskResult, tol: f64) -> String {
         (Some(k), true) => k.to_string(),
         (Some(k), false) => {
             let alt = if let Some((t, rm)) = smallest(&r.tols) {
-                format!("r_min = {rm} at pole_tol = {t:e} (decided)")
+                format!("r_min = {rm} at pole_tol = {} (decided)", sci(t))
             } else if let Some((m, rm)) = smallest(&r.margins) {
-                format!("r_min = {rm} at stability margin {m:e} (decided)")
+                format!("r_min = {rm} at stability margin {} (decided)", sci(m))
             } else {
                 "no configured pole_tol or margin decides it".to_string()
             };
-            format!("undecided at pole_tol = {tol:e} (rounding picks {k}); {alt}")
+            format!(
+                "undecided at pole_tol = {} (rounding picks {k}); {alt}",
+                sci(tol)
+            )
         }
     }
 }
@@ -802,24 +814,30 @@ fn add_claims(
         .map(|r| r.task.as_str())
         .collect();
     let mut findings = vec![if undecided.is_empty() {
-        format!("Every task's r_min is decided at MSR's pole_tol = {tol:e}.")
+        format!(
+            "Every task's r_min is decided at MSR's pole_tol = {}.",
+            sci(tol)
+        )
     } else {
         format!(
-            "At MSR's pole_tol = {tol:e} rounding decides r_min of: {} (a closed-loop pole's error \
+            "At MSR's pole_tol = {} rounding decides r_min of: {} (a closed-loop pole's error \
              bound straddles the tolerance).",
+            sci(tol),
             undecided.join(", ")
         )
     }];
     findings.push(match dt {
         Some(t) => format!(
-            "Smallest configured pole_tol that decides every task: {t:e} (r_min: {}).",
+            "Smallest configured pole_tol that decides every task: {} (r_min: {}).",
+            sci(t),
             at(t, tols_of)
         ),
         None => "No configured pole_tol decides every task.".to_string(),
     });
     findings.push(match dm {
         Some(m) => format!(
-            "Smallest configured stability margin that decides every task: {m:e} (r_min: {}).",
+            "Smallest configured stability margin that decides every task: {} (r_min: {}).",
+            sci(m),
             at(m, margins_of)
         ),
         None => "No configured stability margin decides every task.".to_string(),
