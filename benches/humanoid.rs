@@ -99,21 +99,19 @@ fn bench(c: &mut Criterion) {
     let lin = linearize(&robot, &opts).expect("linearize");
     let min = minimal_realization(&lin).expect("minimal");
     let tasks = tasks();
-    g.bench_function("table1_four_tasks", |b| {
-        b.iter(|| {
-            tasks
-                .iter()
-                .map(|(name, spec)| {
-                    let out = task_output(&lin, name, spec).expect("task");
-                    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))
-                        .expect("system");
-                    msr(black_box(&sys), &MsrOptions::default())
-                        .expect("msr")
-                        .r_min
-                })
-                .collect::<Vec<_>>()
-        })
-    });
+    let table1 = |opts: &MsrOptions| {
+        tasks
+            .iter()
+            .map(|(name, spec)| {
+                let out = task_output(&lin, name, spec).expect("task");
+                let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))
+                    .expect("system");
+                msr(black_box(&sys), opts).expect("msr").r_min
+            })
+            .collect::<Vec<_>>()
+    };
+    let tol_1e9 = MsrOptions::default();
+    g.bench_function("table1_four_tasks", |b| b.iter(|| table1(&tol_1e9)));
     // At pole_tol 1e-9 rounding cannot decide humanoid34's orders 14..26, so MSR scans on to
     // the first proven-stable order; at 1e-8 (the smallest that decides) it stops at 14.
     let tol_1e8 = MsrOptions {
@@ -121,17 +119,7 @@ fn bench(c: &mut Criterion) {
         ..MsrOptions::default()
     };
     g.bench_function("table1_four_tasks_pole_tol_1e-8", |b| {
-        b.iter(|| {
-            tasks
-                .iter()
-                .map(|(name, spec)| {
-                    let out = task_output(&lin, name, spec).expect("task");
-                    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))
-                        .expect("system");
-                    msr(black_box(&sys), &tol_1e8).expect("msr").r_min
-                })
-                .collect::<Vec<_>>()
-        })
+        b.iter(|| table1(&tol_1e8))
     });
     g.finish();
 }

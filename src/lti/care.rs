@@ -9,7 +9,7 @@
 //! `A - G X`, Kleinman 1968) then bring the residual to rounding level. The result is accepted
 //! only if `A - G X` is Hurwitz, which is what "stabilising" means.
 
-use super::eig::eig_bounded;
+use super::eig::{eig_bounded, expand};
 use super::error::LtiError;
 use super::lyap::LyapSolver;
 use super::util::{check_psd, check_shape, check_spd, check_square, fro, symmetrise};
@@ -219,11 +219,7 @@ pub(crate) fn care_g(
             ),
         });
     }
-    let poles = bounded
-        .iter()
-        .flat_map(|p| std::iter::repeat_n(p.value, p.multiplicity))
-        .collect();
-    Ok((x, poles))
+    Ok((x, expand(&bounded)))
 }
 
 /// argmin over t in [0, 2] of |(1 - t) R - t^2 V|_F.

@@ -144,7 +144,8 @@ pub fn eigvals(a: MatRef<'_, f64>) -> Result<Vec<C64>, LtiError> {
     Ok(expand(&eig_bounded(a)?))
 }
 
-fn expand(poles: &[Pole]) -> Vec<C64> {
+/// One value per computed eigenvalue: a merged ring's mean repeated `multiplicity` times.
+pub(super) fn expand(poles: &[Pole]) -> Vec<C64> {
     poles
         .iter()
         .flat_map(|p| std::iter::repeat_n(p.value, p.multiplicity))
@@ -364,10 +365,7 @@ fn ring_connected(a: MatRef<'_, f64>, x: C64, y: C64, eps: f64) -> bool {
 /// few solves): within a small factor, which is all a threshold test needs.
 fn sigma_min_estimate(a: MatRef<'_, f64>, z: C64) -> f64 {
     let n = a.nrows();
-    let m = Mat64c::from_fn(n, n, |i, j| {
-        C64::new(a[(i, j)], 0.0) - if i == j { z } else { C64::new(0.0, 0.0) }
-    });
-    let lu = m.partial_piv_lu();
+    let lu = shifted_lu(a, z);
     let mut v = Mat64c::from_fn(n, 1, |i, _| C64::new(1.0 + 0.37 * (i as f64).sin(), 0.1));
     let mut est = f64::INFINITY;
     for _ in 0..4 {

@@ -177,8 +177,8 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
             best_abscissa: best,
         });
     };
-    let closed_loop_poles = eigvals((&sys.a - (&sys.b * &kr) * &fb.truncate(r_min).4).as_ref())?;
     let (ar, br, cr, _, tr) = fb.truncate(r_min);
+    let closed_loop_poles = eigvals((&sys.a - (&sys.b * &kr) * &tr).as_ref())?;
     Ok(MsrResult {
         r_min,
         n,

@@ -438,42 +438,29 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     write_minimal_hsv(ctx, &min, &poles, cfg.report_pole_tol)?;
     write_task_figures(ctx, &results, cfg)?;
 
-    let margin_rows: Vec<Vec<Cell>> = results
-        .iter()
-        .flat_map(|r| {
-            r.margins.iter().map(|(m, k, d)| {
-                vec![
-                    Cell::from(r.task.as_str()),
-                    Cell::from(*m),
-                    k.map_or(Cell::from("none"), Cell::from),
-                    Cell::from(k.is_some() && *d),
-                ]
+    for (file, column, list) in [
+        (
+            "r_min_vs_margin.csv",
+            "stability_margin_per_s",
+            margins_of as CriterionList,
+        ),
+        ("r_min_vs_pole_tol.csv", "pole_tol_per_s", tols_of),
+    ] {
+        let rows: Vec<Vec<Cell>> = results
+            .iter()
+            .flat_map(|r| {
+                list(r).iter().map(|(v, k, d)| {
+                    vec![
+                        Cell::from(r.task.as_str()),
+                        Cell::from(*v),
+                        k.map_or(Cell::from("none"), Cell::from),
+                        Cell::from(k.is_some() && *d),
+                    ]
+                })
             })
-        })
-        .collect();
-    ctx.write_csv(
-        "r_min_vs_margin.csv",
-        &["task", "stability_margin_per_s", "r_min", "decided"],
-        &margin_rows,
-    )?;
-    let tol_rows: Vec<Vec<Cell>> = results
-        .iter()
-        .flat_map(|r| {
-            r.tols.iter().map(|(t, k, d)| {
-                vec![
-                    Cell::from(r.task.as_str()),
-                    Cell::from(*t),
-                    k.map_or(Cell::from("none"), Cell::from),
-                    Cell::from(k.is_some() && *d),
-                ]
-            })
-        })
-        .collect();
-    ctx.write_csv(
-        "r_min_vs_pole_tol.csv",
-        &["task", "pole_tol_per_s", "r_min", "decided"],
-        &tol_rows,
-    )?;
+            .collect();
+        ctx.write_csv(file, &["task", column, "r_min", "decided"], &rows)?;
+    }
 
     // MATLAB-style strict test `Re > 0` (no tolerance) read off the same scan: undamped
     // closed-loop modes sit at Re = +-1e-13 by rounding, so this order depends on the sign of
