@@ -563,12 +563,12 @@ fn write_pole_outputs(ctx: &mut StudyContext, poles: &[lti::Pole], tol: f64) -> 
         .iter()
         .enumerate()
     {
-        let pts: Vec<(f64, f64)> = poles
-            .iter()
-            .filter(|p| class(p, tol) == *c)
-            .map(|p| (p.value.re, p.value.im))
-            .collect();
-        panel = panel.series(Series::points(format!("{c} ({})", pts.len()), pts).color(i));
+        let members: Vec<&lti::Pole> = poles.iter().filter(|p| class(p, tol) == *c).collect();
+        // Count eigenvalues, as Table I does: a merged defective ring is one point but
+        // `multiplicity` poles.
+        let count: usize = members.iter().map(|p| p.multiplicity).sum();
+        let pts = members.iter().map(|p| (p.value.re, p.value.im)).collect();
+        panel = panel.series(Series::points(format!("{c} ({count})"), pts).color(i));
     }
     ctx.write_figure("poles_minimal.svg", &Figure::single(panel))
 }
