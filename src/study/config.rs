@@ -1,14 +1,18 @@
-//! Study files: TOML with a `[study]` header naming the kind, the kind's own settings, and a
-//! `[quick]` table whose entries override the settings for a fast run.
+//! Study files: TOML with a `[study]` table naming the kind, the kind's settings in their own
+//! tables, and a `[quick]` table whose entries override those settings for a fast run.
 //!
-//! Errors name the file, the line and the key. To keep toml's line numbers, the kind's settings
-//! are deserialised from the original text with the `[study]` and `[quick]` sections blanked out
-//! line for line; the quick overrides are merged afterwards and checked by a second pass.
+//! The file is parsed once, into toml's spanned document. The settings are deserialised from
+//! that document with `[study]` and `[quick]` taken out and, for a quick run, the `[quick]`
+//! entries merged in where they stand; every value keeps the span it had in the file, so an
+//! error names the file, the line and the key, whether it sits in a settings table or in
+//! `[quick]`.
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
 
 /// The `[study]` table every study file starts with.
 #[derive(Clone, Debug, Deserialize)]
@@ -24,17 +28,25 @@ pub struct Header {
     pub description: Option<String>,
 }
 
+#[derive(Deserialize)]
+struct HeaderOnly {
+    study: Header,
+}
+
+type Document = Spanned<DeTable<'static>>;
+
 /// A study file read from disk and split into its parts.
 #[derive(Clone, Debug)]
 pub struct Source {
     pub path: PathBuf,
     /// File stem: the study's name and its output folder.
     pub name: String,
-    pub text: String,
+    pub text: &'static str,
     pub header: Header,
-    /// The text with `[study]` and `[quick]` blanked (same line numbers as `text`).
-    settings_text: String,
-    quick: Option<toml::Table>,
+    /// The document without `[study]` and `[quick]`.
+    settings: Document,
+    /// The `[quick]` table, with the spans it has in the file.
+    quick: Option<Spanned<DeValue<'static>>>,
 }
 
 impl Source {
@@ -50,70 +62,57 @@ impl Source {
             .map(|s| s.to_string_lossy().into_owned())
             .filter(|s| !s.is_empty())
             .ok_or_else(|| anyhow!("{} is not a study file name", path.display()))?;
-        let doc: toml::Table = toml::from_str(&text).map_err(|e| located(path, &e))?;
-        let header_value = doc.get("study").ok_or_else(|| {
+        // The parsed document borrows the text, and a run keeps both until it ends: a study
+        // file's few kilobytes live as long as the process.
+        let text: &'static str = Box::leak(text.into_boxed_str());
+        let mut doc: Document = DeTable::parse(text).map_err(|e| located(path, text, e))?;
+        let study = doc.get_mut().remove("study").ok_or_else(|| {
             anyhow!(
                 "{}: missing the [study] table; every study file starts with\n  [study]\n  kind = \"...\"",
                 path.display()
             )
         })?;
-        let header: Header = header_value
-            .clone()
-            .try_into()
-            .map_err(|e: toml::de::Error| {
-                anyhow!(
-                    "{}{}: in [study]: {}",
-                    path.display(),
-                    line_suffix(
-                        &text,
-                        unknown_field(&e.to_string()).as_deref(),
-                        Some("study")
-                    ),
-                    e.message()
-                )
-            })?;
-        let quick = match doc.get("quick") {
-            None => None,
-            Some(toml::Value::Table(t)) => Some(t.clone()),
-            Some(_) => bail!("{}: `quick` must be a table of overrides", path.display()),
-        };
-        let settings_text = blank_sections(&text, &["study", "quick"]);
+        let span = study.span();
+        let mut only = DeTable::new();
+        only.insert(Spanned::new(span.clone(), "study".into()), study);
+        let header =
+            HeaderOnly::deserialize(toml::de::Deserializer::from(Spanned::new(span, only)))
+                .map_err(|e| located(path, text, e))?
+                .study;
+        let quick = doc.get_mut().remove("quick");
+        if let Some(q) = &quick
+            && !matches!(q.get_ref(), DeValue::Table(_))
+        {
+            bail!(
+                "{}{}: `quick` must be a table of overrides",
+                path.display(),
+                line_of(text, q.span().start)
+            );
+        }
         Ok(Source {
             path: path.to_path_buf(),
             name,
             text,
             header,
-            settings_text,
+            settings: doc,
             quick,
         })
     }
 
     /// The kind's settings, with the `[quick]` overrides applied when `quick` is set.
     pub fn settings<C: DeserializeOwned>(&self, quick: bool) -> Result<C> {
-        let base: C = toml::from_str(&self.settings_text).map_err(|e| located(&self.path, &e))?;
-        if !quick {
-            return Ok(base);
+        let mut doc = self.settings.clone();
+        let overrides = self.quick.as_ref().filter(|_| quick).map(|q| q.get_ref());
+        if let Some(DeValue::Table(over)) = overrides {
+            merge(doc.get_mut(), over);
         }
-        let Some(overrides) = &self.quick else {
-            return Ok(base);
-        };
-        let mut doc: toml::Table =
-            toml::from_str(&self.settings_text).map_err(|e| located(&self.path, &e))?;
-        merge(&mut doc, overrides);
-        toml::Value::Table(doc)
-            .try_into()
-            .map_err(|e: toml::de::Error| {
-                anyhow!(
-                    "{}{}: in [quick]: {}",
-                    self.path.display(),
-                    line_suffix(
-                        &self.text,
-                        unknown_field(&e.to_string()).as_deref(),
-                        Some("quick")
-                    ),
-                    e.message()
-                )
-            })
+        C::deserialize(toml::de::Deserializer::from(doc)).map_err(|e| {
+            let mut e = located(&self.path, self.text, e);
+            if overrides.is_some() {
+                e = e.context("with the [quick] overrides applied");
+            }
+            e
+        })
     }
 
     /// A path written in the study file, relative to the file's folder.
@@ -165,11 +164,16 @@ pub mod value {
     }
 }
 
-/// Deep merge: tables merge key by key, anything else is replaced.
-fn merge(base: &mut toml::Table, over: &toml::Table) {
+/// Deep merge: tables merge key by key, anything else is replaced (keeping the override's span,
+/// so an error in it points into `[quick]`).
+fn merge(base: &mut DeTable<'static>, over: &DeTable<'static>) {
     for (k, v) in over {
-        match (base.get_mut(k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+        match (base.get_mut(k.get_ref().as_ref()), v.get_ref()) {
+            (Some(b), DeValue::Table(o)) if matches!(b.get_ref(), DeValue::Table(_)) => {
+                if let DeValue::Table(b) = b.get_mut() {
+                    merge(b, o);
+                }
+            }
             _ => {
                 base.insert(k.clone(), v.clone());
             }
@@ -177,81 +181,17 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
     }
 }
 
-fn located(path: &Path, e: &toml::de::Error) -> anyhow::Error {
-    // toml's message already carries "line N, column M" and the offending snippet.
+/// toml's message ("line N, column M", the offending snippet and what was expected), after the
+/// file's path.
+fn located(path: &Path, text: &str, mut e: toml::de::Error) -> anyhow::Error {
+    e.set_input(Some(text));
     anyhow!("{}: {}", path.display(), e.to_string().trim_end())
 }
 
-fn unknown_field(msg: &str) -> Option<String> {
-    let rest = msg.split("unknown field `").nth(1)?;
-    Some(rest.split('`').next()?.to_string())
-}
-
-/// ", line N, key `k`" for the first line at or after the section `within` that sets `key`.
-fn line_suffix(text: &str, key: Option<&str>, within: Option<&str>) -> String {
-    let Some(key) = key else {
-        return String::new();
-    };
-    let mut in_section = within.is_none();
-    for (i, line) in text.lines().enumerate() {
-        if let Some(h) = header_name(line) {
-            in_section = within.is_none_or(|w| h == w || h.starts_with(&format!("{w}.")));
-            if in_section && (h == key || h.ends_with(&format!(".{key}"))) {
-                return format!(", line {}, key `{key}`", i + 1);
-            }
-            continue;
-        }
-        let lhs = line.split('=').next().unwrap_or("").trim();
-        if in_section && line.contains('=') && (lhs == key || lhs.ends_with(&format!(".{key}"))) {
-            return format!(", line {}, key `{key}`", i + 1);
-        }
-    }
-    format!(", key `{key}`")
-}
-
-/// The dotted name of a `[table]` or `[[array]]` header line, if the line is one.
-fn header_name(line: &str) -> Option<String> {
-    let t = line.trim();
-    let t = t.split_once('#').map_or(t, |(a, _)| a).trim();
-    let inner = t.strip_prefix("[[").and_then(|r| r.strip_suffix("]]"));
-    let inner = inner.or_else(|| t.strip_prefix('[').and_then(|r| r.strip_suffix(']')))?;
-    let parts: Vec<&str> = inner.split('.').map(str::trim).collect();
-    let is_key = |p: &&str| {
-        let bare = !p.is_empty()
-            && p.chars()
-                .next()
-                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-            && p.chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-        let quoted = ['"', '\''].iter().any(|&q| {
-            p.len() >= 2 && p.starts_with(q) && p.ends_with(q) && !p[1..p.len() - 1].contains(q)
-        });
-        bare || quoted
-    };
-    parts.iter().all(is_key).then(|| {
-        parts
-            .iter()
-            .map(|p| p.trim_matches(|c| c == '"' || c == '\''))
-            .collect::<Vec<_>>()
-            .join(".")
-    })
-}
-
-/// Replaces the lines of the named top-level sections (and their sub-tables) by empty lines.
-fn blank_sections(text: &str, names: &[&str]) -> String {
-    let mut out = String::with_capacity(text.len());
-    let mut blank = false;
-    for line in text.lines() {
-        if let Some(h) = header_name(line) {
-            let top = h.split('.').next().unwrap_or("");
-            blank = names.contains(&top);
-        }
-        if !blank {
-            out.push_str(line);
-        }
-        out.push('\n');
-    }
-    out
+/// ", line N" of a byte offset.
+fn line_of(text: &str, offset: usize) -> String {
+    let line = text[..offset.min(text.len())].matches('\n').count() + 1;
+    format!(", line {line}")
 }
 
 #[cfg(test)]
@@ -261,9 +201,15 @@ mod tests {
     #[derive(Debug, Deserialize)]
     #[serde(deny_unknown_fields)]
     struct Demo {
-        horizon: f64,
+        run: Run,
         #[serde(default)]
         grid: Grid,
+    }
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Run {
+        horizon: f64,
     }
 
     #[derive(Debug, Default, Deserialize)]
@@ -277,50 +223,66 @@ mod tests {
         Source::parse(Path::new("studies/demo.toml"), text.to_string())
     }
 
-    const GOOD: &str = "[study]\nkind = \"demo\"\n\nhorizon = 5.0\n[grid]\npoints = 41\n\n[quick]\nhorizon = 1.0\n[quick.grid]\npoints = 3\n";
+    const GOOD: &str = "[study]\nkind = \"demo\"\n\n[run]\nhorizon = 5.0\n[grid]\npoints = 41\n\n[quick]\nrun = { horizon = 1.0 }\n[quick.grid]\npoints = 3\n";
 
     #[test]
     fn quick_overrides_merge_deeply() {
-        // `horizon` appears after [study] in GOOD, so it belongs to [study]; put it first.
-        let text = "horizon = 5.0\n[study]\nkind = \"demo\"\n[grid]\npoints = 41\n[quick]\nhorizon = 1.0\n[quick.grid]\npoints = 3\n";
-        let s = src(text).unwrap();
+        let s = src(GOOD).unwrap();
         assert_eq!(s.header.kind, "demo");
         let full: Demo = s.settings(false).unwrap();
-        assert_eq!((full.horizon, full.grid.points), (5.0, 41));
+        assert_eq!((full.run.horizon, full.grid.points), (5.0, 41));
         let quick: Demo = s.settings(true).unwrap();
-        assert_eq!((quick.horizon, quick.grid.points), (1.0, 3));
+        assert_eq!((quick.run.horizon, quick.grid.points), (1.0, 3));
+    }
+
+    #[test]
+    fn tables_may_come_in_any_order() {
+        let text = "[grid]\npoints = 41\n[quick.grid]\npoints = 3\n[study]\nkind = \"demo\"\n[run]\nhorizon = 5.0\n";
+        let quick: Demo = src(text).unwrap().settings(true).unwrap();
+        assert_eq!((quick.run.horizon, quick.grid.points), (5.0, 3));
     }
 
     #[test]
     fn a_key_inside_the_study_table_is_an_error_with_its_line() {
-        let err = src(GOOD).unwrap_err().to_string();
+        let text = "[study]\nkind = \"demo\"\nhorizon = 5.0\n[run]\nhorizon = 1.0\n";
+        let err = src(text).unwrap_err().to_string();
         assert!(err.contains("studies/demo.toml"), "{err}");
-        assert!(err.contains("line 4"), "{err}");
+        assert!(err.contains("line 3"), "{err}");
         assert!(err.contains("horizon"), "{err}");
     }
 
     #[test]
     fn unknown_settings_key_names_file_line_and_key() {
-        let text = "horizon = 5.0\n[study]\nkind = \"demo\"\n[grid]\npoints = 41\npionts = 2\n";
+        let text =
+            "[study]\nkind = \"demo\"\n[run]\nhorizon = 5.0\n[grid]\npoints = 41\npionts = 2\n";
         let err = src(text)
             .unwrap()
             .settings::<Demo>(false)
             .unwrap_err()
             .to_string();
         assert!(err.contains("studies/demo.toml"), "{err}");
-        assert!(err.contains("line 6"), "{err}");
+        assert!(err.contains("line 7"), "{err}");
         assert!(err.contains("pionts"), "{err}");
     }
 
     #[test]
     fn unknown_quick_key_names_its_line() {
-        let text = "horizon = 5.0\n[study]\nkind = \"demo\"\n[quick]\nhorizn = 1.0\n";
-        let err = src(text)
-            .unwrap()
-            .settings::<Demo>(true)
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("line 5") && err.contains("horizn"), "{err}");
+        let text = "[study]\nkind = \"demo\"\n[run]\nhorizon = 5.0\n[quick.run]\nhorizn = 1.0\n";
+        let s = src(text).unwrap();
+        assert!(s.settings::<Demo>(false).is_ok());
+        let err = format!("{:#}", s.settings::<Demo>(true).unwrap_err());
+        assert!(err.contains("line 6") && err.contains("horizn"), "{err}");
+        assert!(err.contains("[quick]"), "{err}");
+    }
+
+    #[test]
+    fn a_bad_quick_value_points_into_quick() {
+        let text = "[study]\nkind = \"demo\"\n[run]\nhorizon = 5.0\n[quick]\nrun = { horizon = \"short\" }\n";
+        let err = format!(
+            "{:#}",
+            src(text).unwrap().settings::<Demo>(true).unwrap_err()
+        );
+        assert!(err.contains("line 6"), "{err}");
     }
 
     #[test]
@@ -328,19 +290,24 @@ mod tests {
         #[derive(Debug, serde::Deserialize)]
         #[allow(dead_code)]
         struct C {
+            grid: G,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct G {
             #[serde(deserialize_with = "value::positive")]
             step: f64,
             #[serde(default, deserialize_with = "value::positive_opt")]
             scan: Option<f64>,
         }
-        let ok = src("step = 0.5\n[study]\nkind = \"tmsr\"\n").unwrap();
-        assert!(ok.settings::<C>(false).unwrap().scan.is_none());
+        let ok = src("[study]\nkind = \"tmsr\"\n[grid]\nstep = 0.5\n").unwrap();
+        assert!(ok.settings::<C>(false).unwrap().grid.scan.is_none());
         for bad in [
             "step = 0.0",
             "step = -1.0\nscan = 2.0",
             "step = 1.0\nscan = 0.0",
         ] {
-            let s = src(&format!("{bad}\n[study]\nkind = \"tmsr\"\n")).unwrap();
+            let s = src(&format!("[study]\nkind = \"tmsr\"\n[grid]\n{bad}\n")).unwrap();
             let e = format!("{:#}", s.settings::<C>(false).unwrap_err());
             assert!(
                 e.contains("line") && e.contains("expected a finite number > 0"),
@@ -351,15 +318,15 @@ mod tests {
 
     #[test]
     fn missing_study_table_says_what_to_write() {
-        let err = src("horizon = 1.0\n").unwrap_err().to_string();
+        let err = src("[run]\nhorizon = 1.0\n").unwrap_err().to_string();
         assert!(err.contains("[study]") && err.contains("kind"), "{err}");
     }
 
     #[test]
-    fn headers_inside_arrays_are_not_taken_for_tables() {
-        assert_eq!(header_name("[\"a\", \"b\"]"), None);
-        assert_eq!(header_name("  [quick.grid] # c"), Some("quick.grid".into()));
-        assert_eq!(header_name("[[runs]]"), Some("runs".into()));
-        assert_eq!(header_name("[0.5, 1.0]"), None);
+    fn quick_that_is_not_a_table_is_an_error() {
+        let err = src("quick = 3\n[study]\nkind = \"demo\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("line 1") && err.contains("quick"), "{err}");
     }
 }

@@ -21,6 +21,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -51,6 +52,17 @@ pub struct StudyContext {
     figures: Vec<String>,
     tables: Vec<String>,
     extra: serde_json::Map<String, serde_json::Value>,
+    /// Per sweep label: how many points it had and how many were computed.
+    cache_use: std::sync::Mutex<BTreeMap<String, CacheUse>>,
+}
+
+/// How a sweep's points were obtained, in `summary.json` under `cache`: a re-run after an edit
+/// shows what the edit recomputed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CacheUse {
+    pub points: usize,
+    /// Points computed in this run; the others came from the cache (or are duplicates).
+    pub computed: usize,
 }
 
 impl StudyContext {
@@ -66,6 +78,7 @@ impl StudyContext {
             figures: Vec::new(),
             tables: Vec::new(),
             extra: serde_json::Map::new(),
+            cache_use: Default::default(),
         }
     }
 
@@ -126,33 +139,70 @@ impl StudyContext {
             ProgressBar::hidden()
         };
         let kind = self.kind().to_string();
-        let results: Vec<Result<R>> = points
-            .par_iter()
+        let keys: Vec<String> = points
+            .iter()
+            .map(|p| cache::key(&kind, label, p))
+            .collect::<Result<_>>()?;
+        // Identical points are computed once: they would race on one cache entry, and the
+        // second is no new information.
+        let mut first_of: std::collections::HashMap<&str, usize> = Default::default();
+        let owner: Vec<usize> = keys
+            .iter()
             .enumerate()
-            .map(|(i, p)| {
-                let key = cache::key(&kind, label, p)?;
-                let r = match cache.get::<R>(&key) {
+            .map(|(i, k)| *first_of.entry(k.as_str()).or_insert(i))
+            .collect();
+        let unique: Vec<usize> = (0..points.len()).filter(|&i| owner[i] == i).collect();
+        let copies = |i: usize| owner.iter().filter(|&&o| o == i).count() as u64;
+        let computed = std::sync::atomic::AtomicUsize::new(0);
+        let results: Vec<Result<R>> = unique
+            .par_iter()
+            .map(|&i| {
+                let r = match cache.get::<R>(&keys[i])? {
                     Some(r) => r,
                     None => {
-                        let r = f(p).with_context(|| {
+                        computed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let r = f(&points[i]).with_context(|| {
                             format!(
                                 "{}: sweep `{label}`, point {} of {}: {}",
                                 self.name(),
                                 i + 1,
                                 points.len(),
-                                serde_json::to_string(p).unwrap_or_default()
+                                serde_json::to_string(&points[i]).unwrap_or_default()
                             )
                         })?;
-                        cache.put(&key, &r)?;
+                        cache.put(&keys[i], &r)?;
                         r
                     }
                 };
-                bar.inc(1);
+                bar.inc(copies(i));
                 Ok(r)
             })
             .collect();
         bar.finish_and_clear();
-        results.into_iter().collect()
+        let mut usage = self.cache_use.lock().unwrap_or_else(|e| e.into_inner());
+        let entry = usage.entry(label.to_string()).or_default();
+        entry.points += points.len();
+        entry.computed += computed.into_inner();
+        drop(usage);
+        let mut slots: Vec<Option<R>> = (0..points.len()).map(|_| None).collect();
+        for (&i, r) in unique.iter().zip(results) {
+            slots[i] = Some(r?);
+        }
+        for i in 0..points.len() {
+            if owner[i] != i {
+                // A copy through JSON (R need not be Clone); a result JSON cannot carry (NaN
+                // becomes null) is computed again.
+                let copy = serde_json::to_vec(&slots[owner[i]])
+                    .ok()
+                    .and_then(|json| serde_json::from_slice::<Option<R>>(&json).ok())
+                    .flatten();
+                slots[i] = Some(match copy {
+                    Some(r) => r,
+                    None => f(&points[i])?,
+                });
+            }
+        }
+        Ok(slots.into_iter().flatten().collect())
     }
 
     /// Writes `output/<study>/<file>` as CSV (header row first, SI units in column names).
@@ -236,6 +286,8 @@ impl StudyContext {
         m.insert("claims".into(), serde_json::to_value(&self.claims)?);
         m.insert("figures".into(), serde_json::to_value(&self.figures)?);
         m.insert("tables".into(), serde_json::to_value(&self.tables)?);
+        let usage = self.cache_use.lock().unwrap_or_else(|e| e.into_inner());
+        m.insert("cache".into(), serde_json::to_value(&*usage)?);
         for (k, v) in &self.extra {
             m.entry(k.clone()).or_insert_with(|| v.clone());
         }
@@ -356,6 +408,7 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
         let name = src.name.clone();
         let start = Instant::now();
         let mut ctx = StudyContext::new(src.clone(), opts);
+        cache::remove_orphans(ctx.out_dir());
         let result = pool.install(|| run(&mut ctx, &src, opts.quick));
         let seconds = start.elapsed().as_secs_f64();
         let result = result.and_then(|()| ctx.write_summary(seconds));

@@ -82,33 +82,57 @@ pub struct Config {
     pub linearize: LinearizeOptions,
     #[serde(default)]
     pub msr: MsrConfig,
-    /// Pole tolerance for counting poles in the report (Fig. 2b).
-    #[serde(default = "default_report_tol")]
-    pub report_pole_tol: f64,
-    /// Extra stability margins for which r_min is reported.
+    /// Extra settings at which r_min is reported: `[sweep]`.
     #[serde(default)]
-    pub stability_margins: Vec<f64>,
-    /// Extra pole tolerances (margin 0) for which r_min is reported: the paper gives none, so
-    /// the study shows where each r_min is decided and what it is there.
+    pub sweep: SweepConfig,
+    /// How the report counts poles and orders tasks: `[report]`.
     #[serde(default)]
-    pub pole_tols: Vec<f64>,
-    /// Evaluate every order r up to n for the abscissa-vs-r figure.
-    #[serde(default = "yes")]
-    pub scan_all: bool,
+    pub report: ReportConfig,
     /// Task name -> outputs.
     pub tasks: BTreeMap<String, TaskSpec>,
-    /// Task order in tables and figures (default: the table's order).
-    #[serde(default)]
-    pub task_order: Vec<String>,
     #[serde(default)]
     pub paper: Option<PaperConfig>,
 }
 
-fn default_report_tol() -> f64 {
-    1e-6
+/// The orders and tolerances beyond the `[msr]` setting at which r_min is reported.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepConfig {
+    /// Extra stability margins for which r_min is reported.
+    pub stability_margins: Vec<f64>,
+    /// Extra pole tolerances (margin 0) for which r_min is reported: the paper gives none, so
+    /// the study shows where each r_min is decided and what it is there.
+    pub pole_tols: Vec<f64>,
+    /// Evaluate every order r up to n for the abscissa-vs-r figure.
+    pub scan_all: bool,
 }
-fn yes() -> bool {
-    true
+
+impl Default for SweepConfig {
+    fn default() -> Self {
+        SweepConfig {
+            stability_margins: Vec::new(),
+            pole_tols: Vec::new(),
+            scan_all: true,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReportConfig {
+    /// Pole tolerance for counting poles in the report (Fig. 2b).
+    pub pole_tol: f64,
+    /// Task order in tables and figures (default: the table's order).
+    pub task_order: Vec<String>,
+}
+
+impl Default for ReportConfig {
+    fn default() -> Self {
+        ReportConfig {
+            pole_tol: 1e-6,
+            task_order: Vec::new(),
+        }
+    }
 }
 
 /// A tolerance or margin as the claims and findings print it ("0", not "0e0").
@@ -340,15 +364,15 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let min = minimal_realization(&lin)?;
     let build_seconds = build.elapsed().as_secs_f64();
 
-    let order: Vec<String> = if cfg.task_order.is_empty() {
+    let order: Vec<String> = if cfg.report.task_order.is_empty() {
         cfg.tasks.keys().cloned().collect()
     } else {
-        for t in &cfg.task_order {
+        for t in &cfg.report.task_order {
             if !cfg.tasks.contains_key(t) {
                 bail!("task_order names '{t}', which is not a [tasks.{t}] table");
             }
         }
-        cfg.task_order.clone()
+        cfg.report.task_order.clone()
     };
     let hash = fnv1a(&text);
     let points: Vec<Point> = order
@@ -360,9 +384,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             model: &cfg.model,
             linearize: &cfg.linearize,
             msr: &cfg.msr,
-            margins: &cfg.stability_margins,
-            pole_tols: &cfg.pole_tols,
-            scan_all: cfg.scan_all,
+            margins: &cfg.sweep.stability_margins,
+            pole_tols: &cfg.sweep.pole_tols,
+            scan_all: cfg.sweep.scan_all,
         })
         .collect();
     let results: Vec<TaskResult> = ctx.sweep("tasks", &points, |p| {
@@ -376,7 +400,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
 
     // Open-loop poles of the minimal system (same for every task).
     let poles = lti::eig_bounded(min.a.as_ref())?;
-    let counts = lti::pole_counts(&poles, cfg.report_pole_tol);
+    let counts = lti::pole_counts(&poles, cfg.report.pole_tol);
     let n_full = lin.a.nrows();
     let n_min = min.n();
 
@@ -434,8 +458,8 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &rows,
     )?;
 
-    write_pole_outputs(ctx, &poles, cfg.report_pole_tol)?;
-    write_minimal_hsv(ctx, &min, &poles, cfg.report_pole_tol)?;
+    write_pole_outputs(ctx, &poles, cfg.report.pole_tol)?;
+    write_minimal_hsv(ctx, &min, &poles, cfg.report.pole_tol)?;
     write_task_figures(ctx, &results, cfg)?;
 
     for (file, column, list) in [
@@ -468,7 +492,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let strict_rows: Vec<Vec<Cell>> = results
         .iter()
         .map(|r| {
-            let strict = if cfg.scan_all {
+            let strict = if cfg.sweep.scan_all {
                 r.abscissa
                     .iter()
                     .find(|(_, a)| *a <= 0.0)

@@ -99,16 +99,33 @@ pub struct Config {
     pub comparisons: Vec<Comparison>,
     #[serde(default)]
     pub push_bounds: Option<PushBounds>,
-    /// Caps every experiment's horizon (s), for the quick run.
     #[serde(default)]
-    pub horizon_cap: Option<f64>,
+    pub limits: Limits,
+    #[serde(default)]
+    pub report: ReportConfig,
+}
+
+/// Caps on the experiments, for the quick run: `[limits]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Caps every experiment's horizon (s).
+    #[serde(default, deserialize_with = "super::config::value::positive_opt")]
+    pub horizon: Option<f64>,
+}
+
+/// What the figures show: `[report]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReportConfig {
     /// Reduced states shown per figure (largest RMS).
-    #[serde(default = "five")]
     pub states_shown: usize,
 }
 
-fn five() -> usize {
-    5
+impl Default for ReportConfig {
+    fn default() -> Self {
+        ReportConfig { states_shown: 5 }
+    }
 }
 
 #[derive(Serialize)]
@@ -302,7 +319,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             linearize: &cfg.linearize,
             msr: &cfg.msr,
             run: &cfg.run,
-            horizon_cap: cfg.horizon_cap,
+            horizon_cap: cfg.limits.horizon,
         })
         .collect();
     let outcomes: Vec<Outcome> = ctx.sweep("experiments", &points, |p| {
@@ -774,7 +791,11 @@ fn write_experiment_outputs(
         })
         .collect();
     rms.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let shown: Vec<usize> = rms.iter().take(cfg.states_shown).map(|x| x.0).collect();
+    let shown: Vec<usize> = rms
+        .iter()
+        .take(cfg.report.states_shown)
+        .map(|x| x.0)
+        .collect();
     let mut header: Vec<String> = vec![
         "t_s".into(),
         "com_x_m".into(),
