@@ -114,3 +114,54 @@ fn bad_input_names_the_file_and_writes_nothing() {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+fn reduce_weighted(dir: &Path, q: &str, r: &str, out: &Path) -> std::process::Output {
+    let args = [
+        ("--a", write(dir, "A.csv", "0,1\n2,0\n")),
+        ("--b", write(dir, "B.csv", "0\n1\n")),
+        ("--c", write(dir, "C.csv", "1,0\n")),
+        ("--q", write(dir, "Q.csv", q)),
+        ("--r", write(dir, "R.csv", r)),
+    ];
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_stance"));
+    cmd.arg("reduce");
+    for (flag, path) in &args {
+        cmd.arg(flag).arg(path);
+    }
+    cmd.arg("--out").arg(out).output().unwrap()
+}
+
+#[test]
+fn a_bad_weight_is_blamed_on_its_own_file() {
+    for (name, q, r, needle) in [
+        ("q-indefinite", "1,0\n0,-1\n", "1\n", "Q.csv"),
+        ("r-zero", "1,0\n0,1\n", "0\n", "R.csv"),
+    ] {
+        let dir = scratch(name);
+        let out = dir.join("out");
+        let o = reduce_weighted(&dir, q, r, &out);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{name}: should fail");
+        assert!(err.contains(needle), "{name}: {err}");
+        assert!(!err.contains("A.csv"), "{name}: blames A: {err}");
+        assert!(!out.exists(), "{name}: wrote output");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[test]
+fn a_failed_write_leaves_none_of_the_matrices() {
+    let dir = scratch("blocked");
+    let out = dir.join("out");
+    std::fs::create_dir_all(out.join("Cr.csv")).unwrap();
+    let o = reduce(&dir, "0,1\n2,0\n", "0\n1\n", "1,0\n", &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("Cr.csv"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert_eq!(left, ["Cr.csv"], "{left:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

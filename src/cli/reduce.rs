@@ -82,6 +82,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
             let q = lti::read_matrix_csv(p)?;
             expect_shape(p, &q, n, n, "Q weights the states")?;
             expect_symmetric(p, &q)?;
+            lti::util::check_psd("Q", q.as_ref()).with_context(|| format!("{}", p.display()))?;
             Some(q)
         }
         None => None,
@@ -91,6 +92,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
             let r = lti::read_matrix_csv(p)?;
             expect_shape(p, &r, m, m, "R weights the inputs")?;
             expect_symmetric(p, &r)?;
+            lti::util::check_spd("R", r.as_ref()).with_context(|| format!("{}", p.display()))?;
             Some(r)
         }
         None => None,
@@ -119,19 +121,16 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
     })?;
     let seconds = start.elapsed().as_secs_f64();
     let hsv = Mat::from_fn(res.hsv.len(), 1, |i, _| res.hsv[i]);
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating output folder {}", args.out.display()))?;
-    for (name, mat) in [
-        ("Ar.csv", &res.ar),
-        ("Br.csv", &res.br),
-        ("Cr.csv", &res.cr),
-        ("Tr.csv", &res.tr),
-        ("hsv.csv", &hsv),
-    ] {
-        let p = args.out.join(name);
-        lti::write_matrix_csv(&p, mat.as_ref())
-            .with_context(|| format!("writing {}", p.display()))?;
-    }
+    write_all_or_none(
+        &args.out,
+        &[
+            ("Ar.csv", &res.ar),
+            ("Br.csv", &res.br),
+            ("Cr.csv", &res.cr),
+            ("Tr.csv", &res.tr),
+            ("hsv.csv", &hsv),
+        ],
+    )?;
     let at = |r: Option<usize>| {
         r.and_then(|k| res.check_at(k)).map(
             |s| serde_json::json!({"abscissa_per_s": s.abscissa, "bound_per_s": s.abscissa_bound}),
@@ -149,4 +148,35 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
         "undecided": res.open_loop.undecided,
         "seconds": seconds,
     }))
+}
+
+/// Writes every matrix under a temporary name first and renames them only when all were
+/// written, so a failure (a full disk, a non-finite entry) leaves none of them behind.
+fn write_all_or_none(out: &Path, files: &[(&str, &Mat)]) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating output folder {}", out.display()))?;
+    if let Some((name, _)) = files.iter().find(|(name, _)| out.join(name).is_dir()) {
+        bail!(
+            "{} is a directory; cannot write the reduced matrix there",
+            out.join(name).display()
+        );
+    }
+    let mut staged = Vec::new();
+    let written = files.iter().try_for_each(|(name, mat)| {
+        let tmp = out.join(format!(".{name}.{}.staged", std::process::id()));
+        staged.push(tmp.clone());
+        lti::write_matrix_csv(&tmp, mat.as_ref())
+            .with_context(|| format!("writing {}", out.join(name).display()))
+    });
+    if let Err(e) = written {
+        for t in &staged {
+            let _ = std::fs::remove_file(t);
+        }
+        return Err(e);
+    }
+    for (tmp, (name, _)) in staged.iter().zip(files) {
+        let dst = out.join(name);
+        std::fs::rename(tmp, &dst).with_context(|| format!("writing {}", dst.display()))?;
+    }
+    Ok(())
 }

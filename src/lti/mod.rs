@@ -30,7 +30,7 @@ mod msr;
 mod place;
 mod statefbk;
 mod statespace;
-mod util;
+pub(crate) mod util;
 
 pub use bt::{Balred, HSV_ZERO_RTOL, balred, hsvd};
 pub use care::{care, care_residual, care_residual_g};

@@ -28,6 +28,9 @@ struct Summary {
     /// Sentences a study states about its own results (not paper claims).
     #[serde(default)]
     findings: Vec<String>,
+    /// Set when the study failed: the index shows the error and no results.
+    #[serde(default)]
+    error: Option<String>,
 }
 
 /// Rows of a table shown inline; longer tables are linked only.
@@ -122,7 +125,7 @@ pub fn write_index(out: &Path) -> Result<()> {
         "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.25em .5em;font-size:.9em;vertical-align:top}",
         "th{background:#f3f3f3}td.ok{background:#dff5df}td.bad{background:#fbe0e0}td.na{background:#eee}",
         "img{max-width:100%;border:1px solid #ddd;margin:.5em 0}.note{color:#666;font-size:.85em}",
-        ".quick{background:#fff3c4;padding:0 .4em;border-radius:3px;font-size:.8em}",
+        ".failed{color:#a00;font-weight:bold}.quick{background:#fff3c4;padding:0 .4em;border-radius:3px;font-size:.8em}",
         "table.data td{font-family:ui-monospace,monospace;font-size:.8em}.scroll{overflow-x:auto}</style></head><body>\n",
         "<h1>stance: reproduction report</h1>\n",
         "<p>Each claim of the two papers beside the value this run obtained. Verdicts are computed ",
@@ -144,6 +147,29 @@ pub fn write_index(out: &Path) -> Result<()> {
         h,
         "<h2>Claims</h2><p>{ok} reproduced, {bad} differ, {und} undecided (rounding decides our answer), {na} not run.</p>"
     );
+    let failed: Vec<&Summary> = studies.iter().filter(|s| s.error.is_some()).collect();
+    if !failed.is_empty() {
+        let _ = write!(
+            h,
+            "<p class=\"failed\">{} {} FAILED and {} no claims:</p><ul class=\"failed\">",
+            failed.len(),
+            if failed.len() == 1 {
+                "study"
+            } else {
+                "studies"
+            },
+            if failed.len() == 1 { "makes" } else { "make" }
+        );
+        for s in &failed {
+            let _ = write!(
+                h,
+                "<li><a href=\"#{0}\">{0}</a>: <code>{1}</code></li>",
+                escape(&s.study),
+                escape(s.error.as_deref().unwrap_or_default())
+            );
+        }
+        h.push_str("</ul>\n");
+    }
     h.push_str("<table><tr><th>study</th><th>paper</th><th>claim</th><th>paper</th><th>ours</th><th>verdict</th></tr>\n");
     for s in &studies {
         for c in &s.claims {
@@ -181,6 +207,13 @@ pub fn write_index(out: &Path) -> Result<()> {
             escape(&s.study),
             s.seconds
         );
+        if let Some(e) = &s.error {
+            let _ = writeln!(
+                h,
+                "<p class=\"failed\">FAILED: <code>{}</code></p>",
+                escape(e)
+            );
+        }
         if !s.description.is_empty() {
             let _ = writeln!(h, "<p>{}</p>", escape(&s.description));
         }

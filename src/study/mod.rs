@@ -258,6 +258,27 @@ impl StudyContext {
         self.extra.insert(key.to_string(), value);
     }
 
+    /// `summary.json` of a study that failed: its error and nothing that claims a result, so
+    /// the index marks it FAILED instead of showing an earlier run's verdicts.
+    fn write_failure(&self, seconds: f64, error: &anyhow::Error) -> Result<()> {
+        let m = serde_json::json!({
+            "study": self.name(),
+            "kind": self.kind(),
+            "title": self.source.header.title.clone().unwrap_or_else(|| self.name().to_string()),
+            "description": self.source.header.description.clone().unwrap_or_default(),
+            "file": self.source.path.display().to_string(),
+            "quick": self.quick,
+            "seconds": seconds,
+            "error": format!("{error:#}"),
+            "claims": [],
+            "figures": [],
+            "tables": [],
+        });
+        let bytes = serde_json::to_vec_pretty(&m)?;
+        crate::report::write_atomic(&self.out_dir.join("summary.json"), &bytes)?;
+        Ok(())
+    }
+
     fn write_summary(&self, seconds: f64) -> Result<()> {
         let mut m = serde_json::Map::new();
         m.insert("study".into(), self.name().into());
@@ -412,13 +433,25 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
         let result = pool.install(|| run(&mut ctx, &src, opts.quick));
         let seconds = start.elapsed().as_secs_f64();
         let result = result.and_then(|()| ctx.write_summary(seconds));
+        if let Err(e) = &result
+            && let Err(w) = ctx.write_failure(seconds, e)
+        {
+            eprintln!("{name}: could not record the failure in summary.json: {w:#}");
+        }
         outcomes.push(Outcome {
             name,
             seconds,
             error: result.err(),
         });
     }
-    crate::report::html::write_index(&opts.out)?;
+    // A failed index is one more failed outcome, so the studies' own lines are still reported.
+    if let Err(e) = crate::report::html::write_index(&opts.out) {
+        outcomes.push(Outcome {
+            name: "index.html".into(),
+            seconds: 0.0,
+            error: Some(e),
+        });
+    }
     Ok(outcomes)
 }
 

@@ -1,0 +1,137 @@
+//! How a study run treats its cache and its failures: a point is recomputed exactly when
+//! something that determines it changed, and a study that fails leaves a FAILED entry in the
+//! index instead of an earlier run's verdicts.
+
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("stance-runs-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `studies/<name>.toml` with its relative URDF path made absolute, written into `dir`.
+fn copy_study(name: &str, dir: &Path) -> (PathBuf, String) {
+    let studies = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let text = std::fs::read_to_string(studies.join(format!("{name}.toml")))
+        .unwrap()
+        .replace(
+            "urdf = \"models/",
+            &format!("urdf = \"{}/models/", studies.display()),
+        );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, &text).unwrap();
+    (path, text)
+}
+
+fn run(file: &Path, out: &Path) -> Vec<stance::study::Outcome> {
+    let opts = stance::study::RunOptions {
+        out: out.to_path_buf(),
+        quick: true,
+        jobs: Some(2),
+        fresh: false,
+        progress: false,
+    };
+    stance::study::run_files(&[file.to_path_buf()], &opts).expect("the study file loads")
+}
+
+fn summary(out: &Path, study: &str) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(out.join(study).join("summary.json")).unwrap()).unwrap()
+}
+
+/// (points, computed) of one sweep in the last run.
+fn cache_use(out: &Path, study: &str, sweep: &str) -> (u64, u64) {
+    let c = &summary(out, study)["cache"][sweep];
+    (
+        c["points"].as_u64().unwrap(),
+        c["computed"].as_u64().unwrap(),
+    )
+}
+
+#[test]
+fn an_edit_recomputes_exactly_the_points_it_determines() {
+    let dir = scratch("cache");
+    let out = dir.join("out");
+    let (file, text) = copy_study("tmsr_table1", &dir);
+    assert!(run(&file, &out).iter().all(|o| o.error.is_none()));
+    assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 4));
+    let table = std::fs::read(out.join("tmsr_table1/r_min_vs_pole_tol.csv")).unwrap();
+
+    // Nothing changed: nothing is recomputed, and the tables are the same bytes.
+    run(&file, &out);
+    assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 0));
+    assert_eq!(
+        std::fs::read(out.join("tmsr_table1/r_min_vs_pole_tol.csv")).unwrap(),
+        table
+    );
+
+    // A report-only setting (how the report counts poles) determines no point.
+    let edited = text.replace(
+        "pole_tol = 1e-6            #",
+        "pole_tol = 1e-7            #",
+    );
+    assert_ne!(edited, text, "the study file changed its [report] line");
+    std::fs::write(&file, &edited).unwrap();
+    run(&file, &out);
+    assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 0));
+
+    // The swept pole tolerances determine every task's point.
+    let edited = edited.replace("pole_tols = [1e-9, 1e-8]", "pole_tols = [1e-8]");
+    std::fs::write(&file, &edited).unwrap();
+    run(&file, &out);
+    assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 4));
+
+    // A tampered cache entry is not trusted: it is recomputed (with a warning), and the table
+    // comes out as before.
+    for e in std::fs::read_dir(out.join("tmsr_table1/cache/tasks")).unwrap() {
+        let p = e.unwrap().path();
+        let t = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, t.replacen("\"r_min\":", "\"r_min\": ", 1)).unwrap();
+    }
+    run(&file, &out);
+    assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 4));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_failed_rerun_replaces_the_old_verdicts_by_failed() {
+    let dir = scratch("failed");
+    let out = dir.join("out");
+    let (file, text) = copy_study("tmsr_table1", &dir);
+    assert!(run(&file, &out).iter().all(|o| o.error.is_none()));
+    assert!(
+        !summary(&out, "tmsr_table1")["claims"]
+            .as_array()
+            .unwrap()
+            .is_empty()
+    );
+
+    // The same study, now naming a URDF that is not there: it fails when it runs.
+    std::fs::write(&file, text.replace("humanoid34.urdf", "no_such_robot.urdf")).unwrap();
+    let outcomes = run(&file, &out);
+    let err = format!("{:#}", outcomes[0].error.as_ref().expect("the study fails"));
+    assert!(err.contains("no_such_robot.urdf"), "{err}");
+    let s = summary(&out, "tmsr_table1");
+    assert!(s["claims"].as_array().unwrap().is_empty());
+    assert!(s["error"].as_str().unwrap().contains("no_such_robot.urdf"));
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(index.contains("FAILED"), "the index does not say FAILED");
+    assert!(!index.contains("<td class=\"ok\">reproduced</td>"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_unwritable_index_is_one_more_failure_after_the_studies_own() {
+    let dir = scratch("index");
+    let out = dir.join("out-is-a-file");
+    std::fs::write(&out, b"not a folder").unwrap();
+    let (file, _) = copy_study("tmsr_table1", &dir);
+    let outcomes = run(&file, &out);
+    assert_eq!(outcomes.len(), 2);
+    assert_eq!(outcomes[0].name, "tmsr_table1");
+    assert!(outcomes[0].error.is_some());
+    assert_eq!(outcomes[1].name, "index.html");
+    assert!(outcomes[1].error.is_some());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
