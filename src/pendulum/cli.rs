@@ -4,7 +4,7 @@ use serde_json::{Value, json};
 
 use super::bounds::bounds;
 use super::model::Model;
-use super::pose::{effort_pose, robust_pose};
+use super::pose::{Criterion, effort_pose, robust_pose};
 use super::settings::Settings;
 use super::strategy::Strategy;
 use super::{PendulumError, Result};
@@ -15,28 +15,6 @@ pub fn parse_strategies(list: &str) -> Result<Vec<Strategy>> {
         .filter(|s| !s.trim().is_empty())
         .map(str::parse)
         .collect()
-}
-
-/// Pose criterion of `stance pendulum pose`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Criterion {
-    /// Least steady-state effort (Eq. 15).
-    Sse,
-    /// Most symmetric bounds for a strategy.
-    Robust(Strategy),
-}
-
-impl std::str::FromStr for Criterion {
-    type Err = PendulumError;
-    fn from_str(s: &str) -> Result<Self> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "sse" => Ok(Criterion::Sse),
-            other => other
-                .parse()
-                .map(Criterion::Robust)
-                .map_err(|_| PendulumError::UnknownCriterion(s.to_string())),
-        }
-    }
 }
 
 /// One JSON object per strategy: `{"strategy", "p_plus", "p_minus"}` (kg m/s, `p_minus <= 0`).

@@ -22,7 +22,7 @@ pub mod strategy;
 pub use bounds::{Bounds, bound, bound_near, bounds, bounds_near, bounds_of};
 pub use model::{Link, Model};
 pub use settings::Settings;
-pub use simulate::{Failure, SimOptions, SimResult, Trajectory, simulate};
+pub use simulate::{Failure, SimOptions, SimResult, Trajectory, Workspace, simulate_in};
 pub use strategy::{Controller, Mode, Strategy};
 
 /// Everything that can go wrong in this module, with what was expected.

@@ -53,6 +53,114 @@ pub struct RobustPose {
     pub evaluations: usize,
 }
 
+/// What a pose is optimal for: least steady-state effort, or the most symmetric bounds of a
+/// strategy. Written `sse`, `lqr`, `atr`, `utr` (in study files, tables and on the command line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Criterion {
+    /// Least steady-state effort (Eq. 15).
+    Sse,
+    /// Most symmetric bounds for a strategy.
+    Robust(Strategy),
+}
+
+impl Criterion {
+    /// Least effort first, then robust per strategy in [`Strategy::ALL`] order.
+    pub const ALL: [Criterion; 4] = [
+        Criterion::Sse,
+        Criterion::Robust(Strategy::Lqr),
+        Criterion::Robust(Strategy::Atr),
+        Criterion::Robust(Strategy::Utr),
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::Sse => "sse",
+            Criterion::Robust(s) => s.name(),
+        }
+    }
+
+    /// Position in [`Criterion::ALL`].
+    pub fn index(self) -> usize {
+        match self {
+            Criterion::Sse => 0,
+            Criterion::Robust(s) => {
+                1 + Strategy::ALL
+                    .iter()
+                    .position(|x| *x == s)
+                    .expect("Strategy::ALL lists every strategy")
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for Criterion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Criterion {
+    type Err = PendulumError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "sse" => Ok(Criterion::Sse),
+            other => other
+                .parse()
+                .map(Criterion::Robust)
+                .map_err(|_| PendulumError::UnknownCriterion(s.to_string())),
+        }
+    }
+}
+
+impl Serialize for Criterion {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Criterion {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// The optimal pose of a criterion, with the robust optimiser's cost evaluations (0 for `Sse`).
+pub fn optimal_pose(
+    model: &Model,
+    y_des: f64,
+    criterion: Criterion,
+    settings: &Settings,
+) -> Result<(Pose, usize)> {
+    match criterion {
+        Criterion::Sse => effort_pose(model, y_des, settings).map(|p| (p, 0)),
+        Criterion::Robust(st) => {
+            robust_pose(model, y_des, st, settings).map(|r| (r.pose, r.evaluations))
+        }
+    }
+}
+
+/// `settings` with everything [`effort_pose`] does not read reset to its default, so a cache key
+/// built from it changes exactly when the least-effort pose can (the model's `g` is kept: the
+/// model is built from it).
+pub fn effort_pose_settings(settings: &Settings) -> Settings {
+    let d = Settings::default();
+    let p = &settings.pose;
+    Settings {
+        g: settings.g,
+        foot: settings.foot,
+        rot: settings.rot,
+        max_link_angle: settings.max_link_angle,
+        pose: super::settings::PoseSettings {
+            effort_grid: p.effort_grid,
+            effort_iters: p.effort_iters,
+            link_margin: p.link_margin,
+            ..d.pose.clone()
+        },
+        ..d
+    }
+}
+
 /// Steady-state effort `Phi(theta)^T Phi(theta)`.
 pub fn effort(model: &Model, theta: &[f64]) -> Result<f64> {
     Ok(model.gravity(theta)?.norm_squared())
@@ -282,40 +390,133 @@ pub fn robust_pose(
     settings: &Settings,
 ) -> Result<RobustPose> {
     settings.validate()?;
-    let d = model.n() - 1;
-    let ps = &settings.pose;
     let sse = effort_pose(model, y_des, settings)?;
-    let feas = feasible_points(model, y_des, settings, ps.effort_grid);
     let prob = RobustProblem {
         model,
         y_des,
         strategy,
         settings,
     };
-    // Global stage.
-    let sse_branch = if sse.x_com >= 0.0 { 1.0 } else { -1.0 };
-    let mut starts: Vec<(f64, Vec<f64>)> = vec![(sse_branch, sse.theta[1..].to_vec())];
-    // Feasible scan points evenly spread over their CoM x (the asymmetry's main driver): the
-    // feasible set is a thin curved band at low heights, which a box grid would mostly miss.
-    let mut by_x: Vec<(f64, f64, &Vec<f64>)> = feas
-        .iter()
-        .filter_map(|(b, r)| {
-            let th = complete(model, r, y_des, *b).ok()?;
-            Some((model.com(&th).ok()?.x, *b, r))
-        })
-        .collect();
-    by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let k = ps.robust_grid.pow(d.min(2) as u32).max(2);
-    if !by_x.is_empty() {
-        for i in 0..k {
-            let idx = (i * (by_x.len() - 1)) / (k - 1);
-            starts.push((by_x[idx].1, by_x[idx].2.clone()));
-        }
-    }
+    let starts = prob.global_starts(&sse);
     let global: Memo = starts
         .par_iter()
         .map(|(b, r)| (RobustProblem::key(*b, r), prob.eval(*b, r, None)))
         .collect();
+    let scored = ranked(&starts, &global);
+    if scored.is_empty() {
+        return Err(unreachable(model, y_des));
+    }
+    let locals = prob.refine(&global, &scored);
+    let evaluations = std::iter::once(&global)
+        .chain(&locals)
+        .map(|memo| memo.values().filter(|v| v.is_some()).count())
+        .sum();
+    let (rest, branch, bounds) = least_cost(&global, &locals, settings.pose.weak_fraction)
+        .ok_or_else(|| unreachable(model, y_des))?;
+    let theta = complete(model, &rest, y_des, branch).map_err(|_| unreachable(model, y_des))?;
+    Ok(RobustPose {
+        pose: Pose::new(model, &theta)?,
+        strategy,
+        cost: bounds.asymmetry_cost(),
+        bounds,
+        evaluations,
+    })
+}
+
+impl RobustProblem<'_> {
+    /// The global stage's samples as `(branch, theta2..n)`: the least-effort pose, then
+    /// `robust_grid^min(n-1, 2)` feasible scan points.
+    fn global_starts(&self, sse: &Pose) -> Vec<(f64, Vec<f64>)> {
+        let (model, y_des) = (self.model, self.y_des);
+        let ps = &self.settings.pose;
+        let d = model.n() - 1;
+        let feas = feasible_points(model, y_des, self.settings, ps.effort_grid);
+        let sse_branch = if sse.x_com >= 0.0 { 1.0 } else { -1.0 };
+        let mut starts: Vec<(f64, Vec<f64>)> = vec![(sse_branch, sse.theta[1..].to_vec())];
+        // Feasible scan points evenly spread over their CoM x (the asymmetry's main driver): the
+        // feasible set is a thin curved band at low heights, which a box grid would mostly miss.
+        let mut by_x: Vec<(f64, f64, &Vec<f64>)> = feas
+            .iter()
+            .filter_map(|(b, r)| {
+                let th = complete(model, r, y_des, *b).ok()?;
+                Some((model.com(&th).ok()?.x, *b, r))
+            })
+            .collect();
+        by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let k = ps.robust_grid.pow(d.min(2) as u32).max(2);
+        if !by_x.is_empty() {
+            for i in 0..k {
+                let idx = (i * (by_x.len() - 1)) / (k - 1);
+                starts.push((by_x[idx].1, by_x[idx].2.clone()));
+            }
+        }
+        starts
+    }
+
+    /// The local stage: Nelder-Mead from the best samples that are not degenerate, in parallel.
+    /// Poses near a failure limit in both directions (e.g. a torso close to horizontal) can be
+    /// nearly symmetric with tiny bounds and would trap the local search; they stay candidates
+    /// for the final answer. Returns each run's own evaluations.
+    fn refine(&self, global: &Memo, scored: &[(f64, f64, Vec<f64>)]) -> Vec<Memo> {
+        let ps = &self.settings.pose;
+        let strength = |b: f64, r: &[f64]| {
+            global
+                .get(&RobustProblem::key(b, r))
+                .copied()
+                .flatten()
+                .map_or(0.0, |(bb, _)| bb.min_magnitude())
+        };
+        let strongest = scored
+            .iter()
+            .map(|(_, b, r)| strength(*b, r))
+            .fold(0.0, f64::max);
+        scored
+            .iter()
+            .filter(|(_, b, r)| strength(*b, r) >= ps.weak_fraction * strongest)
+            .take(ps.robust_starts.max(1))
+            .collect::<Vec<_>>()
+            .par_iter()
+            .map(|(_, b, r)| self.local_run(global, *b, r))
+            .collect()
+    }
+
+    /// One Nelder-Mead run from `(branch, r)`: each bisection starts from the previous
+    /// evaluation's bounds (a deterministic warm start) and every pose is evaluated once.
+    fn local_run(&self, global: &Memo, branch: f64, r: &[f64]) -> Memo {
+        let mut local: Memo = HashMap::new();
+        let mut last = global
+            .get(&RobustProblem::key(branch, r))
+            .copied()
+            .flatten()
+            .map(|(bb, _)| bb);
+        let cost = |x: &[f64]| {
+            let key = RobustProblem::key(branch, x);
+            let hit = match global.get(&key).or_else(|| local.get(&key)) {
+                Some(h) => *h,
+                None => {
+                    let h = self.eval(branch, x, last);
+                    local.insert(key, h);
+                    h
+                }
+            };
+            if let Some((bb, _)) = hit {
+                last = Some(bb);
+            }
+            self.penalised(branch, x, hit)
+        };
+        // Only the evaluations matter: the answer is chosen among every evaluated pose.
+        nelder_mead(
+            cost,
+            r,
+            self.settings.pose.robust_step,
+            self.settings.pose.robust_iters,
+        );
+        local
+    }
+}
+
+/// The feasible samples `(cost, branch, theta2..n)`, cheapest first, without repeats.
+fn ranked(starts: &[(f64, Vec<f64>)], global: &Memo) -> Vec<(f64, f64, Vec<f64>)> {
     let mut scored: Vec<(f64, f64, Vec<f64>)> = starts
         .iter()
         .filter_map(|(b, r)| {
@@ -328,65 +529,19 @@ pub fn robust_pose(
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
     scored.dedup_by(|a, b| a.1 == b.1 && a.2 == b.2);
-    if scored.is_empty() {
-        return Err(unreachable(model, y_des));
-    }
-    // Local stage.
-    // Refine from the best samples that are not degenerate: poses near a failure limit in both
-    // directions (e.g. a torso close to horizontal) can be nearly symmetric with tiny bounds and
-    // would trap the local search. They stay candidates for the final answer.
-    let strength = |b: f64, r: &[f64]| {
-        global
-            .get(&RobustProblem::key(b, r))
-            .copied()
-            .flatten()
-            .map_or(0.0, |(bb, _)| bb.min_magnitude())
-    };
-    let strongest = scored
-        .iter()
-        .map(|(_, b, r)| strength(*b, r))
-        .fold(0.0, f64::max);
-    let runs: Vec<(f64, f64, Vec<f64>, Memo)> = scored
-        .iter()
-        .filter(|(_, b, r)| strength(*b, r) >= ps.weak_fraction * strongest)
-        .take(ps.robust_starts.max(1))
-        .collect::<Vec<_>>()
-        .par_iter()
-        .map(|(c0, b, r)| {
-            let mut local: Memo = HashMap::new();
-            let mut last = global
-                .get(&RobustProblem::key(*b, r))
-                .copied()
-                .flatten()
-                .map(|(bb, _)| bb);
-            let cost = |x: &[f64]| {
-                let key = RobustProblem::key(*b, x);
-                let hit = match global.get(&key).or_else(|| local.get(&key)) {
-                    Some(h) => *h,
-                    None => {
-                        let h = prob.eval(*b, x, last);
-                        local.insert(key, h);
-                        h
-                    }
-                };
-                if let Some((bb, _)) = hit {
-                    last = Some(bb);
-                }
-                prob.penalised(*b, x, hit)
-            };
-            let (best, c) = nelder_mead(cost, r, ps.robust_step, ps.robust_iters);
-            if c <= *c0 {
-                (c, *b, best, local)
-            } else {
-                (*c0, *b, r.clone(), local)
-            }
-        })
-        .collect();
-    let mut evaluations = global.values().filter(|v| v.is_some()).count();
-    // Final choice: least cost among all evaluated poses that are not degenerate (same
-    // `weak_fraction` rule as the starts); a degenerate pose only if nothing else exists.
+    scored
+}
+
+/// The least-cost evaluated pose `(theta2..n, branch, bounds)` whose smaller bound is at least
+/// `weak_fraction` of the strongest evaluated one (a degenerate pose only if nothing else
+/// exists), in an order that does not depend on the hash maps'.
+fn least_cost(
+    global: &Memo,
+    locals: &[Memo],
+    weak_fraction: f64,
+) -> Option<(Vec<f64>, f64, Bounds)> {
     let mut all: Vec<(f64, f64, Vec<f64>, Bounds)> = Vec::new();
-    let mut collect = |memo: &Memo| {
+    for memo in std::iter::once(global).chain(locals) {
         for (key, hit) in memo {
             if let Some((b, c)) = hit {
                 let branch = f64::from_bits(key[0]);
@@ -394,35 +549,16 @@ pub fn robust_pose(
                 all.push((*c, branch, rest, *b));
             }
         }
-    };
-    collect(&global);
-    for (_, _, _, local) in &runs {
-        evaluations += local.values().filter(|v| v.is_some()).count();
-        collect(local);
     }
-    // Deterministic order whatever the hash maps' iteration order.
     all.sort_by(|a, b| {
         a.0.total_cmp(&b.0)
             .then_with(|| a.2.partial_cmp(&b.2).unwrap_or(std::cmp::Ordering::Equal))
             .then(a.1.total_cmp(&b.1))
     });
-    let strongest_all = all.iter().map(|a| a.3.min_magnitude()).fold(0.0, f64::max);
-    let best = all
-        .iter()
-        .find(|a| a.3.min_magnitude() >= ps.weak_fraction * strongest_all)
+    let strongest = all.iter().map(|a| a.3.min_magnitude()).fold(0.0, f64::max);
+    all.iter()
+        .find(|a| a.3.min_magnitude() >= weak_fraction * strongest)
         .or_else(|| all.first())
         .cloned()
-        .map(|(c, b, r, bb)| (c, b, r, Some(bb)))
-        .ok_or_else(|| unreachable(model, y_des))?;
-    let theta = complete(model, &best.2, y_des, best.1).map_err(|_| unreachable(model, y_des))?;
-    let bounds = best
-        .3
-        .ok_or_else(|| PendulumError::Optimiser("the best pose has no recorded bounds".into()))?;
-    Ok(RobustPose {
-        pose: Pose::new(model, &theta)?,
-        strategy,
-        cost: bounds.asymmetry_cost(),
-        bounds,
-        evaluations,
-    })
+        .map(|(_, b, r, bb)| (r, b, bb))
 }

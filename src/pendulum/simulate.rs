@@ -105,19 +105,6 @@ impl Workspace {
     }
 }
 
-/// Simulates from `(theta0, thetadot0)` over the horizon (allocates a workspace).
-pub fn simulate(
-    model: &Model,
-    ctrl: &Controller,
-    settings: &Settings,
-    theta0: &[f64],
-    thetadot0: &[f64],
-    opts: SimOptions,
-) -> SimResult {
-    let mut ws = Workspace::new(model.n());
-    simulate_in(&mut ws, model, ctrl, settings, theta0, thetadot0, opts)
-}
-
 /// Evaluates `ydot` at `y`; returns the fault, the squared torque norm and the control info.
 fn rhs(
     ws_dy: &mut Dynamics,
@@ -149,7 +136,8 @@ fn rhs(
     (info.fault.map(Failure::from), tau2, info)
 }
 
-/// [`simulate`] with caller-owned buffers.
+/// Simulates from `(theta0, thetadot0)` over the horizon in the buffers of `ws` (make one with
+/// [`Workspace::new`] per model and reuse it: the inner loop then allocates nothing).
 pub fn simulate_in(
     ws: &mut Workspace,
     model: &Model,

@@ -2,6 +2,7 @@
 
 pub mod html;
 pub mod plot;
+pub mod table;
 
 use serde::{Deserialize, Serialize};
 use std::io::Write;

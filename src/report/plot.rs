@@ -344,6 +344,13 @@ fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow::anyhow!("drawing a figure failed: {e:?}")
 }
 
+/// The drawing surface of one panel, in transformed coordinates.
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
 fn draw_panel(
     panel: &Panel,
     area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
@@ -371,68 +378,104 @@ fn draw_panel(
         .axis_desc_style(("sans-serif", 15))
         .draw()
         .map_err(plot_err)?;
-
-    let transform = |pts: &[(f64, f64)]| -> Vec<(f64, f64)> {
-        pts.iter()
-            .filter_map(|&(x, y)| Some((xs.forward(x)?, ys.forward(y)?)))
-            .collect()
-    };
     let mut any_label = false;
     for (i, s) in panel.series.iter().enumerate() {
-        let color = palette(s.color.unwrap_or(i));
-        let pts = transform(&s.points);
-        let stroke = color.stroke_width(2);
-        let legend_style = stroke;
-        let anno = match s.style {
-            Style::Line => chart
-                .draw_series(LineSeries::new(pts, stroke))
-                .map_err(plot_err)?,
-            Style::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, stroke))
-                .map_err(plot_err)?,
-            Style::Dotted => chart
-                .draw_series(DashedLineSeries::new(pts, 2, 4, stroke))
-                .map_err(plot_err)?,
-            Style::Points => chart
-                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
-                .map_err(plot_err)?,
-            Style::LinePoints => {
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), stroke))
-                    .map_err(plot_err)?;
-                chart
-                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
-                    .map_err(plot_err)?
-            }
-        };
-        if !s.name.is_empty() {
-            any_label = true;
-            let (a, b): (Path, Path) = match s.style {
-                Style::Line | Style::LinePoints => (vec![(0, 0), (19, 0)], vec![]),
-                Style::Dashed => (vec![(0, 0), (7, 0)], vec![(12, 0), (19, 0)]),
-                Style::Dotted => (vec![(0, 0), (2, 0)], vec![(8, 0), (10, 0)]),
-                Style::Points => (vec![], vec![]),
-            };
-            let dot = if matches!(s.style, Style::Points | Style::LinePoints) {
-                color.filled()
-            } else {
-                TRANSPARENT.filled()
-            };
-            anno.label(&s.name).legend(move |(x, y)| {
-                EmptyElement::at((x, y))
-                    + PathElement::new(a.clone(), legend_style)
-                    + PathElement::new(b.clone(), legend_style)
-                    + Circle::new((10, 0), 3, dot)
-            });
-        }
+        any_label |= draw_series(&mut chart, panel, i, s)?;
     }
-    // Reference lines: (segment end points, label anchor) in chart coordinates.
+    draw_ref_lines(&mut chart, panel, (x0, x1), (y0, y1))?;
+    if panel.legend && any_label {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font(("sans-serif", 13))
+            .position(match panel.legend_position {
+                Corner::UpperRight => SeriesLabelPosition::UpperRight,
+                Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+                Corner::LowerRight => SeriesLabelPosition::LowerRight,
+                Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+            })
+            .draw()
+            .map_err(plot_err)?;
+    }
+    Ok(())
+}
+
+/// Draws series `i` of `panel` and its legend entry; whether it has one.
+fn draw_series<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    panel: &Panel,
+    i: usize,
+    s: &Series,
+) -> anyhow::Result<bool> {
+    let (xs, ys) = (panel.x_scale, panel.y_scale);
+    let color = palette(s.color.unwrap_or(i));
+    let pts: Vec<(f64, f64)> = s
+        .points
+        .iter()
+        .filter_map(|&(x, y)| Some((xs.forward(x)?, ys.forward(y)?)))
+        .collect();
+    let stroke = color.stroke_width(2);
+    let legend_style = stroke;
+    let anno = match s.style {
+        Style::Line => chart
+            .draw_series(LineSeries::new(pts, stroke))
+            .map_err(plot_err)?,
+        Style::Dashed => chart
+            .draw_series(DashedLineSeries::new(pts, 8, 5, stroke))
+            .map_err(plot_err)?,
+        Style::Dotted => chart
+            .draw_series(DashedLineSeries::new(pts, 2, 4, stroke))
+            .map_err(plot_err)?,
+        Style::Points => chart
+            .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+            .map_err(plot_err)?,
+        Style::LinePoints => {
+            chart
+                .draw_series(LineSeries::new(pts.clone(), stroke))
+                .map_err(plot_err)?;
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+                .map_err(plot_err)?
+        }
+    };
+    if s.name.is_empty() {
+        return Ok(false);
+    }
+    let (a, b): (Path, Path) = match s.style {
+        Style::Line | Style::LinePoints => (vec![(0, 0), (19, 0)], vec![]),
+        Style::Dashed => (vec![(0, 0), (7, 0)], vec![(12, 0), (19, 0)]),
+        Style::Dotted => (vec![(0, 0), (2, 0)], vec![(8, 0), (10, 0)]),
+        Style::Points => (vec![], vec![]),
+    };
+    let dot = if matches!(s.style, Style::Points | Style::LinePoints) {
+        color.filled()
+    } else {
+        TRANSPARENT.filled()
+    };
+    anno.label(&s.name).legend(move |(x, y)| {
+        EmptyElement::at((x, y))
+            + PathElement::new(a.clone(), legend_style)
+            + PathElement::new(b.clone(), legend_style)
+            + Circle::new((10, 0), 3, dot)
+    });
+    Ok(true)
+}
+
+/// Horizontal and vertical reference lines with their labels, across the whole panel.
+fn draw_ref_lines<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    panel: &Panel,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> anyhow::Result<()> {
+    // (segment end points, label anchor) in chart coordinates.
     let horizontal = panel.hlines.iter().filter_map(|r| {
-        let v = ys.forward(r.value)?;
+        let v = panel.y_scale.forward(r.value)?;
         Some(((x0, v), (x1, v), (x0 + 0.01 * (x1 - x0), v), &r.label))
     });
     let vertical = panel.vlines.iter().filter_map(|r| {
-        let v = xs.forward(r.value)?;
+        let v = panel.x_scale.forward(r.value)?;
         Some(((v, y0), (v, y1), (v, y1 - 0.04 * (y1 - y0)), &r.label))
     });
     let grey = RGBColor(90, 90, 90);
@@ -451,21 +494,6 @@ fn draw_panel(
                 anchor,
                 ("sans-serif", 12).into_font().color(&grey),
             )))
-            .map_err(plot_err)?;
-    }
-    if panel.legend && any_label {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .label_font(("sans-serif", 13))
-            .position(match panel.legend_position {
-                Corner::UpperRight => SeriesLabelPosition::UpperRight,
-                Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
-                Corner::LowerRight => SeriesLabelPosition::LowerRight,
-                Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
-            })
-            .draw()
             .map_err(plot_err)?;
     }
     Ok(())

@@ -1,8 +1,11 @@
-//! What the ATR/UTR study kinds share: the CoM-height axis, the model choice and claim helpers.
+//! What the ATR/UTR study kinds share: the CoM-height axis, the model choice, the settings
+//! that sweep points carry, and claim helpers.
 
 use serde::{Deserialize, Serialize};
 
+use crate::pendulum::settings::PoseSettings;
 use crate::pendulum::{Model, Settings};
+use crate::report::{Claim, Verdict};
 
 /// Evenly spaced CoM heights `[from, to]` (m), `count` of them.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -39,6 +42,55 @@ impl Heights {
 pub struct ModelConfig {
     /// Link set (`"atlas3"`: the paper's Table I).
     pub links: String,
+}
+
+/// The study file of an ATR/UTR kind that sweeps CoM heights: `[model]`, the kind's `[sweep]`,
+/// pendulum `[settings]` (any subset of `src/pendulum/settings.rs`) and the paper's numbers
+/// with their agreement tolerances under `[paper]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig<S, P> {
+    pub model: ModelConfig,
+    pub sweep: S,
+    #[serde(default)]
+    pub settings: Settings,
+    pub paper: P,
+}
+
+/// `settings` as a cache key for bounds and simulations at a given pose: they read no pose
+/// budget, so editing one does not recompute them.
+pub fn bound_settings(settings: &Settings) -> Settings {
+    Settings {
+        pose: PoseSettings::default(),
+        ..settings.clone()
+    }
+}
+
+/// A claim of the ATR/UTR paper beside our value.
+pub fn claim(
+    id: &str,
+    claim: &str,
+    paper_value: impl ToString,
+    ours: impl ToString,
+    verdict: Verdict,
+) -> Claim {
+    Claim {
+        id: id.to_string(),
+        paper: "ATR/UTR".to_string(),
+        claim: claim.to_string(),
+        paper_value: paper_value.to_string(),
+        ours: ours.to_string(),
+        verdict,
+    }
+}
+
+/// `Reproduced` / `Differs` by `holds`, or `NotRun` when nothing was compared.
+pub fn verdict(compared: bool, holds: bool) -> Verdict {
+    if compared {
+        Verdict::from_bool(holds)
+    } else {
+        Verdict::NotRun
+    }
 }
 
 pub fn model(links: &str, settings: &Settings) -> anyhow::Result<Model> {

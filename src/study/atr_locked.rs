@@ -6,21 +6,14 @@ use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 use super::StudyContext;
-use super::atr_common::{Heights, ModelConfig, gain_percent, model, range};
+use super::atr_common::{Heights, SweepConfig, claim, gain_percent, model, range, verdict};
 use crate::pendulum::bounds::run_impulse;
-use crate::pendulum::pose::effort_pose;
-use crate::pendulum::{Bounds, Controller, Settings, SimOptions, Strategy, bounds_of};
+use crate::pendulum::pose::{effort_pose, effort_pose_settings};
+use crate::pendulum::{Bounds, Controller, Model, Settings, SimOptions, Strategy, bounds_of};
+use crate::report::Claim;
 use crate::report::plot::{Figure, Panel, Series};
-use crate::report::{Cell, Verdict};
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Config {
-    pub model: ModelConfig,
-    pub sweep: Sweep,
-    #[serde(default)]
-    pub settings: Settings,
-}
+pub type Config = SweepConfig<Sweep, Paper>;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -28,11 +21,29 @@ pub struct Sweep {
     pub heights: Heights,
 }
 
+/// The paper's number (Sec. V, Fig. 7) that the claims compare with.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Paper {
+    /// Joint-locked ATR's bounds over unlocked LQR's, at least (percent).
+    pub locked_gain_percent: f64,
+    pub agreement: Agreement,
+}
+
+/// How close to the paper counts as reproduced (our choice).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Agreement {
+    /// The smallest gain (percent) that reproduces the paper's.
+    pub min_locked_gain_percent: f64,
+}
+
+/// One height; `settings` without the robust optimiser's budgets, which nothing here reads.
 #[derive(Debug, Serialize)]
 struct Point<'a> {
     links: &'a str,
     y_com: f64,
-    settings: &'a Settings,
+    settings: Settings,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -47,81 +58,99 @@ struct Out {
     effort_locked_lqr: f64,
 }
 
+/// At the least-effort pose: bounds of the unlocked LQR, and of LQR and ATR on the locked
+/// one-link model, and the recovery efforts at the unlocked LQR's `p+`.
+fn locked_comparison(m: &Model, y_com: f64, s: &Settings) -> Result<Out> {
+    let pose = effort_pose(m, y_com, s)?;
+    let (lm, lth) = m.locked(&pose.theta)?;
+    let ul = Controller::design(m, &pose.theta, Strategy::Lqr, s)?;
+    let ll = Controller::design(&lm, &[lth], Strategy::Lqr, s)?;
+    let la = ll.with_strategy(Strategy::Atr);
+    let unlocked_lqr = bounds_of(m, &ul, s)?;
+    let p = unlocked_lqr.p_plus;
+    let effort = |mm: &Model, c: &Controller| -> Result<f64> {
+        let r = run_impulse(mm, c, s, p, SimOptions::default())?;
+        Ok(if r.success() {
+            r.effort_recovery
+        } else {
+            f64::NAN
+        })
+    };
+    Ok(Out {
+        theta: pose.theta.clone(),
+        unlocked_lqr,
+        locked_lqr: bounds_of(&lm, &ll, s)?,
+        locked_atr: bounds_of(&lm, &la, s)?,
+        effort_unlocked_lqr: effort(m, &ul)?,
+        effort_locked_atr: effort(&lm, &la)?,
+        effort_locked_lqr: effort(&lm, &ll)?,
+    })
+}
+
+#[derive(Serialize, Deserialize)]
+struct LockedRow {
+    y_com_m: f64,
+    unlocked_lqr_p_plus_kgm_per_s: f64,
+    unlocked_lqr_p_minus_kgm_per_s: f64,
+    locked_lqr_p_plus_kgm_per_s: f64,
+    locked_lqr_p_minus_kgm_per_s: f64,
+    locked_atr_p_plus_kgm_per_s: f64,
+    locked_atr_p_minus_kgm_per_s: f64,
+    #[serde(rename = "effort_unlocked_lqr_N2m2s")]
+    effort_unlocked_lqr: f64,
+    #[serde(rename = "effort_locked_lqr_N2m2s")]
+    effort_locked_lqr: f64,
+    #[serde(rename = "effort_locked_atr_N2m2s")]
+    effort_locked_atr: f64,
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let s = &cfg.settings;
     let m = model(&cfg.model.links, s)?;
     let ys = cfg.sweep.heights.values()?;
+    let settings = Settings {
+        pose: effort_pose_settings(s).pose,
+        ..s.clone()
+    };
     let points: Vec<Point> = ys
         .iter()
         .map(|&y| Point {
             links: &cfg.model.links,
             y_com: y,
-            settings: s,
+            settings: settings.clone(),
         })
         .collect();
     let outs: Vec<Out> = ctx.sweep("locked", &points, |p| {
-        let pose = effort_pose(&m, p.y_com, s)?;
-        let (lm, lth) = m.locked(&pose.theta)?;
-        let ul = Controller::design(&m, &pose.theta, Strategy::Lqr, s)?;
-        let ll = Controller::design(&lm, &[lth], Strategy::Lqr, s)?;
-        let la = ll.with_strategy(Strategy::Atr);
-        let unlocked_lqr = bounds_of(&m, &ul, s)?;
-        let p = unlocked_lqr.p_plus;
-        let effort = |mm: &crate::pendulum::Model, c: &Controller| -> Result<f64> {
-            let r = run_impulse(mm, c, s, p, SimOptions::default())?;
-            Ok(if r.success() {
-                r.effort_recovery
-            } else {
-                f64::NAN
-            })
-        };
-        Ok(Out {
-            theta: pose.theta.clone(),
-            unlocked_lqr,
-            locked_lqr: bounds_of(&lm, &ll, s)?,
-            locked_atr: bounds_of(&lm, &la, s)?,
-            effort_unlocked_lqr: effort(&m, &ul)?,
-            effort_locked_atr: effort(&lm, &la)?,
-            effort_locked_lqr: effort(&lm, &ll)?,
-        })
+        locked_comparison(&m, p.y_com, &p.settings)
     })?;
-    let rows: Vec<Vec<Cell>> = ys
+    let rows: Vec<LockedRow> = ys
         .iter()
         .zip(&outs)
-        .map(|(&y, o)| {
-            vec![
-                Cell::from(y),
-                o.unlocked_lqr.p_plus.into(),
-                o.unlocked_lqr.p_minus.into(),
-                o.locked_lqr.p_plus.into(),
-                o.locked_lqr.p_minus.into(),
-                o.locked_atr.p_plus.into(),
-                o.locked_atr.p_minus.into(),
-                o.effort_unlocked_lqr.into(),
-                o.effort_locked_lqr.into(),
-                o.effort_locked_atr.into(),
-            ]
+        .map(|(&y, o)| LockedRow {
+            y_com_m: y,
+            unlocked_lqr_p_plus_kgm_per_s: o.unlocked_lqr.p_plus,
+            unlocked_lqr_p_minus_kgm_per_s: o.unlocked_lqr.p_minus,
+            locked_lqr_p_plus_kgm_per_s: o.locked_lqr.p_plus,
+            locked_lqr_p_minus_kgm_per_s: o.locked_lqr.p_minus,
+            locked_atr_p_plus_kgm_per_s: o.locked_atr.p_plus,
+            locked_atr_p_minus_kgm_per_s: o.locked_atr.p_minus,
+            effort_unlocked_lqr: o.effort_unlocked_lqr,
+            effort_locked_lqr: o.effort_locked_lqr,
+            effort_locked_atr: o.effort_locked_atr,
         })
         .collect();
-    ctx.write_csv(
-        "fig7_locked.csv",
-        &[
-            "y_com_m",
-            "unlocked_lqr_p_plus_kgm_per_s",
-            "unlocked_lqr_p_minus_kgm_per_s",
-            "locked_lqr_p_plus_kgm_per_s",
-            "locked_lqr_p_minus_kgm_per_s",
-            "locked_atr_p_plus_kgm_per_s",
-            "locked_atr_p_minus_kgm_per_s",
-            "effort_unlocked_lqr_N2m2s",
-            "effort_locked_lqr_N2m2s",
-            "effort_locked_atr_N2m2s",
-        ],
-        &rows,
-    )?;
+    ctx.write_table("fig7_locked.csv", &rows)?;
+    write_figure(ctx, &ys, &outs)?;
+    for c in claims(&outs, &cfg.paper) {
+        ctx.claim(c);
+    }
+    Ok(())
+}
+
+fn write_figure(ctx: &mut StudyContext, ys: &[f64], outs: &[Out]) -> Result<()> {
     let series = |f: &dyn Fn(&Out) -> f64| {
         ys.iter()
-            .zip(&outs)
+            .zip(outs)
             .map(|(&y, o)| (y, f(o)))
             .collect::<Vec<_>>()
     };
@@ -146,8 +175,10 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     ctx.write_figure(
         "fig7_locked.svg",
         &Figure::grid("Fig. 7: joint-locked ATR vs unlocked LQR", 2, vec![a, b]),
-    )?;
+    )
+}
 
+fn claims(outs: &[Out], paper: &Paper) -> Vec<Claim> {
     let gains: Vec<f64> = outs
         .iter()
         .flat_map(|o| {
@@ -158,13 +189,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         })
         .collect();
     let g = range(gains.iter().copied());
-    ctx.claim_with(
-        "atr_locked_gain",
-        "ATR/UTR",
-        "Joint-locked ATR takes impulses at least 46% larger than unlocked LQR (least-effort poses, both directions; ours >= 36%)",
-        ">= 46%",
-        format!("{:+.0}% .. {:+.0}%", g.0, g.1),
-        if g.0.is_nan() { Verdict::NotRun } else { Verdict::from_bool(g.0 >= 36.0) },
+    let (want, ours_min) = (
+        paper.locked_gain_percent,
+        paper.agreement.min_locked_gain_percent,
     );
     let cmp: Vec<bool> = outs
         .iter()
@@ -175,13 +202,104 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         outs.iter()
             .map(|o| o.effort_locked_atr / o.effort_unlocked_lqr),
     );
-    ctx.claim_with(
-        "atr_locked_effort",
-        "ATR/UTR",
-        "Joint-locked ATR recovers from the unlocked LQR bound p+ with less effort than unlocked LQR (every height)",
-        "significantly smaller",
-        format!("smaller at {} of {} heights; ratio {:.2} .. {:.2}", cmp.iter().filter(|b| **b).count(), cmp.len(), ratio.0, ratio.1),
-        if cmp.is_empty() { Verdict::NotRun } else { Verdict::from_bool(cmp.iter().all(|b| *b)) },
-    );
-    Ok(())
+    let smaller = cmp.iter().filter(|b| **b).count();
+    vec![
+        claim(
+            "atr_locked_gain",
+            &format!(
+                "Joint-locked ATR takes impulses at least {want:.0}% larger than unlocked LQR \
+                 (least-effort poses, both directions; ours >= {ours_min:.0}%)"
+            ),
+            format!(">= {want:.0}%"),
+            format!("{:+.0}% .. {:+.0}%", g.0, g.1),
+            verdict(!g.0.is_nan(), g.0 >= ours_min),
+        ),
+        claim(
+            "atr_locked_effort",
+            "Joint-locked ATR recovers from the unlocked LQR bound p+ with less effort than \
+             unlocked LQR (every height)",
+            "significantly smaller",
+            format!(
+                "smaller at {smaller} of {} heights; ratio {:.2} .. {:.2}",
+                cmp.len(),
+                ratio.0,
+                ratio.1
+            ),
+            verdict(!cmp.is_empty(), smaller == cmp.len()),
+        ),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::Verdict;
+
+    const FILE: &str = r#"
+        [model]
+        links = "atlas3"
+        [sweep]
+        heights = { from = 0.66, to = 0.86, count = 2 }
+        [settings]
+        p_tol = 1.0
+        [paper]
+        locked_gain_percent = 46.0
+        [paper.agreement]
+        min_locked_gain_percent = 36.0
+    "#;
+
+    #[test]
+    fn config_parses_and_a_typo_is_an_error() {
+        let cfg: Config = toml::from_str(FILE).unwrap();
+        assert_eq!(cfg.sweep.heights.values().unwrap(), [0.66, 0.86]);
+        assert_eq!(cfg.settings.p_tol, 1.0);
+        assert_eq!(cfg.paper.agreement.min_locked_gain_percent, 36.0);
+        for (from, to) in [
+            ("locked_gain_percent", "locked_gain_pct"),
+            ("p_tol", "p_toll"),
+            ("[sweep]", "[sweeps]"),
+        ] {
+            let err = toml::from_str::<Config>(&FILE.replace(from, to)).unwrap_err();
+            assert!(
+                err.to_string().contains(to.trim_matches(['[', ']'])),
+                "{err}"
+            );
+        }
+    }
+
+    fn out(gain: f64, effort_ratio: f64) -> Out {
+        let b = |p: f64| Bounds {
+            p_plus: p,
+            p_minus: -p,
+        };
+        Out {
+            theta: vec![0.1, 0.2, 0.3],
+            unlocked_lqr: b(20.0),
+            locked_lqr: b(25.0),
+            locked_atr: b(20.0 * (1.0 + gain / 100.0)),
+            effort_unlocked_lqr: 100.0,
+            effort_locked_atr: 100.0 * effort_ratio,
+            effort_locked_lqr: 50.0,
+        }
+    }
+
+    #[test]
+    fn claims_follow_the_synthetic_results() {
+        let paper: Paper = toml::from_str::<Config>(FILE).unwrap().paper;
+        let verdicts = |outs: &[Out]| -> Vec<Verdict> {
+            claims(outs, &paper).iter().map(|c| c.verdict).collect()
+        };
+        assert_eq!(
+            verdicts(&[out(50.0, 0.1), out(40.0, 0.5)]),
+            [Verdict::Reproduced, Verdict::Reproduced]
+        );
+        assert_eq!(
+            verdicts(&[out(50.0, 0.1), out(30.0, 1.5)]),
+            [Verdict::Differs, Verdict::Differs]
+        );
+        assert_eq!(verdicts(&[]), [Verdict::NotRun, Verdict::NotRun]);
+        let text = &claims(&[out(50.0, 0.1)], &paper)[0];
+        assert_eq!(text.paper_value, ">= 46%");
+        assert!(text.claim.contains("ours >= 36%"), "{}", text.claim);
+    }
 }

@@ -2,15 +2,15 @@
 //! least-effort pose, for ATR and UTR (and LQR for reference).
 
 use anyhow::Result;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::StudyContext;
-use super::atr_common::{ModelConfig, model};
+use super::atr_common::{ModelConfig, claim, model, verdict};
 use crate::pendulum::bounds::run_impulse;
 use crate::pendulum::pose::effort_pose;
 use crate::pendulum::{Controller, Settings, SimOptions, SimResult, Strategy};
-use crate::report::plot::{Figure, Panel, Series};
-use crate::report::{Cell, Verdict};
+use crate::report::Claim;
+use crate::report::plot::{Figure, Panel, Series, Style};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -19,6 +19,7 @@ pub struct Config {
     pub response: Response,
     #[serde(default)]
     pub settings: Settings,
+    pub paper: Paper,
 }
 
 #[derive(Debug, Deserialize)]
@@ -33,6 +34,28 @@ pub struct Response {
     pub record_every: usize,
 }
 
+/// The paper's number (Sec. V, Fig. 5) that the claims compare with.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Paper {
+    /// How much earlier (s) UTR hands back to LQR than ATR.
+    pub switch_back_earlier_s: f64,
+    pub agreement: Agreement,
+}
+
+/// How close to the paper counts as reproduced (our choice).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Agreement {
+    /// Largest |CoP - RoT edge| (m) while adapting that still counts as "exactly at the edge".
+    pub cop_edge_m: f64,
+    /// Accepted error (s) of the switch-back time difference.
+    pub switch_back_s: f64,
+}
+
+/// One recorded run: impulse (kg m/s), strategy, result.
+type Run = (f64, Strategy, SimResult);
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let s = &cfg.settings;
     let m = model(&cfg.model.links, s)?;
@@ -41,93 +64,20 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         record: true,
         record_every: cfg.response.record_every.max(1),
     };
-    let mut results: Vec<(f64, Strategy, SimResult)> = Vec::new();
+    let mut results: Vec<Run> = Vec::new();
     for &p in &cfg.response.impulses {
         for &st in &cfg.response.strategies {
             let ctrl = Controller::design(&m, &pose.theta, st, s)?;
             results.push((p, st, run_impulse(&m, &ctrl, s, p, opts)?));
         }
     }
-    let mut rows = Vec::new();
-    let mut panels = Vec::new();
-    for &p in &cfg.response.impulses {
-        let mut torques = Panel::new(
-            format!("Fig. 5a: joint torques, p = {p} kg m/s"),
-            "t (s)",
-            "torque (N m)",
-        );
-        let mut cop = Panel::new(
-            format!("Fig. 5b: CoP and x_com, p = {p} kg m/s"),
-            "t (s)",
-            "x (m)",
-        );
-        for (c, (_, st, r)) in results.iter().filter(|r| r.0 == p).enumerate() {
-            let Some(tr) = &r.trajectory else { continue };
-            let name = st.name().to_uppercase();
-            for (i, &t) in tr.t.iter().enumerate() {
-                let tau = |k: usize| tr.tau[i].get(k).copied().unwrap_or(f64::NAN);
-                rows.push(vec![
-                    Cell::from(p),
-                    st.name().into(),
-                    t.into(),
-                    tau(0).into(),
-                    tau(1).into(),
-                    tau(2).into(),
-                    tr.cop[i].into(),
-                    tr.x_com[i].into(),
-                    tr.adapted[i].into(),
-                ]);
-            }
-            if *st == Strategy::Lqr {
-                continue;
-            }
-            for k in 0..m.n() {
-                let pts = tr.t.iter().zip(&tr.tau).map(|(t, u)| (*t, u[k])).collect();
-                let series = Series::new(
-                    format!("{name} tau{}", k + 1),
-                    pts,
-                    if c % 2 == 0 {
-                        crate::report::plot::Style::Line
-                    } else {
-                        crate::report::plot::Style::Dashed
-                    },
-                );
-                torques = torques.series(series.color(k));
-            }
-            cop = cop
-                .series(
-                    Series::line(
-                        format!("{name} CoP"),
-                        tr.t.iter().copied().zip(tr.cop.iter().copied()).collect(),
-                    )
-                    .color(2 * c),
-                )
-                .series(
-                    Series::dashed(
-                        format!("{name} x_com"),
-                        tr.t.iter().copied().zip(tr.x_com.iter().copied()).collect(),
-                    )
-                    .color(2 * c + 1),
-                );
-        }
-        panels.push(torques);
-        panels.push(cop.hline(s.rot[1], "RoT edge").hline(s.rot[0], "RoT edge"));
-    }
-    ctx.write_csv(
-        "fig5_response.csv",
-        &[
-            "impulse_kgm_per_s",
-            "strategy",
-            "t_s",
-            "tau1_Nm",
-            "tau2_Nm",
-            "tau3_Nm",
-            "cop_m",
-            "x_com_m",
-            "adapted",
-        ],
-        &rows,
-    )?;
+    ctx.write_table("fig5_response.csv", &rows(&results, &cfg.response.impulses))?;
+    let panels = cfg
+        .response
+        .impulses
+        .iter()
+        .flat_map(|&p| panels(&results, p, m.n(), s))
+        .collect();
     ctx.write_figure(
         "fig5_response.svg",
         &Figure::grid(
@@ -139,65 +89,145 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             panels,
         ),
     )?;
+    for c in claims(&results, cfg) {
+        ctx.claim(c);
+    }
+    ctx.summary("pose_theta_rad", serde_json::to_value(&pose.theta)?);
+    ctx.summary("pose_x_com_m", pose.x_com.into());
+    Ok(())
+}
 
-    // Claims on the paper's impulse (the first one).
+#[derive(Serialize, Deserialize)]
+struct ResponseRow {
+    impulse_kgm_per_s: f64,
+    strategy: Strategy,
+    t_s: f64,
+    #[serde(rename = "tau1_Nm")]
+    tau1: f64,
+    #[serde(rename = "tau2_Nm")]
+    tau2: f64,
+    #[serde(rename = "tau3_Nm")]
+    tau3: f64,
+    cop_m: f64,
+    x_com_m: f64,
+    adapted: bool,
+}
+
+/// Every recorded step of every run, grouped by impulse in the order of `impulses`.
+fn rows(results: &[Run], impulses: &[f64]) -> Vec<ResponseRow> {
+    let mut rows = Vec::new();
+    for &p in impulses {
+        for (_, st, r) in results.iter().filter(|r| r.0 == p) {
+            let Some(tr) = &r.trajectory else { continue };
+            for (i, &t) in tr.t.iter().enumerate() {
+                let tau = |k: usize| tr.tau[i].get(k).copied().unwrap_or(f64::NAN);
+                rows.push(ResponseRow {
+                    impulse_kgm_per_s: p,
+                    strategy: *st,
+                    t_s: t,
+                    tau1: tau(0),
+                    tau2: tau(1),
+                    tau3: tau(2),
+                    cop_m: tr.cop[i],
+                    x_com_m: tr.x_com[i],
+                    adapted: tr.adapted[i],
+                });
+            }
+        }
+    }
+    rows
+}
+
+/// Fig. 5a and 5b for impulse `p`: the reduction strategies' torques, CoP and CoM (LQR is in
+/// the table only).
+fn panels(results: &[Run], p: f64, n: usize, s: &Settings) -> [Panel; 2] {
+    let mut torques = Panel::new(
+        format!("Fig. 5a: joint torques, p = {p} kg m/s"),
+        "t (s)",
+        "torque (N m)",
+    );
+    let mut cop = Panel::new(
+        format!("Fig. 5b: CoP and x_com, p = {p} kg m/s"),
+        "t (s)",
+        "x (m)",
+    );
+    for (c, (_, st, r)) in results.iter().filter(|r| r.0 == p).enumerate() {
+        let Some(tr) = &r.trajectory else { continue };
+        if *st == Strategy::Lqr {
+            continue;
+        }
+        let name = st.name().to_uppercase();
+        let style = if c % 2 == 0 {
+            Style::Line
+        } else {
+            Style::Dashed
+        };
+        for k in 0..n {
+            let pts = tr.t.iter().zip(&tr.tau).map(|(t, u)| (*t, u[k])).collect();
+            let series = Series::new(format!("{name} tau{}", k + 1), pts, style);
+            torques = torques.series(series.color(k));
+        }
+        let over_t = |v: &[f64]| tr.t.iter().copied().zip(v.iter().copied()).collect();
+        cop = cop
+            .series(Series::line(format!("{name} CoP"), over_t(&tr.cop[..])).color(2 * c))
+            .series(
+                Series::dashed(format!("{name} x_com"), over_t(&tr.x_com[..])).color(2 * c + 1),
+            );
+    }
+    let cop = cop.hline(s.rot[1], "RoT edge").hline(s.rot[0], "RoT edge");
+    [torques, cop]
+}
+
+/// The claims on the paper's impulse (the first one).
+fn claims(results: &[Run], cfg: &Config) -> Vec<Claim> {
     let p0 = cfg.response.impulses.first().copied().unwrap_or(f64::NAN);
-    let outcome = |st: Strategy| {
-        results
-            .iter()
-            .find(|r| r.0 == p0 && r.1 == st)
-            .map(|r| r.2.success())
-    };
+    let run_of = |st: Strategy| results.iter().find(|r| r.0 == p0 && r.1 == st);
+    let outcome = |st: Strategy| run_of(st).map(|r| r.2.success());
     let (atr, utr, lqr) = (
         outcome(Strategy::Atr),
         outcome(Strategy::Utr),
         outcome(Strategy::Lqr),
     );
     let show = |o: Option<bool>| o.map_or("not run", |b| if b { "recovers" } else { "fails" });
-    ctx.claim_with(
+    let recovery = claim(
         "atr_fig5_recovery",
-        "ATR/UTR",
-        &format!("At y_com = {} m (least-effort pose) ATR and UTR recover from {p0} kg m/s while LQR fails", cfg.response.y_com),
+        &format!(
+            "At y_com = {} m (least-effort pose) ATR and UTR recover from {p0} kg m/s while LQR \
+             fails",
+            cfg.response.y_com
+        ),
         "ATR recovers, UTR recovers, LQR fails",
         format!("ATR {}, UTR {}, LQR {}", show(atr), show(utr), show(lqr)),
         match (atr, utr, lqr) {
-            (Some(a), Some(u), Some(l)) => Verdict::from_bool(a && u && !l),
-            _ => Verdict::NotRun,
+            (Some(a), Some(u), Some(l)) => verdict(true, a && u && !l),
+            _ => verdict(false, false),
         },
     );
     // While adapting, the CoP sits on the edge; and UTR hands back earlier than ATR.
-    let mut worst: f64 = 0.0;
-    let mut last_adapted = |st: Strategy| -> Option<f64> {
-        let r = results.iter().find(|r| r.0 == p0 && r.1 == st)?;
-        let tr = r.2.trajectory.as_ref()?;
-        let mut last = None;
-        for i in 0..tr.t.len() {
-            if tr.adapted[i] {
-                let edge = if tr.cop[i] > 0.5 * (s.rot[0] + s.rot[1]) {
-                    s.rot[1]
-                } else {
-                    s.rot[0]
-                };
-                worst = worst.max((tr.cop[i] - edge).abs());
-                last = Some(tr.t[i]);
-            }
-        }
-        last
-    };
-    let (ta, tu) = (last_adapted(Strategy::Atr), last_adapted(Strategy::Utr));
-    ctx.claim_with(
+    let rot = cfg.settings.rot;
+    let (ta, worst_a) = run_of(Strategy::Atr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
+    let (tu, worst_u) = run_of(Strategy::Utr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
+    let worst = worst_a.max(worst_u);
+    let (edge_tol, earlier, tol) = (
+        cfg.paper.agreement.cop_edge_m,
+        cfg.paper.switch_back_earlier_s,
+        cfg.paper.agreement.switch_back_s,
+    );
+    let on_edge = claim(
         "atr_fig5_cop_on_edge",
-        "ATR/UTR",
-        "While a reduction strategy is active the CoP is exactly at the RoT edge (0.18 m) (|error| <= 1e-9 m)",
+        &format!(
+            "While a reduction strategy is active the CoP is exactly at the RoT edge ({} m) \
+             (|error| <= {edge_tol:e} m)",
+            rot[1]
+        ),
         "exactly at the edge",
         format!("max |CoP - edge| = {worst:.1e} m"),
-        if ta.is_some() || tu.is_some() { Verdict::from_bool(worst <= 1e-9) } else { Verdict::NotRun },
+        verdict(ta.is_some() || tu.is_some(), worst <= edge_tol),
     );
-    ctx.claim_with(
+    let switch_back = claim(
         "atr_fig5_switch_back",
-        "ATR/UTR",
-        "UTR switches back to LQR about 0.05 s earlier than ATR (within 0.05 s)",
-        "0.05 s earlier",
+        &format!("UTR switches back to LQR about {earlier} s earlier than ATR (within {tol} s)"),
+        format!("{earlier} s earlier"),
         match (ta, tu) {
             (Some(a), Some(u)) => format!(
                 "{:.3} s earlier (ATR last adapted at {a:.3} s, UTR at {u:.3} s)",
@@ -206,11 +236,118 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             _ => "no adaptation recorded".into(),
         },
         match (ta, tu) {
-            (Some(a), Some(u)) => Verdict::from_bool(((a - u) - 0.05).abs() <= 0.05),
-            _ => Verdict::NotRun,
+            (Some(a), Some(u)) => verdict(true, ((a - u) - earlier).abs() <= tol),
+            _ => verdict(false, false),
         },
     );
-    ctx.summary("pose_theta_rad", serde_json::to_value(&pose.theta)?);
-    ctx.summary("pose_x_com_m", pose.x_com.into());
-    Ok(())
+    vec![recovery, on_edge, switch_back]
+}
+
+/// The last recorded time a run was adapting, and the largest distance of its CoP from the
+/// nearer RoT edge while it was.
+fn adaptation(r: &SimResult, rot: [f64; 2]) -> (Option<f64>, f64) {
+    let Some(tr) = r.trajectory.as_ref() else {
+        return (None, 0.0);
+    };
+    let mut worst: f64 = 0.0;
+    let mut last = None;
+    for i in 0..tr.t.len() {
+        if tr.adapted[i] {
+            let edge = if tr.cop[i] > 0.5 * (rot[0] + rot[1]) {
+                rot[1]
+            } else {
+                rot[0]
+            };
+            worst = worst.max((tr.cop[i] - edge).abs());
+            last = Some(tr.t[i]);
+        }
+    }
+    (last, worst)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pendulum::{Failure, Trajectory};
+    use crate::report::Verdict;
+
+    const FILE: &str = r#"
+        [model]
+        links = "atlas3"
+        [response]
+        y_com = 0.76
+        impulses = [45.0]
+        strategies = ["atr", "utr", "lqr"]
+        record_every = 5
+        [paper]
+        switch_back_earlier_s = 0.05
+        [paper.agreement]
+        cop_edge_m = 1e-9
+        switch_back_s = 0.05
+    "#;
+
+    fn config() -> Config {
+        toml::from_str(FILE).unwrap()
+    }
+
+    #[test]
+    fn config_parses_and_a_typo_is_an_error() {
+        let cfg = config();
+        assert_eq!(
+            cfg.response.strategies,
+            [Strategy::Atr, Strategy::Utr, Strategy::Lqr]
+        );
+        assert_eq!(cfg.paper.agreement.cop_edge_m, 1e-9);
+        let err = toml::from_str::<Config>(&FILE.replace("cop_edge_m", "cop_edge"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("cop_edge"), "{err}");
+        assert!(toml::from_str::<Config>(&FILE.replace("\"utr\"", "\"ut\"")).is_err());
+    }
+
+    /// A run adapting with the CoP at `cop` from t = 0 to `until` (s).
+    fn run(st: Strategy, ok: bool, cop: f64, until: f64) -> Run {
+        let t: Vec<f64> = (0..100).map(|i| 0.01 * i as f64).collect();
+        let adapted: Vec<bool> = t.iter().map(|&x| x <= until).collect();
+        let trajectory = Trajectory {
+            tau: vec![vec![0.0; 3]; t.len()],
+            cop: vec![cop; t.len()],
+            x_com: vec![0.0; t.len()],
+            theta: vec![vec![0.0; 3]; t.len()],
+            thetadot: vec![vec![0.0; 3]; t.len()],
+            adapted,
+            t,
+        };
+        let result = SimResult {
+            failure: (!ok).then_some(Failure::CopOutsideRot),
+            t_end: 1.0,
+            effort_total: 0.0,
+            recovery_time: 0.0,
+            effort_recovery: 0.0,
+            max_abs_tau1: 0.0,
+            trajectory: Some(trajectory),
+        };
+        (45.0, st, result)
+    }
+
+    #[test]
+    fn claims_follow_the_synthetic_runs() {
+        let cfg = config();
+        let verdicts = |runs: &[Run]| -> Vec<Verdict> {
+            claims(runs, &cfg).iter().map(|c| c.verdict).collect()
+        };
+        let paper_like = [
+            run(Strategy::Atr, true, 0.18, 0.455),
+            run(Strategy::Utr, true, 0.18, 0.405),
+            run(Strategy::Lqr, false, 0.0, -1.0),
+        ];
+        assert_eq!(verdicts(&paper_like), [Verdict::Reproduced; 3]);
+        let off_edge = [
+            run(Strategy::Atr, true, 0.17, 0.455),
+            run(Strategy::Utr, false, 0.18, 0.855),
+            run(Strategy::Lqr, false, 0.0, -1.0),
+        ];
+        assert_eq!(verdicts(&off_edge), [Verdict::Differs; 3]);
+        assert_eq!(verdicts(&[]), [Verdict::NotRun; 3]);
+    }
 }

@@ -6,7 +6,7 @@
 use crate::linalg::Mat;
 use crate::lti::{self, MsrOptions, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
-use crate::report::{Cell, Verdict};
+use crate::report::{Claim, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
@@ -195,6 +195,35 @@ fn reduce(p: &Point) -> Result<PointResult> {
 }
 
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
+    let points = points(cfg)?;
+    let results = ctx.sweep("msr", &points, reduce)?;
+    let rows: Vec<MsrRow> = points
+        .iter()
+        .zip(&results)
+        .map(|(p, r)| MsrRow {
+            task: p.task.clone(),
+            regularization: p.regularization,
+            stability_margin_1_per_s: p.stability_margin,
+            n: r.n,
+            unstable: r.unstable,
+            stable: r.stable,
+            marginal: r.marginal,
+            r_min: r.r_min,
+            hsv_max: r.hsv.first().copied().unwrap_or(f64::NAN),
+            closed_loop_abscissa_1_per_s: r.closed_loop_abscissa,
+        })
+        .collect();
+    ctx.write_table("msr.csv", &rows)?;
+    write_hsv(ctx, cfg, &points, &results)?;
+    for c in claims(cfg, &points, &results) {
+        ctx.claim(c);
+    }
+    ctx.summary("points", serde_json::json!(results.len()));
+    Ok(())
+}
+
+/// Every (task, regularisation, margin), task-major.
+fn points(cfg: &Config) -> Result<Vec<Point>> {
     for t in &cfg.sweep.tasks {
         if !TASKS.contains(&t.as_str()) {
             bail!(
@@ -203,7 +232,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             );
         }
     }
-    let points: Vec<Point> = cfg
+    Ok(cfg
         .sweep
         .tasks
         .iter()
@@ -221,45 +250,47 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                     })
             })
         })
-        .collect();
-    let results = ctx.sweep("msr", &points, reduce)?;
+        .collect())
+}
 
-    let rows: Vec<Vec<Cell>> = points
-        .iter()
-        .zip(&results)
-        .map(|(p, r)| {
-            vec![
-                p.task.clone().into(),
-                p.regularization.into(),
-                p.stability_margin.into(),
-                r.n.into(),
-                r.unstable.into(),
-                r.stable.into(),
-                r.marginal.into(),
-                r.r_min.map_or(Cell::from("none"), Cell::from),
-                r.hsv.first().copied().unwrap_or(f64::NAN).into(),
-                r.closed_loop_abscissa.into(),
-            ]
-        })
-        .collect();
-    ctx.write_csv(
-        "msr.csv",
-        &[
-            "task",
-            "regularization",
-            "stability_margin_1_per_s",
-            "n",
-            "unstable",
-            "stable",
-            "marginal",
-            "r_min",
-            "hsv_max",
-            "closed_loop_abscissa_1_per_s",
-        ],
-        &rows,
-    )?;
+#[derive(Serialize, Deserialize)]
+struct MsrRow {
+    task: String,
+    regularization: f64,
+    stability_margin_1_per_s: f64,
+    n: usize,
+    unstable: usize,
+    stable: usize,
+    marginal: usize,
+    #[serde(serialize_with = "order_or_none")]
+    r_min: Option<usize>,
+    hsv_max: f64,
+    closed_loop_abscissa_1_per_s: f64,
+}
 
-    // The figure shows the swept regularisation nearest to the requested one.
+/// `none` where no order meets the margin (an empty cell would read as "not computed").
+fn order_or_none<S: serde::Serializer>(v: &Option<usize>, s: S) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(r) => s.serialize_u64(*r as u64),
+        None => s.serialize_str("none"),
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct HsvRow {
+    task: String,
+    index: usize,
+    hsv_normalised: f64,
+}
+
+/// `hsv.csv` and the figure: normalised HSVs and r_min against the margin, at the swept
+/// regularisation nearest to `msr.figure_regularization`.
+fn write_hsv(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    points: &[Point],
+    results: &[PointResult],
+) -> Result<()> {
     let shown_eps = cfg
         .sweep
         .regularizations
@@ -289,7 +320,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         let of_task = || {
             points
                 .iter()
-                .zip(&results)
+                .zip(results)
                 .filter(move |(p, _)| &p.task == task && p.regularization == shown_eps)
         };
         let pts = of_task()
@@ -306,14 +337,16 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .enumerate()
                 .map(|(i, h)| ((i + 1) as f64, h / top))
                 .collect();
-            for &(i, h) in &pts {
-                hsv_rows.push(vec![task.clone().into(), (i as usize).into(), h.into()]);
-            }
+            hsv_rows.extend(pts.iter().map(|&(i, h)| HsvRow {
+                task: task.clone(),
+                index: i as usize,
+                hsv_normalised: h,
+            }));
             let name = format!("{task} (r_min = {})", r.r_min.unwrap_or(0));
             hsv_panel = hsv_panel.series(Series::line_points(name, pts).color(ti));
         }
     }
-    ctx.write_csv("hsv.csv", &["task", "index", "hsv_normalised"], &hsv_rows)?;
+    ctx.write_table("hsv.csv", &hsv_rows)?;
     ctx.write_figure(
         "hsv.svg",
         &Figure::grid(
@@ -321,12 +354,15 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             2,
             vec![hsv_panel, rmin_panel],
         ),
-    )?;
+    )
+}
 
-    // At the paper's criterion (margin 0) MSR must always succeed and stabilise.
+/// At the paper's criterion (margin 0) MSR must always succeed and stabilise; and r_min is
+/// never below the number of unstable poles.
+fn claims(cfg: &Config, points: &[Point], results: &[PointResult]) -> Vec<Claim> {
     let at_zero: Vec<&PointResult> = points
         .iter()
-        .zip(&results)
+        .zip(results)
         .filter(|(p, _)| p.stability_margin == 0.0)
         .map(|(_, r)| r)
         .collect();
@@ -338,33 +374,108 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         .iter()
         .map(|r| r.closed_loop_abscissa)
         .fold(f64::NEG_INFINITY, f64::max);
-    ctx.claim_with(
-        "msr_stabilises",
-        "TMSR",
-        "MSR's reduced-order LQR stabilises the full system (Algorithm 3), on a demo chain",
-        "every closed-loop pole with Re <= 0",
-        format!(
-            "largest closed-loop real part {worst:.3e} 1/s over {} runs",
-            at_zero.len()
-        ),
-        Verdict::from_bool(all_stable),
-    );
     let excess: Vec<i64> = results
         .iter()
         .filter_map(|r| Some(r.r_min? as i64 - r.unstable as i64))
         .collect();
-    ctx.claim_with(
-        "msr_at_least_unstable",
-        "TMSR",
-        "r_min is at least the number of unstable open-loop poles",
-        "r_min >= unstable",
-        format!(
-            "r_min - unstable in [{}, {}]",
-            excess.iter().min().unwrap_or(&0),
-            excess.iter().max().unwrap_or(&0)
+    let claim = |id: &str, claim: &str, paper_value: &str, ours: String, holds: bool| Claim {
+        id: id.into(),
+        paper: "TMSR".into(),
+        claim: claim.into(),
+        paper_value: paper_value.into(),
+        ours,
+        verdict: Verdict::from_bool(holds),
+    };
+    vec![
+        claim(
+            "msr_stabilises",
+            "MSR's reduced-order LQR stabilises the full system (Algorithm 3), on a demo chain",
+            "every closed-loop pole with Re <= 0",
+            format!(
+                "largest closed-loop real part {worst:.3e} 1/s over {} runs",
+                at_zero.len()
+            ),
+            all_stable,
         ),
-        Verdict::from_bool(excess.iter().all(|&d| d >= 0)),
-    );
-    ctx.summary("points", serde_json::json!(results.len()));
-    Ok(())
+        claim(
+            "msr_at_least_unstable",
+            "r_min is at least the number of unstable open-loop poles",
+            "r_min >= unstable",
+            format!(
+                "r_min - unstable in [{}, {}]",
+                excess.iter().min().unwrap_or(&0),
+                excess.iter().max().unwrap_or(&0)
+            ),
+            excess.iter().all(|&d| d >= 0),
+        ),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FILE: &str = r#"
+        [system]
+        masses = 3
+        mass = 1.0
+        stiffness = 30.0
+        ground_stiffness = -60.0
+        damping = 0.05
+        actuated = [0, 2]
+        [sweep]
+        regularizations = [1e-8]
+        tasks = ["first", "all_states"]
+        stability_margins = [0.0, 0.5]
+    "#;
+
+    #[test]
+    fn config_parses_and_a_typo_is_an_error() {
+        let cfg: Config = toml::from_str(FILE).unwrap();
+        assert_eq!(cfg.msr.pole_tol, 1e-9);
+        assert_eq!(points(&cfg).unwrap().len(), 4);
+        let err = toml::from_str::<Config>(&FILE.replace("damping", "dampng"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("dampng"), "{err}");
+        let bad: Config = toml::from_str(&FILE.replace("\"first\"", "\"frist\"")).unwrap();
+        let err = points(&bad).unwrap_err().to_string();
+        assert!(err.contains("frist") && err.contains("first"), "{err}");
+    }
+
+    #[test]
+    fn the_chain_reduces_to_its_unstable_mode_and_the_claims_hold() {
+        let cfg: Config = toml::from_str(FILE).unwrap();
+        let points = points(&cfg).unwrap();
+        let results: Vec<PointResult> = points.iter().map(|p| reduce(p).unwrap()).collect();
+        for r in &results {
+            assert_eq!((r.n, r.unstable), (6, 1));
+        }
+        let verdicts: Vec<Verdict> = claims(&cfg, &points, &results)
+            .into_iter()
+            .map(|c| c.verdict)
+            .collect();
+        assert_eq!(verdicts, [Verdict::Reproduced; 2]);
+    }
+
+    #[test]
+    fn an_order_that_no_margin_meets_prints_none() {
+        let row = |r_min| MsrRow {
+            task: "first".into(),
+            regularization: 1e-8,
+            stability_margin_1_per_s: 0.5,
+            n: 6,
+            unstable: 1,
+            stable: 5,
+            marginal: 0,
+            r_min,
+            hsv_max: 1e-5,
+            closed_loop_abscissa_1_per_s: f64::NAN,
+        };
+        let text = crate::report::table::table_bytes(&[row(None), row(Some(2))]).unwrap();
+        let text = String::from_utf8(text).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[1], "first,1e-8,0.5,6,1,5,0,none,1e-5,NaN");
+        assert_eq!(lines[2], "first,1e-8,0.5,6,1,5,0,2,1e-5,NaN");
+    }
 }

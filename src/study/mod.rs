@@ -159,7 +159,24 @@ impl StudyContext {
     pub fn write_csv(&mut self, file: &str, header: &[&str], rows: &[Vec<Cell>]) -> Result<()> {
         let bytes =
             crate::report::csv_bytes(header, rows).with_context(|| format!("table {file}"))?;
-        crate::report::write_atomic(&self.out_dir.join(file), &bytes)
+        self.put_table(file, &bytes)
+    }
+
+    /// Writes `output/<study>/<file>` as CSV from typed rows: the header is the field names of
+    /// `R` (see [`crate::report::table`]), so it cannot drift from the rows, and an empty table
+    /// still gets it.
+    pub fn write_table<R: Serialize + Deserialize<'static>>(
+        &mut self,
+        file: &str,
+        rows: &[R],
+    ) -> Result<()> {
+        let bytes =
+            crate::report::table::table_bytes(rows).with_context(|| format!("table {file}"))?;
+        self.put_table(file, &bytes)
+    }
+
+    fn put_table(&mut self, file: &str, bytes: &[u8]) -> Result<()> {
+        crate::report::write_atomic(&self.out_dir.join(file), bytes)
             .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
         if !self.tables.iter().any(|t| t == file) {
             self.tables.push(file.to_string());
