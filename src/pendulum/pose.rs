@@ -562,3 +562,46 @@ fn least_cost(
         .cloned()
         .map(|(_, b, r, bb)| (r, b, bb))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn criteria_keep_their_names_and_indices() {
+        for (i, c) in Criterion::ALL.into_iter().enumerate() {
+            assert_eq!(c.index(), i);
+            assert_eq!(c.name().parse::<Criterion>().unwrap(), c);
+            let json = serde_json::to_string(&c).unwrap();
+            assert_eq!(json, format!("\"{}\"", c.name()));
+            assert_eq!(serde_json::from_str::<Criterion>(&json).unwrap(), c);
+        }
+        assert_eq!(" SSE ".parse::<Criterion>().unwrap(), Criterion::Sse);
+        let err = serde_json::from_str::<Criterion>("\"ssf\"").unwrap_err();
+        assert!(err.to_string().contains("ssf"), "{err}");
+    }
+
+    #[test]
+    fn the_effort_pose_reads_only_its_settings() {
+        let model = Model::from_name("atlas3", 9.81).unwrap();
+        let mut s = Settings::default();
+        s.pose.effort_grid = 11;
+        s.pose.effort_iters = 40;
+        let mut other = s.clone();
+        other.p_tol = 0.5;
+        other.horizon = 1.0;
+        other.r = 1.0;
+        other.pose.robust_iters = 3;
+        other.pose.tie_weight = 1.0;
+        assert_eq!(effort_pose_settings(&s), effort_pose_settings(&other));
+        let pose = effort_pose(&model, 0.8, &s).unwrap();
+        assert_eq!(effort_pose(&model, 0.8, &other).unwrap(), pose);
+        assert_eq!(
+            effort_pose(&model, 0.8, &effort_pose_settings(&other)).unwrap(),
+            pose
+        );
+        let mut budget = s.clone();
+        budget.pose.link_margin = 0.2;
+        assert_ne!(effort_pose_settings(&budget), effort_pose_settings(&s));
+    }
+}

@@ -254,6 +254,17 @@ fn f32_text(v: f32) -> String {
     }
 }
 
+/// Integers print plainly; those beyond `i64` through their own text (the same digits).
+macro_rules! integers {
+    ($($method:ident($ty:ty))*) => {
+        $(
+            fn $method(self, v: $ty) -> Result<Cell, TableError> {
+                Ok(i64::try_from(v).map_or_else(|_| Cell::S(v.to_string()), Cell::I))
+            }
+        )*
+    };
+}
+
 impl Serializer for CellSerializer {
     type Ok = Cell;
     type Error = TableError;
@@ -268,36 +279,9 @@ impl Serializer for CellSerializer {
     fn serialize_bool(self, v: bool) -> Result<Cell, TableError> {
         Ok(Cell::from(v))
     }
-    fn serialize_i8(self, v: i8) -> Result<Cell, TableError> {
-        Ok(Cell::I(v.into()))
-    }
-    fn serialize_i16(self, v: i16) -> Result<Cell, TableError> {
-        Ok(Cell::I(v.into()))
-    }
-    fn serialize_i32(self, v: i32) -> Result<Cell, TableError> {
-        Ok(Cell::I(v.into()))
-    }
-    fn serialize_i64(self, v: i64) -> Result<Cell, TableError> {
-        Ok(Cell::I(v))
-    }
-    fn serialize_i128(self, v: i128) -> Result<Cell, TableError> {
-        Ok(i64::try_from(v).map_or_else(|_| Cell::S(v.to_string()), Cell::I))
-    }
-    fn serialize_u8(self, v: u8) -> Result<Cell, TableError> {
-        Ok(Cell::I(v.into()))
-    }
-    fn serialize_u16(self, v: u16) -> Result<Cell, TableError> {
-        Ok(Cell::I(v.into()))
-    }
-    fn serialize_u32(self, v: u32) -> Result<Cell, TableError> {
-        Ok(Cell::I(v.into()))
-    }
-    fn serialize_u64(self, v: u64) -> Result<Cell, TableError> {
-        Ok(i64::try_from(v).map_or_else(|_| Cell::S(v.to_string()), Cell::I))
-    }
-    fn serialize_u128(self, v: u128) -> Result<Cell, TableError> {
-        Ok(i64::try_from(v).map_or_else(|_| Cell::S(v.to_string()), Cell::I))
-    }
+    integers! { serialize_i8(i8) serialize_i16(i16) serialize_i32(i32) serialize_i64(i64)
+    serialize_i128(i128) serialize_u8(u8) serialize_u16(u16) serialize_u32(u32)
+    serialize_u64(u64) serialize_u128(u128) }
     fn serialize_f32(self, v: f32) -> Result<Cell, TableError> {
         Ok(Cell::S(f32_text(v)))
     }
@@ -358,7 +342,7 @@ impl Serializer for CellSerializer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde::Deserialize;
+    use serde::{Deserialize, Serialize};
 
     const TRICKY: [f64; 12] = [
         1e-5,
