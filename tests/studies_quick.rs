@@ -109,11 +109,116 @@ fn every_study_runs_quick_and_writes_its_outputs() {
     for (task, r_min, decided) in &at_1e8 {
         assert_eq!((r_min.as_str(), decided.as_str()), ("14", "true"), "{task}");
     }
+    stored_references_hold(&out);
     let index = std::fs::read_to_string(out.join("index.html")).unwrap();
     for o in &outcomes {
         assert!(index.contains(&format!("id=\"{}\"", o.name)));
     }
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// The cell of `column` in the first row of `out/<file>` whose `keys` columns hold the given
+/// values.
+fn cell(out: &Path, file: &str, keys: &[(&str, &str)], column: &str) -> String {
+    let mut r = csv::Reader::from_path(out.join(file)).unwrap();
+    let head = r.headers().unwrap().clone();
+    let col = |name: &str| {
+        head.iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("{file} has no column {name}"))
+    };
+    r.records()
+        .map(|rec| rec.unwrap())
+        .find(|rec| keys.iter().all(|(k, v)| &rec[col(k)] == *v))
+        .map(|rec| rec[col(column)].to_string())
+        .unwrap_or_else(|| panic!("{file}: no row with {keys:?}"))
+}
+
+fn close(got: &str, want: f64, rtol: f64, what: &str) {
+    let v: f64 = got
+        .parse()
+        .unwrap_or_else(|_| panic!("{what}: `{got}` is no number"));
+    assert!(
+        (v - want).abs() <= rtol * want.abs().max(1e-12),
+        "{what}: {v} against the stored {want}"
+    );
+}
+
+/// One number per study against the value this code gave when the numbers were checked (the
+/// quick settings, session of 2026-12-13): a change of algorithm that moves a result shows here.
+/// Bisection results sit on the bisection's grid, so they are compared exactly.
+fn stored_references_hold(out: &Path) {
+    let hsv = cell(
+        out,
+        "hsv_demo/msr.csv",
+        &[
+            ("task", "first"),
+            ("regularization", "1e-8"),
+            ("stability_margin_1_per_s", "0.0"),
+        ],
+        "closed_loop_abscissa_1_per_s",
+    );
+    close(&hsv, -0.0017557577167146565, 1e-6, "hsv_demo abscissa");
+    let locked = cell(
+        out,
+        "atr_locked/fig7_locked.csv",
+        &[("y_com_m", "0.66")],
+        "locked_atr_p_plus_kgm_per_s",
+    );
+    close(&locked, 57.421875, 0.0, "atr_locked ATR p+ at 0.66 m");
+    let bound = cell(
+        out,
+        "atr_poses/fig4_bounds.csv",
+        &[
+            ("pose_family", "sse"),
+            ("strategy", "atr"),
+            ("y_com_m", "0.66"),
+        ],
+        "p_plus_kgm_per_s",
+    );
+    close(&bound, 40.4296875, 0.0, "atr_poses ATR p+ at 0.66 m");
+    let tau = cell(
+        out,
+        "atr_response/fig5_response.csv",
+        &[("strategy", "atr"), ("t_s", "0.02")],
+        "tau1_Nm",
+    );
+    close(
+        &tau,
+        -110.87720990688582,
+        1e-6,
+        "atr_response ATR ankle torque at 0.02 s",
+    );
+    let force = cell(
+        out,
+        "tmsr_sim/experiments.csv",
+        &[("experiment", "push_direct_r4")],
+        "peak_foot_force_n",
+    );
+    close(
+        &force,
+        403.3688622212111,
+        1e-6,
+        "tmsr_sim push_direct_r4 peak foot force",
+    );
+    let survived = cell(
+        out,
+        "tmsr_sim/push_bounds.csv",
+        &[("controller", "direct"), ("task", "com")],
+        "largest_survived_push_n",
+    );
+    close(&survived, 100.0, 0.0, "tmsr_sim direct R1 push bound");
+    // TALOS is installed by `make models`; offline the study reports itself as not run.
+    let talos = out.join("tmsr_urdf_example/table1.csv");
+    if talos.exists() {
+        let r = cell(
+            out,
+            "tmsr_urdf_example/table1.csv",
+            &[("task", "com")],
+            "r_min",
+        );
+        assert_eq!(r, "13", "TALOS com r_min");
+    }
 }
 
 #[test]

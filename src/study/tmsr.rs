@@ -404,114 +404,12 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let n_full = lin.a.nrows();
     let n_min = min.n();
 
-    let mut rows = Vec::new();
-    let opt = |v: Option<(f64, f64)>, bound: bool| {
-        v.map_or(Cell::from("none"), |(a, b)| {
-            Cell::from(if bound { b } else { a })
-        })
-    };
-    for r in &results {
-        let paper_r = cfg
-            .paper
-            .as_ref()
-            .and_then(|p| p.r_min.get(&r.task))
-            .map_or(Cell::from("none"), |k| Cell::from(*k));
-        rows.push(vec![
-            Cell::from(r.task.as_str()),
-            Cell::from(r.outputs),
-            Cell::from(n_full),
-            Cell::from(n_min),
-            Cell::from(counts.unstable),
-            Cell::from(counts.stable),
-            Cell::from(counts.marginal),
-            Cell::from(counts.undecided),
-            r.r_min.map_or(Cell::from("none"), Cell::from),
-            paper_r,
-            opt(r.at_r_min, false),
-            opt(r.at_r_min, true),
-            opt(r.below_r_min, false),
-            opt(r.below_r_min, true),
-            Cell::from(r.r_min.is_some() && r.decided),
-            Cell::from(r.seconds),
-        ]);
-    }
-    ctx.write_csv(
-        "table1.csv",
-        &[
-            "task",
-            "outputs",
-            "n_full",
-            "n_minimal",
-            "unstable",
-            "stable",
-            "marginal",
-            "undecided",
-            "r_min",
-            "paper_r_min",
-            "abscissa_r_min_per_s",
-            "abscissa_r_min_bound_per_s",
-            "abscissa_below_per_s",
-            "abscissa_below_bound_per_s",
-            "decided",
-            "seconds",
-        ],
-        &rows,
-    )?;
-
+    write_table1(ctx, cfg, &results, counts, n_full, n_min)?;
     write_pole_outputs(ctx, &poles, cfg.report.pole_tol)?;
     write_minimal_hsv(ctx, &min, &poles, cfg.report.pole_tol)?;
     write_task_figures(ctx, &results, cfg)?;
 
-    for (file, column, list) in [
-        (
-            "r_min_vs_margin.csv",
-            "stability_margin_per_s",
-            margins_of as CriterionList,
-        ),
-        ("r_min_vs_pole_tol.csv", "pole_tol_per_s", tols_of),
-    ] {
-        let rows: Vec<Vec<Cell>> = results
-            .iter()
-            .flat_map(|r| {
-                list(r).iter().map(|(v, k, d)| {
-                    vec![
-                        Cell::from(r.task.as_str()),
-                        Cell::from(*v),
-                        k.map_or(Cell::from("none"), Cell::from),
-                        Cell::from(k.is_some() && *d),
-                    ]
-                })
-            })
-            .collect();
-        ctx.write_csv(file, &["task", column, "r_min", "decided"], &rows)?;
-    }
-
-    // MATLAB-style strict test `Re > 0` (no tolerance) read off the same scan: undamped
-    // closed-loop modes sit at Re = +-1e-13 by rounding, so this order depends on the sign of
-    // rounding errors; it shows how fragile a zero-tolerance criterion is.
-    let strict_rows: Vec<Vec<Cell>> = results
-        .iter()
-        .map(|r| {
-            let strict = if cfg.sweep.scan_all {
-                r.abscissa
-                    .iter()
-                    .find(|(_, a)| *a <= 0.0)
-                    .map_or(Cell::from("none"), |(k, _)| Cell::from(*k))
-            } else {
-                Cell::from("not scanned")
-            };
-            vec![
-                Cell::from(r.task.as_str()),
-                r.r_min.map_or(Cell::from("none"), Cell::from),
-                strict,
-            ]
-        })
-        .collect();
-    ctx.write_csv(
-        "r_min_strict.csv",
-        &["task", "r_min_pole_tol", "r_min_strict_re_le_0"],
-        &strict_rows,
-    )?;
+    write_criterion_tables(ctx, cfg, &results)?;
 
     ctx.summary(
         "model",
@@ -547,6 +445,95 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     Ok(())
 }
 
+/// `table1.csv`: Table I.
+fn write_table1(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    results: &[TaskResult],
+    counts: lti::PoleCounts,
+    n_full: usize,
+    n_min: usize,
+) -> Result<()> {
+    let none_or = |v: Option<f64>| v.map_or(Cell::from("none"), Cell::from);
+    let rows: Vec<Table1Row> = results
+        .iter()
+        .map(|r| Table1Row {
+            task: r.task.clone(),
+            outputs: r.outputs,
+            n_full,
+            n_minimal: n_min,
+            unstable: counts.unstable,
+            stable: counts.stable,
+            marginal: counts.marginal,
+            undecided: counts.undecided,
+            r_min: r.r_min.map_or(Cell::from("none"), Cell::from),
+            paper_r_min: cfg
+                .paper
+                .as_ref()
+                .and_then(|p| p.r_min.get(&r.task))
+                .map_or(Cell::from("none"), |k| Cell::from(*k)),
+            abscissa_r_min_per_s: none_or(r.at_r_min.map(|v| v.0)),
+            abscissa_r_min_bound_per_s: none_or(r.at_r_min.map(|v| v.1)),
+            abscissa_below_per_s: none_or(r.below_r_min.map(|v| v.0)),
+            abscissa_below_bound_per_s: none_or(r.below_r_min.map(|v| v.1)),
+            decided: r.r_min.is_some() && r.decided,
+            seconds: r.seconds,
+        })
+        .collect();
+    ctx.write_table("table1.csv", &rows)
+}
+
+/// r_min against the margin and the pole tolerance, and the strict `Re <= 0` reading.
+fn write_criterion_tables(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    results: &[TaskResult],
+) -> Result<()> {
+    let criterion_rows = |list: CriterionList| -> Vec<CriterionRow> {
+        results
+            .iter()
+            .flat_map(|r| {
+                list(r).iter().map(|(v, k, d)| CriterionRow {
+                    task: r.task.clone(),
+                    value: *v,
+                    r_min: k.map_or(Cell::from("none"), Cell::from),
+                    decided: k.is_some() && *d,
+                })
+            })
+            .collect()
+    };
+    let by_margin: Vec<MarginRow> = criterion_rows(margins_of)
+        .into_iter()
+        .map(MarginRow::from)
+        .collect();
+    ctx.write_table("r_min_vs_margin.csv", &by_margin)?;
+    let by_tol: Vec<PoleTolRow> = criterion_rows(tols_of)
+        .into_iter()
+        .map(PoleTolRow::from)
+        .collect();
+    ctx.write_table("r_min_vs_pole_tol.csv", &by_tol)?;
+
+    // MATLAB-style strict test `Re > 0` (no tolerance) read off the same scan: undamped
+    // closed-loop modes sit at Re = +-1e-13 by rounding, so this order depends on the sign of
+    // rounding errors; it shows how fragile a zero-tolerance criterion is.
+    let strict_rows: Vec<StrictRow> = results
+        .iter()
+        .map(|r| StrictRow {
+            task: r.task.clone(),
+            r_min_pole_tol: r.r_min.map_or(Cell::from("none"), Cell::from),
+            r_min_strict_re_le_0: if cfg.sweep.scan_all {
+                r.abscissa
+                    .iter()
+                    .find(|(_, a)| *a <= 0.0)
+                    .map_or(Cell::from("none"), |(k, _)| Cell::from(*k))
+            } else {
+                Cell::from("not scanned")
+            },
+        })
+        .collect();
+    ctx.write_table("r_min_strict.csv", &strict_rows)
+}
+
 fn class(p: &lti::Pole, tol: f64) -> &'static str {
     match p.class(tol) {
         lti::PoleClass::Unstable => "unstable",
@@ -557,31 +544,18 @@ fn class(p: &lti::Pole, tol: f64) -> &'static str {
 }
 
 fn write_pole_outputs(ctx: &mut StudyContext, poles: &[lti::Pole], tol: f64) -> Result<()> {
-    let rows: Vec<Vec<Cell>> = poles
+    let rows: Vec<PoleRow> = poles
         .iter()
-        .map(|p| {
-            vec![
-                Cell::from(p.value.re),
-                Cell::from(p.value.im),
-                Cell::from(p.bound),
-                Cell::from(p.cond),
-                Cell::from(p.multiplicity),
-                Cell::from(class(p, tol)),
-            ]
+        .map(|p| PoleRow {
+            re_per_s: p.value.re,
+            im_rad_per_s: p.value.im,
+            error_bound_per_s: p.bound,
+            condition: p.cond,
+            multiplicity: p.multiplicity,
+            class: class(p, tol).to_string(),
         })
         .collect();
-    ctx.write_csv(
-        "poles_minimal.csv",
-        &[
-            "re_per_s",
-            "im_rad_per_s",
-            "error_bound_per_s",
-            "condition",
-            "multiplicity",
-            "class",
-        ],
-        &rows,
-    )?;
+    ctx.write_table("poles_minimal.csv", &rows)?;
     let mut panel = Panel::new("Poles of the minimal system", "Re (1/s)", "Im (rad/s)");
     for (i, c) in ["unstable", "stable", "marginal", "undecided"]
         .iter()
@@ -619,14 +593,13 @@ fn write_minimal_hsv(
         Vec::new()
     };
     let n_inf = n - finite.len();
-    let mut rows = Vec::new();
-    for i in 0..n_inf {
-        rows.push(vec![Cell::from(i + 1), Cell::from(f64::INFINITY)]);
-    }
-    for (i, h) in finite.iter().enumerate() {
-        rows.push(vec![Cell::from(n_inf + i + 1), Cell::from(*h)]);
-    }
-    ctx.write_csv("hsv_minimal.csv", &["index", "hsv"], &rows)?;
+    let rows: Vec<HsvRow> = (0..n_inf)
+        .map(|_| f64::INFINITY)
+        .chain(finite.iter().copied())
+        .enumerate()
+        .map(|(i, hsv)| HsvRow { index: i + 1, hsv })
+        .collect();
+    ctx.write_table("hsv_minimal.csv", &rows)?;
     let top = finite.iter().copied().fold(1.0, f64::max) * 10.0;
     let inf_pts: Vec<(f64, f64)> = (0..n_inf).map(|i| ((i + 1) as f64, top)).collect();
     let fin_pts: Vec<(f64, f64)> = finite
@@ -672,12 +645,12 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
             .map(|(k, h)| ((k + 1) as f64, h / h0))
             .collect();
         for (k, h) in r.hsv.iter().enumerate() {
-            rows.push(vec![
-                Cell::from(r.task.as_str()),
-                Cell::from(k + 1),
-                Cell::from(*h),
-                Cell::from(h / h0),
-            ]);
+            rows.push(TaskHsvRow {
+                task: r.task.clone(),
+                index: k + 1,
+                hsv: *h,
+                hsv_normalised: h / h0,
+            });
         }
         panel = panel.series(Series::line(r.task.clone(), pts).color(i));
     }
@@ -691,11 +664,7 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
     for (k, names) in by_r {
         panel = panel.vline(k as f64, format!("r_min = {k} ({})", names.join(", ")));
     }
-    ctx.write_csv(
-        "hsv_stabilised.csv",
-        &["task", "index", "hsv", "hsv_normalised"],
-        &rows,
-    )?;
+    ctx.write_table("hsv_stabilised.csv", &rows)?;
     ctx.write_figure("fig3_hsv_tasks.svg", &Figure::single(panel))?;
 
     let mut rows = Vec::new();
@@ -719,12 +688,12 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
                 .iter()
                 .find(|(j, _)| j == k)
                 .map_or(f64::NAN, |(_, b)| *b);
-            rows.push(vec![
-                Cell::from(r.task.as_str()),
-                Cell::from(*k),
-                Cell::from(*a),
-                Cell::from(bound),
-            ]);
+            rows.push(AbscissaRow {
+                task: r.task.clone(),
+                r: *k,
+                abscissa_per_s: *a,
+                abscissa_bound_per_s: bound,
+            });
         }
         let pts = r
             .abscissa
@@ -734,11 +703,7 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
             .collect();
         panel = panel.series(Series::line_points(r.task.clone(), pts).color(i));
     }
-    ctx.write_csv(
-        "abscissa_vs_r.csv",
-        &["task", "r", "abscissa_per_s", "abscissa_bound_per_s"],
-        &rows,
-    )?;
+    ctx.write_table("abscissa_vs_r.csv", &rows)?;
     ctx.write_figure("abscissa_vs_r.svg", &Figure::single(panel))
 }
 
@@ -803,9 +768,40 @@ fn add_claims(
     counts: lti::PoleCounts,
 ) {
     let tol = cfg.msr.pole_tol;
-    let decided = |r: &TaskResult| r.r_min.is_some() && r.decided;
+    add_findings(ctx, results, tol);
     let by_name: BTreeMap<&str, &TaskResult> =
         results.iter().map(|r| (r.task.as_str(), r)).collect();
+    if let Some(com) = by_name.get("com") {
+        ctx.claim_with(
+            "tmsr_rmin_com_is_unstable_count",
+            "TMSR",
+            "r_min of the balancing (CoM) task equals the number of unstable poles",
+            "r_min(com) = #unstable (14 on the paper's robot)",
+            format!(
+                "r_min(com) = {}, #unstable = {}",
+                shown_r_min(com, tol),
+                counts.unstable
+            ),
+            if is_decided(com) && counts.undecided == 0 {
+                Verdict::from_bool(com.r_min == Some(counts.unstable))
+            } else {
+                Verdict::Undecided
+            },
+        );
+    }
+    if let Some(paper) = &cfg.paper {
+        add_paper_claims(ctx, paper, &by_name, n_min, counts, tol);
+    }
+}
+
+/// An r_min that rounding cannot move.
+fn is_decided(r: &TaskResult) -> bool {
+    r.r_min.is_some() && r.decided
+}
+
+/// The study's own statements: which tolerance and margin decide every task, and there what.
+fn add_findings(ctx: &mut StudyContext, results: &[TaskResult], tol: f64) {
+    let decided = is_decided;
     let (dm, dt) = (deciding(results, margins_of), deciding(results, tols_of));
     ctx.summary("smallest_deciding_margin_per_s", serde_json::json!(dm));
     ctx.summary("smallest_deciding_pole_tol_per_s", serde_json::json!(dt));
@@ -854,27 +850,18 @@ fn add_claims(
         None => "No configured stability margin decides every task.".to_string(),
     });
     ctx.summary("findings", serde_json::json!(findings));
-    if let Some(com) = by_name.get("com") {
-        ctx.claim_with(
-            "tmsr_rmin_com_is_unstable_count",
-            "TMSR",
-            "r_min of the balancing (CoM) task equals the number of unstable poles",
-            "r_min(com) = #unstable (14 on the paper's robot)",
-            format!(
-                "r_min(com) = {}, #unstable = {}",
-                shown_r_min(com, tol),
-                counts.unstable
-            ),
-            if decided(com) && counts.undecided == 0 {
-                Verdict::from_bool(com.r_min == Some(counts.unstable))
-            } else {
-                Verdict::Undecided
-            },
-        );
-    }
-    let Some(paper) = &cfg.paper else {
-        return;
-    };
+}
+
+/// The claims of Table I and the text around it, against `[paper]`.
+fn add_paper_claims(
+    ctx: &mut StudyContext,
+    paper: &PaperConfig,
+    by_name: &BTreeMap<&str, &TaskResult>,
+    n_min: usize,
+    counts: lti::PoleCounts,
+    tol: f64,
+) {
+    let decided = is_decided;
     ctx.claim_with(
         "tmsr_minimal_order",
         "TMSR",
@@ -951,6 +938,119 @@ fn add_claims(
             Verdict::Undecided
         },
     );
+}
+
+/// `table1.csv`: Table I, one row per task. "none" where a task has no answer.
+#[derive(Serialize, Deserialize)]
+struct Table1Row {
+    task: String,
+    outputs: usize,
+    n_full: usize,
+    n_minimal: usize,
+    unstable: usize,
+    stable: usize,
+    marginal: usize,
+    undecided: usize,
+    r_min: Cell,
+    paper_r_min: Cell,
+    abscissa_r_min_per_s: Cell,
+    abscissa_r_min_bound_per_s: Cell,
+    abscissa_below_per_s: Cell,
+    abscissa_below_bound_per_s: Cell,
+    decided: bool,
+    seconds: f64,
+}
+
+/// r_min under one criterion value (a margin or a pole tolerance).
+struct CriterionRow {
+    task: String,
+    value: f64,
+    r_min: Cell,
+    decided: bool,
+}
+
+/// `r_min_vs_margin.csv`.
+#[derive(Serialize, Deserialize)]
+struct MarginRow {
+    task: String,
+    stability_margin_per_s: f64,
+    r_min: Cell,
+    decided: bool,
+}
+
+impl From<CriterionRow> for MarginRow {
+    fn from(c: CriterionRow) -> Self {
+        MarginRow {
+            task: c.task,
+            stability_margin_per_s: c.value,
+            r_min: c.r_min,
+            decided: c.decided,
+        }
+    }
+}
+
+/// `r_min_vs_pole_tol.csv`.
+#[derive(Serialize, Deserialize)]
+struct PoleTolRow {
+    task: String,
+    pole_tol_per_s: f64,
+    r_min: Cell,
+    decided: bool,
+}
+
+impl From<CriterionRow> for PoleTolRow {
+    fn from(c: CriterionRow) -> Self {
+        PoleTolRow {
+            task: c.task,
+            pole_tol_per_s: c.value,
+            r_min: c.r_min,
+            decided: c.decided,
+        }
+    }
+}
+
+/// `r_min_strict.csv`: r_min at the pole tolerance against MATLAB's strict `Re <= 0`.
+#[derive(Serialize, Deserialize)]
+struct StrictRow {
+    task: String,
+    r_min_pole_tol: Cell,
+    r_min_strict_re_le_0: Cell,
+}
+
+/// `poles_minimal.csv`.
+#[derive(Serialize, Deserialize)]
+struct PoleRow {
+    re_per_s: f64,
+    im_rad_per_s: f64,
+    error_bound_per_s: f64,
+    condition: f64,
+    multiplicity: usize,
+    class: String,
+}
+
+/// `hsv_minimal.csv`.
+#[derive(Serialize, Deserialize)]
+struct HsvRow {
+    index: usize,
+    hsv: f64,
+}
+
+/// `hsv_stabilised.csv`.
+#[derive(Serialize, Deserialize)]
+struct TaskHsvRow {
+    task: String,
+    index: usize,
+    hsv: f64,
+    hsv_normalised: f64,
+}
+
+/// `abscissa_vs_r.csv`.
+#[derive(Serialize, Deserialize)]
+struct AbscissaRow {
+    task: String,
+    r: usize,
+    abscissa_per_s: f64,
+    abscissa_bound_per_s: f64,
 }
 
 #[cfg(test)]
