@@ -134,6 +134,18 @@ pub fn write_index(out: &Path) -> Result<()> {
         "<i>Increased Robustness of Humanoid Standing Balance in the Sagittal Plane through Adaptive ",
         "Joint Torque Reduction</i>.</p>\n"
     ));
+    h.push_str(&claims_section(&studies));
+    for s in &studies {
+        h.push_str(&study_section(out, s));
+    }
+    h.push_str("</body></html>\n");
+    super::write_atomic(&out.join("index.html"), h.as_bytes())
+        .with_context(|| format!("writing {}", out.join("index.html").display()))
+}
+
+/// The claims table of every study, after the counts of verdicts and the FAILED studies.
+fn claims_section(studies: &[Summary]) -> String {
+    let mut h = String::new();
     let (mut ok, mut bad, mut na, mut und) = (0, 0, 0, 0);
     for c in studies.iter().flat_map(|s| &s.claims) {
         match c.verdict {
@@ -171,7 +183,7 @@ pub fn write_index(out: &Path) -> Result<()> {
         h.push_str("</ul>\n");
     }
     h.push_str("<table><tr><th>study</th><th>paper</th><th>claim</th><th>paper</th><th>ours</th><th>verdict</th></tr>\n");
-    for s in &studies {
+    for s in studies {
         for c in &s.claims {
             let _ = writeln!(
                 h,
@@ -191,60 +203,62 @@ pub fn write_index(out: &Path) -> Result<()> {
         }
     }
     h.push_str("</table>\n");
-    for s in &studies {
-        let title = if s.title.is_empty() {
-            &s.study
-        } else {
-            &s.title
-        };
-        let _ = write!(h, "<h2 id=\"{}\">{}", escape(&s.study), escape(title));
-        if s.quick {
-            h.push_str(" <span class=\"quick\">quick settings</span>");
-        }
+    h
+}
+
+/// One study's heading, description, findings, figures and table previews.
+fn study_section(out: &Path, s: &Summary) -> String {
+    let mut h = String::new();
+    let title = if s.title.is_empty() {
+        &s.study
+    } else {
+        &s.title
+    };
+    let _ = write!(h, "<h2 id=\"{}\">{}", escape(&s.study), escape(title));
+    if s.quick {
+        h.push_str(" <span class=\"quick\">quick settings</span>");
+    }
+    let _ = writeln!(
+        h,
+        "</h2><p class=\"note\">study <code>{}</code>, {:.1} s</p>",
+        escape(&s.study),
+        s.seconds
+    );
+    if let Some(e) = &s.error {
         let _ = writeln!(
             h,
-            "</h2><p class=\"note\">study <code>{}</code>, {:.1} s</p>",
-            escape(&s.study),
-            s.seconds
+            "<p class=\"failed\">FAILED: <code>{}</code></p>",
+            escape(e)
         );
-        if let Some(e) = &s.error {
-            let _ = writeln!(
-                h,
-                "<p class=\"failed\">FAILED: <code>{}</code></p>",
-                escape(e)
-            );
+    }
+    if !s.description.is_empty() {
+        let _ = writeln!(h, "<p>{}</p>", escape(&s.description));
+    }
+    if !s.findings.is_empty() {
+        h.push_str("<ul class=\"findings\">");
+        for f in &s.findings {
+            let _ = write!(h, "<li>{}</li>", escape(f));
         }
-        if !s.description.is_empty() {
-            let _ = writeln!(h, "<p>{}</p>", escape(&s.description));
-        }
-        if !s.findings.is_empty() {
-            h.push_str("<ul class=\"findings\">");
-            for f in &s.findings {
-                let _ = write!(h, "<li>{}</li>", escape(f));
-            }
-            h.push_str("</ul>\n");
-        }
-        for f in &s.figures {
-            let _ = writeln!(
-                h,
-                "<figure><img src=\"{0}/{1}\" alt=\"{1}\"><figcaption class=\"note\">{1}</figcaption></figure>",
-                escape(&s.study),
-                escape(f)
-            );
-        }
-        for t in &s.tables {
-            let _ = writeln!(
-                h,
-                "<h3><a href=\"{0}/{1}\">{1}</a></h3>",
-                escape(&s.study),
-                escape(t)
-            );
-            if let Some(p) = csv_preview(&out.join(&s.study).join(t)) {
-                h.push_str(&p);
-            }
+        h.push_str("</ul>\n");
+    }
+    for f in &s.figures {
+        let _ = writeln!(
+            h,
+            "<figure><img src=\"{0}/{1}\" alt=\"{1}\"><figcaption class=\"note\">{1}</figcaption></figure>",
+            escape(&s.study),
+            escape(f)
+        );
+    }
+    for t in &s.tables {
+        let _ = writeln!(
+            h,
+            "<h3><a href=\"{0}/{1}\">{1}</a></h3>",
+            escape(&s.study),
+            escape(t)
+        );
+        if let Some(p) = csv_preview(&out.join(&s.study).join(t)) {
+            h.push_str(&p);
         }
     }
-    h.push_str("</body></html>\n");
-    super::write_atomic(&out.join("index.html"), h.as_bytes())
-        .with_context(|| format!("writing {}", out.join("index.html").display()))
+    h
 }
