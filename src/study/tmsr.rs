@@ -431,7 +431,8 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .map(|r| {
                     serde_json::json!({"task": r.task, "outputs": r.outputs, "r_min": r.r_min,
                     "decided": r.decided, "at_r_min": r.at_r_min, "below_r_min": r.below_r_min,
-                    "error": r.error, "margins": r.margins, "pole_tols": r.tols})
+                    "error": r.error, "margins": r.margins, "pole_tols": r.tols,
+                    "seconds": r.seconds})
                 })
                 .collect::<Vec<_>>(),
         )?,
@@ -477,7 +478,6 @@ fn write_table1(
             abscissa_below_per_s: none_or(r.below_r_min.map(|v| v.0)),
             abscissa_below_bound_per_s: none_or(r.below_r_min.map(|v| v.1)),
             decided: r.r_min.is_some() && r.decided,
-            seconds: r.seconds,
         })
         .collect();
     ctx.write_table("table1.csv", &rows)
@@ -940,7 +940,8 @@ fn add_paper_claims(
     );
 }
 
-/// `table1.csv`: Table I, one row per task. "none" where a task has no answer.
+/// `table1.csv`: Table I, one row per task. "none" where a task has no answer. Wall times
+/// are in `summary.json` (`tasks[].seconds`), so the table is the same bytes on every run.
 #[derive(Serialize, Deserialize)]
 struct Table1Row {
     task: String,
@@ -958,7 +959,6 @@ struct Table1Row {
     abscissa_below_per_s: Cell,
     abscissa_below_bound_per_s: Cell,
     decided: bool,
-    seconds: f64,
 }
 
 /// r_min under one criterion value (a margin or a pole tolerance).
