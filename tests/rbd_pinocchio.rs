@@ -118,14 +118,15 @@ fn check(fixture: &str, urdf: &str) {
     rbd::frame_jacobian(&model, &data, f, &mut j);
     let j_ref = cols_to_ours(&matrix(&fx.j_local));
     assert!((&j - &j_ref).amax() < 1e-12, "J: {}", (&j - &j_ref).amax());
-    let drift = rbd::frame_jacobian_dot_times_v(&model, &mut data, &q, &v, f).to_vector();
+    let drifts = rbd::frame_drift(&model, &mut data, &q, &v, f);
+    let drift = drifts.spatial.to_vector();
     let d_ref = DVector::from_column_slice(&fx.drift_local);
     assert!(
         (DVector::from_column_slice(drift.as_slice()) - d_ref).amax() < 1e-10,
         "Jdot v"
     );
 
-    let classical = rbd::frame_classical_acceleration_bias(&model, &mut data, &q, &v, f);
+    let classical = drifts.classical;
     let c_ref = DVector::from_column_slice(&fx.classical_drift_local);
     let c_ours = DVector::from_column_slice(classical.to_vector().as_slice());
     assert!((c_ours - c_ref).amax() < 1e-10, "classical Jdot v");

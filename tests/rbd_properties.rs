@@ -146,7 +146,9 @@ fn jdot_qdot_matches_finite_differences_of_the_jacobian() {
     let q = random_q(&model, &mut rng);
     let v = rng.vector(model.nv, 1.0);
     let f = model.frame_id("r_sole").unwrap();
-    let drift = rbd::frame_jacobian_dot_times_v(&model, &mut data, &q, &v, f).to_vector();
+    let drift = rbd::frame_drift(&model, &mut data, &q, &v, f)
+        .spatial
+        .to_vector();
     let h = 1e-6;
     let mut jv = |t: f64| {
         rbd::forward_kinematics(&model, &mut data, &model.integrate(&q, &(&v * t)));

@@ -32,30 +32,29 @@ pub fn frame_jacobian(model: &Model, data: &Data, frame: usize, out: &mut DMatri
     }
 }
 
-/// `Jdot v` of the LOCAL frame Jacobian: the frame's spatial acceleration at zero joint
-/// acceleration. This is the drift of a 6-D weld that holds the frame's twist at zero.
-pub fn frame_jacobian_dot_times_v(
-    model: &Model,
-    data: &mut Data,
-    q: &DVector<f64>,
-    v: &DVector<f64>,
-    frame: usize,
-) -> Motion {
-    let z = DVector::zeros(model.nv);
-    forward_kinematics_second_order(model, data, q, v, &z);
-    frame_acceleration(model, data, frame)
+/// A frame's accelerations at zero joint acceleration, in its LOCAL frame: the drift terms of
+/// the contact constraints it can carry.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameDrift {
+    /// `Jdot v` of the LOCAL frame Jacobian (the spatial acceleration): the drift of a 6-D weld
+    /// that holds the frame's twist at zero.
+    pub spatial: Motion,
+    /// The classical acceleration of the frame origin (`a + omega x v` in the linear part): the
+    /// drift of a point contact.
+    pub classical: Motion,
 }
 
-/// The classical acceleration bias of the frame origin (`a + omega x v` in the linear part), the
-/// drift of a point contact.
-pub fn frame_classical_acceleration_bias(
+/// Both drifts of `frame` at `(q, v)`, from one second-order kinematics pass.
+pub fn frame_drift(
     model: &Model,
     data: &mut Data,
     q: &DVector<f64>,
     v: &DVector<f64>,
     frame: usize,
-) -> Motion {
-    let z = DVector::zeros(model.nv);
-    forward_kinematics_second_order(model, data, q, v, &z);
-    frame_classical_acceleration(model, data, frame)
+) -> FrameDrift {
+    forward_kinematics_second_order(model, data, q, v, &DVector::zeros(model.nv));
+    FrameDrift {
+        spatial: frame_acceleration(model, data, frame),
+        classical: frame_classical_acceleration(model, data, frame),
+    }
 }

@@ -19,7 +19,7 @@ pub use com::{center_of_mass, com_jacobian};
 pub use crba::{crba, crba_at_placements};
 pub use derivatives::{frame_jacobian_derivative, rnea_derivative_at_rest};
 pub use dynamics::{forward_dynamics, kinetic_energy, potential_energy};
-pub use jacobian::{frame_classical_acceleration_bias, frame_jacobian, frame_jacobian_dot_times_v};
+pub use jacobian::{FrameDrift, frame_drift, frame_jacobian};
 pub use kinematics::{forward_kinematics, forward_kinematics_second_order, frame_placement};
 pub use model::{Data, Frame, Joint, JointKind, Model};
 pub use rnea::{bias, gravity, rnea};

@@ -114,55 +114,47 @@ pub fn load_urdf_str(text: &str, source: &str, root: RootJoint) -> Result<Model,
         [ji] if robot.joints[*ji].joint_type == urdf_rs::JointType::Floating => Some(*ji),
         _ => None,
     };
-    if let (Some(ji), true) = (single_floating_child, inertias[root_link].mass == 0.0) {
-        // world -> (floating) -> base: the floating joint is the root free-flyer.
-        model.add_frame(&robot.links[root_link].name, None, SE3::identity());
-        visited[root_link] = true;
-        let j = &robot.joints[ji];
-        let c = link_index[j.child.link.as_str()];
-        let id = model.add_joint(
-            &j.name,
-            JointKind::FreeFlyer,
-            None,
-            pose(&j.origin),
-            inertias[c],
-        )?;
-        visit(
-            &robot,
-            &link_index,
-            &inertias,
-            &children,
-            &mut model,
-            &mut visited,
-            c,
-            Some(id),
-            SE3::identity(),
-            &err,
-        )?;
-    } else {
-        let body = match root {
-            RootJoint::FreeFlyer => Some(model.add_joint(
-                "root_joint",
+    // The link the tree walk starts from and the joint it hangs on.
+    let (start, body) =
+        if let (Some(ji), true) = (single_floating_child, inertias[root_link].mass == 0.0) {
+            // world -> (floating) -> base: the floating joint is the root free-flyer.
+            model.add_frame(&robot.links[root_link].name, None, SE3::identity());
+            visited[root_link] = true;
+            let j = &robot.joints[ji];
+            let c = link_index[j.child.link.as_str()];
+            let id = model.add_joint(
+                &j.name,
                 JointKind::FreeFlyer,
                 None,
-                SE3::identity(),
-                inertias[root_link],
-            )?),
-            RootJoint::Fixed => None,
+                pose(&j.origin),
+                inertias[c],
+            )?;
+            (c, Some(id))
+        } else {
+            let body = match root {
+                RootJoint::FreeFlyer => Some(model.add_joint(
+                    "root_joint",
+                    JointKind::FreeFlyer,
+                    None,
+                    SE3::identity(),
+                    inertias[root_link],
+                )?),
+                RootJoint::Fixed => None,
+            };
+            (root_link, body)
         };
-        visit(
-            &robot,
-            &link_index,
-            &inertias,
-            &children,
-            &mut model,
-            &mut visited,
-            root_link,
-            body,
-            SE3::identity(),
-            &err,
-        )?;
-    }
+    visit(
+        &robot,
+        &link_index,
+        &inertias,
+        &children,
+        &mut model,
+        &mut visited,
+        start,
+        body,
+        SE3::identity(),
+        &err,
+    )?;
 
     let unreached: Vec<&str> = (0..robot.links.len())
         .filter(|&i| !visited[i])
