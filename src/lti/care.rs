@@ -12,14 +12,12 @@
 use super::eig::{eig_bounded, expand};
 use super::error::LtiError;
 use super::lyap::LyapSolver;
+use super::sign::{MAX_ITER, SignFailure, sign};
 use super::util::{check_psd, check_shape, check_spd, check_square, fro, symmetrise};
 use crate::linalg::{C64, Mat};
 use faer::MatRef;
 use faer::linalg::solvers::{Solve, SolveLstsq};
 
-const MAX_SIGN_ITER: usize = 100;
-const STEP_TOL: f64 = 1e-10;
-const SCALING_OFF: f64 = 1e-3;
 /// Newton-Kleinman steps stop when the relative residual is below this.
 const RESIDUAL_GOAL: f64 = 1e-14;
 /// Below this relative residual, a Newton-Kleinman step that did not halve the residual ends
@@ -258,61 +256,28 @@ fn line_search(r: MatRef<'_, f64>, v: MatRef<'_, f64>) -> f64 {
     if f(t) < best.1 { t } else { best.0 }
 }
 
-/// `sign(H)` by the scaled Newton iteration.
+/// `sign(H)` of the Hamiltonian `H = [[A, -G], [-Q, -A^T]]`.
 fn hamiltonian_sign(
     a: MatRef<'_, f64>,
     g: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
 ) -> Result<Mat, LtiError> {
     let n = a.nrows();
-    let n2 = 2 * n;
-    let mut z = Mat::from_fn(n2, n2, |i, j| match (i < n, j < n) {
+    let h = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
         (true, true) => a[(i, j)],
         (true, false) => -g[(i, j - n)],
         (false, true) => -q[(i - n, j)],
         (false, false) => -a[(j - n, i - n)],
     });
-    let mut scaling = true;
-    let mut converged_once = false;
-    for _ in 0..MAX_SIGN_ITER {
-        let lu = z.partial_piv_lu();
-        let u = lu.U();
-        let mut log_det = 0.0;
-        for i in 0..n2 {
-            log_det += u[(i, i)].abs().ln();
-        }
-        if !log_det.is_finite() {
-            return Err(LtiError::NoStabilisingSolution {
-                detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),
-            });
-        }
-        let inv = crate::linalg::lu_inverse(&lu);
-        if !super::util::all_finite(inv.as_ref()) {
-            return Err(LtiError::NoStabilisingSolution {
-                detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),
-            });
-        }
-        let c = if scaling {
-            (log_det / n2 as f64).exp()
-        } else {
-            1.0
-        };
-        let next = Mat::from_fn(n2, n2, |i, j| 0.5 * (z[(i, j)] / c + c * inv[(i, j)]));
-        let step = fro((&next - &z).as_ref()) / fro(next.as_ref()).max(f64::MIN_POSITIVE);
-        z = next;
-        if step < SCALING_OFF {
-            scaling = false;
-        }
-        if converged_once {
-            return Ok(z);
-        }
-        if step < STEP_TOL {
-            converged_once = true;
-        }
+    match sign(h.as_ref(), false) {
+        Ok(s) => Ok(s.value),
+        Err(SignFailure::Singular) => Err(LtiError::NoStabilisingSolution {
+            detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),
+        }),
+        Err(SignFailure::NoConvergence) => Err(LtiError::NoStabilisingSolution {
+            detail: format!("the Hamiltonian sign iteration did not converge in {MAX_ITER} steps"),
+        }),
     }
-    Err(LtiError::NoStabilisingSolution {
-        detail: format!("the Hamiltonian sign iteration did not converge in {MAX_SIGN_ITER} steps"),
-    })
 }
 
 #[cfg(test)]
@@ -355,13 +320,7 @@ mod tests {
     #[test]
     fn refinement_with_the_stagnation_stop_reaches_a_small_residual() {
         let n = 30;
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut next = super::super::util::uniform_stream(12345);
         let a = Mat::from_fn(n, n, |i, j| {
             next() * 10f64.powi((i % 4) as i32 - (j % 3) as i32)
         });

@@ -11,17 +11,10 @@
 //! two matrix products per step. One step of residual correction follows every solve.
 
 use super::error::LtiError;
+use super::sign::{MAX_ITER, Sign, SignFailure, sign};
 use super::util::{check_shape, check_square, fro, symmetrise};
 use crate::linalg::Mat;
 use faer::MatRef;
-
-const MAX_ITER: usize = 100;
-/// Relative step size below which the iteration is considered converged (one more step follows,
-/// which with quadratic convergence reaches rounding level).
-const STEP_TOL: f64 = 1e-10;
-/// Determinant scaling is switched off once the iterate is this close to its limit; scaling
-/// near convergence only perturbs the quadratic phase.
-const SCALING_OFF: f64 = 1e-3;
 
 /// A factored Lyapunov operator of a Hurwitz (or anti-Hurwitz) matrix `A`.
 #[derive(Debug, Clone)]
@@ -38,63 +31,21 @@ impl LyapSolver {
     /// the imaginary axis.
     pub fn new(a: MatRef<'_, f64>) -> Result<Self, LtiError> {
         let n = check_square("lyap: A", a)?;
-        let mut steps = Vec::new();
         if n == 0 {
             return Ok(LyapSolver {
                 a: a.to_owned(),
-                steps,
+                steps: Vec::new(),
                 sign: -1.0,
             });
         }
-        let mut ak = a.to_owned();
-        let mut scaling = true;
-        let mut converged_once = false;
-        for _ in 0..MAX_ITER {
-            let lu = ak.partial_piv_lu();
-            let u = lu.U();
-            let mut log_det = 0.0;
-            for i in 0..n {
-                log_det += u[(i, i)].abs().ln();
-            }
-            if !log_det.is_finite() {
-                return Err(LtiError::NotStable {
-                    detail: "a sign-function iterate is singular: A has an eigenvalue on the imaginary axis"
-                        .to_string(),
-                });
-            }
-            let inv = crate::linalg::lu_inverse(&lu);
-            if !super::util::all_finite(inv.as_ref()) {
-                return Err(LtiError::NotStable {
-                    detail: "a sign-function iterate is singular: A has an eigenvalue on the imaginary axis"
-                        .to_string(),
-                });
-            }
-            let c = if scaling {
-                (log_det / n as f64).exp()
-            } else {
-                1.0
-            };
-            let next = Mat::from_fn(n, n, |i, j| 0.5 * (ak[(i, j)] / c + c * inv[(i, j)]));
-            let step = fro((&next - &ak).as_ref()) / fro(next.as_ref()).max(f64::MIN_POSITIVE);
-            steps.push((c, inv));
-            ak = next;
-            if step < SCALING_OFF {
-                scaling = false;
-            }
-            if converged_once {
-                break;
-            }
-            if step < STEP_TOL {
-                converged_once = true;
-            }
-        }
-        if !converged_once {
-            return Err(LtiError::NotStable {
-                detail: format!(
+        let Sign { value: ak, steps } = sign(a, true).map_err(|e| LtiError::NotStable {
+            detail: match e {
+                SignFailure::Singular => "a sign-function iterate is singular: A has an eigenvalue on the imaginary axis".to_string(),
+                SignFailure::NoConvergence => format!(
                     "the sign iteration did not converge in {MAX_ITER} steps (eigenvalues on or very near the imaginary axis)"
                 ),
-            });
-        }
+            },
+        })?;
         // The limit is sign(A): -I for Hurwitz A, +I for anti-Hurwitz, anything else for a
         // spectrum on both sides of the axis.
         let sign = if ak[(0, 0)] < 0.0 { -1.0 } else { 1.0 };

@@ -10,6 +10,8 @@
 //!   carries the error bound `cond u |A|_F`; only the ring of a defective eigenvalue
 //!   (ill-conditioned members whose error discs overlap) is replaced by its mean. Poles are
 //!   unstable, stable, marginal or undecided; `stability` answers "is every pole left of t?".
+//! - `sign`: the scaled Newton iteration for the matrix sign function, shared by `lyap`, `care`
+//!   and `stable_part` (the stable subsystem by the spectral projector).
 //! - `lyap`: scaled matrix-sign-function iteration + one residual-correction step (Kronecker
 //!   form for small mixed-spectrum matrices).
 //! - `care`: sign function of the Hamiltonian + Newton-Kleinman steps with exact line search;
@@ -28,6 +30,7 @@ mod lyap;
 mod minreal;
 mod msr;
 mod place;
+mod sign;
 mod statefbk;
 mod statespace;
 mod util;
@@ -46,5 +49,6 @@ pub use lyap::{KRONECKER_MAX_N, LyapSolver, lyap, lyap_residual};
 pub use minreal::{krylov_basis, minreal};
 pub use msr::{MsrOptions, MsrResult, msr, tmsr};
 pub use place::place;
+pub use sign::stable_part;
 pub use statefbk::{Lqr, ctrb, ctrb_rank, lqr, obsv, obsv_rank};
 pub use statespace::StateSpace;

@@ -98,3 +98,14 @@ pub(crate) fn check_psd(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> 
     }
     Ok(())
 }
+
+/// A seeded stream of uniform numbers in `[-0.5, 0.5)` (a 64-bit LCG) for test matrices.
+#[cfg(test)]
+pub(crate) fn uniform_stream(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}

@@ -8,7 +8,7 @@ use crate::humanoid::{
     self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
     task_output,
 };
-use crate::linalg::{Mat, from_na, to_na};
+use crate::linalg::Mat;
 use crate::lti::{self, MsrOptions, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
@@ -270,46 +270,6 @@ pub fn run_task(
     }
     res.seconds = start.elapsed().as_secs_f64();
     Ok(res)
-}
-
-/// Stable part `{W_s A V_s, W_s B, C V_s}` of a system with no pole in `(-shift, 0)`: the
-/// spectral projector `P = (I - sign(A + shift I)) / 2` onto the stable invariant subspace
-/// (Newton's iteration for the matrix sign function, determinant scaling).
-pub fn stable_part(sys: &StateSpace, shift: f64) -> Result<StateSpace> {
-    let n = sys.n();
-    let mut x = to_na(sys.a.as_ref()) + nalgebra::DMatrix::identity(n, n) * shift;
-    for _ in 0..100 {
-        let inv = x
-            .clone()
-            .try_inverse()
-            .context("sign function: A + shift I is singular (a pole at -shift)")?;
-        let det = x.determinant().abs();
-        let c = if det > 0.0 && det.is_finite() {
-            det.powf(-1.0 / n as f64)
-        } else {
-            1.0
-        };
-        let next = (&x * c + inv / c) * 0.5;
-        let delta = (&next - &x).norm() / next.norm();
-        x = next;
-        if delta < 1e-14 {
-            break;
-        }
-    }
-    let p = (nalgebra::DMatrix::identity(n, n) - x) * 0.5;
-    let svd = p.clone().svd(true, false);
-    let u = svd.u.context("SVD of the spectral projector")?;
-    let k = svd.singular_values.iter().filter(|&&s| s > 1e-8).count();
-    let vs = u.columns(0, k).into_owned();
-    let ws = vs.transpose() * &p;
-    let a = to_na(sys.a.as_ref());
-    let b = to_na(sys.b.as_ref());
-    let c = to_na(sys.c.as_ref());
-    Ok(StateSpace::new(
-        from_na(&(&ws * a * &vs)),
-        from_na(&(&ws * b)),
-        from_na(&(c * &vs)),
-    )?)
 }
 
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
@@ -589,7 +549,7 @@ fn write_minimal_hsv(
         .map(|p| -p.value.re)
         .fold(f64::INFINITY, f64::min);
     let finite: Vec<f64> = if slowest_stable.is_finite() {
-        let s = stable_part(&sys, 0.5 * slowest_stable)?;
+        let s = lti::stable_part(&sys, 0.5 * slowest_stable)?;
         lti::hsvd(&s)?
     } else {
         Vec::new()
@@ -927,56 +887,4 @@ fn add_claims(
             Verdict::Undecided
         },
     );
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::linalg::from_rows;
-
-    #[test]
-    fn stable_part_keeps_exactly_the_stable_modes() {
-        // Modal blocks -1, -2 (stable), 0 (marginal), 3 (unstable), mixed by a similarity.
-        let d = from_rows(&[
-            &[-1.0, 0.0, 0.0, 0.0],
-            &[0.0, -2.0, 0.0, 0.0],
-            &[0.0, 0.0, 0.0, 0.0],
-            &[0.0, 0.0, 0.0, 3.0],
-        ]);
-        let t = from_rows(&[
-            &[1.0, 0.2, 0.0, 0.1],
-            &[0.0, 1.0, 0.3, 0.0],
-            &[0.1, 0.0, 1.0, 0.2],
-            &[0.0, 0.4, 0.0, 1.0],
-        ]);
-        let tinv = from_na(&to_na(t.as_ref()).try_inverse().unwrap());
-        let b = from_rows(&[&[1.0], &[0.5], &[-1.0], &[2.0]]);
-        let c = Mat::identity(4, 4);
-        let sys = StateSpace::new(&t * &d * &tinv, &t * &b, c.clone()).unwrap();
-        let part = stable_part(&sys, 0.5).unwrap();
-        assert_eq!(part.n(), 2);
-        let mut ev: Vec<f64> = lti::eigvals(part.a.as_ref())
-            .unwrap()
-            .iter()
-            .map(|p| p.re)
-            .collect();
-        ev.sort_by(f64::total_cmp);
-        assert!(
-            (ev[0] + 2.0).abs() < 1e-10 && (ev[1] + 1.0).abs() < 1e-10,
-            "{ev:?}"
-        );
-        // Same HSVs as the stable modal subsystem written down directly.
-        let vs = Mat::from_fn(4, 2, |i, j| t[(i, j)]);
-        let ws = Mat::from_fn(2, 4, |i, j| tinv[(i, j)]);
-        let direct = StateSpace::new(
-            Mat::from_fn(2, 2, |i, j| d[(i, j)]),
-            &ws * &t * &b,
-            &c * &vs,
-        )
-        .unwrap();
-        let (h1, h2) = (lti::hsvd(&part).unwrap(), lti::hsvd(&direct).unwrap());
-        for (x, y) in h1.iter().zip(&h2) {
-            assert!((x - y).abs() < 1e-9 * h2[0], "{h1:?} vs {h2:?}");
-        }
-    }
 }
