@@ -55,57 +55,7 @@ pub fn load_urdf_str(text: &str, source: &str, root: RootJoint) -> Result<Model,
         .map(|l| link_inertia(l).map_err(&err))
         .collect::<Result<Vec<_>, _>>()?;
 
-    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
-    for (ji, j) in robot.joints.iter().enumerate() {
-        let p = *link_index.get(j.parent.link.as_str()).ok_or_else(|| {
-            err(format!(
-                "<joint name=\"{}\">: unknown parent link '{}' (no <link> of that name)",
-                j.name, j.parent.link
-            ))
-        })?;
-        let c = *link_index.get(j.child.link.as_str()).ok_or_else(|| {
-            err(format!(
-                "<joint name=\"{}\">: unknown child link '{}' (no <link> of that name)",
-                j.name, j.child.link
-            ))
-        })?;
-        if p == c {
-            return Err(err(format!(
-                "<joint name=\"{}\">: link '{}' is its own parent (a loop)",
-                j.name, j.parent.link
-            )));
-        }
-        if let Some(other) = parent_joint[c] {
-            return Err(err(format!(
-                "link '{}' is the child of both <joint name=\"{}\"> and <joint name=\"{}\">: \
-                 the joints close a loop, but a URDF must be a tree",
-                j.child.link, robot.joints[other].name, j.name
-            )));
-        }
-        parent_joint[c] = Some(ji);
-        children[p].push(ji);
-    }
-    let roots: Vec<usize> = (0..robot.links.len())
-        .filter(|&i| parent_joint[i].is_none())
-        .collect();
-    let root_link = match roots.as_slice() {
-        [r] => *r,
-        [] => {
-            return Err(err(
-                "no root link: every link is the child of a joint, so the joints form a loop"
-                    .into(),
-            ));
-        }
-        many => {
-            let names: Vec<&str> = many.iter().map(|&i| robot.links[i].name.as_str()).collect();
-            return Err(err(format!(
-                "{} root links ({}): a URDF needs exactly one link that is no joint's child",
-                names.len(),
-                names.join(", ")
-            )));
-        }
-    };
+    let (children, root_link) = joint_tree(&robot, &link_index, &err)?;
 
     let mut model = Model::new(&robot.name);
     let mut visited = vec![false; robot.links.len()];
@@ -168,6 +118,66 @@ pub fn load_urdf_str(text: &str, source: &str, root: RootJoint) -> Result<Model,
         )));
     }
     Ok(model)
+}
+
+/// The joints under each link and the one root link, checking that the joints form a tree.
+fn joint_tree(
+    robot: &urdf_rs::Robot,
+    link_index: &HashMap<&str, usize>,
+    err: &dyn Fn(String) -> RbdError,
+) -> Result<(Vec<Vec<usize>>, usize), RbdError> {
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    for (ji, j) in robot.joints.iter().enumerate() {
+        let p = *link_index.get(j.parent.link.as_str()).ok_or_else(|| {
+            err(format!(
+                "<joint name=\"{}\">: unknown parent link '{}' (no <link> of that name)",
+                j.name, j.parent.link
+            ))
+        })?;
+        let c = *link_index.get(j.child.link.as_str()).ok_or_else(|| {
+            err(format!(
+                "<joint name=\"{}\">: unknown child link '{}' (no <link> of that name)",
+                j.name, j.child.link
+            ))
+        })?;
+        if p == c {
+            return Err(err(format!(
+                "<joint name=\"{}\">: link '{}' is its own parent (a loop)",
+                j.name, j.parent.link
+            )));
+        }
+        if let Some(other) = parent_joint[c] {
+            return Err(err(format!(
+                "link '{}' is the child of both <joint name=\"{}\"> and <joint name=\"{}\">: \
+                 the joints close a loop, but a URDF must be a tree",
+                j.child.link, robot.joints[other].name, j.name
+            )));
+        }
+        parent_joint[c] = Some(ji);
+        children[p].push(ji);
+    }
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
+    let root_link = match roots.as_slice() {
+        [r] => *r,
+        [] => {
+            return Err(err(
+                "no root link: every link is the child of a joint, so the joints form a loop"
+                    .into(),
+            ));
+        }
+        many => {
+            let names: Vec<&str> = many.iter().map(|&i| robot.links[i].name.as_str()).collect();
+            return Err(err(format!(
+                "{} root links ({}): a URDF needs exactly one link that is no joint's child",
+                names.len(),
+                names.join(", ")
+            )));
+        }
+    };
+    Ok((children, root_link))
 }
 
 /// Depth-first: adds the frame of `link`, then each child joint in file order.
