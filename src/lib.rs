@@ -4,6 +4,7 @@
 //! - [`rbd`]: rigid-body dynamics on kinematic trees loaded from URDF.
 //! - [`humanoid`]: the foot-constrained humanoid, its linearisation and task outputs (TMSR).
 //! - [`pendulum`]: the sagittal n-link model with LQR, ATR and UTR (ATR/UTR paper).
+//! - [`search`]: the largest load survived, by bisection, and the grid scan that checks it.
 //! - [`study`]: TOML study files, the parallel sweep engine and its cache.
 //! - [`report`]: CSV tables, SVG figures, `summary.json` and the HTML index.
 
@@ -14,4 +15,5 @@ pub mod lti;
 pub mod pendulum;
 pub mod rbd;
 pub mod report;
+pub mod search;
 pub mod study;

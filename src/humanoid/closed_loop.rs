@@ -7,7 +7,7 @@ use super::motions::{Motion, MotionSpec};
 use super::robot::Robot;
 use super::sim::{SimSettings, Simulator, tangent_difference};
 use crate::rbd::Data;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
@@ -95,11 +95,97 @@ pub struct Trace {
     pub xr: Vec<Vec<f64>>,
 }
 
+/// The first rule a run broke. Written and cached as the sentence [`Display`] gives (tables,
+/// claims and `summary.json` show that text), and read back from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(into = "String", try_from = "String")]
+pub enum Failure {
+    /// The simulator could not take a step.
+    Diverged(String),
+    /// A contact point that had touched down rose above the lift height: the foot, the point's
+    /// offset in the sole (m) and its height (m).
+    Lift {
+        foot: String,
+        x: f64,
+        y: f64,
+        height: f64,
+    },
+    /// A foot's total normal force (N) exceeded the limit (N).
+    FootForce { force: f64, limit: f64 },
+    /// The CoM fell this far (m) below its initial height.
+    ComDrop { drop: f64 },
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::Diverged(e) => write!(f, "diverged: {e}"),
+            Failure::Lift { foot, x, y, height } => write!(
+                f,
+                "{foot} contact point at ({x:.2}, {y:.2}) lifted {:.1} mm",
+                height * 1e3
+            ),
+            Failure::FootForce { force, limit } => write!(
+                f,
+                "foot normal force {force:.0} N exceeds the limit {limit:.0} N"
+            ),
+            Failure::ComDrop { drop } => write!(f, "CoM dropped {drop:.2} m"),
+        }
+    }
+}
+
+impl From<Failure> for String {
+    fn from(f: Failure) -> String {
+        f.to_string()
+    }
+}
+
+impl TryFrom<String> for Failure {
+    type Error = String;
+
+    /// The inverse of [`Display`], to the printed precision.
+    fn try_from(s: String) -> Result<Self, String> {
+        let bad = || format!("not a failure sentence: {s:?}");
+        let num = |t: &str| t.trim().parse::<f64>().map_err(|_| bad());
+        if let Some(e) = s.strip_prefix("diverged: ") {
+            return Ok(Failure::Diverged(e.to_string()));
+        }
+        if let Some(d) = s
+            .strip_prefix("CoM dropped ")
+            .and_then(|t| t.strip_suffix(" m"))
+        {
+            return Ok(Failure::ComDrop { drop: num(d)? });
+        }
+        if let Some(rest) = s.strip_prefix("foot normal force ") {
+            let (force, limit) = rest
+                .strip_suffix(" N")
+                .and_then(|t| t.split_once(" N exceeds the limit "))
+                .ok_or_else(bad)?;
+            return Ok(Failure::FootForce {
+                force: num(force)?,
+                limit: num(limit)?,
+            });
+        }
+        let (foot, rest) = s.split_once(" contact point at (").ok_or_else(bad)?;
+        let (xy, mm) = rest
+            .strip_suffix(" mm")
+            .and_then(|t| t.split_once(") lifted "))
+            .ok_or_else(bad)?;
+        let (x, y) = xy.split_once(", ").ok_or_else(bad)?;
+        Ok(Failure::Lift {
+            foot: foot.to_string(),
+            x: num(x)?,
+            y: num(y)?,
+            height: num(mm)? * 1e-3,
+        })
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Outcome {
     pub success: bool,
     /// First rule broken, and when.
-    pub failure: Option<String>,
+    pub failure: Option<Failure>,
     pub failure_time: Option<f64>,
     /// Largest total normal force on one foot (N).
     pub peak_foot_force: f64,
@@ -150,6 +236,8 @@ impl<'a> Plant<'a> {
     }
 }
 
+/// Simulates one experiment: the robot settles on `tau0`, then the controller tracks the motion
+/// in closed loop until the horizon, or shortly after the first broken failure rule.
 pub fn run_experiment(
     plant: &Plant,
     reduced: &ReducedModel,
@@ -165,23 +253,15 @@ pub fn run_experiment(
     let steps = (settings.horizon / dt).round() as usize;
     let motion = Motion::new(robot, motion)?;
     let mut sim = Simulator::new(robot, &settings.sim)?;
-    let mut observer = ReducedObserver::new(
+    let observer = ReducedObserver::new(
         reduced.clone(),
         &settings.observer,
         dt * steps_per_control as f64,
     )?;
-    let (nv, na) = (robot.nv(), robot.na());
     let weight = robot.model.mass() * robot.model.gravity.norm();
-    let force_limit = settings.rules.max_foot_force_weights * weight;
-    let settle_steps = (settings.settle / dt).round() as usize;
-    for _ in 0..settle_steps {
-        sim.step(plant.tau0, &[])?;
-    }
-    sim.t = 0.0;
-    let com0 = sim.com();
-    let mut data = Data::new(&robot.model);
-    let mut tau = plant.tau0.clone();
-    let mut touched = vec![true; sim.points.len()];
+    settle(&mut sim, plant.tau0, settings)?;
+    let mut judge = Judge::new(robot, &mut sim, &settings.rules, weight);
+    let mut ctl = Feedback::new(plant, observer, controller);
     let mut trace = Trace::default();
     let mut out = Outcome {
         success: true,
@@ -195,64 +275,17 @@ pub fn run_experiment(
         trace: Trace::default(),
         seconds: 0.0,
     };
-    let mut x_err = DVector::zeros(2 * nv);
     let mut stop_at = steps;
-    let q0 = &robot.q0;
     let mut k = 0;
-    let mut first = true;
     while k < stop_at {
         let t = sim.t;
         if k % steps_per_control == 0 {
-            let (qr, qdr, qddr) = motion.reference(t);
-            // x - x_d with x_d = [0 (+) q_ref offsets; q_ref rates] on the actuated joints.
-            let dq = tangent_difference(robot, q0, &sim.q);
-            x_err.rows_mut(0, nv).copy_from(&dq);
-            x_err.rows_mut(nv, nv).copy_from(&sim.v);
-            for (i, &iv) in robot.actuated.iter().enumerate() {
-                x_err[iv] -= qr[i];
-                x_err[nv + iv] -= qdr[i];
-            }
-            if motion.moves_joints() {
-                let (root_q, root_v) = (
-                    &plant.root_from_joints * &qr,
-                    &plant.root_from_joints * &qdr,
-                );
-                let mut k_root = 0;
-                for i in 0..nv {
-                    if !robot.actuated.contains(&i) {
-                        x_err[i] -= root_q[k_root];
-                        x_err[nv + i] -= root_v[k_root];
-                        k_root += 1;
-                    }
-                }
-            }
-            if first {
-                observer.xhat = observer.measure(&x_err);
-                first = false;
-            }
-            let u = observer.update(&x_err);
-            let u_cmd = plant.tau0 + &u;
-            tau = match controller {
-                ControllerKind::Direct => u_cmd,
-                ControllerKind::Qp => {
-                    let w = &settings.qp;
-                    let mut qdd_d = DVector::zeros(nv);
-                    for i in 0..nv {
-                        qdd_d[i] = -w.kp * x_err[i] - w.kd * x_err[nv + i];
-                    }
-                    for (i, &iv) in robot.actuated.iter().enumerate() {
-                        qdd_d[iv] += qddr[i];
-                    }
-                    qp_torques(robot, &mut data, &sim.q, &sim.v, &qdd_d, &u_cmd, w)?.tau
-                }
-            };
-            debug_assert_eq!(tau.len(), na);
+            ctl.update(&motion, &sim, t, &settings.qp)?;
         }
-        let ext = motion.external(t);
-        if let Err(e) = sim.step(&tau, &ext) {
+        if let Err(e) = sim.step(&ctl.tau, &motion.external(t)) {
             if out.failure.is_none() {
                 out.success = false;
-                out.failure = Some(format!("diverged: {e}"));
+                out.failure = Some(Failure::Diverged(e.to_string()));
                 out.failure_time = Some(sim.t);
             }
             break;
@@ -260,71 +293,272 @@ pub fn run_experiment(
         k += 1;
         // Rules, on the contact state the step just used.
         let forces = sim.foot_normal_forces();
-        let peak = forces.iter().cloned().fold(0.0, f64::max);
-        out.peak_foot_force = out.peak_foot_force.max(peak);
-        let mut broken: Option<String> = None;
-        for (p, was) in sim.points.iter().zip(touched.iter_mut()) {
-            let z = p.position.z;
-            if z < 0.0 {
-                *was = true;
-            } else if *was {
-                out.max_lift = out.max_lift.max(z);
-                if z > settings.rules.lift_height && broken.is_none() {
-                    broken = Some(format!(
-                        "{} contact point at ({:.2}, {:.2}) lifted {:.1} mm",
-                        robot.foot_names[p.foot],
-                        p.offset.x,
-                        p.offset.y,
-                        z * 1e3
-                    ));
-                }
-            }
-        }
-        if peak > force_limit && broken.is_none() {
-            broken = Some(format!(
-                "foot normal force {peak:.0} N exceeds the limit {force_limit:.0} N"
-            ));
-        }
         let log_now = k % steps_per_log == 0;
         let check_com = k % steps_per_control == 0 || log_now;
-        let mut com = None;
-        if check_com {
-            let c = sim.com();
-            let drop = com0.z - c.z;
-            out.max_com_drop = out.max_com_drop.max(drop);
-            if drop > settings.rules.com_drop && broken.is_none() {
-                broken = Some(format!("CoM dropped {:.2} m", drop));
-            }
-            com = Some(c);
-        }
-        if let Some(msg) = broken
+        let (broken, com) = judge.rules(&mut sim, &forces, check_com, &mut out);
+        if let Some(failure) = broken
             && out.failure.is_none()
         {
             out.success = false;
-            out.failure = Some(msg);
+            out.failure = Some(failure);
             out.failure_time = Some(sim.t);
             let extra = (settings.rules.after_failure / dt).round() as usize;
             stop_at = stop_at.min(k + extra);
         }
         if log_now {
-            let c = com.unwrap_or_else(|| sim.com());
-            trace.t.push(sim.t);
-            trace.com.push([c.x, c.y, c.z]);
-            trace.foot_force.push(forces);
-            trace.foot_min_height.push(sim.foot_min_heights());
-            let mut hi = vec![f64::NEG_INFINITY; robot.feet.len()];
-            for p in &sim.points {
-                hi[p.foot] = hi[p.foot].max(p.position.z);
-            }
-            trace.foot_max_height.push(hi);
-            trace
-                .xr
-                .push(observer.measure(&x_err).iter().cloned().collect());
+            trace.sample(&mut sim, forces, com, &ctl);
         }
     }
     let c = sim.com();
+    let com0 = judge.com0;
     out.final_com_shift = ((c.x - com0.x).powi(2) + (c.y - com0.y).powi(2)).sqrt();
     out.trace = trace;
     out.seconds = start.elapsed().as_secs_f64();
     Ok(out)
+}
+
+/// Lets the contact springs settle on `tau0` alone, then restarts the clock.
+fn settle(
+    sim: &mut Simulator,
+    tau0: &DVector<f64>,
+    settings: &RunSettings,
+) -> Result<(), HumanoidError> {
+    let settle_steps = (settings.settle / settings.sim.dt).round() as usize;
+    for _ in 0..settle_steps {
+        sim.step(tau0, &[])?;
+    }
+    sim.t = 0.0;
+    Ok(())
+}
+
+/// The output feedback: the state error against the motion's reference, the observer, and the
+/// control law that turns its `u` into joint torques (held between control updates).
+struct Feedback<'p, 'r> {
+    plant: &'p Plant<'r>,
+    observer: ReducedObserver,
+    controller: ControllerKind,
+    data: Data,
+    /// `x - x_d` at the last control update.
+    x_err: DVector<f64>,
+    /// Torques applied until the next control update.
+    tau: DVector<f64>,
+    started: bool,
+}
+
+impl<'p, 'r> Feedback<'p, 'r> {
+    fn new(plant: &'p Plant<'r>, observer: ReducedObserver, controller: ControllerKind) -> Self {
+        let robot = plant.robot;
+        Feedback {
+            plant,
+            observer,
+            controller,
+            data: Data::new(&robot.model),
+            x_err: DVector::zeros(2 * robot.nv()),
+            tau: plant.tau0.clone(),
+            started: false,
+        }
+    }
+
+    /// One control update at time `t`.
+    fn update(
+        &mut self,
+        motion: &Motion,
+        sim: &Simulator,
+        t: f64,
+        w: &QpWeights,
+    ) -> Result<(), HumanoidError> {
+        let robot = self.plant.robot;
+        let (nv, na) = (robot.nv(), robot.na());
+        let qddr = self.state_error(motion, sim, t);
+        // The observer starts at the first measured reduced state.
+        if !self.started {
+            self.observer.xhat = self.observer.measure(&self.x_err);
+            self.started = true;
+        }
+        let u = self.observer.update(&self.x_err);
+        let u_cmd = self.plant.tau0 + &u;
+        self.tau = match self.controller {
+            ControllerKind::Direct => u_cmd,
+            ControllerKind::Qp => {
+                // Desired accelerations: PD on the state error plus the reference's own.
+                let x_err = &self.x_err;
+                let mut qdd_d = DVector::zeros(nv);
+                for i in 0..nv {
+                    qdd_d[i] = -w.kp * x_err[i] - w.kd * x_err[nv + i];
+                }
+                for (i, &iv) in robot.actuated.iter().enumerate() {
+                    qdd_d[iv] += qddr[i];
+                }
+                qp_torques(robot, &mut self.data, &sim.q, &sim.v, &qdd_d, &u_cmd, w)?.tau
+            }
+        };
+        debug_assert_eq!(self.tau.len(), na);
+        Ok(())
+    }
+
+    /// Sets `x - x_d` with `x_d = [0 (+) q_ref offsets; q_ref rates]` on the actuated joints
+    /// (and the root displacement that keeps the feet in place); returns the reference's
+    /// joint accelerations.
+    fn state_error(&mut self, motion: &Motion, sim: &Simulator, t: f64) -> DVector<f64> {
+        let (plant, x_err) = (self.plant, &mut self.x_err);
+        let robot = plant.robot;
+        let nv = robot.nv();
+        let (qr, qdr, qddr) = motion.reference(t);
+        let dq = tangent_difference(robot, &robot.q0, &sim.q);
+        x_err.rows_mut(0, nv).copy_from(&dq);
+        x_err.rows_mut(nv, nv).copy_from(&sim.v);
+        for (i, &iv) in robot.actuated.iter().enumerate() {
+            x_err[iv] -= qr[i];
+            x_err[nv + iv] -= qdr[i];
+        }
+        if motion.moves_joints() {
+            let (root_q, root_v) = (
+                &plant.root_from_joints * &qr,
+                &plant.root_from_joints * &qdr,
+            );
+            let mut k_root = 0;
+            for i in 0..nv {
+                if !robot.actuated.contains(&i) {
+                    x_err[i] -= root_q[k_root];
+                    x_err[nv + i] -= root_v[k_root];
+                    k_root += 1;
+                }
+            }
+        }
+        qddr
+    }
+}
+
+/// The failure rules of the study file, applied after every simulator step.
+struct Judge<'s> {
+    rules: &'s FailureRules,
+    foot_names: &'s [String],
+    /// Whether each contact point has touched the ground (all start in contact).
+    touched: Vec<bool>,
+    com0: Vector3<f64>,
+    force_limit: f64,
+}
+
+impl<'s> Judge<'s> {
+    fn new(robot: &'s Robot, sim: &mut Simulator, rules: &'s FailureRules, weight: f64) -> Self {
+        Judge {
+            rules,
+            foot_names: &robot.foot_names,
+            touched: vec![true; sim.points.len()],
+            com0: sim.com(),
+            force_limit: rules.max_foot_force_weights * weight,
+        }
+    }
+
+    /// The first rule the last step broke (contact lift, foot force, then the CoM drop when
+    /// `check_com`), with the extremes kept in `out` and the CoM if it was computed.
+    fn rules(
+        &mut self,
+        sim: &mut Simulator,
+        forces: &[f64],
+        check_com: bool,
+        out: &mut Outcome,
+    ) -> (Option<Failure>, Option<Vector3<f64>>) {
+        let peak = forces.iter().cloned().fold(0.0, f64::max);
+        out.peak_foot_force = out.peak_foot_force.max(peak);
+        let mut broken = None;
+        for (p, was) in sim.points.iter().zip(self.touched.iter_mut()) {
+            let z = p.position.z;
+            if z < 0.0 {
+                *was = true;
+            } else if *was {
+                out.max_lift = out.max_lift.max(z);
+                if z > self.rules.lift_height && broken.is_none() {
+                    broken = Some(Failure::Lift {
+                        foot: self.foot_names[p.foot].clone(),
+                        x: p.offset.x,
+                        y: p.offset.y,
+                        height: z,
+                    });
+                }
+            }
+        }
+        if peak > self.force_limit && broken.is_none() {
+            broken = Some(Failure::FootForce {
+                force: peak,
+                limit: self.force_limit,
+            });
+        }
+        let mut com = None;
+        if check_com {
+            let c = sim.com();
+            let drop = self.com0.z - c.z;
+            out.max_com_drop = out.max_com_drop.max(drop);
+            if drop > self.rules.com_drop && broken.is_none() {
+                broken = Some(Failure::ComDrop { drop });
+            }
+            com = Some(c);
+        }
+        (broken, com)
+    }
+}
+
+impl Trace {
+    /// One sample: the CoM (`com` if already computed this step), the feet and the measured
+    /// reduced state at the last control update.
+    fn sample(
+        &mut self,
+        sim: &mut Simulator,
+        forces: Vec<f64>,
+        com: Option<Vector3<f64>>,
+        ctl: &Feedback,
+    ) {
+        let c = com.unwrap_or_else(|| sim.com());
+        self.t.push(sim.t);
+        self.com.push([c.x, c.y, c.z]);
+        self.foot_force.push(forces);
+        self.foot_min_height.push(sim.foot_min_heights());
+        let mut hi = vec![f64::NEG_INFINITY; ctl.plant.robot.feet.len()];
+        for p in &sim.points {
+            hi[p.foot] = hi[p.foot].max(p.position.z);
+        }
+        self.foot_max_height.push(hi);
+        self.xr
+            .push(ctl.observer.measure(&ctl.x_err).iter().cloned().collect());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failure_is_written_and_read_back_as_its_sentence() {
+        let cases = [
+            (
+                Failure::Lift {
+                    foot: "l_sole".into(),
+                    x: 0.16,
+                    y: -0.05,
+                    height: 0.0051234,
+                },
+                "l_sole contact point at (0.16, -0.05) lifted 5.1 mm",
+            ),
+            (
+                Failure::FootForce {
+                    force: 1234.4,
+                    limit: 1100.0,
+                },
+                "foot normal force 1234 N exceeds the limit 1100 N",
+            ),
+            (Failure::ComDrop { drop: 0.2049 }, "CoM dropped 0.20 m"),
+            (
+                Failure::Diverged("numerics: x".into()),
+                "diverged: numerics: x",
+            ),
+        ];
+        for (f, text) in cases {
+            assert_eq!(f.to_string(), text);
+            let json = serde_json::to_string(&f).unwrap();
+            assert_eq!(json, serde_json::to_string(text).unwrap());
+            let back: Failure = serde_json::from_str(&json).unwrap();
+            assert_eq!(back.to_string(), text);
+        }
+        assert!(serde_json::from_str::<Failure>("\"fell over\"").is_err());
+    }
 }

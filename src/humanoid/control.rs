@@ -12,8 +12,8 @@
 use super::HumanoidError;
 use super::constraints::{contact_drift, contact_jacobian};
 use super::robot::Robot;
-use crate::linalg::{C64, from_na};
-use crate::lti;
+use crate::linalg::{C64, Mat, from_na, to_na};
+use crate::lti::{self, MsrResult};
 use crate::rbd::{self, Data};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -31,6 +31,18 @@ pub struct ReducedModel {
 }
 
 impl ReducedModel {
+    /// The controller model of an MSR result on the minimal system, whose states are
+    /// `x_min = Um x`: the reduced state of a full state error is `Tr Um x`.
+    pub fn from_msr(msr: &MsrResult, um: &Mat) -> Self {
+        let tr_um = &msr.tr * um;
+        ReducedModel {
+            ar: to_na(msr.ar.as_ref()),
+            br: to_na(msr.br.as_ref()),
+            tr_um: to_na(tr_um.as_ref()),
+            kr: to_na(msr.kr.as_ref()),
+        }
+    }
+
     pub fn r(&self) -> usize {
         self.ar.nrows()
     }

@@ -10,6 +10,7 @@ pub mod kkt;
 pub mod linearize;
 pub mod minimal;
 pub mod motions;
+pub mod push;
 pub mod robot;
 pub mod sim;
 pub mod tasks;

@@ -65,6 +65,19 @@ pub enum MotionSpec {
     },
 }
 
+impl MotionSpec {
+    /// A push of `force` N with every other setting at its study-file default.
+    pub fn push(force: f64) -> Self {
+        MotionSpec::Push {
+            force,
+            start: default_push_start(),
+            duration: default_push_duration(),
+            frame: default_push_frame(),
+            direction: default_push_direction(),
+        }
+    }
+}
+
 fn default_push_start() -> f64 {
     0.1
 }

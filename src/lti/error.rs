@@ -40,6 +40,10 @@ pub enum LtiError {
         "MSR found no reduced order r <= n = {n} whose LQR stabilises the full system (best max Re of the closed loop: {best_abscissa:e})"
     )]
     MsrNotStabilised { n: usize, best_abscissa: f64 },
+    /// MSR at a fixed order: its reduced LQR does not exist or is not proven to stabilise the
+    /// full system.
+    #[error("MSR at the fixed order r = {r}: {detail}")]
+    OrderNotStabilised { r: usize, detail: String },
     /// An iterative factorisation did not converge.
     #[error("{what} did not converge")]
     NoConvergence { what: String },

@@ -8,11 +8,12 @@
 use super::care::Refine;
 use super::eig::{PoleCounts, Stability, StabilityVerdict, eigvals, pole_counts, stability};
 use super::error::LtiError;
-use super::fbr::stabilise_and_balance;
+use super::fbr::{FbrBalanced, stabilise_and_balance};
 use super::statefbk::lqr_imp;
 use super::statespace::StateSpace;
 use super::util::{check_psd, check_shape, check_spd};
 use crate::linalg::{C64, Mat};
+use faer::MatRef;
 
 /// Settings of [`msr`]; the defaults are CONVENTIONS.md's.
 #[derive(Debug, Clone)]
@@ -45,10 +46,10 @@ impl Default for MsrOptions {
     }
 }
 
-/// Result of [`msr`].
+/// Result of [`msr`] and [`msr_at_order`].
 #[derive(Debug, Clone)]
 pub struct MsrResult {
-    /// The minimum stable reduced order.
+    /// The minimum stable reduced order ([`msr_at_order`]: the order asked for).
     pub r_min: usize,
     /// Order of the system handed in.
     pub n: usize,
@@ -91,6 +92,111 @@ impl MsrResult {
 /// Error [`LtiError::MsrNotStabilised`] when no r <= n does.
 pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
     let (n, m) = (sys.n(), sys.m());
+    let (q, rw) = checked_weights(sys, opts)?;
+    let open_loop = pole_counts(&sys.spectrum()?, opts.pole_tol);
+    let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
+    let tb = &fb.bal.tb;
+    // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
+    let qb = super::util::symmetrise((tb * &q * tb.transpose()).as_ref());
+    let threshold = stable_threshold(opts);
+
+    let mut abscissa = Vec::new();
+    let mut checks = Vec::new();
+    let mut decided = true;
+    let mut found: Option<(usize, Mat)> = None;
+    for r in open_loop.unstable..=n {
+        let (ar, br, _, _, tr) = fb.truncate(r);
+        let qr = qb.as_ref().submatrix(0, 0, r, r);
+        // Only a stabilising gain matters while searching, so the reduced Riccati equations
+        // get a single refinement step.
+        let Ok(kr) = reduced_gain(&ar, &br, qr, rw.as_ref(), m, Refine::Light) else {
+            abscissa.push((r, f64::NAN));
+            checks.push((r, None));
+            continue;
+        };
+        let test = closed_loop_test(sys, &kr, &tr, threshold)?;
+        abscissa.push((r, test.abscissa));
+        checks.push((r, Some(test)));
+        if found.is_none() {
+            match test.verdict {
+                StabilityVerdict::Stable => {
+                    found = Some((r, kr));
+                    if !opts.scan_all {
+                        break;
+                    }
+                }
+                StabilityVerdict::Undecided => decided = false,
+                StabilityVerdict::Unstable => {}
+            }
+        }
+    }
+    let Some((r_min, kr)) = found else {
+        let best = abscissa
+            .iter()
+            .map(|&(_, a)| a)
+            .filter(|a| !a.is_nan())
+            .fold(f64::INFINITY, f64::min);
+        return Err(LtiError::MsrNotStabilised {
+            n,
+            best_abscissa: best,
+        });
+    };
+    let tried = Tried {
+        abscissa,
+        checks,
+        decided,
+    };
+    result_at(sys, &fb, r_min, kr, open_loop, tried)
+}
+
+/// MSR's reduced controller at a fixed order `r` (e.g. a paper's r) instead of the smallest
+/// stabilising one: FBR truncation and the reduced LQR exactly as [`msr`] builds them
+/// (`Qr = Tr Q Tr^T`), with the Riccati equation fully refined since this gain is the one used.
+/// Error [`LtiError::OrderNotStabilised`] unless the closed loop `A - B Kr Tr` is proven stable
+/// (the threshold of [`msr`]). In the result `r_min` is `r`, and only `r` was tried.
+pub fn msr_at_order(sys: &StateSpace, r: usize, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
+    let (n, m) = (sys.n(), sys.m());
+    let (q, rw) = checked_weights(sys, opts)?;
+    if r == 0 || r > n {
+        return Err(LtiError::InvalidArgument {
+            what: "order".to_string(),
+            detail: format!("r = {r} must lie in 1..={n}"),
+        });
+    }
+    let open_loop = pole_counts(&sys.spectrum()?, opts.pole_tol);
+    let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
+    let (ar, br, _, _, tr) = fb.truncate(r);
+    let qr = &tr * &q * tr.transpose();
+    let kr = reduced_gain(&ar, &br, qr.as_ref(), rw.as_ref(), m, Refine::Full).map_err(|e| {
+        LtiError::OrderNotStabilised {
+            r,
+            detail: format!("no reduced LQR: {e}"),
+        }
+    })?;
+    let threshold = stable_threshold(opts);
+    let test = closed_loop_test(sys, &kr, &tr, threshold)?;
+    if test.verdict != StabilityVerdict::Stable {
+        return Err(LtiError::OrderNotStabilised {
+            r,
+            detail: format!(
+                "the reduced LQR is not proven to stabilise the full system, every pole at or \
+                 left of {threshold:e} ({:?}: abscissa {:.3e} +- {:.1e})",
+                test.verdict, test.abscissa, test.abscissa_bound
+            ),
+        });
+    }
+    let tried = Tried {
+        abscissa: vec![(r, test.abscissa)],
+        checks: vec![(r, Some(test))],
+        decided: true,
+    };
+    result_at(sys, &fb, r, kr, open_loop, tried)
+}
+
+/// The weights `Q` (n x n, default I) and `R` (m x m, default I) of the options, checked with
+/// the options' tolerances.
+fn checked_weights(sys: &StateSpace, opts: &MsrOptions) -> Result<(Mat, Mat), LtiError> {
+    let (n, m) = (sys.n(), sys.m());
     let q = match &opts.q {
         Some(q) => {
             check_shape("msr: Q", q.as_ref(), n, n)?;
@@ -118,70 +224,65 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
             });
         }
     }
-    let open_loop = pole_counts(&sys.spectrum()?, opts.pole_tol);
-    let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
-    let tb = &fb.bal.tb;
-    // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
-    let qb = super::util::symmetrise((tb * &q * tb.transpose()).as_ref());
-    // Stable: every pole's error disc at or left of the threshold.
-    let threshold = if opts.stability_margin > 0.0 {
+    Ok((q, rw))
+}
+
+/// Stable: every pole's error disc at or left of this.
+fn stable_threshold(opts: &MsrOptions) -> f64 {
+    if opts.stability_margin > 0.0 {
         -opts.stability_margin
     } else {
         opts.pole_tol
-    };
-
-    let mut abscissa = Vec::new();
-    let mut checks = Vec::new();
-    let mut decided = true;
-    let mut found: Option<(usize, Mat)> = None;
-    for r in open_loop.unstable..=n {
-        let (ar, br, _, _, tr) = fb.truncate(r);
-        let kr = if r == 0 {
-            Mat::zeros(m, 0)
-        } else {
-            let qr = qb.as_ref().submatrix(0, 0, r, r);
-            match lqr_imp(ar.as_ref(), br.as_ref(), qr, rw.as_ref(), Refine::Light) {
-                Ok(l) => l.k,
-                Err(_) => {
-                    abscissa.push((r, f64::NAN));
-                    checks.push((r, None));
-                    continue;
-                }
-            }
-        };
-        let acl = &sys.a - (&sys.b * &kr) * &tr;
-        let test = stability(acl.as_ref(), threshold)?;
-        abscissa.push((r, test.abscissa));
-        checks.push((r, Some(test)));
-        if found.is_none() {
-            match test.verdict {
-                StabilityVerdict::Stable => {
-                    found = Some((r, kr));
-                    if !opts.scan_all {
-                        break;
-                    }
-                }
-                StabilityVerdict::Undecided => decided = false,
-                StabilityVerdict::Unstable => {}
-            }
-        }
     }
-    let Some((r_min, kr)) = found else {
-        let best = abscissa
-            .iter()
-            .map(|&(_, a)| a)
-            .filter(|a| !a.is_nan())
-            .fold(f64::INFINITY, f64::min);
-        return Err(LtiError::MsrNotStabilised {
-            n,
-            best_abscissa: best,
-        });
-    };
-    let (ar, br, cr, _, tr) = fb.truncate(r_min);
+}
+
+/// The m x r reduced LQR gain of `{Ar, Br}` with weights `Qr`, `R` (none to compute at r = 0).
+fn reduced_gain(
+    ar: &Mat,
+    br: &Mat,
+    qr: MatRef<'_, f64>,
+    rw: MatRef<'_, f64>,
+    m: usize,
+    refine: Refine,
+) -> Result<Mat, LtiError> {
+    if ar.nrows() == 0 {
+        return Ok(Mat::zeros(m, 0));
+    }
+    Ok(lqr_imp(ar.as_ref(), br.as_ref(), qr, rw, refine)?.k)
+}
+
+/// The stability test of the full closed loop `A - B Kr Tr`.
+fn closed_loop_test(
+    sys: &StateSpace,
+    kr: &Mat,
+    tr: &Mat,
+    threshold: f64,
+) -> Result<Stability, LtiError> {
+    let acl = &sys.a - (&sys.b * kr) * tr;
+    stability(acl.as_ref(), threshold)
+}
+
+/// The orders an MSR run tried (see [`MsrResult`]).
+struct Tried {
+    abscissa: Vec<(usize, f64)>,
+    checks: Vec<(usize, Option<Stability>)>,
+    decided: bool,
+}
+
+/// The result at the chosen order `r` with its gain `kr`.
+fn result_at(
+    sys: &StateSpace,
+    fb: &FbrBalanced,
+    r: usize,
+    kr: Mat,
+    open_loop: PoleCounts,
+    tried: Tried,
+) -> Result<MsrResult, LtiError> {
+    let (ar, br, cr, _, tr) = fb.truncate(r);
     let closed_loop_poles = eigvals((&sys.a - (&sys.b * &kr) * &tr).as_ref())?;
     Ok(MsrResult {
-        r_min,
-        n,
+        r_min: r,
+        n: sys.n(),
         open_loop,
         ar,
         br,
@@ -190,13 +291,84 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
         kr,
         hsv: fb.bal.hsv.clone(),
         closed_loop_poles,
-        abscissa,
-        checks,
-        decided,
+        abscissa: tried.abscissa,
+        checks: tried.checks,
+        decided: tried.decided,
     })
 }
 
 /// TMSR: [`msr`] of `{A, B, C_task}`, the system with its output replaced by a task output.
 pub fn tmsr(sys: &StateSpace, c_task: Mat, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
     msr(&sys.with_output(c_task)?, opts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::max_abs;
+
+    /// Six states, two unstable, two inputs, one output: seeded, so MSR's answer is fixed.
+    fn system() -> StateSpace {
+        let mut next = super::super::util::uniform_stream(7);
+        let n = 6;
+        let diag = [1.5, 0.7, -0.3, -1.0, -2.0, -4.0];
+        let a = Mat::from_fn(n, n, |i, j| {
+            if i == j {
+                diag[i]
+            } else if j > i {
+                next()
+            } else {
+                0.0
+            }
+        });
+        let b = Mat::from_fn(n, 2, |_, _| next());
+        let c = Mat::from_fn(1, n, |_, j| if j < 2 { 1.0 } else { 0.2 });
+        StateSpace::new(a, b, c).unwrap()
+    }
+
+    #[test]
+    fn fixed_order_at_r_min_is_msrs_controller() {
+        let sys = system();
+        let opts = MsrOptions::default();
+        let found = msr(&sys, &opts).unwrap();
+        let fixed = msr_at_order(&sys, found.r_min, &opts).unwrap();
+        assert_eq!(fixed.r_min, found.r_min);
+        // The same truncation, bit for bit.
+        for (x, y) in [
+            (&fixed.ar, &found.ar),
+            (&fixed.br, &found.br),
+            (&fixed.tr, &found.tr),
+        ] {
+            assert_eq!(max_abs((x - y).as_ref()), 0.0);
+        }
+        // MSR's gain comes from a once-refined Riccati solution, the fixed order's from a fully
+        // refined one: equal to the refinement's accuracy.
+        let dk = max_abs((&fixed.kr - &found.kr).as_ref()) / max_abs(found.kr.as_ref());
+        assert!(dk < 1e-8, "{dk:e}");
+        assert_eq!(fixed.checks.len(), 1);
+        assert!(fixed.decided);
+    }
+
+    #[test]
+    fn an_order_that_does_not_stabilise_is_an_error_naming_it() {
+        let sys = system();
+        let opts = MsrOptions::default();
+        // One reduced state cannot carry the two unstable modes (MSR itself starts at r = 2).
+        assert_eq!(msr(&sys, &opts).unwrap().open_loop.unstable, 2);
+        let bad = 1;
+        let e = msr_at_order(&sys, bad, &opts).unwrap_err();
+        assert!(
+            matches!(e, LtiError::OrderNotStabilised { r, .. } if r == bad),
+            "{e}"
+        );
+        assert!(e.to_string().contains(&format!("r = {bad}")), "{e}");
+        assert!(matches!(
+            msr_at_order(&sys, 0, &opts),
+            Err(LtiError::InvalidArgument { .. })
+        ));
+        assert!(matches!(
+            msr_at_order(&sys, 7, &opts),
+            Err(LtiError::InvalidArgument { .. })
+        ));
+    }
 }

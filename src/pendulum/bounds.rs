@@ -4,6 +4,7 @@
 //! signed, non-positive number so that `(p+ + p-)^2` measures asymmetry.
 
 use serde::{Deserialize, Serialize};
+use std::convert::Infallible;
 
 use super::Result;
 use super::impulse::velocity_jump;
@@ -11,6 +12,7 @@ use super::model::Model;
 use super::settings::Settings;
 use super::simulate::{SimOptions, SimResult, Workspace, simulate_in};
 use super::strategy::{Controller, Strategy};
+use crate::search::{self, Boundary, Trial};
 
 /// Bounds of one strategy at one pose (kg m/s); `p_minus <= 0`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -117,48 +119,15 @@ impl<'a> Trials<'a> {
 /// [`bound_near`] once the unpushed run is known to succeed.
 fn bisect(trials: &mut Trials, sign: f64, guess: Option<f64>) -> f64 {
     let settings = trials.settings;
-    let mut ok = |p: f64| trials.recovers(p * sign);
-    let p_max = settings.p_max;
-    let (mut lo, mut hi) = match guess.filter(|g| *g > 0.0 && *g < p_max) {
-        None => {
-            if ok(p_max) {
-                return p_max;
-            }
-            (0.0, p_max)
-        }
-        Some(g) => {
-            let mut step = settings.bracket_step.max(settings.p_tol);
-            if ok(g) {
-                let mut lo = g;
-                loop {
-                    let next = (lo + step).min(p_max);
-                    if !ok(next) {
-                        break (lo, next);
-                    }
-                    if next >= p_max {
-                        return p_max;
-                    }
-                    lo = next;
-                    step *= 2.0;
-                }
-            } else {
-                let mut hi = g;
-                loop {
-                    let next = (hi - step).max(0.0);
-                    if next <= 0.0 || ok(next) {
-                        break (next, hi);
-                    }
-                    hi = next;
-                    step *= 2.0;
-                }
-            }
-        }
-    };
-    while hi - lo > settings.p_tol {
-        let mid = 0.5 * (lo + hi);
-        if ok(mid) { lo = mid } else { hi = mid }
+    let trial = |p: f64| Ok::<_, Infallible>(Trial::from_bool(trials.recovers(p * sign)));
+    let guess = guess.map(|g| (g, settings.bracket_step));
+    let Ok(b) = search::largest_survived_from(trial, settings.p_max, settings.p_tol, guess);
+    match b {
+        Boundary::AllSurvived => settings.p_max,
+        // Not reached: the zero impulse is known to be recovered and is never tried again.
+        Boundary::ZeroFails(()) => 0.0,
+        Boundary::Between(b) => b.survived,
     }
-    lo
 }
 
 /// Outcomes of the impulses `k step` (k = 1, 2, ...) up to `upto` (kg m/s) in direction `sign`:
@@ -178,13 +147,7 @@ pub fn scan_impulses(
         )));
     }
     let mut trials = Trials::new(model, ctrl, settings)?;
-    let count = (upto / step + 1e-9).floor().max(0.0) as usize;
-    Ok((1..=count)
-        .map(|k| {
-            let p = k as f64 * step;
-            (p, trials.recovers(sign * p))
-        })
-        .collect())
+    Ok(search::scan(step, upto, |p| trials.recovers(sign * p)))
 }
 
 /// Both bounds of a designed controller (the two bisections run in parallel).

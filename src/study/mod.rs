@@ -11,6 +11,7 @@ pub mod atr_response;
 pub mod cache;
 pub mod config;
 pub mod hsv_demo;
+pub mod humanoid_common;
 pub mod tmsr;
 pub mod tmsr_sim;
 
@@ -19,12 +20,14 @@ use crate::report::{Cell, Claim, Verdict};
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
+use serde::Serialize;
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use config::Source;
+// Moved to `crate::search`; kept here so the `atr_*` kinds' imports still resolve.
+pub use crate::search::{IntervalBreaks, interval_breaks};
 
 /// How a run is asked for on the command line.
 #[derive(Clone, Debug)]
@@ -367,41 +370,4 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
     }
     crate::report::html::write_index(&opts.out)?;
     Ok(outcomes)
-}
-
-/// Where a grid of trials `(x, success)`, x ascending, stops being the interval `[0, x*]` that
-/// a bisection assumes.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct IntervalBreaks {
-    /// The smallest x that failed.
-    pub first_failure: Option<f64>,
-    /// Every x above it that succeeded again (empty: the successes form an interval).
-    pub succeeded_above: Vec<f64>,
-}
-
-pub fn interval_breaks(grid: &[(f64, bool)]) -> IntervalBreaks {
-    let first_failure = grid.iter().find(|(_, ok)| !ok).map(|(x, _)| *x);
-    let succeeded_above = grid
-        .iter()
-        .filter(|(x, ok)| *ok && first_failure.is_some_and(|f| *x > f))
-        .map(|(x, _)| *x)
-        .collect();
-    IntervalBreaks {
-        first_failure,
-        succeeded_above,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn interval_breaks_finds_successes_above_the_first_failure() {
-        let b = interval_breaks(&[(1.0, true), (2.0, false), (3.0, true), (4.0, false)]);
-        assert_eq!(b.first_failure, Some(2.0));
-        assert_eq!(b.succeeded_above, [3.0]);
-        let all = interval_breaks(&[(1.0, true), (2.0, true)]);
-        assert_eq!((all.first_failure, all.succeeded_above.len()), (None, 0));
-    }
 }

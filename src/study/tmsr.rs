@@ -4,61 +4,18 @@
 //! spectral abscissa against the reduced order, and `r_min` for several stability margins.
 
 use super::StudyContext;
+use super::humanoid_common::{ModelConfig, MsrConfig, msr_options, task_system};
 use crate::humanoid::{
     self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
-    task_output,
 };
 use crate::linalg::Mat;
-use crate::lti::{self, MsrOptions, StateSpace};
+use crate::lti::{self, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelConfig {
-    /// URDF file, relative to the study file.
-    pub urdf: String,
-    /// Foot frames welded to the ground.
-    pub feet: Vec<String>,
-    /// Joint angles (rad) of the standing pose; unlisted joints at zero.
-    #[serde(default)]
-    pub pose: BTreeMap<String, f64>,
-    /// When set and the URDF is missing, the study is skipped with this hint instead of failing
-    /// (for third-party robots installed by `make models`).
-    #[serde(default)]
-    pub missing_hint: Option<String>,
-}
-
-/// MSR settings (CONVENTIONS.md defaults).
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MsrConfig {
-    /// Unstable when Re > pole_tol inside MSR.
-    pub pole_tol: f64,
-    /// eps of FBR's regularised Riccati equation.
-    pub fbr_regularization: f64,
-    /// LQR weights `Q = q_weight I` (on the minimal states) and `R = r_weight I`.
-    pub q_weight: f64,
-    pub r_weight: f64,
-    /// Required decay `Re < -margin` of the closed loop (0: the paper's criterion).
-    pub stability_margin: f64,
-}
-
-impl Default for MsrConfig {
-    fn default() -> Self {
-        MsrConfig {
-            pole_tol: 1e-9,
-            fbr_regularization: 1e-8,
-            q_weight: 1.0,
-            r_weight: 1.0,
-            stability_margin: 0.0,
-        }
-    }
-}
 
 /// The paper's numbers for the claims (absent for robots the paper did not use).
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -176,17 +133,6 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
-pub fn msr_options(cfg: &MsrConfig, n: usize, m: usize, margin: f64, scan_all: bool) -> MsrOptions {
-    MsrOptions {
-        q: Some(Mat::identity(n, n) * cfg.q_weight),
-        r: Some(Mat::identity(m, m) * cfg.r_weight),
-        pole_tol: cfg.pole_tol,
-        fbr_regularization: cfg.fbr_regularization,
-        stability_margin: margin,
-        scan_all,
-    }
-}
-
 /// What MSR is run for beyond the main setting: extra margins and tolerances, and whether
 /// every order is scanned.
 #[derive(Clone, Copy)]
@@ -211,8 +157,7 @@ pub fn run_task(
         scan_all,
     } = *extra;
     let start = Instant::now();
-    let out = task_output(lin, name, spec)?;
-    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))?;
+    let sys = task_system(lin, min, name, spec)?;
     let (n, m) = (sys.n(), sys.m());
     let main = lti::msr(
         &sys,
@@ -220,7 +165,7 @@ pub fn run_task(
     );
     let mut res = TaskResult {
         task: name.to_string(),
-        outputs: out.c.nrows(),
+        outputs: sys.p(),
         r_min: None,
         error: None,
         hsv: Vec::new(),

@@ -4,19 +4,19 @@
 //! through a push, fast and slow arm swings and a hip rock-and-roll. Failure is judged by the
 //! study file's rules; every verdict is computed from the simulations.
 
-use super::tmsr::{ModelConfig, MsrConfig, msr_options};
-use super::{IntervalBreaks, StudyContext, interval_breaks};
-use crate::humanoid::closed_loop::{ControllerKind, Outcome, Plant, RunSettings, run_experiment};
+use super::StudyContext;
+use super::humanoid_common::{ModelConfig, MsrConfig, reduced_model};
+use crate::humanoid::closed_loop::{
+    ControllerKind, Failure, Outcome, Plant, RunSettings, run_experiment,
+};
 use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
-use crate::humanoid::{
-    self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
-    task_output,
-};
+use crate::humanoid::push::{PushBound, PushTrial};
+use crate::humanoid::{self, LinearizeOptions, Robot, TaskSpec, minimal_realization};
 use crate::linalg::to_na;
-use crate::lti::{self, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Series};
 use crate::report::{Cell, Verdict};
+use crate::search::{self, IntervalBreaks, interval_breaks};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -123,8 +123,10 @@ struct Point<'a> {
     horizon_cap: Option<f64>,
 }
 
+/// Everything a push trial's outcome depends on besides the force: the controller, the task's
+/// reduced model (its inputs) and the run settings.
 #[derive(Serialize)]
-struct BoundPoint<'a> {
+struct PushSetup<'a> {
     controller: ControllerKind,
     task: &'a str,
     spec: &'a TaskSpec,
@@ -133,88 +135,51 @@ struct BoundPoint<'a> {
     linearize: &'a LinearizeOptions,
     msr: &'a MsrConfig,
     run: &'a RunSettings,
-    bounds: &'a PushBounds,
+    horizon: f64,
 }
 
+impl PushSetup<'_> {
+    fn trial<'b>(
+        &'b self,
+        plant: &'b Plant<'b>,
+        models: &'b BTreeMap<String, ReducedModel>,
+    ) -> PushTrial<'b> {
+        PushTrial {
+            plant,
+            model: &models[self.task],
+            controller: self.controller,
+            run: self.run,
+            horizon: self.horizon,
+        }
+    }
+}
+
+/// One bisection: a push setup on `[0, max_force]` to `tolerance`.
+#[derive(Serialize)]
+struct BoundPoint<'a> {
+    setup: &'a PushSetup<'a>,
+    max_force: f64,
+    tolerance: f64,
+}
+
+/// One push of the scan.
 #[derive(Serialize)]
 struct ScanPoint<'a> {
-    bound: &'a BoundPoint<'a>,
+    setup: &'a PushSetup<'a>,
     force: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct ScanResult {
     success: bool,
-    failure: Option<String>,
+    failure: Option<Failure>,
     failure_time: Option<f64>,
     max_lift: f64,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct BoundResult {
-    /// Largest force (N) that succeeded, the smallest that failed, and how the latter failed.
-    survived: f64,
-    failed: Option<f64>,
-    failure: Option<String>,
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x100000001b3)
-    })
-}
-
-/// MSR of a task on the minimal system, in full-state coordinates for the controllers.
-pub fn reduced_model(
-    lin: &LinearModel,
-    min: &MinimalModel,
-    task: &str,
-    spec: &TaskSpec,
-    cfg: &MsrConfig,
-    order: Option<usize>,
-) -> Result<ReducedModel> {
-    let out = task_output(lin, task, spec)?;
-    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))?;
-    let (n, m) = (sys.n(), sys.m());
-    let (ar, br, tr, kr) = match order {
-        None => {
-            let r = lti::msr(&sys, &msr_options(cfg, n, m, cfg.stability_margin, false))
-                .with_context(|| format!("MSR of task '{task}'"))?;
-            (r.ar, r.br, r.tr, r.kr)
-        }
-        // A fixed order (e.g. the paper's r): FBR truncation and the reduced LQR exactly as
-        // MSR builds them (Qr = Tr Q Tr^T), without MSR's search for the smallest r.
-        Some(r) => {
-            if r == 0 || r > n {
-                bail!("task '{task}': order {r} must lie in 1..={n}");
-            }
-            let f = lti::fbr(&sys, r, cfg.fbr_regularization)
-                .with_context(|| format!("FBR of task '{task}' at r = {r}"))?;
-            let qr = &f.tr * f.tr.transpose() * cfg.q_weight;
-            let rw = crate::linalg::Mat::identity(m, m) * cfg.r_weight;
-            let l = lti::lqr(f.ar.as_ref(), f.br.as_ref(), qr.as_ref(), rw.as_ref())
-                .with_context(|| format!("reduced LQR of task '{task}' at r = {r}"))?;
-            let acl = &sys.a - (&sys.b * &l.k) * &f.tr;
-            let test = lti::stability(acl.as_ref(), cfg.pole_tol)?;
-            if test.verdict != lti::StabilityVerdict::Stable {
-                bail!(
-                    "task '{task}': the reduced LQR at r = {r} is not proven to stabilise the \
-                     minimal system at pole_tol = {:e} ({:?}: abscissa {:.3e} +- {:.1e})",
-                    cfg.pole_tol,
-                    test.verdict,
-                    test.abscissa,
-                    test.abscissa_bound
-                );
-            }
-            (f.ar, f.br, f.tr, l.k)
-        }
-    };
-    let tr_um = &tr * &min.um;
-    Ok(ReducedModel {
-        ar: to_na(ar.as_ref()),
-        br: to_na(br.as_ref()),
-        tr_um: to_na(tr_um.as_ref()),
-        kr: to_na(kr.as_ref()),
     })
 }
 
@@ -238,19 +203,6 @@ fn controller_name(c: ControllerKind) -> &'static str {
     match c {
         ControllerKind::Direct => "direct",
         ControllerKind::Qp => "qp",
-    }
-}
-
-fn with_push(m: &MotionSpec, force: f64) -> MotionSpec {
-    MotionSpec::Push {
-        force,
-        start: 0.1,
-        duration: 0.1,
-        frame: match m {
-            MotionSpec::Push { frame, .. } => frame.clone(),
-            _ => "chest".into(),
-        },
-        direction: [1.0, 0.0],
     }
 }
 
@@ -333,7 +285,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             Cell::from(controller_name(e.controller)),
             Cell::from(motion_name(&e.motion)),
             Cell::from(if o.success { "success" } else { "failure" }),
-            Cell::from(o.failure.clone().unwrap_or_default()),
+            Cell::from(failure_text(o.failure.as_ref())),
             o.failure_time.map_or(Cell::from(""), Cell::from),
             Cell::from(o.peak_foot_force),
             Cell::from(o.max_lift),
@@ -472,6 +424,11 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     Ok(())
 }
 
+/// How a run failed, as the tables print it (empty for a success).
+fn failure_text(f: Option<&Failure>) -> String {
+    f.map_or(String::new(), Failure::to_string)
+}
+
 fn push_bounds(
     ctx: &mut StudyContext,
     cfg: &Config,
@@ -480,14 +437,14 @@ fn push_bounds(
     models: &BTreeMap<String, ReducedModel>,
     hash: u64,
 ) -> Result<()> {
-    let mut points = Vec::new();
+    let mut setups = Vec::new();
     for &c in &b.controllers {
         for t in &b.tasks {
             let spec = cfg
                 .tasks
                 .get(t)
                 .with_context(|| format!("push_bounds names task '{t}', not a [tasks] table"))?;
-            points.push(BoundPoint {
+            setups.push(PushSetup {
                 controller: c,
                 task: t,
                 spec,
@@ -496,68 +453,28 @@ fn push_bounds(
                 linearize: &cfg.linearize,
                 msr: &cfg.msr,
                 run: &cfg.run,
-                bounds: b,
+                horizon: b.horizon,
             });
         }
     }
-    // One push of `f` N on the standing robot, over the bound's horizon.
-    let push = |p: &BoundPoint, f: f64| -> Result<Outcome> {
-        let mut settings = p.run.clone();
-        settings.horizon = p.bounds.horizon;
-        settings.log_dt = settings.horizon;
-        // Only the outcome counts here: stop at the first broken rule (the experiments run on
-        // for their plots).
-        settings.rules.after_failure = 0.0;
-        Ok(run_experiment(
-            plant,
-            &models[p.task],
-            p.controller,
-            &with_push(&MotionSpec::Stand, f),
-            &settings,
-        )?)
-    };
-    let results: Vec<BoundResult> = ctx.sweep("push_bounds", &points, |p| {
-        let trial = |f: f64| push(p, f);
-        // Assumes the survivable set is an interval [0, f*] (as the ATR/UTR bounds do).
-        let (mut lo, mut hi) = (0.0, p.bounds.max_force);
-        let top = trial(hi)?;
-        if top.success {
-            return Ok(BoundResult {
-                survived: hi,
-                failed: None,
-                failure: None,
-            });
-        }
-        let mut failure = top.failure;
-        if !trial(0.0)?.success {
-            return Ok(BoundResult {
-                survived: f64::NAN,
-                failed: Some(0.0),
-                failure: Some("fails without a push".into()),
-            });
-        }
-        while hi - lo > p.bounds.tolerance {
-            let mid = 0.5 * (lo + hi);
-            let o = trial(mid)?;
-            if o.success {
-                lo = mid;
-            } else {
-                hi = mid;
-                failure = o.failure;
-            }
-        }
-        Ok(BoundResult {
-            survived: lo,
-            failed: Some(hi),
-            failure,
+    let points: Vec<BoundPoint> = setups
+        .iter()
+        .map(|setup| BoundPoint {
+            setup,
+            max_force: b.max_force,
+            tolerance: b.tolerance,
         })
+        .collect();
+    let results: Vec<PushBound> = ctx.sweep("push_bounds", &points, |p| {
+        let trial = p.setup.trial(plant, models);
+        Ok(trial.largest_survived(p.max_force, p.tolerance)?)
     })?;
     let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
     let scans = match b.scan_step {
-        Some(step) => Some(push_scan(ctx, cfg, &points, step, &push)?),
+        Some(step) => Some(push_scan(ctx, cfg, b, &setups, step, (plant, models))?),
         None => None,
     };
-    let rows: Vec<Vec<Cell>> = points
+    let rows: Vec<Vec<Cell>> = setups
         .iter()
         .zip(&results)
         .enumerate()
@@ -567,9 +484,9 @@ fn push_bounds(
                 Cell::from(p.task),
                 Cell::from(label(p.task)),
                 Cell::from(models[p.task].r()),
-                Cell::from(r.survived),
-                r.failed.map_or(Cell::from(""), Cell::from),
-                Cell::from(r.failure.clone().unwrap_or_default()),
+                Cell::from(r.survived()),
+                r.failed().map_or(Cell::from(""), Cell::from),
+                Cell::from(r.failure_text()),
             ];
             if let Some(scans) = &scans {
                 let sc = &scans[i];
@@ -600,78 +517,84 @@ fn push_bounds(
         header.extend(["scan_first_failed_push_n", "scan_survived_above_it_n"]);
     }
     ctx.write_csv("push_bounds.csv", &header, &rows)?;
-    if let Some(scans) = &scans {
-        let broken: Vec<String> = points
-            .iter()
-            .zip(scans)
-            .filter(|(_, sc)| !sc.succeeded_above.is_empty())
-            .map(|(p, sc)| {
-                format!(
-                    "{} {}: fails at {} N, survives {} N",
-                    controller_name(p.controller),
-                    label(p.task),
-                    sc.first_failure.unwrap_or(f64::NAN),
-                    sc.succeeded_above
-                        .iter()
-                        .map(|f| f.to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            })
-            .collect();
-        ctx.claim_with(
-            "tmsr_sim_push_interval",
-            "TMSR",
-            "the pushes each configuration survives form an interval [0, f*] (what the bisection \
-             of push_bounds.csv assumes; an assumption of ours, not a claim of the paper)",
-            "-",
-            if broken.is_empty() {
-                format!(
-                    "an interval on the {} N grid for every configuration",
-                    b.scan_step.unwrap_or(f64::NAN)
-                )
-            } else {
-                broken.join("; ")
-            },
-            Verdict::from_bool(broken.is_empty()),
-        );
-        ctx.summary(
-            "push_scan",
-            serde_json::json!({
-                "step_n": b.scan_step,
-                "interval_everywhere": broken.is_empty(),
-                "not_an_interval": broken,
-            }),
-        );
+    if let (Some(scans), Some(step)) = (&scans, b.scan_step) {
+        claim_push_interval(ctx, cfg, &setups, scans, step);
     }
     Ok(())
 }
 
-/// Runs every multiple of `step` up to `max_force` for every (controller, task), writes
+/// The claim (ours) that the survived pushes form an interval on the scan's grid, as the
+/// bisection assumes.
+fn claim_push_interval(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    setups: &[PushSetup],
+    scans: &[IntervalBreaks],
+    step: f64,
+) {
+    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
+    let broken: Vec<String> = setups
+        .iter()
+        .zip(scans)
+        .filter(|(_, sc)| !sc.succeeded_above.is_empty())
+        .map(|(p, sc)| {
+            format!(
+                "{} {}: fails at {} N, survives {} N",
+                controller_name(p.controller),
+                label(p.task),
+                sc.first_failure.unwrap_or(f64::NAN),
+                sc.succeeded_above
+                    .iter()
+                    .map(|f| f.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+        .collect();
+    ctx.claim_with(
+        "tmsr_sim_push_interval",
+        "TMSR",
+        "the pushes each configuration survives form an interval [0, f*] (what the bisection \
+         of push_bounds.csv assumes; an assumption of ours, not a claim of the paper)",
+        "-",
+        if broken.is_empty() {
+            format!("an interval on the {} N grid for every configuration", step)
+        } else {
+            broken.join("; ")
+        },
+        Verdict::from_bool(broken.is_empty()),
+    );
+    ctx.summary(
+        "push_scan",
+        serde_json::json!({
+            "step_n": step,
+            "interval_everywhere": broken.is_empty(),
+            "not_an_interval": broken,
+        }),
+    );
+}
+
+/// Runs every multiple of `step` up to `max_force` for every push setup, writes
 /// `push_scan.csv` and `push_scan.svg` (highest contact point against the push), and says for
 /// each whether the survived pushes form an interval as the bisection assumes.
 fn push_scan(
     ctx: &mut StudyContext,
     cfg: &Config,
-    points: &[BoundPoint],
+    b: &PushBounds,
+    setups: &[PushSetup],
     step: f64,
-    push: &(dyn Fn(&BoundPoint, f64) -> Result<Outcome> + Sync),
+    (plant, models): (&Plant, &BTreeMap<String, ReducedModel>),
 ) -> Result<Vec<IntervalBreaks>> {
     let mut scan_points = Vec::new();
-    // Each (controller, task)'s grid is one contiguous run of `scan_points`.
+    // Each setup's grid is one contiguous run of `scan_points`.
     let mut spans = Vec::new();
-    for p in points {
-        let count = (p.bounds.max_force / step + 1e-9).floor() as usize;
-        spans.push(scan_points.len()..scan_points.len() + count);
-        for k in 1..=count {
-            scan_points.push(ScanPoint {
-                bound: p,
-                force: k as f64 * step,
-            });
-        }
+    for setup in setups {
+        let forces = search::grid(step, b.max_force);
+        spans.push(scan_points.len()..scan_points.len() + forces.len());
+        scan_points.extend(forces.into_iter().map(|force| ScanPoint { setup, force }));
     }
     let results: Vec<ScanResult> = ctx.sweep("push_scan", &scan_points, |sp| {
-        let o = push(sp.bound, sp.force)?;
+        let o = sp.setup.trial(plant, models).run(sp.force)?;
         Ok(ScanResult {
             success: o.success,
             failure: o.failure,
@@ -685,12 +608,12 @@ fn push_scan(
         .zip(&results)
         .map(|(sp, r)| {
             vec![
-                Cell::from(controller_name(sp.bound.controller)),
-                Cell::from(sp.bound.task),
-                Cell::from(label(sp.bound.task)),
+                Cell::from(controller_name(sp.setup.controller)),
+                Cell::from(sp.setup.task),
+                Cell::from(label(sp.setup.task)),
                 Cell::from(sp.force),
                 Cell::from(if r.success { "success" } else { "failure" }),
-                Cell::from(r.failure.clone().unwrap_or_default()),
+                Cell::from(failure_text(r.failure.as_ref())),
                 r.failure_time.map_or(Cell::from(""), Cell::from),
                 Cell::from(r.max_lift),
             ]
@@ -728,19 +651,19 @@ fn push_scan(
         })
         .collect();
     let mut panels = Vec::new();
-    let mut controllers: Vec<ControllerKind> = points.iter().map(|p| p.controller).collect();
+    let mut controllers: Vec<ControllerKind> = setups.iter().map(|p| p.controller).collect();
     controllers.dedup();
     for c in controllers {
         let mut panel = Panel::new(controller_name(c), "push (N)", "highest contact point (mm)")
             .hline(1e3 * cfg.run.rules.lift_height, "lift limit")
             .legend_at(Corner::LowerRight);
-        for (i, p) in points.iter().enumerate().filter(|(_, p)| p.controller == c) {
+        for (i, p) in setups.iter().enumerate().filter(|(_, p)| p.controller == c) {
             let pts = owns[i]
                 .iter()
                 .map(|(f, r)| (*f, 1e3 * r.max_lift))
                 .collect();
             // A task keeps its colour across the controllers' panels.
-            let colour = p.bounds.tasks.iter().position(|t| t == p.task).unwrap_or(i);
+            let colour = b.tasks.iter().position(|t| t == p.task).unwrap_or(i);
             panel = panel.series(Series::line_points(label(p.task), pts).color(colour));
         }
         panels.push(panel);

@@ -1,0 +1,101 @@
+//! What the humanoid study kinds (`tmsr`, `tmsr_sim`) share: the model and MSR settings of
+//! their study files, and the task-reduced controller model built from them.
+
+use crate::humanoid::control::ReducedModel;
+use crate::humanoid::{LinearModel, MinimalModel, TaskSpec, task_output};
+use crate::linalg::Mat;
+use crate::lti::{self, MsrOptions, StateSpace};
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// URDF file, relative to the study file.
+    pub urdf: String,
+    /// Foot frames welded to the ground.
+    pub feet: Vec<String>,
+    /// Joint angles (rad) of the standing pose; unlisted joints at zero.
+    #[serde(default)]
+    pub pose: BTreeMap<String, f64>,
+    /// When set and the URDF is missing, the study is skipped with this hint instead of failing
+    /// (for third-party robots installed by `make models`).
+    #[serde(default)]
+    pub missing_hint: Option<String>,
+}
+
+/// MSR settings (CONVENTIONS.md defaults).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MsrConfig {
+    /// Unstable when Re > pole_tol inside MSR.
+    pub pole_tol: f64,
+    /// eps of FBR's regularised Riccati equation.
+    pub fbr_regularization: f64,
+    /// LQR weights `Q = q_weight I` (on the minimal states) and `R = r_weight I`.
+    pub q_weight: f64,
+    pub r_weight: f64,
+    /// Required decay `Re < -margin` of the closed loop (0: the paper's criterion).
+    pub stability_margin: f64,
+}
+
+impl Default for MsrConfig {
+    fn default() -> Self {
+        MsrConfig {
+            pole_tol: 1e-9,
+            fbr_regularization: 1e-8,
+            q_weight: 1.0,
+            r_weight: 1.0,
+            stability_margin: 0.0,
+        }
+    }
+}
+
+/// MSR's options from the study's settings, with `Q = q_weight I` (n x n) and
+/// `R = r_weight I` (m x m).
+pub fn msr_options(cfg: &MsrConfig, n: usize, m: usize, margin: f64, scan_all: bool) -> MsrOptions {
+    MsrOptions {
+        q: Some(Mat::identity(n, n) * cfg.q_weight),
+        r: Some(Mat::identity(m, m) * cfg.r_weight),
+        pole_tol: cfg.pole_tol,
+        fbr_regularization: cfg.fbr_regularization,
+        stability_margin: margin,
+        scan_all,
+    }
+}
+
+/// The minimal system with a task's output matrix.
+pub fn task_system(
+    lin: &LinearModel,
+    min: &MinimalModel,
+    task: &str,
+    spec: &TaskSpec,
+) -> Result<StateSpace> {
+    let out = task_output(lin, task, spec)?;
+    Ok(StateSpace::new(
+        min.a.clone(),
+        min.b.clone(),
+        min.output(&out.c),
+    )?)
+}
+
+/// A task's reduced controller model in full-state coordinates: MSR's `r_min`, or a fixed
+/// `order` (e.g. the paper's r) with the same construction.
+pub fn reduced_model(
+    lin: &LinearModel,
+    min: &MinimalModel,
+    task: &str,
+    spec: &TaskSpec,
+    cfg: &MsrConfig,
+    order: Option<usize>,
+) -> Result<ReducedModel> {
+    let sys = task_system(lin, min, task, spec)?;
+    let opts = msr_options(cfg, sys.n(), sys.m(), cfg.stability_margin, false);
+    let r = match order {
+        None => lti::msr(&sys, &opts).with_context(|| format!("MSR of task '{task}'"))?,
+        Some(r) => lti::msr_at_order(&sys, r, &opts)
+            .with_context(|| format!("MSR of task '{task}' at r = {r}"))?,
+    };
+    Ok(ReducedModel::from_msr(&r, &min.um))
+}
