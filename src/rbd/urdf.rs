@@ -55,6 +55,77 @@ pub fn load_urdf_str(text: &str, source: &str, root: RootJoint) -> Result<Model,
         .map(|l| link_inertia(l).map_err(&err))
         .collect::<Result<Vec<_>, _>>()?;
 
+    let (children, root_link) = joint_tree(&robot, &link_index, &err)?;
+
+    let mut model = Model::new(&robot.name);
+    let mut visited = vec![false; robot.links.len()];
+
+    let single_floating_child = match children[root_link].as_slice() {
+        [ji] if robot.joints[*ji].joint_type == urdf_rs::JointType::Floating => Some(*ji),
+        _ => None,
+    };
+    // The link the tree walk starts from and the joint it hangs on.
+    let (start, body) =
+        if let (Some(ji), true) = (single_floating_child, inertias[root_link].mass == 0.0) {
+            // world -> (floating) -> base: the floating joint is the root free-flyer.
+            model.add_frame(&robot.links[root_link].name, None, SE3::identity());
+            visited[root_link] = true;
+            let j = &robot.joints[ji];
+            let c = link_index[j.child.link.as_str()];
+            let id = model.add_joint(
+                &j.name,
+                JointKind::FreeFlyer,
+                None,
+                pose(&j.origin),
+                inertias[c],
+            )?;
+            (c, Some(id))
+        } else {
+            let body = match root {
+                RootJoint::FreeFlyer => Some(model.add_joint(
+                    "root_joint",
+                    JointKind::FreeFlyer,
+                    None,
+                    SE3::identity(),
+                    inertias[root_link],
+                )?),
+                RootJoint::Fixed => None,
+            };
+            (root_link, body)
+        };
+    visit(
+        &robot,
+        &link_index,
+        &inertias,
+        &children,
+        &mut model,
+        &mut visited,
+        start,
+        body,
+        SE3::identity(),
+        &err,
+    )?;
+
+    let unreached: Vec<&str> = (0..robot.links.len())
+        .filter(|&i| !visited[i])
+        .map(|i| robot.links[i].name.as_str())
+        .collect();
+    if !unreached.is_empty() {
+        return Err(err(format!(
+            "links not connected to the root '{}': {} (their joints form a loop)",
+            robot.links[root_link].name,
+            unreached.join(", ")
+        )));
+    }
+    Ok(model)
+}
+
+/// The joints under each link and the one root link, checking that the joints form a tree.
+fn joint_tree(
+    robot: &urdf_rs::Robot,
+    link_index: &HashMap<&str, usize>,
+    err: &dyn Fn(String) -> RbdError,
+) -> Result<(Vec<Vec<usize>>, usize), RbdError> {
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
     for (ji, j) in robot.joints.iter().enumerate() {
@@ -106,76 +177,7 @@ pub fn load_urdf_str(text: &str, source: &str, root: RootJoint) -> Result<Model,
             )));
         }
     };
-
-    let mut model = Model::new(&robot.name);
-    let mut visited = vec![false; robot.links.len()];
-
-    let single_floating_child = match children[root_link].as_slice() {
-        [ji] if robot.joints[*ji].joint_type == urdf_rs::JointType::Floating => Some(*ji),
-        _ => None,
-    };
-    if let (Some(ji), true) = (single_floating_child, inertias[root_link].mass == 0.0) {
-        // world -> (floating) -> base: the floating joint is the root free-flyer.
-        model.add_frame(&robot.links[root_link].name, None, SE3::identity());
-        visited[root_link] = true;
-        let j = &robot.joints[ji];
-        let c = link_index[j.child.link.as_str()];
-        let id = model.add_joint(
-            &j.name,
-            JointKind::FreeFlyer,
-            None,
-            pose(&j.origin),
-            inertias[c],
-        )?;
-        visit(
-            &robot,
-            &link_index,
-            &inertias,
-            &children,
-            &mut model,
-            &mut visited,
-            c,
-            Some(id),
-            SE3::identity(),
-            &err,
-        )?;
-    } else {
-        let body = match root {
-            RootJoint::FreeFlyer => Some(model.add_joint(
-                "root_joint",
-                JointKind::FreeFlyer,
-                None,
-                SE3::identity(),
-                inertias[root_link],
-            )?),
-            RootJoint::Fixed => None,
-        };
-        visit(
-            &robot,
-            &link_index,
-            &inertias,
-            &children,
-            &mut model,
-            &mut visited,
-            root_link,
-            body,
-            SE3::identity(),
-            &err,
-        )?;
-    }
-
-    let unreached: Vec<&str> = (0..robot.links.len())
-        .filter(|&i| !visited[i])
-        .map(|i| robot.links[i].name.as_str())
-        .collect();
-    if !unreached.is_empty() {
-        return Err(err(format!(
-            "links not connected to the root '{}': {} (their joints form a loop)",
-            robot.links[root_link].name,
-            unreached.join(", ")
-        )));
-    }
-    Ok(model)
+    Ok((children, root_link))
 }
 
 /// Depth-first: adds the frame of `link`, then each child joint in file order.

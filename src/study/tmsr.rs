@@ -4,61 +4,18 @@
 //! spectral abscissa against the reduced order, and `r_min` for several stability margins.
 
 use super::StudyContext;
+use super::humanoid_common::{ModelConfig, MsrConfig, msr_options, task_system};
 use crate::humanoid::{
     self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
-    task_output,
 };
-use crate::linalg::{Mat, from_na, to_na};
-use crate::lti::{self, MsrOptions, StateSpace};
+use crate::linalg::Mat;
+use crate::lti::{self, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelConfig {
-    /// URDF file, relative to the study file.
-    pub urdf: String,
-    /// Foot frames welded to the ground.
-    pub feet: Vec<String>,
-    /// Joint angles (rad) of the standing pose; unlisted joints at zero.
-    #[serde(default)]
-    pub pose: BTreeMap<String, f64>,
-    /// When set and the URDF is missing, the study is skipped with this hint instead of failing
-    /// (for third-party robots installed by `make models`).
-    #[serde(default)]
-    pub missing_hint: Option<String>,
-}
-
-/// MSR settings (CONVENTIONS.md defaults).
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MsrConfig {
-    /// Unstable when Re > pole_tol inside MSR.
-    pub pole_tol: f64,
-    /// eps of FBR's regularised Riccati equation.
-    pub fbr_regularization: f64,
-    /// LQR weights `Q = q_weight I` (on the minimal states) and `R = r_weight I`.
-    pub q_weight: f64,
-    pub r_weight: f64,
-    /// Required decay `Re < -margin` of the closed loop (0: the paper's criterion).
-    pub stability_margin: f64,
-}
-
-impl Default for MsrConfig {
-    fn default() -> Self {
-        MsrConfig {
-            pole_tol: 1e-9,
-            fbr_regularization: 1e-8,
-            q_weight: 1.0,
-            r_weight: 1.0,
-            stability_margin: 0.0,
-        }
-    }
-}
 
 /// The paper's numbers for the claims (absent for robots the paper did not use).
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -200,17 +157,6 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
-pub fn msr_options(cfg: &MsrConfig, n: usize, m: usize, margin: f64, scan_all: bool) -> MsrOptions {
-    MsrOptions {
-        q: Some(Mat::identity(n, n) * cfg.q_weight),
-        r: Some(Mat::identity(m, m) * cfg.r_weight),
-        pole_tol: cfg.pole_tol,
-        fbr_regularization: cfg.fbr_regularization,
-        stability_margin: margin,
-        scan_all,
-    }
-}
-
 /// What MSR is run for beyond the main setting: extra margins and tolerances, and whether
 /// every order is scanned.
 #[derive(Clone, Copy)]
@@ -235,8 +181,7 @@ pub fn run_task(
         scan_all,
     } = *extra;
     let start = Instant::now();
-    let out = task_output(lin, name, spec)?;
-    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))?;
+    let sys = task_system(lin, min, name, spec)?;
     let (n, m) = (sys.n(), sys.m());
     let main = lti::msr(
         &sys,
@@ -244,7 +189,7 @@ pub fn run_task(
     );
     let mut res = TaskResult {
         task: name.to_string(),
-        outputs: out.c.nrows(),
+        outputs: sys.p(),
         r_min: None,
         error: None,
         hsv: Vec::new(),
@@ -294,46 +239,6 @@ pub fn run_task(
     }
     res.seconds = start.elapsed().as_secs_f64();
     Ok(res)
-}
-
-/// Stable part `{W_s A V_s, W_s B, C V_s}` of a system with no pole in `(-shift, 0)`: the
-/// spectral projector `P = (I - sign(A + shift I)) / 2` onto the stable invariant subspace
-/// (Newton's iteration for the matrix sign function, determinant scaling).
-pub fn stable_part(sys: &StateSpace, shift: f64) -> Result<StateSpace> {
-    let n = sys.n();
-    let mut x = to_na(sys.a.as_ref()) + nalgebra::DMatrix::identity(n, n) * shift;
-    for _ in 0..100 {
-        let inv = x
-            .clone()
-            .try_inverse()
-            .context("sign function: A + shift I is singular (a pole at -shift)")?;
-        let det = x.determinant().abs();
-        let c = if det > 0.0 && det.is_finite() {
-            det.powf(-1.0 / n as f64)
-        } else {
-            1.0
-        };
-        let next = (&x * c + inv / c) * 0.5;
-        let delta = (&next - &x).norm() / next.norm();
-        x = next;
-        if delta < 1e-14 {
-            break;
-        }
-    }
-    let p = (nalgebra::DMatrix::identity(n, n) - x) * 0.5;
-    let svd = p.clone().svd(true, false);
-    let u = svd.u.context("SVD of the spectral projector")?;
-    let k = svd.singular_values.iter().filter(|&&s| s > 1e-8).count();
-    let vs = u.columns(0, k).into_owned();
-    let ws = vs.transpose() * &p;
-    let a = to_na(sys.a.as_ref());
-    let b = to_na(sys.b.as_ref());
-    let c = to_na(sys.c.as_ref());
-    Ok(StateSpace::new(
-        from_na(&(&ws * a * &vs)),
-        from_na(&(&ws * b)),
-        from_na(&(c * &vs)),
-    )?)
 }
 
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
@@ -587,7 +492,7 @@ fn write_minimal_hsv(
         .map(|p| -p.value.re)
         .fold(f64::INFINITY, f64::min);
     let finite: Vec<f64> = if slowest_stable.is_finite() {
-        let s = stable_part(&sys, 0.5 * slowest_stable)?;
+        let s = lti::stable_part(&sys, 0.5 * slowest_stable)?;
         lti::hsvd(&s)?
     } else {
         Vec::new()
@@ -1053,54 +958,3 @@ struct AbscissaRow {
     abscissa_bound_per_s: f64,
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::linalg::from_rows;
-
-    #[test]
-    fn stable_part_keeps_exactly_the_stable_modes() {
-        // Modal blocks -1, -2 (stable), 0 (marginal), 3 (unstable), mixed by a similarity.
-        let d = from_rows(&[
-            &[-1.0, 0.0, 0.0, 0.0],
-            &[0.0, -2.0, 0.0, 0.0],
-            &[0.0, 0.0, 0.0, 0.0],
-            &[0.0, 0.0, 0.0, 3.0],
-        ]);
-        let t = from_rows(&[
-            &[1.0, 0.2, 0.0, 0.1],
-            &[0.0, 1.0, 0.3, 0.0],
-            &[0.1, 0.0, 1.0, 0.2],
-            &[0.0, 0.4, 0.0, 1.0],
-        ]);
-        let tinv = from_na(&to_na(t.as_ref()).try_inverse().unwrap());
-        let b = from_rows(&[&[1.0], &[0.5], &[-1.0], &[2.0]]);
-        let c = Mat::identity(4, 4);
-        let sys = StateSpace::new(&t * &d * &tinv, &t * &b, c.clone()).unwrap();
-        let part = stable_part(&sys, 0.5).unwrap();
-        assert_eq!(part.n(), 2);
-        let mut ev: Vec<f64> = lti::eigvals(part.a.as_ref())
-            .unwrap()
-            .iter()
-            .map(|p| p.re)
-            .collect();
-        ev.sort_by(f64::total_cmp);
-        assert!(
-            (ev[0] + 2.0).abs() < 1e-10 && (ev[1] + 1.0).abs() < 1e-10,
-            "{ev:?}"
-        );
-        // Same HSVs as the stable modal subsystem written down directly.
-        let vs = Mat::from_fn(4, 2, |i, j| t[(i, j)]);
-        let ws = Mat::from_fn(2, 4, |i, j| tinv[(i, j)]);
-        let direct = StateSpace::new(
-            Mat::from_fn(2, 2, |i, j| d[(i, j)]),
-            &ws * &t * &b,
-            &c * &vs,
-        )
-        .unwrap();
-        let (h1, h2) = (lti::hsvd(&part).unwrap(), lti::hsvd(&direct).unwrap());
-        for (x, y) in h1.iter().zip(&h2) {
-            assert!((x - y).abs() < 1e-9 * h2[0], "{h1:?} vs {h2:?}");
-        }
-    }
-}
