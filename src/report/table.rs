@@ -142,6 +142,29 @@ macro_rules! reject {
     };
 }
 
+/// A newtype struct is its inner value; a newtype enum variant is rejected, `$what` naming it.
+macro_rules! newtypes {
+    ($err:ident, $what:literal) => {
+        fn serialize_newtype_struct<T: ?Sized + Serialize>(
+            self,
+            _: &'static str,
+            value: &T,
+        ) -> Result<Self::Ok, TableError> {
+            value.serialize(self)
+        }
+
+        fn serialize_newtype_variant<T: ?Sized + Serialize>(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: &T,
+        ) -> Result<Self::Ok, TableError> {
+            $err($what)
+        }
+    };
+}
+
 impl Serializer for RowSerializer {
     type Ok = Vec<(&'static str, Cell)>;
     type Error = TableError;
@@ -157,26 +180,10 @@ impl Serializer for RowSerializer {
         Ok(RowFields(Vec::with_capacity(len)))
     }
 
-    fn serialize_newtype_struct<T: ?Sized + Serialize>(
-        self,
-        _: &'static str,
-        value: &T,
-    ) -> Result<Self::Ok, TableError> {
-        value.serialize(self)
-    }
+    newtypes!(not_a_struct, "an enum variant");
 
     fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<Self::Ok, TableError> {
         not_a_struct("an Option")
-    }
-
-    fn serialize_newtype_variant<T: ?Sized + Serialize>(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: &T,
-    ) -> Result<Self::Ok, TableError> {
-        not_a_struct("an enum variant")
     }
 
     reject! { not_a_struct;
@@ -308,22 +315,7 @@ impl Serializer for CellSerializer {
     ) -> Result<Cell, TableError> {
         Ok(Cell::from(variant))
     }
-    fn serialize_newtype_struct<T: ?Sized + Serialize>(
-        self,
-        _: &'static str,
-        value: &T,
-    ) -> Result<Cell, TableError> {
-        value.serialize(self)
-    }
-    fn serialize_newtype_variant<T: ?Sized + Serialize>(
-        self,
-        _: &'static str,
-        _: u32,
-        _: &'static str,
-        _: &T,
-    ) -> Result<Cell, TableError> {
-        not_a_cell("an enum variant with data")
-    }
+    newtypes!(not_a_cell, "an enum variant with data");
 
     reject! { not_a_cell;
         serialize_bytes(&[u8]) -> Cell = "bytes";

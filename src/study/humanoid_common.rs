@@ -2,12 +2,16 @@
 //! their study files, and the task-reduced controller model built from them.
 
 use crate::humanoid::control::ReducedModel;
-use crate::humanoid::{LinearModel, MinimalModel, TaskSpec, task_output};
+use crate::humanoid::{
+    LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, linearize, minimal_realization,
+    task_output,
+};
 use crate::linalg::Mat;
 use crate::lti::{self, MsrOptions, StateSpace};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -23,6 +27,54 @@ pub struct ModelConfig {
     /// (for third-party robots installed by `make models`).
     #[serde(default)]
     pub missing_hint: Option<String>,
+}
+
+/// What determines the linear model, for sweep points: the robot file's SHA-256 (not its path,
+/// and not `missing_hint`), the feet, the pose and the linearisation.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelKey<'a> {
+    pub urdf_sha256: String,
+    pub feet: &'a [String],
+    pub pose: &'a BTreeMap<String, f64>,
+    pub linearize: &'a LinearizeOptions,
+}
+
+/// The robot of a study file, read once: standing on its feet, linearised and minimal.
+pub struct LoadedModel<'a> {
+    pub robot: Robot,
+    pub lin: LinearModel,
+    pub min: MinimalModel,
+    pub key: ModelKey<'a>,
+}
+
+/// Reads the URDF once (its text both builds the robot and fingerprints the model) and
+/// linearises it at the pose.
+pub fn load_model<'a>(
+    urdf: &Path,
+    cfg: &'a ModelConfig,
+    linearize_opts: &'a LinearizeOptions,
+) -> Result<LoadedModel<'a>> {
+    let text =
+        std::fs::read_to_string(urdf).with_context(|| format!("reading {}", urdf.display()))?;
+    let model = crate::rbd::load_urdf_str(
+        &text,
+        &urdf.display().to_string(),
+        crate::rbd::RootJoint::FreeFlyer,
+    )?;
+    let robot = Robot::new(model, &cfg.feet, &cfg.pose)?;
+    let lin = linearize(&robot, linearize_opts)?;
+    let min = minimal_realization(&lin)?;
+    Ok(LoadedModel {
+        robot,
+        lin,
+        min,
+        key: ModelKey {
+            urdf_sha256: super::cache::digest(text.as_bytes()),
+            feet: &cfg.feet,
+            pose: &cfg.pose,
+            linearize: linearize_opts,
+        },
+    })
 }
 
 /// MSR settings (CONVENTIONS.md defaults).

@@ -4,15 +4,15 @@
 //! spectral abscissa against the reduced order, and `r_min` for several stability margins.
 
 use super::StudyContext;
-use super::humanoid_common::{ModelConfig, MsrConfig, msr_options, task_system};
-use crate::humanoid::{
-    self, LinearModel, LinearizeOptions, MinimalModel, Robot, TaskSpec, minimal_realization,
+use super::humanoid_common::{
+    ModelConfig, ModelKey, MsrConfig, load_model, msr_options, task_system,
 };
+use crate::humanoid::{LinearModel, LinearizeOptions, MinimalModel, TaskSpec};
 use crate::linalg::Mat;
 use crate::lti::{self, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Verdict};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -142,19 +142,11 @@ pub struct TaskResult {
 struct Point<'a> {
     task: &'a str,
     spec: &'a TaskSpec,
-    model_text_hash: u64,
-    model: &'a ModelConfig,
-    linearize: &'a LinearizeOptions,
+    model: &'a ModelKey<'a>,
     msr: &'a MsrConfig,
     margins: &'a [f64],
     pole_tols: &'a [f64],
     scan_all: bool,
-}
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x100000001b3)
-    })
 }
 
 /// What MSR is run for beyond the main setting: extra margins and tolerances, and whether
@@ -262,11 +254,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         }
         bail!("{}: URDF {} not found", ctx.name(), urdf.display());
     }
-    let text = std::fs::read(&urdf).with_context(|| format!("reading {}", urdf.display()))?;
     let build = Instant::now();
-    let robot = Robot::from_urdf(&urdf, &cfg.model.feet, &cfg.model.pose)?;
-    let lin = humanoid::linearize(&robot, &cfg.linearize)?;
-    let min = minimal_realization(&lin)?;
+    let loaded = load_model(&urdf, &cfg.model, &cfg.linearize)?;
+    let (robot, lin, min) = (&loaded.robot, &loaded.lin, &loaded.min);
     let build_seconds = build.elapsed().as_secs_f64();
 
     let order: Vec<String> = if cfg.report.task_order.is_empty() {
@@ -279,15 +269,12 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         }
         cfg.report.task_order.clone()
     };
-    let hash = fnv1a(&text);
     let points: Vec<Point> = order
         .iter()
         .map(|t| Point {
             task: t,
             spec: &cfg.tasks[t],
-            model_text_hash: hash,
-            model: &cfg.model,
-            linearize: &cfg.linearize,
+            model: &loaded.key,
             msr: &cfg.msr,
             margins: &cfg.sweep.stability_margins,
             pole_tols: &cfg.sweep.pole_tols,
@@ -300,7 +287,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             pole_tols: p.pole_tols,
             scan_all: p.scan_all,
         };
-        run_task(&lin, &min, p.task, p.spec, p.msr, &extra)
+        run_task(lin, min, p.task, p.spec, p.msr, &extra)
     })?;
 
     // Open-loop poles of the minimal system (same for every task).
@@ -957,4 +944,3 @@ struct AbscissaRow {
     abscissa_per_s: f64,
     abscissa_bound_per_s: f64,
 }
-

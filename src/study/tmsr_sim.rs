@@ -5,14 +5,16 @@
 //! study file's rules; every verdict is computed from the simulations.
 
 use super::StudyContext;
-use super::humanoid_common::{ModelConfig, MsrConfig, reduced_model};
+use super::humanoid_common::{
+    LoadedModel, ModelConfig, ModelKey, MsrConfig, load_model, reduced_model,
+};
 use crate::humanoid::closed_loop::{
     ControllerKind, Failure, Outcome, Plant, RunSettings, run_experiment,
 };
 use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
 use crate::humanoid::push::{PushBound, PushTrial};
-use crate::humanoid::{self, LinearizeOptions, Robot, TaskSpec, minimal_realization};
+use crate::humanoid::{LinearizeOptions, TaskSpec};
 use crate::linalg::to_na;
 use crate::report::plot::{Corner, Figure, Panel, Series};
 use crate::report::{Cell, Verdict};
@@ -132,9 +134,7 @@ impl Default for ReportConfig {
 struct Point<'a> {
     experiment: &'a Experiment,
     spec: &'a TaskSpec,
-    model: &'a ModelConfig,
-    model_text_hash: u64,
-    linearize: &'a LinearizeOptions,
+    model: &'a ModelKey<'a>,
     msr: &'a MsrConfig,
     run: &'a RunSettings,
     horizon_cap: Option<f64>,
@@ -147,23 +147,17 @@ struct PushSetup<'a> {
     controller: ControllerKind,
     task: &'a str,
     spec: &'a TaskSpec,
-    model: &'a ModelConfig,
-    model_text_hash: u64,
-    linearize: &'a LinearizeOptions,
+    model: &'a ModelKey<'a>,
     msr: &'a MsrConfig,
     run: &'a RunSettings,
     horizon: f64,
 }
 
 impl PushSetup<'_> {
-    fn trial<'b>(
-        &'b self,
-        plant: &'b Plant<'b>,
-        models: &'b BTreeMap<String, ReducedModel>,
-    ) -> PushTrial<'b> {
+    fn trial<'b>(&'b self, plant: &'b Plant<'b>, models: &'b Models<'_>) -> PushTrial<'b> {
         PushTrial {
             plant,
-            model: &models[self.task],
+            model: &models[&(self.task, None)],
             controller: self.controller,
             run: self.run,
             horizon: self.horizon,
@@ -194,16 +188,22 @@ struct ScanResult {
     max_lift: f64,
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x100000001b3)
-    })
+/// The reduced models by (task, fixed order): `None` is MSR's r_min for the task.
+type Models<'a> = BTreeMap<(&'a str, Option<usize>), ReducedModel>;
+
+impl Experiment {
+    fn model_id(&self) -> (&str, Option<usize>) {
+        (&self.task, self.r)
+    }
 }
 
-fn model_key(e: &Experiment) -> String {
-    match e.r {
-        Some(r) => format!("{}@{r}", e.task),
-        None => e.task.clone(),
+impl Config {
+    /// The paper's name of a task's model (R1..R4), or the task's own name.
+    fn label(&self, task: &str) -> String {
+        self.labels
+            .get(task)
+            .cloned()
+            .unwrap_or_else(|| task.to_string())
     }
 }
 
@@ -228,47 +228,18 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     if !urdf.exists() {
         bail!("{}: URDF {} not found", ctx.name(), urdf.display());
     }
-    let text = std::fs::read(&urdf).with_context(|| format!("reading {}", urdf.display()))?;
-    let hash = fnv1a(&text);
-    let robot = Robot::from_urdf(&urdf, &cfg.model.feet, &cfg.model.pose)?;
-    let lin = humanoid::linearize(&robot, &cfg.linearize)?;
-    let min = minimal_realization(&lin)?;
-    for e in &cfg.experiments {
-        if !cfg.tasks.contains_key(&e.task) {
-            bail!(
-                "experiment '{}' names task '{}', which is not a [tasks.{}] table",
-                e.name,
-                e.task,
-                e.task
-            );
-        }
-    }
-    let mut models: BTreeMap<String, ReducedModel> = BTreeMap::new();
-    for (name, spec) in &cfg.tasks {
-        models.insert(
-            name.clone(),
-            reduced_model(&lin, &min, name, spec, &cfg.msr, None)?,
-        );
-    }
-    // Experiments at a fixed order get their own model, keyed "task@r".
-    for e in &cfg.experiments {
-        if let Some(r) = e.r
-            && let std::collections::btree_map::Entry::Vacant(slot) = models.entry(model_key(e))
-        {
-            let spec = &cfg.tasks[&e.task];
-            slot.insert(reduced_model(&lin, &min, &e.task, spec, &cfg.msr, Some(r))?);
-        }
-    }
-    let plant = Plant::new(&robot, &lin.tau0, &to_na(lin.jc.as_ref()))?;
+    check_names(cfg)?;
+    let loaded = load_model(&urdf, &cfg.model, &cfg.linearize)?;
+    let models = reduced_models(cfg, &loaded)?;
+    let (robot, lin) = (&loaded.robot, &loaded.lin);
+    let plant = Plant::new(robot, &lin.tau0, &to_na(lin.jc.as_ref()))?;
     let points: Vec<Point> = cfg
         .experiments
         .iter()
         .map(|e| Point {
             experiment: e,
             spec: &cfg.tasks[&e.task],
-            model: &cfg.model,
-            model_text_hash: hash,
-            linearize: &cfg.linearize,
+            model: &loaded.key,
             msr: &cfg.msr,
             run: &cfg.run,
             horizon_cap: cfg.limits.horizon,
@@ -284,61 +255,130 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         }
         Ok(run_experiment(
             &plant,
-            &models[&model_key(p.experiment)],
+            &models[&p.experiment.model_id()],
             p.experiment.controller,
             &p.experiment.motion,
             &settings,
         )?)
     })?;
+    write_experiments(ctx, cfg, &models, &outcomes)?;
+    experiment_claims(ctx, cfg, &models, &outcomes);
+    comparison_claims(ctx, cfg, &outcomes)?;
+    ctx.summary(
+        "settings",
+        serde_json::json!({"run": cfg.run, "mass_kg": robot.model.mass()}),
+    );
+    if let Some(b) = cfg.push_bounds.as_ref().filter(|b| b.enabled) {
+        push_bounds(ctx, cfg, b, &plant, &models, &loaded.key)?;
+    }
+    Ok(())
+}
 
-    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
-    let mut rows = Vec::new();
-    for (e, o) in cfg.experiments.iter().zip(&outcomes) {
-        rows.push(vec![
-            Cell::from(e.name.as_str()),
-            Cell::from(e.task.as_str()),
-            Cell::from(label(&e.task)),
-            Cell::from(models[&model_key(e)].r()),
-            Cell::from(controller_name(e.controller)),
-            Cell::from(motion_name(&e.motion)),
-            Cell::from(if o.success { "success" } else { "failure" }),
-            Cell::from(failure_text(o.failure.as_ref())),
-            o.failure_time.map_or(Cell::from(""), Cell::from),
-            Cell::from(o.peak_foot_force),
-            Cell::from(o.max_lift),
-            Cell::from(o.max_com_drop),
-            Cell::from(o.final_com_shift),
-            e.paper_success.map_or(Cell::from(""), |s| {
-                Cell::from(if s { "success" } else { "failure" })
-            }),
-            Cell::from(o.seconds),
-        ]);
+/// Every experiment names a task of the file, and no two share a name (their traces and
+/// claims would overwrite each other).
+fn check_names(cfg: &Config) -> Result<()> {
+    let mut seen = std::collections::BTreeSet::new();
+    for e in &cfg.experiments {
+        if !cfg.tasks.contains_key(&e.task) {
+            bail!(
+                "experiment '{}' names task '{}', which is not a [tasks.{}] table",
+                e.name,
+                e.task,
+                e.task
+            );
+        }
+        if !seen.insert(e.name.as_str()) {
+            bail!(
+                "two [[experiments]] are named '{}'; names must be unique",
+                e.name
+            );
+        }
     }
-    ctx.write_csv(
-        "experiments.csv",
-        &[
-            "experiment",
-            "task",
-            "model",
-            "r",
-            "controller",
-            "motion",
-            "outcome",
-            "failure",
-            "failure_time_s",
-            "peak_foot_force_n",
-            "max_lift_m",
-            "max_com_drop_m",
-            "final_com_shift_m",
-            "paper_outcome",
-            "wall_seconds",
-        ],
-        &rows,
-    )?;
-    for (e, o) in cfg.experiments.iter().zip(&outcomes) {
-        write_experiment_outputs(ctx, cfg, e, o, models[&model_key(e)].r(), &label(&e.task))?;
+    Ok(())
+}
+
+/// MSR's model of every task, and the fixed-order model of every experiment that asks for one.
+fn reduced_models<'a>(cfg: &'a Config, loaded: &LoadedModel) -> Result<Models<'a>> {
+    let (lin, min) = (&loaded.lin, &loaded.min);
+    let mut models = Models::new();
+    for (name, spec) in &cfg.tasks {
+        models.insert(
+            (name.as_str(), None),
+            reduced_model(lin, min, name, spec, &cfg.msr, None)?,
+        );
     }
-    for (e, o) in cfg.experiments.iter().zip(&outcomes) {
+    for e in &cfg.experiments {
+        if let Some(r) = e.r
+            && let std::collections::btree_map::Entry::Vacant(slot) = models.entry(e.model_id())
+        {
+            let spec = &cfg.tasks[&e.task];
+            slot.insert(reduced_model(lin, min, &e.task, spec, &cfg.msr, Some(r))?);
+        }
+    }
+    Ok(models)
+}
+
+/// `experiments.csv`, each experiment's trace and figures, and the summary's list.
+fn write_experiments(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    models: &Models,
+    outcomes: &[Outcome],
+) -> Result<()> {
+    let outcome = |s: bool| if s { "success" } else { "failure" }.to_string();
+    let rows: Vec<ExperimentRow> = cfg
+        .experiments
+        .iter()
+        .zip(outcomes)
+        .map(|(e, o)| ExperimentRow {
+            experiment: e.name.clone(),
+            task: e.task.clone(),
+            model: cfg.label(&e.task),
+            r: models[&e.model_id()].r(),
+            controller: controller_name(e.controller).to_string(),
+            motion: motion_name(&e.motion),
+            outcome: outcome(o.success),
+            failure: failure_text(o.failure.as_ref()),
+            failure_time_s: o.failure_time,
+            peak_foot_force_n: o.peak_foot_force,
+            max_lift_m: o.max_lift,
+            max_com_drop_m: o.max_com_drop,
+            final_com_shift_m: o.final_com_shift,
+            paper_outcome: e.paper_success.map(outcome),
+        })
+        .collect();
+    ctx.write_table("experiments.csv", &rows)?;
+    for (e, o) in cfg.experiments.iter().zip(outcomes) {
+        write_experiment_outputs(
+            ctx,
+            cfg,
+            e,
+            o,
+            models[&e.model_id()].r(),
+            &cfg.label(&e.task),
+        )?;
+    }
+    ctx.summary(
+        "experiments",
+        serde_json::to_value(
+            cfg.experiments
+                .iter()
+                .zip(outcomes)
+                .map(|(e, o)| {
+                    serde_json::json!({"name": e.name, "task": e.task, "r": models[&e.model_id()].r(),
+                    "controller": controller_name(e.controller), "success": o.success,
+                    "failure": o.failure, "failure_time_s": o.failure_time,
+                    "peak_foot_force_n": o.peak_foot_force, "wall_seconds": o.seconds})
+                })
+                .collect::<Vec<_>>(),
+        )?,
+    );
+    Ok(())
+}
+
+/// Each experiment against the paper's outcome, and the orders the controllers used.
+fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outcomes: &[Outcome]) {
+    for (e, o) in cfg.experiments.iter().zip(outcomes) {
         let Some(paper) = e.paper_success else {
             continue;
         };
@@ -357,8 +397,8 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             &format!(
                 "{} control with {} (r = {}), {}: {}",
                 controller_name(e.controller),
-                label(&e.task),
-                models[&model_key(e)].r(),
+                cfg.label(&e.task),
+                models[&e.model_id()].r(),
                 motion_name(&e.motion),
                 what(paper)
             ),
@@ -371,6 +411,25 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             Verdict::from_bool(o.success == paper),
         );
     }
+    for (task, &r_paper) in &cfg.paper_r {
+        if let Some(m) = models.get(&(task.as_str(), None)) {
+            ctx.claim_with(
+                &format!("tmsr_sim_r_{task}"),
+                "TMSR",
+                &format!(
+                    "reduced order of {} used by the controllers",
+                    cfg.label(task)
+                ),
+                r_paper,
+                m.r(),
+                Verdict::from_bool(m.r() == r_paper),
+            );
+        }
+    }
+}
+
+/// The paper's statements that compare experiments.
+fn comparison_claims(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome]) -> Result<()> {
     for c in &cfg.comparisons {
         let mut ours = Vec::new();
         let mut holds = true;
@@ -403,42 +462,40 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             Verdict::from_bool(holds),
         );
     }
-    for (task, &r_paper) in &cfg.paper_r {
-        if let Some(m) = models.get(task) {
-            ctx.claim_with(
-                &format!("tmsr_sim_r_{task}"),
-                "TMSR",
-                &format!("reduced order of {} used by the controllers", label(task)),
-                r_paper,
-                m.r(),
-                Verdict::from_bool(m.r() == r_paper),
-            );
-        }
-    }
-    ctx.summary(
-        "experiments",
-        serde_json::to_value(
-            cfg.experiments
-                .iter()
-                .zip(&outcomes)
-                .map(|(e, o)| {
-                    serde_json::json!({"name": e.name, "task": e.task, "r": models[&model_key(e)].r(),
-                    "controller": controller_name(e.controller), "success": o.success,
-                    "failure": o.failure, "failure_time_s": o.failure_time,
-                    "peak_foot_force_n": o.peak_foot_force, "wall_seconds": o.seconds})
-                })
-                .collect::<Vec<_>>(),
-        )?,
-    );
-    ctx.summary(
-        "settings",
-        serde_json::json!({"run": cfg.run, "mass_kg": robot.model.mass()}),
-    );
-
-    if let Some(b) = cfg.push_bounds.as_ref().filter(|b| b.enabled) {
-        push_bounds(ctx, cfg, b, &plant, &models, hash)?;
-    }
     Ok(())
+}
+
+/// `push_scan.csv`: one push of the scan.
+#[derive(Serialize, Deserialize)]
+struct ScanRow {
+    controller: String,
+    task: String,
+    model: String,
+    push_n: f64,
+    outcome: String,
+    failure: String,
+    failure_time_s: Option<f64>,
+    max_lift_m: f64,
+}
+
+/// `experiments.csv`: one row per experiment. Wall times are in `summary.json`
+/// (`experiments[].wall_seconds`), so the table is the same bytes on every run.
+#[derive(Serialize, Deserialize)]
+struct ExperimentRow {
+    experiment: String,
+    task: String,
+    model: String,
+    r: usize,
+    controller: String,
+    motion: String,
+    outcome: String,
+    failure: String,
+    failure_time_s: Option<f64>,
+    peak_foot_force_n: f64,
+    max_lift_m: f64,
+    max_com_drop_m: f64,
+    final_com_shift_m: f64,
+    paper_outcome: Option<String>,
 }
 
 /// How a run failed, as the tables print it (empty for a success).
@@ -451,8 +508,8 @@ fn push_bounds(
     cfg: &Config,
     b: &PushBounds,
     plant: &Plant,
-    models: &BTreeMap<String, ReducedModel>,
-    hash: u64,
+    models: &Models,
+    model_key: &ModelKey,
 ) -> Result<()> {
     let mut setups = Vec::new();
     for &c in &b.controllers {
@@ -465,9 +522,7 @@ fn push_bounds(
                 controller: c,
                 task: t,
                 spec,
-                model: &cfg.model,
-                model_text_hash: hash,
-                linearize: &cfg.linearize,
+                model: model_key,
                 msr: &cfg.msr,
                 run: &cfg.run,
                 horizon: b.horizon,
@@ -486,7 +541,6 @@ fn push_bounds(
         let trial = p.setup.trial(plant, models);
         Ok(trial.largest_survived(p.max_force, p.tolerance)?)
     })?;
-    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
     let scans = match b.scan_step {
         Some(step) => Some(push_scan(ctx, cfg, b, &setups, step, (plant, models))?),
         None => None,
@@ -499,8 +553,8 @@ fn push_bounds(
             let mut row = vec![
                 Cell::from(controller_name(p.controller)),
                 Cell::from(p.task),
-                Cell::from(label(p.task)),
-                Cell::from(models[p.task].r()),
+                Cell::from(cfg.label(p.task)),
+                Cell::from(models[&(p.task, None)].r()),
                 Cell::from(r.survived()),
                 r.failed().map_or(Cell::from(""), Cell::from),
                 Cell::from(r.failure_text()),
@@ -549,7 +603,6 @@ fn claim_push_interval(
     scans: &[IntervalBreaks],
     step: f64,
 ) {
-    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
     let broken: Vec<String> = setups
         .iter()
         .zip(scans)
@@ -558,7 +611,7 @@ fn claim_push_interval(
             format!(
                 "{} {}: fails at {} N, survives {} N",
                 controller_name(p.controller),
-                label(p.task),
+                cfg.label(p.task),
                 sc.first_failure.unwrap_or(f64::NAN),
                 sc.succeeded_above
                     .iter()
@@ -600,7 +653,7 @@ fn push_scan(
     b: &PushBounds,
     setups: &[PushSetup],
     step: f64,
-    (plant, models): (&Plant, &BTreeMap<String, ReducedModel>),
+    (plant, models): (&Plant, &Models),
 ) -> Result<Vec<IntervalBreaks>> {
     let mut scan_points = Vec::new();
     // Each setup's grid is one contiguous run of `scan_points`.
@@ -619,37 +672,21 @@ fn push_scan(
             max_lift: o.max_lift,
         })
     })?;
-    let label = |task: &str| cfg.labels.get(task).cloned().unwrap_or(task.to_string());
-    let rows: Vec<Vec<Cell>> = scan_points
+    let rows: Vec<ScanRow> = scan_points
         .iter()
         .zip(&results)
-        .map(|(sp, r)| {
-            vec![
-                Cell::from(controller_name(sp.setup.controller)),
-                Cell::from(sp.setup.task),
-                Cell::from(label(sp.setup.task)),
-                Cell::from(sp.force),
-                Cell::from(if r.success { "success" } else { "failure" }),
-                Cell::from(failure_text(r.failure.as_ref())),
-                r.failure_time.map_or(Cell::from(""), Cell::from),
-                Cell::from(r.max_lift),
-            ]
+        .map(|(sp, r)| ScanRow {
+            controller: controller_name(sp.setup.controller).to_string(),
+            task: sp.setup.task.to_string(),
+            model: cfg.label(sp.setup.task),
+            push_n: sp.force,
+            outcome: if r.success { "success" } else { "failure" }.to_string(),
+            failure: failure_text(r.failure.as_ref()),
+            failure_time_s: r.failure_time,
+            max_lift_m: r.max_lift,
         })
         .collect();
-    ctx.write_csv(
-        "push_scan.csv",
-        &[
-            "controller",
-            "task",
-            "model",
-            "push_n",
-            "outcome",
-            "failure",
-            "failure_time_s",
-            "max_lift_m",
-        ],
-        &rows,
-    )?;
+    ctx.write_table("push_scan.csv", &rows)?;
     let owns: Vec<Vec<(f64, &ScanResult)>> = spans
         .iter()
         .map(|span| {
@@ -681,7 +718,7 @@ fn push_scan(
                 .collect();
             // A task keeps its colour across the controllers' panels.
             let colour = b.tasks.iter().position(|t| t == p.task).unwrap_or(i);
-            panel = panel.series(Series::line_points(label(p.task), pts).color(colour));
+            panel = panel.series(Series::line_points(cfg.label(p.task), pts).color(colour));
         }
         panels.push(panel);
     }
@@ -696,14 +733,15 @@ fn push_scan(
     Ok(scans)
 }
 
-fn write_experiment_outputs(
+/// `trace_<experiment>.csv` (its columns depend on the feet and on the states shown, so it is
+/// written from cells); returns the reduced states it shows.
+fn write_trace(
     ctx: &mut StudyContext,
     cfg: &Config,
     e: &Experiment,
     o: &Outcome,
     r: usize,
-    label: &str,
-) -> Result<()> {
+) -> Result<Vec<usize>> {
     let tr = &o.trace;
     let nfeet = cfg.model.feet.len();
     // The most relevant reduced states: largest RMS over the run.
@@ -754,6 +792,19 @@ fn write_experiment_outputs(
         .collect();
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     ctx.write_csv(&format!("trace_{}.csv", e.name), &hdr, &rows)?;
+    Ok(shown)
+}
+
+fn write_experiment_outputs(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    e: &Experiment,
+    o: &Outcome,
+    r: usize,
+    label: &str,
+) -> Result<()> {
+    let tr = &o.trace;
+    let shown = write_trace(ctx, cfg, e, o, r)?;
 
     let title = format!(
         "{}: {} control, {} (r = {r}), {} - {}",
