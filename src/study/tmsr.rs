@@ -298,7 +298,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
 
     write_table1(ctx, cfg, &results, counts, n_full, n_min)?;
     write_pole_outputs(ctx, &poles, cfg.report.pole_tol)?;
-    write_minimal_hsv(ctx, &min, &poles, cfg.report.pole_tol)?;
+    write_minimal_hsv(ctx, min, &poles, cfg.report.pole_tol)?;
     write_task_figures(ctx, &results, cfg)?;
 
     write_criterion_tables(ctx, cfg, &results)?;
