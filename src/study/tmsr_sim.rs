@@ -868,3 +868,80 @@ fn write_experiment_outputs(
     )?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FILE: &str = r#"
+        [model]
+        urdf = "models/humanoid34.urdf"
+        feet = ["l_sole", "r_sole"]
+        [tasks.com]
+        com = true
+        [labels]
+        com = "R1"
+        [[experiments]]
+        name = "push"
+        task = "com"
+        controller = "direct"
+        motion = { kind = "push", force = 138.0 }
+        [[experiments]]
+        name = "push_at_18"
+        task = "com"
+        r = 18
+        controller = "qp"
+        motion = { kind = "push", force = 143.0 }
+    "#;
+
+    fn config(text: &str) -> Result<Config> {
+        Ok(toml::from_str(text)?)
+    }
+
+    #[test]
+    fn a_small_file_parses_and_a_typo_is_an_error() {
+        let cfg = config(FILE).unwrap();
+        assert_eq!(cfg.experiments.len(), 2);
+        assert_eq!(cfg.report.states_shown, 5);
+        assert!(cfg.limits.horizon.is_none());
+        let typo = FILE.replace("[labels]", "[lables]");
+        let e = config(&typo).unwrap_err().to_string();
+        assert!(e.contains("lables"), "{e}");
+    }
+
+    #[test]
+    fn labels_fall_back_to_the_task_name() {
+        let cfg = config(FILE).unwrap();
+        assert_eq!(cfg.label("com"), "R1");
+        assert_eq!(cfg.label("lower"), "lower");
+    }
+
+    #[test]
+    fn experiments_name_their_model_by_task_and_order() {
+        let cfg = config(FILE).unwrap();
+        let ids: Vec<_> = cfg.experiments.iter().map(Experiment::model_id).collect();
+        assert_eq!(ids, [("com", None), ("com", Some(18))]);
+    }
+
+    #[test]
+    fn unknown_tasks_and_repeated_names_are_refused() {
+        let cfg = config(FILE).unwrap();
+        assert!(check_names(&cfg).is_ok());
+        let twice = config(&FILE.replace("name = \"push_at_18\"", "name = \"push\"")).unwrap();
+        let e = check_names(&twice).unwrap_err().to_string();
+        assert!(e.contains("'push'") && e.contains("unique"), "{e}");
+        let unknown = config(&FILE.replace(
+            "task = \"com\"\n        r = 18",
+            "task = \"arms\"\n        r = 18",
+        ))
+        .unwrap();
+        let e = check_names(&unknown).unwrap_err().to_string();
+        assert!(e.contains("'arms'") && e.contains("[tasks.arms]"), "{e}");
+    }
+
+    #[test]
+    fn motion_names_read_as_the_tables_print_them() {
+        assert_eq!(motion_name(&MotionSpec::push(138.0)), "push 138 N");
+        assert_eq!(motion_name(&MotionSpec::Stand), "stand");
+    }
+}
