@@ -9,12 +9,47 @@ use super::settings::Settings;
 use super::strategy::Strategy;
 use super::{PendulumError, Result};
 
-/// Parses `"lqr,atr,utr"` (case-insensitive; empty entries ignored).
+/// Parses `"lqr,atr,utr"` (case-insensitive; empty entries ignored, but at least one needed).
 pub fn parse_strategies(list: &str) -> Result<Vec<Strategy>> {
-    list.split(',')
+    let v: Vec<Strategy> = list
+        .split(',')
         .filter(|s| !s.trim().is_empty())
         .map(str::parse)
-        .collect()
+        .collect::<Result<_>>()?;
+    if v.is_empty() {
+        return Err(PendulumError::Settings(format!(
+            "--strategies: expected at least one of lqr, atr, utr (comma-separated), got '{list}'"
+        )));
+    }
+    Ok(v)
+}
+
+/// Refuses a pose outside the link limits of Eq. 15 (`theta1` in `[0, pi/2]`, the others in
+/// `[0, pi]`) or one the simulation counts as failed from the start (`|phi| > max_link_angle`).
+pub fn check_pose(model: &Model, pose: &[f64], settings: &Settings) -> Result<()> {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    for (k, &t) in pose.iter().enumerate() {
+        let hi = if k == 0 { FRAC_PI_2 } else { PI };
+        if !(t.is_finite() && (0.0..=hi).contains(&t)) {
+            return Err(PendulumError::Settings(format!(
+                "--pose: theta{} = {t} rad is outside the link limits [0, {hi:.4}]",
+                k + 1
+            )));
+        }
+    }
+    let phi = model.absolute_angles(pose)?;
+    if let Some((k, p)) = phi
+        .iter()
+        .enumerate()
+        .find(|(_, p)| p.abs() > settings.max_link_angle)
+    {
+        return Err(PendulumError::Settings(format!(
+            "--pose: link {} leans {p:.4} rad, beyond max_link_angle = {:.4} rad",
+            k + 1,
+            settings.max_link_angle
+        )));
+    }
+    Ok(())
 }
 
 /// One JSON object per strategy: `{"strategy", "p_plus", "p_minus"}` (kg m/s, `p_minus <= 0`).
@@ -27,11 +62,7 @@ pub fn bounds_json(
     settings.validate()?;
     let model = Model::from_name(links, settings.g)?;
     model.check_len(pose)?;
-    if pose.iter().any(|v| !v.is_finite()) {
-        return Err(PendulumError::Settings(format!(
-            "pose angles must be finite, got {pose:?}"
-        )));
-    }
+    check_pose(&model, pose, settings)?;
     strategies
         .iter()
         .map(|&s| {
@@ -45,11 +76,9 @@ pub fn bounds_json(
 /// effort and (for robust criteria) bounds.
 pub fn pose_json(y_com: f64, criterion: &str, links: &str, settings: &Settings) -> Result<Value> {
     let criterion: Criterion = criterion.parse()?;
+    settings.validate()?;
     let model = Model::from_name(links, settings.g)?;
-    let y_max = super::pose::max_com_height(&model);
-    if !(y_com.is_finite() && y_com > 0.0 && y_com <= y_max) {
-        return Err(PendulumError::Unreachable { y_com, y_max });
-    }
+    super::pose::check_reachable(&model, y_com, settings)?;
     Ok(match criterion {
         Criterion::Sse => {
             let p = effort_pose(&model, y_com, settings)?;

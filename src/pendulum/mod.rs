@@ -39,9 +39,10 @@ pub enum PendulumError {
     #[error("unknown pose criterion '{0}' (expected one of sse, lqr, atr, utr)")]
     UnknownCriterion(String),
     #[error(
-        "CoM height {y_com} m is not reachable by any admissible pose (reachable: up to {y_max:.4} m)"
+        "CoM height {y_com} m is not reachable by any admissible pose (reachable: from about \
+         {y_min:.4} m up to {y_max:.4} m)"
     )]
-    Unreachable { y_com: f64, y_max: f64 },
+    Unreachable { y_com: f64, y_min: f64, y_max: f64 },
     #[error("LQR design failed: {0}")]
     Lqr(String),
     #[error("invalid setting: {0}")]

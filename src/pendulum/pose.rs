@@ -282,10 +282,55 @@ fn feasible_points(
     out
 }
 
-fn unreachable(model: &Model, y_des: f64) -> PendulumError {
+/// Lowest CoM height of an admissible pose (Eq. 15's inequalities) on a grid of every joint
+/// angle (`pose.effort_grid` points per joint, at most ~200000 poses): an estimate from above.
+pub fn min_com_height(model: &Model, settings: &Settings) -> f64 {
+    let n = model.n();
+    let mut lo = vec![0.0; n];
+    let mut hi = vec![PI; n];
+    (lo[0], hi[0]) = (0.0, FRAC_PI_2);
+    let per_dim = settings
+        .pose
+        .effort_grid
+        .min((200000f64.powf(1.0 / n as f64)) as usize)
+        .max(2);
+    let total = per_dim.pow(n as u32);
+    let mut phi = vec![0.0; n];
+    let mut best = f64::INFINITY;
+    let mut theta = vec![0.0; n];
+    for mut idx in 0..total {
+        for j in 0..n {
+            let i = idx % per_dim;
+            idx /= per_dim;
+            theta[j] = lo[j] + (hi[j] - lo[j]) * i as f64 / (per_dim - 1) as f64;
+        }
+        if violation(model, &theta, settings) == 0.0 {
+            model.absolute(&theta, &mut phi);
+            best = best.min(model.com_phi(&phi).y);
+        }
+    }
+    best
+}
+
+/// The error for a CoM height no admissible pose reaches, with the reachable range.
+pub fn unreachable(model: &Model, y_des: f64, settings: &Settings) -> PendulumError {
     PendulumError::Unreachable {
         y_com: y_des,
+        y_min: min_com_height(model, settings),
         y_max: max_com_height(model),
+    }
+}
+
+/// `Ok` if some admissible pose on the effort optimiser's grid has CoM height `y_des`.
+pub fn check_reachable(model: &Model, y_des: f64, settings: &Settings) -> Result<()> {
+    let reachable = y_des.is_finite()
+        && y_des > 0.0
+        && y_des <= max_com_height(model)
+        && !feasible_points(model, y_des, settings, settings.pose.effort_grid).is_empty();
+    if reachable {
+        Ok(())
+    } else {
+        Err(unreachable(model, y_des, settings))
     }
 }
 
@@ -293,7 +338,7 @@ fn unreachable(model: &Model, y_des: f64) -> PendulumError {
 pub fn effort_pose(model: &Model, y_des: f64, settings: &Settings) -> Result<Pose> {
     settings.validate()?;
     if !y_des.is_finite() {
-        return Err(unreachable(model, y_des));
+        return Err(unreachable(model, y_des, settings));
     }
     let cands = feasible_points(model, y_des, settings, settings.pose.effort_grid);
     let score = |branch: f64, rest: &[f64]| -> f64 {
@@ -310,7 +355,7 @@ pub fn effort_pose(model: &Model, y_des: f64, settings: &Settings) -> Result<Pos
         .iter()
         .map(|(b, r)| (score(*b, r), *b, r.clone()))
         .min_by(|a, b| a.0.total_cmp(&b.0))
-        .ok_or_else(|| unreachable(model, y_des))?;
+        .ok_or_else(|| unreachable(model, y_des, settings))?;
     let step = PI / (settings.pose.effort_grid - 1) as f64;
     let (best, cost) = nelder_mead(
         |r| score(start.1, r),
@@ -319,7 +364,8 @@ pub fn effort_pose(model: &Model, y_des: f64, settings: &Settings) -> Result<Pos
         settings.pose.effort_iters,
     );
     let rest = if cost <= start.0 { best } else { start.2 };
-    let theta = complete(model, &rest, y_des, start.1).map_err(|_| unreachable(model, y_des))?;
+    let theta =
+        complete(model, &rest, y_des, start.1).map_err(|_| unreachable(model, y_des, settings))?;
     Pose::new(model, &theta)
 }
 
@@ -404,7 +450,7 @@ pub fn robust_pose(
         .collect();
     let scored = ranked(&starts, &global);
     if scored.is_empty() {
-        return Err(unreachable(model, y_des));
+        return Err(unreachable(model, y_des, settings));
     }
     let locals = prob.refine(&global, &scored);
     let evaluations = std::iter::once(&global)
@@ -412,8 +458,9 @@ pub fn robust_pose(
         .map(|memo| memo.values().filter(|v| v.is_some()).count())
         .sum();
     let (rest, branch, bounds) = least_cost(&global, &locals, settings.pose.weak_fraction)
-        .ok_or_else(|| unreachable(model, y_des))?;
-    let theta = complete(model, &rest, y_des, branch).map_err(|_| unreachable(model, y_des))?;
+        .ok_or_else(|| unreachable(model, y_des, settings))?;
+    let theta =
+        complete(model, &rest, y_des, branch).map_err(|_| unreachable(model, y_des, settings))?;
     Ok(RobustPose {
         pose: Pose::new(model, &theta)?,
         strategy,

@@ -10,32 +10,46 @@ use super::{PendulumError, Result};
 #[serde(deny_unknown_fields, default)]
 pub struct Settings {
     /// Gravitational acceleration (m/s^2).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub g: f64,
     /// Support polygon (massless flat foot) `[x_min, x_max]` (m).
+    #[serde(deserialize_with = "crate::study::config::value::finite_pair")]
     pub foot: [f64; 2],
     /// Region of Trust `[x_min, x_max]` (m) where the CoP must stay.
+    #[serde(deserialize_with = "crate::study::config::value::finite_pair")]
     pub rot: [f64; 2],
     /// RK4 step (s).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub dt: f64,
     /// Simulated time after the impulse (s).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub horizon: f64,
     /// Convergence at the horizon: `max|theta - theta*|` (rad).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub theta_tol: f64,
     /// Convergence at the horizon: `max|thetadot|` (rad/s).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub thetadot_tol: f64,
     /// Failure if any absolute link angle exceeds this in magnitude (rad).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub max_link_angle: f64,
     /// LQR state weight on angle deviations (`Q = diag(q_angle.., q_rate..)`).
+    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
     pub q_angle: f64,
     /// LQR state weight on angular rates.
+    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
     pub q_rate: f64,
     /// LQR input weight (`R = r I`).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub r: f64,
     /// Bisection range upper end (kg m/s); the range is `[0, p_max]`.
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub p_max: f64,
     /// Bisection tolerance (kg m/s).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub p_tol: f64,
     /// First bracket step (kg m/s) when a bisection starts from a guess (pose refinement).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub bracket_step: f64,
     /// Pose optimisation budgets.
     pub pose: PoseSettings,
@@ -46,24 +60,33 @@ pub struct Settings {
 #[serde(deny_unknown_fields, default)]
 pub struct PoseSettings {
     /// Grid points per joint dimension of the global stage of the effort optimiser.
+    #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 2, 10000>")]
     pub effort_grid: usize,
     /// Nelder-Mead iterations of the effort optimiser's local stage.
+    #[serde(deserialize_with = "crate::study::config::value::count_in::<_, 0, 1000000>")]
     pub effort_iters: u64,
     /// The robust optimiser's global stage evaluates `robust_grid^(n-1)` feasible poses.
+    #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 2, 10000>")]
     pub robust_grid: usize,
     /// Number of best grid points refined locally by the robust optimiser.
+    #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 0, 1000>")]
     pub robust_starts: usize,
     /// Nelder-Mead iterations per local refinement of the robust optimiser.
+    #[serde(deserialize_with = "crate::study::config::value::count_in::<_, 0, 1000000>")]
     pub robust_iters: u64,
     /// Initial Nelder-Mead simplex edge (rad) of the robust refinement.
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub robust_step: f64,
     /// Local refinements start only from global samples whose smaller bound is at least this
     /// fraction of the strongest sample's.
+    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
     pub weak_fraction: f64,
     /// Steady-state poses keep every absolute link angle this far (rad) inside the simulation's
     /// `max_link_angle` failure limit.
+    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
     pub link_margin: f64,
     /// Weight of the steady-state effort (N^2 m^2) added to `(p+ + p-)^2` to break ties.
+    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
     pub tie_weight: f64,
 }
 
@@ -127,14 +150,55 @@ impl Settings {
         if !(positive(self.dt) && self.horizon.is_finite() && self.horizon >= self.dt) {
             return bad("need dt > 0 and horizon >= dt");
         }
-        if !(self.p_max > 0.0 && self.p_tol > 0.0) {
-            return bad("need p_max > 0 and p_tol > 0");
+        // Finite bounds keep every bisection and bracket finite: at most
+        // log2(p_max / p_tol) + log2(p_max / bracket_step) + 2 trials per bound.
+        if !(positive(self.p_max) && positive(self.p_tol) && positive(self.bracket_step)) {
+            return bad("need finite p_max > 0, p_tol > 0 and bracket_step > 0");
         }
-        if !(self.r > 0.0 && self.q_angle >= 0.0 && self.q_rate >= 0.0) {
-            return bad("need r > 0, q_angle >= 0, q_rate >= 0");
+        if self.p_tol > self.p_max {
+            return Err(PendulumError::Settings(format!(
+                "p_tol ({}) must not exceed p_max ({}): the bisection would stop at once",
+                self.p_tol, self.p_max
+            )));
         }
-        if self.pose.effort_grid < 2 || self.pose.robust_grid < 2 {
-            return bad("pose grids need at least 2 points per dimension");
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !(positive(self.r) && nonneg(self.q_angle) && nonneg(self.q_rate)) {
+            return bad("need finite r > 0, q_angle >= 0, q_rate >= 0");
+        }
+        if !(positive(self.theta_tol) && positive(self.thetadot_tol)) {
+            return bad("need finite theta_tol > 0 and thetadot_tol > 0");
+        }
+        self.pose.validate(self.max_link_angle)
+    }
+}
+
+impl PoseSettings {
+    /// Largest grid points per dimension (and local starts) a study may ask for.
+    pub const MAX_GRID: usize = 10000;
+
+    fn validate(&self, max_link_angle: f64) -> Result<()> {
+        let bad = |what: &str| Err(PendulumError::Settings(what.to_string()));
+        let grids = [self.effort_grid, self.robust_grid];
+        if grids.iter().any(|g| !(2..=Self::MAX_GRID).contains(g)) {
+            return bad("pose grids need 2 to 10000 points per dimension");
+        }
+        if self.robust_starts > 1000
+            || self.effort_iters > 1_000_000
+            || self.robust_iters > 1_000_000
+        {
+            return bad(
+                "pose budgets: robust_starts <= 1000, effort_iters and robust_iters <= 1e6",
+            );
+        }
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !(self.robust_step.is_finite() && self.robust_step > 0.0) {
+            return bad("pose.robust_step must be a finite number > 0");
+        }
+        if !(nonneg(self.weak_fraction) && nonneg(self.tie_weight) && nonneg(self.link_margin)) {
+            return bad("pose.weak_fraction, tie_weight and link_margin must be finite and >= 0");
+        }
+        if !(max_link_angle.is_finite() && max_link_angle > self.link_margin) {
+            return bad("need a finite max_link_angle > pose.link_margin");
         }
         Ok(())
     }

@@ -11,8 +11,11 @@ use crate::report::{Claim, Verdict};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Heights {
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub from: f64,
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub to: f64,
+    #[serde(deserialize_with = "super::config::value::count_in_usize::<_, 1, 10000>")]
     pub count: usize,
 }
 
@@ -52,9 +55,18 @@ pub struct ModelConfig {
 pub struct SweepConfig<S, P> {
     pub model: ModelConfig,
     pub sweep: S,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "valid_settings")]
     pub settings: Settings,
     pub paper: P,
+}
+
+/// `[settings]`, checked as a whole (e.g. `p_tol <= p_max`) where the file is read, so an
+/// error names the file and the table.
+pub fn valid_settings<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Settings, D::Error> {
+    let s = Settings::deserialize(d)?;
+    s.validate()
+        .map_err(|e| <D::Error as serde::de::Error>::custom(format!("in [settings]: {e}")))?;
+    Ok(s)
 }
 
 /// `settings` as a cache key for bounds and simulations at a given pose: they read no pose

@@ -26,6 +26,7 @@ pub struct Sweep {
 #[serde(deny_unknown_fields)]
 pub struct Paper {
     /// Joint-locked ATR's bounds over unlocked LQR's, at least (percent).
+    #[serde(deserialize_with = "super::config::value::finite")]
     pub locked_gain_percent: f64,
     pub agreement: Agreement,
 }
@@ -35,6 +36,7 @@ pub struct Paper {
 #[serde(deny_unknown_fields)]
 pub struct Agreement {
     /// The smallest gain (percent) that reproduces the paper's.
+    #[serde(deserialize_with = "super::config::value::finite")]
     pub min_locked_gain_percent: f64,
 }
 

@@ -11,7 +11,7 @@ use super::atr_common::{
 };
 use super::{IntervalBreaks, StudyContext, interval_breaks};
 use crate::pendulum::bounds::{run_impulse, scan_impulses};
-use crate::pendulum::pose::{Criterion, effort_pose_settings, optimal_pose};
+use crate::pendulum::pose::{Criterion, check_reachable, effort_pose_settings, optimal_pose};
 use crate::pendulum::{Bounds, Controller, Model, Settings, SimOptions, Strategy, bounds_of};
 use crate::report::Claim;
 use crate::report::plot::{Figure, Panel, Series};
@@ -23,6 +23,7 @@ pub type Config = SweepConfig<Sweep, Paper>;
 pub struct Sweep {
     pub heights: Heights,
     /// Heights (m) of the stick figures of Fig. 4b (nearest computed heights are drawn).
+    #[serde(deserialize_with = "super::config::value::nonempty_finite")]
     pub stick_heights: Vec<f64>,
     /// Check the bisection's assumption on a grid of impulses (off when absent).
     #[serde(default)]
@@ -35,6 +36,7 @@ pub struct Sweep {
 #[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntervalCheck {
+    #[serde(deserialize_with = "super::config::value::nonempty")]
     pub families: Vec<Criterion>,
     /// Grid step (kg m/s).
     #[serde(deserialize_with = "super::config::value::positive")]
@@ -56,12 +58,15 @@ fn two() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct Paper {
     /// ATR and UTR over LQR at the same pose, every pose family (percent).
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
     pub gain_over_lqr_percent: [f64; 2],
     /// Each strategy at its own robust poses over LQR at its own, smaller bound (percent).
     pub own_pose_gain_percent: OwnPoseGain,
     /// The y_com range (m) where UTR's forward bound need not exceed ATR's.
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
     pub utr_forward_exception_m: [f64; 2],
     /// Largest ankle torque magnitude in the runs at the bounds (N m).
+    #[serde(deserialize_with = "super::config::value::finite")]
     pub peak_ankle_torque_nm: f64,
     pub agreement: Agreement,
 }
@@ -69,7 +74,9 @@ pub struct Paper {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OwnPoseGain {
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
     pub utr: [f64; 2],
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
     pub atr: [f64; 2],
 }
 
@@ -78,12 +85,16 @@ pub struct OwnPoseGain {
 #[serde(deny_unknown_fields)]
 pub struct Agreement {
     /// Each end of a gain range within this many percentage points.
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub gain_points: f64,
     /// CoM locations closer than this (m) are equal.
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub equal_pose_dx_m: f64,
     /// Share of heights at which the effort / robustness trade-off must hold.
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub tradeoff_fraction: f64,
     /// Accepted range of the peak ankle torque (N m).
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
     pub peak_ankle_torque_nm: [f64; 2],
 }
 
@@ -215,8 +226,31 @@ fn label(c: Criterion) -> String {
     }
 }
 
+/// Most impulses one interval-check scan may run (`range * p_max / step`).
+const MAX_SCAN: f64 = 100_000.0;
+
+/// Refuses an interval check whose scans could run without bound, before anything runs.
+fn check_scan_size(ic: &IntervalCheck, s: &Settings) -> Result<()> {
+    let worst = ic.range * s.p_max / ic.step;
+    anyhow::ensure!(
+        worst.is_finite() && worst <= MAX_SCAN,
+        "sweep.interval_check: range ({}) x p_max ({} kg m/s) / step ({} kg m/s) allows {worst:e} \
+         impulses per scan; expected at most {MAX_SCAN:e} (lower range or p_max, or raise step)",
+        ic.range,
+        s.p_max,
+        ic.step
+    );
+    Ok(())
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let m = model(&cfg.model.links, &cfg.settings)?;
+    if let Some(ic) = &cfg.sweep.interval_check {
+        check_scan_size(ic, &cfg.settings)?;
+    }
+    for &y in &cfg.sweep.heights.values()? {
+        check_reachable(&m, y, &cfg.settings).map_err(|e| anyhow::anyhow!("sweep.heights: {e}"))?;
+    }
     let grid = compute(ctx, cfg, &m)?;
     write_poses(ctx, &grid, &cfg.settings)?;
     write_sticks(ctx, &grid, &m, &cfg.sweep.stick_heights)?;
@@ -640,7 +674,7 @@ fn interval_claim(ic: &IntervalCheck, checked: usize, trials: usize, broken: &[S
                 broken.join("; ")
             )
         },
-        verdict(true, broken.is_empty()),
+        verdict(checked > 0, broken.is_empty()),
     )
 }
 
@@ -844,6 +878,17 @@ fn peak_torque_claim(grid: &Grid, paper: &Paper) -> Claim {
 mod tests {
     use super::*;
     use crate::report::Verdict;
+
+    #[test]
+    fn an_interval_check_over_zero_cases_is_not_run() {
+        let ic = IntervalCheck {
+            families: vec![Criterion::Sse],
+            step: 1.0,
+            range: 2.0,
+        };
+        assert_eq!(interval_claim(&ic, 0, 0, &[]).verdict, Verdict::NotRun);
+        assert_eq!(interval_claim(&ic, 4, 9, &[]).verdict, Verdict::Reproduced);
+    }
 
     const PAPER: &str = r#"
         gain_over_lqr_percent = [10.0, 149.0]

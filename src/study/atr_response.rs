@@ -17,7 +17,7 @@ use crate::report::plot::{Figure, Panel, Series, Style};
 pub struct Config {
     pub model: ModelConfig,
     pub response: Response,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::atr_common::valid_settings")]
     pub settings: Settings,
     pub paper: Paper,
 }
@@ -26,11 +26,15 @@ pub struct Config {
 #[serde(deny_unknown_fields)]
 pub struct Response {
     /// CoM height of the least-effort pose (m).
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub y_com: f64,
     /// Impulses (kg m/s); the first is the paper's.
+    #[serde(deserialize_with = "super::config::value::nonempty_finite")]
     pub impulses: Vec<f64>,
+    #[serde(deserialize_with = "super::config::value::nonempty")]
     pub strategies: Vec<Strategy>,
     /// Keep every n-th RK4 step in the tables.
+    #[serde(deserialize_with = "super::config::value::count_in_usize::<_, 1, 1000000>")]
     pub record_every: usize,
 }
 
@@ -39,6 +43,7 @@ pub struct Response {
 #[serde(deny_unknown_fields)]
 pub struct Paper {
     /// How much earlier (s) UTR hands back to LQR than ATR.
+    #[serde(deserialize_with = "super::config::value::finite")]
     pub switch_back_earlier_s: f64,
     pub agreement: Agreement,
 }
@@ -48,8 +53,10 @@ pub struct Paper {
 #[serde(deny_unknown_fields)]
 pub struct Agreement {
     /// Largest |CoP - RoT edge| (m) while adapting that still counts as "exactly at the edge".
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub cop_edge_m: f64,
     /// Accepted error (s) of the switch-back time difference.
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub switch_back_s: f64,
 }
 

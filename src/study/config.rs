@@ -162,6 +162,84 @@ pub mod value {
     pub fn at_least_one<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         finite_above(d, 1.0, false)
     }
+
+    /// A finite number.
+    pub fn finite<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        finite_above(d, f64::NEG_INFINITY, false)
+    }
+
+    /// A finite number >= 0.
+    pub fn finite_nonneg<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        finite_above(d, 0.0, false)
+    }
+
+    /// Two finite numbers `[a, b]`.
+    pub fn finite_pair<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+        let v = <[f64; 2]>::deserialize(d)?;
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(v)
+        } else {
+            Err(D::Error::custom(format!(
+                "expected two finite numbers, got [{}, {}]",
+                v[0], v[1]
+            )))
+        }
+    }
+
+    /// A list with at least one entry.
+    pub fn nonempty<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Vec<T>, D::Error> {
+        let v = Vec::<T>::deserialize(d)?;
+        if v.is_empty() {
+            Err(D::Error::custom("expected a non-empty list, got []"))
+        } else {
+            Ok(v)
+        }
+    }
+
+    /// A non-empty list of finite numbers.
+    pub fn nonempty_finite<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let v: Vec<f64> = nonempty(d)?;
+        match v.iter().find(|x| !x.is_finite()) {
+            Some(x) => Err(D::Error::custom(format!(
+                "expected finite numbers, got {x}"
+            ))),
+            None => Ok(v),
+        }
+    }
+
+    /// A non-empty list of finite numbers >= 0.
+    pub fn nonempty_nonneg<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let v = nonempty_finite(d)?;
+        match v.iter().find(|x| **x < 0.0) {
+            Some(x) => Err(D::Error::custom(format!(
+                "expected finite numbers >= 0, got {x}"
+            ))),
+            None => Ok(v),
+        }
+    }
+
+    /// A count `LO..=HI` (an upper limit keeps a typo from allocating without bound).
+    pub fn count_in<'de, D: Deserializer<'de>, const LO: u64, const HI: u64>(
+        d: D,
+    ) -> Result<u64, D::Error> {
+        let v = u64::deserialize(d)?;
+        if (LO..=HI).contains(&v) {
+            Ok(v)
+        } else {
+            Err(D::Error::custom(format!(
+                "expected a count from {LO} to {HI}, got {v}"
+            )))
+        }
+    }
+
+    /// [`count_in`] for `usize` fields.
+    pub fn count_in_usize<'de, D: Deserializer<'de>, const LO: u64, const HI: u64>(
+        d: D,
+    ) -> Result<usize, D::Error> {
+        count_in::<D, LO, HI>(d).and_then(|v| usize::try_from(v).map_err(D::Error::custom))
+    }
 }
 
 /// Deep merge: tables merge key by key, anything else is replaced (keeping the override's span,

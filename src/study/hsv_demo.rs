@@ -16,16 +16,22 @@ use super::StudyContext;
 #[serde(deny_unknown_fields)]
 pub struct Chain {
     /// Number of masses (states = 2 x masses).
+    #[serde(deserialize_with = "super::config::value::count_in_usize::<_, 1, 200>")]
     pub masses: usize,
     /// Mass of each body [kg].
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub mass: f64,
     /// Stiffness between neighbours [N/m].
+    #[serde(deserialize_with = "super::config::value::finite")]
     pub stiffness: f64,
     /// Stiffness of the first mass to the ground [N/m]; negative makes the chain unstable.
+    #[serde(deserialize_with = "super::config::value::finite")]
     pub ground_stiffness: f64,
     /// Viscous damping between neighbours [N s/m].
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub damping: f64,
     /// Indices (0-based) of the actuated masses.
+    #[serde(deserialize_with = "super::config::value::nonempty")]
     pub actuated: Vec<usize>,
 }
 
@@ -33,13 +39,18 @@ pub struct Chain {
 #[serde(deny_unknown_fields)]
 pub struct Sweep {
     /// FBR Riccati regularisation `eps` values.
+    #[serde(deserialize_with = "super::config::value::nonempty_nonneg")]
     pub regularizations: Vec<f64>,
     /// Task outputs: `first` (position and velocity of mass 0), `last` (of the last mass),
     /// `positions` (every position), `all_states` (C = I).
+    #[serde(deserialize_with = "super::config::value::nonempty")]
     pub tasks: Vec<String>,
     /// Required decay rates: MSR stops at the first `r` whose closed loop has every pole with
     /// `Re < -margin` (0 is the paper's criterion, "no pole with positive real part").
-    #[serde(default = "default_margins")]
+    #[serde(
+        default = "default_margins",
+        deserialize_with = "super::config::value::nonempty_nonneg"
+    )]
     pub stability_margins: Vec<f64>,
 }
 
@@ -51,10 +62,16 @@ fn default_margins() -> Vec<f64> {
 #[serde(deny_unknown_fields)]
 pub struct MsrSettings {
     /// MSR's pole tolerance (step 6).
-    #[serde(default = "default_pole_tol")]
+    #[serde(
+        default = "default_pole_tol",
+        deserialize_with = "super::config::value::positive"
+    )]
     pub pole_tol: f64,
     /// Regularisation whose HSVs the figure shows (the nearest swept value).
-    #[serde(default = "default_reg")]
+    #[serde(
+        default = "default_reg",
+        deserialize_with = "super::config::value::finite_nonneg"
+    )]
     pub figure_regularization: f64,
 }
 
