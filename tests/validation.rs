@@ -152,3 +152,35 @@ fn settings_with_an_unbounded_bisection_are_refused() {
         assert!(s.validate().is_err(), "{s:?}");
     }
 }
+
+#[test]
+fn invalid_msr_weights_and_tolerances_are_load_errors() {
+    for (name, from, to, key) in [
+        (
+            "q-negative",
+            "q_weight = 1.0",
+            "q_weight = -1.0",
+            "q_weight",
+        ),
+        ("r-zero", "r_weight = 1.0", "r_weight = 0.0", "r_weight"),
+        (
+            "tol-negative",
+            "pole_tol = 1e-9 ",
+            "pole_tol = -1.0 ",
+            "pole_tol",
+        ),
+        (
+            "margin-nan",
+            "stability_margin = 0.0",
+            "stability_margin = nan",
+            "stability_margin",
+        ),
+    ] {
+        load_error(
+            name,
+            "tmsr_table1",
+            replace(from, to),
+            &[key, "expected a finite number"],
+        );
+    }
+}

@@ -82,13 +82,18 @@ pub fn load_model<'a>(
 #[serde(deny_unknown_fields, default)]
 pub struct MsrConfig {
     /// Unstable when Re > pole_tol inside MSR.
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub pole_tol: f64,
     /// eps of FBR's regularised Riccati equation.
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub fbr_regularization: f64,
     /// LQR weights `Q = q_weight I` (on the minimal states) and `R = r_weight I`.
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub q_weight: f64,
+    #[serde(deserialize_with = "super::config::value::positive")]
     pub r_weight: f64,
     /// Required decay `Re < -margin` of the closed loop (0: the paper's criterion).
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub stability_margin: f64,
 }
 

@@ -264,6 +264,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     write_experiments(ctx, cfg, &models, &outcomes)?;
     experiment_claims(ctx, cfg, &models, &outcomes);
     comparison_claims(ctx, cfg, &outcomes)?;
+    order_claims(ctx, cfg, &models);
     ctx.summary(
         "settings",
         serde_json::json!({"run": cfg.run, "mass_kg": robot.model.mass()}),
@@ -376,7 +377,7 @@ fn write_experiments(
     Ok(())
 }
 
-/// Each experiment against the paper's outcome, and the orders the controllers used.
+/// Each experiment against the paper's outcome.
 fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outcomes: &[Outcome]) {
     for (e, o) in cfg.experiments.iter().zip(outcomes) {
         let Some(paper) = e.paper_success else {
@@ -411,6 +412,10 @@ fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outc
             Verdict::from_bool(o.success == paper),
         );
     }
+}
+
+/// The reduced orders the controllers used against the paper's r.
+fn order_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models) {
     for (task, &r_paper) in &cfg.paper_r {
         if let Some(m) = models.get(&(task.as_str(), None)) {
             ctx.claim_with(
