@@ -135,3 +135,59 @@ fn an_unwritable_index_is_one_more_failure_after_the_studies_own() {
     assert!(outcomes[1].error.is_some());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every CSV under `dir` (not the cache), by its path relative to `dir`.
+fn tables(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() && p.file_name().is_some_and(|n| n != "cache") {
+            v.extend(
+                tables(&p)
+                    .into_iter()
+                    .map(|(q, b)| (Path::new(p.file_name().unwrap()).join(q), b)),
+            );
+        } else if p.extension().is_some_and(|x| x == "csv") {
+            v.push((
+                PathBuf::from(p.file_name().unwrap()),
+                std::fs::read(&p).unwrap(),
+            ));
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn a_run_killed_midway_resumes_to_the_same_bytes() {
+    let dir = scratch("kill");
+    let (file, _) = copy_study("atr_locked", &dir);
+    let stance = |out: &Path| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_stance"));
+        c.arg("study")
+            .arg(&file)
+            .arg("--quick")
+            .arg("--out")
+            .arg(out);
+        c.stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null());
+        c
+    };
+    let whole = dir.join("whole");
+    assert!(stance(&whole).status().unwrap().success());
+    let resumed = dir.join("resumed");
+    // Killed at several moments (before, during and after the sweep), then run to the end.
+    for wait_ms in [50, 300, 1000] {
+        let mut child = stance(&resumed).spawn().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        assert!(stance(&resumed).status().unwrap().success());
+        assert_eq!(
+            tables(&resumed),
+            tables(&whole),
+            "killed after {wait_ms} ms"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
