@@ -6,15 +6,16 @@
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
+use super::StudyContext;
 use super::atr_common::{
     Heights, SweepConfig, bound_settings, claim, gain_percent, model, range, range_matches, verdict,
 };
-use super::{IntervalBreaks, StudyContext, interval_breaks};
 use crate::pendulum::bounds::{run_impulse, scan_impulses};
 use crate::pendulum::pose::{Criterion, check_reachable, effort_pose_settings, optimal_pose};
 use crate::pendulum::{Bounds, Controller, Model, Settings, SimOptions, Strategy, bounds_of};
 use crate::report::Claim;
 use crate::report::plot::{Figure, Panel, Series};
+use crate::search::{IntervalBreaks, interval_breaks};
 
 pub type Config = SweepConfig<Sweep, Paper>;
 

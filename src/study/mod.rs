@@ -27,8 +27,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use config::Source;
-// Moved to `crate::search`; kept here so the `atr_*` kinds' imports still resolve.
-pub use crate::search::{IntervalBreaks, interval_breaks};
 
 /// How a run is asked for on the command line.
 #[derive(Clone, Debug)]
@@ -155,7 +153,10 @@ impl StudyContext {
             .map(|(i, k)| *first_of.entry(k.as_str()).or_insert(i))
             .collect();
         let unique: Vec<usize> = (0..points.len()).filter(|&i| owner[i] == i).collect();
-        let copies = |i: usize| owner.iter().filter(|&&o| o == i).count() as u64;
+        let mut copies = vec![0u64; points.len()];
+        for &o in &owner {
+            copies[o] += 1;
+        }
         let computed = std::sync::atomic::AtomicUsize::new(0);
         let results: Vec<Result<R>> = unique
             .par_iter()
@@ -177,7 +178,7 @@ impl StudyContext {
                         r
                     }
                 };
-                bar.inc(copies(i));
+                bar.inc(copies[i]);
                 Ok(r)
             })
             .collect();
@@ -278,52 +279,43 @@ impl StudyContext {
         self.extra.insert(key.to_string(), value);
     }
 
-    /// `summary.json` of a study that failed: its error and nothing that claims a result, so
-    /// the index marks it FAILED instead of showing an earlier run's verdicts.
-    fn write_failure(&self, seconds: f64, error: &anyhow::Error) -> Result<()> {
-        let m = serde_json::json!({
-            "study": self.name(),
-            "kind": self.kind(),
-            "title": self.source.header.title.clone().unwrap_or_else(|| self.name().to_string()),
-            "description": self.source.header.description.clone().unwrap_or_default(),
-            "file": self.source.path.display().to_string(),
-            "quick": self.quick,
-            "seconds": seconds,
-            "error": format!("{error:#}"),
-            "claims": [],
-            "figures": [],
-            "tables": [],
-        });
-        let bytes = serde_json::to_vec_pretty(&m)?;
-        crate::report::write_atomic(&self.out_dir.join("summary.json"), &bytes)?;
-        Ok(())
-    }
-
-    fn write_summary(&self, seconds: f64) -> Result<()> {
+    /// The entries every `summary.json` starts with: which study, from which file, how long.
+    fn summary_head(&self, seconds: f64) -> serde_json::Map<String, serde_json::Value> {
+        let h = &self.source.header;
         let mut m = serde_json::Map::new();
         m.insert("study".into(), self.name().into());
         m.insert("kind".into(), self.kind().into());
-        m.insert(
-            "title".into(),
-            self.source
-                .header
-                .title
-                .clone()
-                .unwrap_or_else(|| self.name().to_string())
-                .into(),
-        );
+        let title = h.title.clone().unwrap_or_else(|| self.name().to_string());
+        m.insert("title".into(), title.into());
         m.insert(
             "description".into(),
-            self.source
-                .header
-                .description
-                .clone()
-                .unwrap_or_default()
-                .into(),
+            h.description.clone().unwrap_or_default().into(),
         );
         m.insert("file".into(), self.source.path.display().to_string().into());
         m.insert("quick".into(), self.quick.into());
         m.insert("seconds".into(), seconds.into());
+        m
+    }
+
+    fn put_summary(&self, m: serde_json::Map<String, serde_json::Value>) -> Result<()> {
+        let bytes = serde_json::to_vec_pretty(&serde_json::Value::Object(m))?;
+        crate::report::write_atomic(&self.out_dir.join("summary.json"), &bytes)?;
+        Ok(())
+    }
+
+    /// `summary.json` of a study that failed: its error and nothing that claims a result, so
+    /// the index marks it FAILED instead of showing an earlier run's verdicts.
+    fn write_failure(&self, seconds: f64, error: &anyhow::Error) -> Result<()> {
+        let mut m = self.summary_head(seconds);
+        m.insert("error".into(), format!("{error:#}").into());
+        for empty in ["claims", "figures", "tables"] {
+            m.insert(empty.into(), serde_json::Value::Array(Vec::new()));
+        }
+        self.put_summary(m)
+    }
+
+    fn write_summary(&self, seconds: f64) -> Result<()> {
+        let mut m = self.summary_head(seconds);
         m.insert("claims".into(), serde_json::to_value(&self.claims)?);
         m.insert("figures".into(), serde_json::to_value(&self.figures)?);
         m.insert("tables".into(), serde_json::to_value(&self.tables)?);
@@ -332,9 +324,7 @@ impl StudyContext {
         for (k, v) in &self.extra {
             m.entry(k.clone()).or_insert_with(|| v.clone());
         }
-        let bytes = serde_json::to_vec_pretty(&serde_json::Value::Object(m))?;
-        crate::report::write_atomic(&self.out_dir.join("summary.json"), &bytes)?;
-        Ok(())
+        self.put_summary(m)
     }
 }
 
