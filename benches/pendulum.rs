@@ -1,9 +1,11 @@
-//! One bisected impulse bound, and one full robust-pose cost evaluation (LQR design + both
-//! bisections), on the Atlas three-link model at the least-effort pose for y_com = 0.76 m.
+//! One bisected impulse bound, one full robust-pose cost evaluation (LQR design + both
+//! bisections), on the Atlas three-link model at the least-effort pose for y_com = 0.76 m; and
+//! the robust search's two stages at that height (the shared family grid, one local search).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
+use stance::pendulum::robust::{family_grid, robust_pose};
 use stance::pendulum::{Controller, Model, Settings, Strategy, bound, bounds_of};
 
 const POSE: [f64; 3] = [0.35461729079783477, 1.2473321266723278, 1.6095778289890204];
@@ -29,6 +31,39 @@ fn benches(c: &mut Criterion) {
             pool.install(|| {
                 let ctrl = Controller::design(&m, black_box(&POSE), Strategy::Atr, &s).unwrap();
                 bounds_of(&m, &ctrl, &s).unwrap().asymmetry_cost()
+            })
+        })
+    });
+    g.finish();
+    let mut g = c.benchmark_group("pendulum_robust");
+    g.sample_size(10);
+    let ps = &s.pose;
+    let grid = pool.install(|| {
+        family_grid(&m, 0.76, &Strategy::ALL, &s, ps.robust_grid, ps.grid_p_tol).unwrap()
+    });
+    g.bench_function("family_grid_three_strategies", |b| {
+        b.iter(|| {
+            pool.install(|| {
+                family_grid(
+                    &m,
+                    black_box(0.76),
+                    &Strategy::ALL,
+                    &s,
+                    ps.robust_grid,
+                    ps.grid_p_tol,
+                )
+                .unwrap()
+                .cells
+                .len()
+            })
+        })
+    });
+    g.bench_function("robust_search_atr", |b| {
+        b.iter(|| {
+            pool.install(|| {
+                robust_pose(&m, 0.76, Strategy::Atr, &s, black_box(&grid), &[])
+                    .unwrap()
+                    .score
             })
         })
     });

@@ -13,6 +13,12 @@ pub enum Trial<F> {
     Failed(F),
 }
 
+impl<F> Trial<F> {
+    pub fn is_survived(&self) -> bool {
+        matches!(self, Trial::Survived)
+    }
+}
+
 impl Trial<()> {
     /// A trial with no failure reason.
     pub fn from_bool(survived: bool) -> Self {

@@ -7,10 +7,10 @@ use serde::{Deserialize, Serialize};
 use std::convert::Infallible;
 
 use super::Result;
-use super::impulse::velocity_jump;
+use super::impulse::velocity_jump_as;
 use super::model::Model;
 use super::settings::Settings;
-use super::simulate::{SimOptions, SimResult, Workspace, simulate_in};
+use super::simulate::{Failure, SimOptions, SimResult, Workspace, simulate_in};
 use super::strategy::{Controller, Strategy};
 use crate::search::{self, Boundary, Trial};
 
@@ -65,7 +65,7 @@ pub fn bound_near(
     if !trials.recovers(0.0) {
         return Ok(0.0);
     }
-    Ok(bisect(&mut trials, sign, guess))
+    Ok(bisect(&mut trials, sign, guess).0)
 }
 
 /// Impulse runs of one controller from rest at `theta*`, with reused buffers.
@@ -81,7 +81,7 @@ struct Trials<'a> {
 
 impl<'a> Trials<'a> {
     fn new(model: &'a Model, ctrl: &'a Controller, settings: &'a Settings) -> Result<Self> {
-        let unit_jump = velocity_jump(model, &ctrl.theta_star, 1.0)?
+        let unit_jump = velocity_jump_as(model, &ctrl.theta_star, 1.0, settings.impulse)?
             .as_slice()
             .to_vec();
         Ok(Self {
@@ -112,21 +112,30 @@ impl<'a> Trials<'a> {
 
     /// Whether the controller recovers from the signed impulse `p`.
     fn recovers(&mut self, p: f64) -> bool {
-        self.run(p, SimOptions::default()).success()
+        self.trial(p).is_survived()
+    }
+
+    /// The signed impulse `p`'s run as a trial, failing with its rule.
+    fn trial(&mut self, p: f64) -> Trial<Failure> {
+        match self.run(p, SimOptions::default()).failure {
+            None => Trial::Survived,
+            Some(f) => Trial::Failed(f),
+        }
     }
 }
 
-/// [`bound_near`] once the unpushed run is known to succeed.
-fn bisect(trials: &mut Trials, sign: f64, guess: Option<f64>) -> f64 {
+/// [`bound_near`] once the unpushed run is known to succeed: the bound and the rule that failed
+/// the smallest failed impulse above it (`None` if `p_max` was recovered).
+fn bisect(trials: &mut Trials, sign: f64, guess: Option<f64>) -> (f64, Option<Failure>) {
     let settings = trials.settings;
-    let trial = |p: f64| Ok::<_, Infallible>(Trial::from_bool(trials.recovers(p * sign)));
+    let trial = |p: f64| Ok::<_, Infallible>(trials.trial(p * sign));
     let guess = guess.map(|g| (g, settings.bracket_step));
     let Ok(b) = search::largest_survived_from(trial, settings.p_max, settings.p_tol, guess);
     match b {
-        Boundary::AllSurvived => settings.p_max,
+        Boundary::AllSurvived => (settings.p_max, None),
         // Not reached: the zero impulse is known to be recovered and is never tried again.
-        Boundary::ZeroFails(()) => 0.0,
-        Boundary::Between(b) => b.survived,
+        Boundary::ZeroFails(f) => (0.0, Some(f)),
+        Boundary::Between(b) => (b.survived, Some(b.failure)),
     }
 }
 
@@ -162,24 +171,84 @@ pub fn bounds_near(
     settings: &Settings,
     guess: Option<Bounds>,
 ) -> Result<Bounds> {
+    bounds_detail(model, ctrl, settings, guess).map(|d| d.bounds)
+}
+
+/// Bounds with the rule that limits each: the failure of the smallest failed impulse just past
+/// it (the failure of the unpushed run for both when that fails; `None` when `p_max` itself
+/// was recovered).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BoundsDetail {
+    pub bounds: Bounds,
+    pub limit_plus: Option<Failure>,
+    pub limit_minus: Option<Failure>,
+}
+
+impl BoundsDetail {
+    /// Either bound is set by the convergence rule at the horizon, not by a fall.
+    pub fn convergence_limited(&self) -> bool {
+        [self.limit_plus, self.limit_minus].contains(&Some(Failure::NotConverged))
+    }
+}
+
+/// [`bounds_near`] with each bound's limiting rule.
+pub fn bounds_detail(
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    guess: Option<Bounds>,
+) -> Result<BoundsDetail> {
     // One unpushed run serves both directions (it is a full-horizon success, the dearest kind).
     let mut forward = Trials::new(model, ctrl, settings)?;
-    if !forward.recovers(0.0) {
-        return Ok(Bounds {
-            p_plus: 0.0,
-            p_minus: 0.0,
+    if let Trial::Failed(f) = forward.trial(0.0) {
+        return Ok(BoundsDetail {
+            bounds: Bounds {
+                p_plus: 0.0,
+                p_minus: 0.0,
+            },
+            limit_plus: Some(f),
+            limit_minus: Some(f),
         });
     }
     let mut backward = Trials::new(model, ctrl, settings)?;
     let (gp, gm) = (guess.map(|g| g.p_plus), guess.map(|g| -g.p_minus));
-    let (p, m) = rayon::join(
+    let ((p, lp), (m, lm)) = rayon::join(
         || bisect(&mut forward, 1.0, gp),
         || bisect(&mut backward, -1.0, gm),
     );
-    Ok(Bounds {
-        p_plus: p,
-        p_minus: -m,
+    Ok(BoundsDetail {
+        bounds: Bounds {
+            p_plus: p,
+            p_minus: -m,
+        },
+        limit_plus: lp,
+        limit_minus: lm,
     })
+}
+
+/// Whether a bound set by the convergence rule depends on the horizon: the bounds are bisected
+/// again with twice the horizon (from the first ones as guesses), and a convergence-limited
+/// bound that moves by more than `2 p_tol` is horizon-limited. A bound set by a fall is never.
+pub fn horizon_limited(
+    model: &Model,
+    ctrl: &Controller,
+    settings: &Settings,
+    detail: &BoundsDetail,
+) -> Result<bool> {
+    if !detail.convergence_limited() {
+        return Ok(false);
+    }
+    let long = Settings {
+        horizon: 2.0 * settings.horizon,
+        ..settings.clone()
+    };
+    let again = bounds_detail(model, ctrl, &long, Some(detail.bounds))?;
+    let moved = |a: f64, b: f64| (a - b).abs() > 2.0 * settings.p_tol;
+    let nc = Some(Failure::NotConverged);
+    Ok(
+        (detail.limit_plus == nc && moved(detail.bounds.p_plus, again.bounds.p_plus))
+            || (detail.limit_minus == nc && moved(detail.bounds.p_minus, again.bounds.p_minus)),
+    )
 }
 
 /// Designs the LQR about `theta_star` and bisects both bounds of `strategy`.

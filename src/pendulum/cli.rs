@@ -4,7 +4,8 @@ use serde_json::{Value, json};
 
 use super::bounds::bounds;
 use super::model::Model;
-use super::pose::{Criterion, effort_pose, robust_pose};
+use super::pose::{Criterion, effort_pose};
+use super::robust::robust_pose_alone;
 use super::settings::Settings;
 use super::strategy::Strategy;
 use super::{PendulumError, Result};
@@ -85,9 +86,10 @@ pub fn pose_json(y_com: f64, criterion: &str, links: &str, settings: &Settings) 
             json!({"criterion": "sse", "theta": p.theta, "x_com": p.x_com, "y_com": p.y_com, "effort": p.effort})
         }
         Criterion::Robust(s) => {
-            let r = robust_pose(&model, y_com, s, settings)?;
+            let r = robust_pose_alone(&model, y_com, s, settings)?;
             json!({"criterion": s.name(), "theta": r.pose.theta, "x_com": r.pose.x_com, "y_com": r.pose.y_com,
-                   "effort": r.pose.effort, "p_plus": r.bounds.p_plus, "p_minus": r.bounds.p_minus, "cost": r.cost})
+                   "effort": r.pose.effort, "p_plus": r.bounds().p_plus, "p_minus": r.bounds().p_minus, "cost": r.cost,
+                   "horizon_limited": r.evaluation.horizon_limited})
         }
     })
 }

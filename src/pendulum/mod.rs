@@ -15,11 +15,14 @@ pub mod impulse;
 pub mod model;
 pub mod neldermead;
 pub mod pose;
+pub mod robust;
 pub mod settings;
 pub mod simulate;
 pub mod strategy;
 
-pub use bounds::{Bounds, bound, bound_near, bounds, bounds_near, bounds_of};
+pub use bounds::{
+    Bounds, BoundsDetail, bound, bound_near, bounds, bounds_detail, bounds_near, bounds_of,
+};
 pub use model::{Link, Model};
 pub use settings::Settings;
 pub use simulate::{Failure, SimOptions, SimResult, Trajectory, Workspace, simulate_in};

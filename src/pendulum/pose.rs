@@ -1,5 +1,5 @@
-//! Steady-state poses for a CoM height: least effort (paper Eq. 15) and most symmetric-robust
-//! (`min (p+ + p-)^2`, ties by least effort) per strategy.
+//! Steady-state poses for a CoM height: the family of admissible poses and the least-effort
+//! pose (paper Eq. 15). The most symmetric-robust poses are searched in `robust.rs`.
 //!
 //! The equality `y_com = y_des` is removed by parametrisation: for joint angles `theta2..n`,
 //! `m y_com = Rc cos(theta1 + gamma)` and `m x_com = Rc sin(theta1 + gamma)`, so `theta1` has the
@@ -8,16 +8,13 @@
 //! `theta2..n in [0, pi]^(n-1)` per branch, with the inequalities as penalties: a dense grid
 //! (global stage) then Nelder-Mead (local stage, `neldermead.rs`).
 
-use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::bounds::{Bounds, bounds_near};
 use super::model::Model;
 use super::settings::Settings;
-use super::strategy::{Controller, Strategy};
+use super::strategy::Strategy;
 use super::{PendulumError, Result};
 
 /// A steady-state pose with its CoM and effort `Phi^T Phi` (N^2 m^2).
@@ -39,18 +36,6 @@ impl Pose {
             effort: effort(model, theta)?,
         })
     }
-}
-
-/// A robust pose with its bounds and cost.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RobustPose {
-    pub pose: Pose,
-    pub strategy: Strategy,
-    pub bounds: Bounds,
-    /// `(p+ + p-)^2` (kg^2 m^2 / s^2).
-    pub cost: f64,
-    /// Distinct cost evaluations (each two bisections).
-    pub evaluations: usize,
 }
 
 /// What a pose is optimal for: least steady-state effort, or the most symmetric bounds of a
@@ -134,9 +119,8 @@ pub fn optimal_pose(
 ) -> Result<(Pose, usize)> {
     match criterion {
         Criterion::Sse => effort_pose(model, y_des, settings).map(|p| (p, 0)),
-        Criterion::Robust(st) => {
-            robust_pose(model, y_des, st, settings).map(|r| (r.pose, r.evaluations))
-        }
+        Criterion::Robust(st) => super::robust::robust_pose_alone(model, y_des, st, settings)
+            .map(|r| (r.pose, r.evaluations)),
     }
 }
 
@@ -367,247 +351,6 @@ pub fn effort_pose(model: &Model, y_des: f64, settings: &Settings) -> Result<Pos
     let theta =
         complete(model, &rest, y_des, start.1).map_err(|_| unreachable(model, y_des, settings))?;
     Pose::new(model, &theta)
-}
-
-/// Robust-cost evaluations keyed by the exact bits of (branch, theta2..n); `None` = infeasible.
-type Memo = HashMap<Vec<u64>, Option<(Bounds, f64)>>;
-
-/// Everything one robust optimisation evaluates, shared by its stages.
-struct RobustProblem<'a> {
-    model: &'a Model,
-    y_des: f64,
-    strategy: Strategy,
-    settings: &'a Settings,
-}
-
-impl RobustProblem<'_> {
-    fn key(branch: f64, rest: &[f64]) -> Vec<u64> {
-        std::iter::once(branch)
-            .chain(rest.iter().copied())
-            .map(f64::to_bits)
-            .collect()
-    }
-
-    /// Bounds and tie-broken cost of a pose, or `None` if infeasible.
-    fn eval(&self, branch: f64, rest: &[f64], guess: Option<Bounds>) -> Option<(Bounds, f64)> {
-        let theta = complete(self.model, rest, self.y_des, branch).ok()?;
-        if violation(self.model, &theta, self.settings) > 0.0 {
-            return None;
-        }
-        let ctrl = Controller::design(self.model, &theta, self.strategy, self.settings).ok()?;
-        let b = bounds_near(self.model, &ctrl, self.settings, guess).ok()?;
-        let e = effort(self.model, &theta).ok()?;
-        // Asymmetry below the bisection's resolution is a tie, decided by effort.
-        let excess = ((b.p_plus + b.p_minus).abs() - 2.0 * self.settings.p_tol).max(0.0);
-        Some((b, excess * excess + self.settings.pose.tie_weight * e))
-    }
-
-    /// The penalised cost the optimisers see.
-    fn penalised(&self, branch: f64, rest: &[f64], hit: Option<(Bounds, f64)>) -> f64 {
-        match hit {
-            Some((_, c)) => c,
-            None => match complete(self.model, rest, self.y_des, branch) {
-                Ok(theta) => INFEASIBLE * (1.0 + violation(self.model, &theta, self.settings)),
-                Err(miss) => INFEASIBLE * (2.0 + miss),
-            },
-        }
-    }
-}
-
-/// Most symmetric-robust pose of `strategy` at height `y_des`: `min (p+ + p-)^2` (`p-` signed,
-/// so the cost is the squared asymmetry) plus `tie_weight * effort` to prefer the least effort
-/// among equally symmetric poses.
-///
-/// Asymmetries within `2 p_tol` (the bisection's resolution) count as ties.
-///
-/// Global stage: `robust_grid^(n-1)` feasible poses spread evenly over their CoM x, plus the
-/// least-effort pose, evaluated in parallel (rayon) with full-range bisections.
-/// Local stage: Nelder-Mead from the `robust_starts` best, in parallel; inside one run each
-/// bisection starts from the previous evaluation's bounds (a deterministic warm start), and
-/// every pose is evaluated once (memoised). The answer is the least-cost evaluated pose whose
-/// smaller bound is at least `weak_fraction` of the strongest evaluated one: the paper's cost
-/// only measures asymmetry, and with our link-angle failure rule some poses are limited in both
-/// directions at once (nearly symmetric, tiny bounds), which the paper's search never met.
-/// The result does not depend on the thread count.
-pub fn robust_pose(
-    model: &Model,
-    y_des: f64,
-    strategy: Strategy,
-    settings: &Settings,
-) -> Result<RobustPose> {
-    settings.validate()?;
-    let sse = effort_pose(model, y_des, settings)?;
-    let prob = RobustProblem {
-        model,
-        y_des,
-        strategy,
-        settings,
-    };
-    let starts = prob.global_starts(&sse);
-    let global: Memo = starts
-        .par_iter()
-        .map(|(b, r)| (RobustProblem::key(*b, r), prob.eval(*b, r, None)))
-        .collect();
-    let scored = ranked(&starts, &global);
-    if scored.is_empty() {
-        return Err(unreachable(model, y_des, settings));
-    }
-    let locals = prob.refine(&global, &scored);
-    let evaluations = std::iter::once(&global)
-        .chain(&locals)
-        .map(|memo| memo.values().filter(|v| v.is_some()).count())
-        .sum();
-    let (rest, branch, bounds) = least_cost(&global, &locals, settings.pose.weak_fraction)
-        .ok_or_else(|| unreachable(model, y_des, settings))?;
-    let theta =
-        complete(model, &rest, y_des, branch).map_err(|_| unreachable(model, y_des, settings))?;
-    Ok(RobustPose {
-        pose: Pose::new(model, &theta)?,
-        strategy,
-        cost: bounds.asymmetry_cost(),
-        bounds,
-        evaluations,
-    })
-}
-
-impl RobustProblem<'_> {
-    /// The global stage's samples as `(branch, theta2..n)`: the least-effort pose, then
-    /// `robust_grid^min(n-1, 2)` feasible scan points.
-    fn global_starts(&self, sse: &Pose) -> Vec<(f64, Vec<f64>)> {
-        let (model, y_des) = (self.model, self.y_des);
-        let ps = &self.settings.pose;
-        let d = model.n() - 1;
-        let feas = feasible_points(model, y_des, self.settings, ps.effort_grid);
-        let sse_branch = if sse.x_com >= 0.0 { 1.0 } else { -1.0 };
-        let mut starts: Vec<(f64, Vec<f64>)> = vec![(sse_branch, sse.theta[1..].to_vec())];
-        // Feasible scan points evenly spread over their CoM x (the asymmetry's main driver): the
-        // feasible set is a thin curved band at low heights, which a box grid would mostly miss.
-        let mut by_x: Vec<(f64, f64, &Vec<f64>)> = feas
-            .iter()
-            .filter_map(|(b, r)| {
-                let th = complete(model, r, y_des, *b).ok()?;
-                Some((model.com(&th).ok()?.x, *b, r))
-            })
-            .collect();
-        by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let k = ps.robust_grid.pow(d.min(2) as u32).max(2);
-        if !by_x.is_empty() {
-            for i in 0..k {
-                let idx = (i * (by_x.len() - 1)) / (k - 1);
-                starts.push((by_x[idx].1, by_x[idx].2.clone()));
-            }
-        }
-        starts
-    }
-
-    /// The local stage: Nelder-Mead from the best samples that are not degenerate, in parallel.
-    /// Poses near a failure limit in both directions (e.g. a torso close to horizontal) can be
-    /// nearly symmetric with tiny bounds and would trap the local search; they stay candidates
-    /// for the final answer. Returns each run's own evaluations.
-    fn refine(&self, global: &Memo, scored: &[(f64, f64, Vec<f64>)]) -> Vec<Memo> {
-        let ps = &self.settings.pose;
-        let strength = |b: f64, r: &[f64]| {
-            global
-                .get(&RobustProblem::key(b, r))
-                .copied()
-                .flatten()
-                .map_or(0.0, |(bb, _)| bb.min_magnitude())
-        };
-        let strongest = scored
-            .iter()
-            .map(|(_, b, r)| strength(*b, r))
-            .fold(0.0, f64::max);
-        scored
-            .iter()
-            .filter(|(_, b, r)| strength(*b, r) >= ps.weak_fraction * strongest)
-            .take(ps.robust_starts.max(1))
-            .collect::<Vec<_>>()
-            .par_iter()
-            .map(|(_, b, r)| self.local_run(global, *b, r))
-            .collect()
-    }
-
-    /// One Nelder-Mead run from `(branch, r)`: each bisection starts from the previous
-    /// evaluation's bounds (a deterministic warm start) and every pose is evaluated once.
-    fn local_run(&self, global: &Memo, branch: f64, r: &[f64]) -> Memo {
-        let mut local: Memo = HashMap::new();
-        let mut last = global
-            .get(&RobustProblem::key(branch, r))
-            .copied()
-            .flatten()
-            .map(|(bb, _)| bb);
-        let cost = |x: &[f64]| {
-            let key = RobustProblem::key(branch, x);
-            let hit = match global.get(&key).or_else(|| local.get(&key)) {
-                Some(h) => *h,
-                None => {
-                    let h = self.eval(branch, x, last);
-                    local.insert(key, h);
-                    h
-                }
-            };
-            if let Some((bb, _)) = hit {
-                last = Some(bb);
-            }
-            self.penalised(branch, x, hit)
-        };
-        // Only the evaluations matter: the answer is chosen among every evaluated pose.
-        nelder_mead(
-            cost,
-            r,
-            self.settings.pose.robust_step,
-            self.settings.pose.robust_iters,
-        );
-        local
-    }
-}
-
-/// The feasible samples `(cost, branch, theta2..n)`, cheapest first, without repeats.
-fn ranked(starts: &[(f64, Vec<f64>)], global: &Memo) -> Vec<(f64, f64, Vec<f64>)> {
-    let mut scored: Vec<(f64, f64, Vec<f64>)> = starts
-        .iter()
-        .filter_map(|(b, r)| {
-            global
-                .get(&RobustProblem::key(*b, r))
-                .copied()
-                .flatten()
-                .map(|(_, c)| (c, *b, r.clone()))
-        })
-        .collect();
-    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    scored.dedup_by(|a, b| a.1 == b.1 && a.2 == b.2);
-    scored
-}
-
-/// The least-cost evaluated pose `(theta2..n, branch, bounds)` whose smaller bound is at least
-/// `weak_fraction` of the strongest evaluated one (a degenerate pose only if nothing else
-/// exists), in an order that does not depend on the hash maps'.
-fn least_cost(
-    global: &Memo,
-    locals: &[Memo],
-    weak_fraction: f64,
-) -> Option<(Vec<f64>, f64, Bounds)> {
-    let mut all: Vec<(f64, f64, Vec<f64>, Bounds)> = Vec::new();
-    for memo in std::iter::once(global).chain(locals) {
-        for (key, hit) in memo {
-            if let Some((b, c)) = hit {
-                let branch = f64::from_bits(key[0]);
-                let rest: Vec<f64> = key[1..].iter().map(|k| f64::from_bits(*k)).collect();
-                all.push((*c, branch, rest, *b));
-            }
-        }
-    }
-    all.sort_by(|a, b| {
-        a.0.total_cmp(&b.0)
-            .then_with(|| a.2.partial_cmp(&b.2).unwrap_or(std::cmp::Ordering::Equal))
-            .then(a.1.total_cmp(&b.1))
-    });
-    let strongest = all.iter().map(|a| a.3.min_magnitude()).fold(0.0, f64::max);
-    all.iter()
-        .find(|a| a.3.min_magnitude() >= weak_fraction * strongest)
-        .or_else(|| all.first())
-        .cloned()
-        .map(|(_, b, r, bb)| (r, b, bb))
 }
 
 #[cfg(test)]

@@ -51,8 +51,34 @@ pub struct Settings {
     /// First bracket step (kg m/s) when a bisection starts from a guess (pose refinement).
     #[serde(deserialize_with = "crate::study::config::value::positive")]
     pub bracket_step: f64,
+    /// How UTR scales the LQR torque (the paper leaves the split open).
+    pub utr_scale: UtrScale,
+    /// How an impulse at the CoM becomes joint velocities.
+    pub impulse: ImpulseModel,
     /// Pose optimisation budgets.
     pub pose: PoseSettings,
+}
+
+/// UTR's reading of "scale the joint torques": `alpha tau_LQR` (the paper's literal words,
+/// gravity compensation scaled too) or `Phi(theta*) + alpha (tau_LQR - Phi(theta*))` (feedback
+/// only).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UtrScale {
+    #[default]
+    All,
+    Feedback,
+}
+
+/// The velocity jump of an impulse `p` at the CoM from rest.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImpulseModel {
+    /// Each link receives `p m_i / m` at its CoM: `dthetadot = M^-1 Jx^T p`.
+    #[default]
+    MassShared,
+    /// The same direction, scaled so the CoM velocity jumps by exactly `p / m`.
+    ComMomentum,
 }
 
 /// Budgets of the pose optimisers (see `pose.rs`).
@@ -65,18 +91,19 @@ pub struct PoseSettings {
     /// Nelder-Mead iterations of the effort optimiser's local stage.
     #[serde(deserialize_with = "crate::study::config::value::count_in::<_, 0, 1000000>")]
     pub effort_iters: u64,
-    /// The robust optimiser's global stage evaluates `robust_grid^(n-1)` feasible poses.
+    /// The robust search's global stage evaluates every feasible pose of a `robust_grid^(n-1)`
+    /// grid over the family at one height (`theta2..n` in `[0, pi]`, both branches).
     #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 2, 10000>")]
     pub robust_grid: usize,
+    /// Bisection tolerance (kg m/s) of the global stage (the local stage uses `p_tol`).
+    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    pub grid_p_tol: f64,
     /// Number of best grid points refined locally by the robust optimiser.
     #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 0, 1000>")]
     pub robust_starts: usize,
     /// Nelder-Mead iterations per local refinement of the robust optimiser.
     #[serde(deserialize_with = "crate::study::config::value::count_in::<_, 0, 1000000>")]
     pub robust_iters: u64,
-    /// Initial Nelder-Mead simplex edge (rad) of the robust refinement.
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
-    pub robust_step: f64,
     /// Local refinements start only from global samples whose smaller bound is at least this
     /// fraction of the strongest sample's.
     #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
@@ -95,10 +122,10 @@ impl Default for PoseSettings {
         Self {
             effort_grid: 41,
             effort_iters: 200,
-            robust_grid: 4,
-            robust_starts: 1,
-            robust_iters: 14,
-            robust_step: 0.1,
+            robust_grid: 16,
+            grid_p_tol: 0.5,
+            robust_starts: 2,
+            robust_iters: 20,
             weak_fraction: 0.6,
             link_margin: 0.05,
             tie_weight: 1e-8,
@@ -123,6 +150,8 @@ impl Default for Settings {
             p_max: 300.0,
             p_tol: 0.01,
             bracket_step: 1.0,
+            utr_scale: UtrScale::All,
+            impulse: ImpulseModel::MassShared,
             pose: PoseSettings::default(),
         }
     }
@@ -191,8 +220,8 @@ impl PoseSettings {
             );
         }
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
-        if !(self.robust_step.is_finite() && self.robust_step > 0.0) {
-            return bad("pose.robust_step must be a finite number > 0");
+        if !(self.grid_p_tol.is_finite() && self.grid_p_tol > 0.0) {
+            return bad("pose.grid_p_tol must be a finite number > 0");
         }
         if !(nonneg(self.weak_fraction) && nonneg(self.tie_weight) && nonneg(self.link_margin)) {
             return bad("pose.weak_fraction, tie_weight and link_margin must be finite and >= 0");

@@ -17,7 +17,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::model::{Dynamics, Model};
-use super::settings::Settings;
+use super::settings::{Settings, UtrScale};
 use super::{PendulumError, Result};
 use crate::linalg::{from_na, to_na};
 
@@ -109,6 +109,8 @@ pub struct Controller {
     /// `K` (n x 2n, row-major) on `x = [theta - theta*, thetadot]`.
     pub k: Vec<f64>,
     pub rot: [f64; 2],
+    /// What UTR scales.
+    pub utr_scale: UtrScale,
     /// Closed-loop poles of the linearisation (for reports and tests).
     pub poles: Vec<crate::linalg::C64>,
 }
@@ -172,6 +174,7 @@ impl Controller {
             tau_star,
             k: kflat,
             rot: settings.rot,
+            utr_scale: settings.utr_scale,
             poles: sol.poles,
         })
     }
@@ -244,13 +247,23 @@ impl Controller {
                 None => info.fault = Some(ControlFault::Singular),
             },
             Strategy::Utr => {
-                let alpha = utr_alpha(dy, tau, xi);
+                let fixed: &[f64] = match self.utr_scale {
+                    UtrScale::All => &[],
+                    UtrScale::Feedback => &self.tau_star,
+                };
+                let alpha = utr_alpha_about(dy, tau, fixed, xi);
                 info.alpha = alpha;
                 if !(0.0..=1.0).contains(&alpha) {
                     info.fault = Some(ControlFault::AlphaOutOfRange);
                 }
                 if alpha.is_finite() {
-                    tau.iter_mut().for_each(|t| *t *= alpha);
+                    if fixed.is_empty() {
+                        tau.iter_mut().for_each(|t| *t *= alpha);
+                    } else {
+                        for (t, f) in tau.iter_mut().zip(fixed) {
+                            *t = f + alpha * (*t - f);
+                        }
+                    }
                 }
             }
             Strategy::Lqr => unreachable!("handled above"),
@@ -274,11 +287,23 @@ pub fn atr_tau1(dy: &Dynamics, tau: &[f64], xi: f64) -> Option<f64> {
 
 /// UTR closed form: the factor `alpha` with CoP(`alpha tau`) = `xi` (NaN if none exists).
 pub fn utr_alpha(dy: &Dynamics, tau: &[f64], xi: f64) -> f64 {
-    let ct: f64 = dy.c.iter().zip(tau).map(|(c, t)| c * t).sum();
-    let den = tau[0] + xi * ct;
+    utr_alpha_about(dy, tau, &[], xi)
+}
+
+/// UTR about a fixed part: the `alpha` with CoP(`f + alpha (tau - f)`) = `xi`, where `f` is
+/// `fixed` (empty: zero, the literal `alpha tau`). The CoP condition `-tau1 = xi fy(tau)` with
+/// `fy` affine in `tau` is linear in `alpha`. NaN if no solution exists.
+pub fn utr_alpha_about(dy: &Dynamics, tau: &[f64], fixed: &[f64], xi: f64) -> f64 {
+    let f = |i: usize| fixed.get(i).copied().unwrap_or(0.0);
+    let (mut cf, mut cd) = (0.0, 0.0);
+    for (i, (c, t)) in dy.c.iter().zip(tau).enumerate() {
+        cf += c * f(i);
+        cd += c * (t - f(i));
+    }
+    let den = (tau[0] - f(0)) + xi * cd;
     if den.abs() < 1e-12 {
         f64::NAN
     } else {
-        -xi * dy.f0 / den
+        -(f(0) + xi * (dy.f0 + cf)) / den
     }
 }

@@ -58,6 +58,161 @@ pub struct SweepConfig<S, P> {
     #[serde(default, deserialize_with = "valid_settings")]
     pub settings: Settings,
     pub paper: P,
+    #[serde(default)]
+    pub variants: Variants,
+}
+
+/// `[variants]`: named readings of what the paper leaves open, each a table of `[settings]`
+/// overrides (`long_horizon = { horizon = 10.0 }`). The study runs once per variant besides
+/// the baseline and writes `claims_<name>.csv` and `claims_by_variant.csv`. `name = false`
+/// leaves a variant out (what a `[quick]` table uses).
+#[derive(Debug, Default, Clone)]
+pub struct Variants(pub Vec<(String, toml::Table)>);
+
+impl<'de> Deserialize<'de> for Variants {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let table = toml::Table::deserialize(d)?;
+        let mut out = Vec::new();
+        for (name, value) in table {
+            let ok_name = !name.is_empty()
+                && name
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+            if !ok_name || name == "baseline" {
+                return Err(D::Error::custom(format!(
+                    "variant name '{name}': expected lowercase letters, digits and '_' (and not \
+                     'baseline'): it names output files"
+                )));
+            }
+            // `name = false` switches a variant off (a [quick] table cannot delete keys).
+            if value.as_bool() == Some(false) {
+                continue;
+            }
+            let toml::Value::Table(t) = value else {
+                return Err(D::Error::custom(format!(
+                    "variants.{name}: expected a table of [settings] overrides (or false, to \
+                     switch it off)"
+                )));
+            };
+            // Unknown keys and wrong types now, while the file is being read.
+            Settings::deserialize(toml::Value::Table(t.clone()))
+                .map_err(|e| D::Error::custom(format!("variants.{name}: {e}")))?;
+            out.push((name, t));
+        }
+        Ok(Variants(out))
+    }
+}
+
+impl Variants {
+    /// Each variant's settings: `base` with the overrides merged in (nested tables key by key),
+    /// checked as a whole.
+    pub fn settings(&self, base: &Settings) -> anyhow::Result<Vec<(String, Settings)>> {
+        let base = toml::Value::try_from(base)?;
+        self.0
+            .iter()
+            .map(|(name, over)| {
+                let mut v = base.clone();
+                merge(&mut v, &toml::Value::Table(over.clone()));
+                let s = Settings::deserialize(v)
+                    .map_err(|e| anyhow::anyhow!("variants.{name}: {e}"))?;
+                s.validate()
+                    .map_err(|e| anyhow::anyhow!("variants.{name}: {e}"))?;
+                Ok((name.clone(), s))
+            })
+            .collect()
+    }
+}
+
+fn merge(into: &mut toml::Value, over: &toml::Value) {
+    match (into, over) {
+        (toml::Value::Table(a), toml::Value::Table(b)) => {
+            for (k, v) in b {
+                match a.get_mut(k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        a.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v.clone(),
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct ClaimRow {
+    id: String,
+    claim: String,
+    paper_value: String,
+    ours: String,
+    verdict: Verdict,
+}
+
+/// The claims of every variant: `claims_<name>.csv` each, and `claims_by_variant.csv` with one
+/// row per claim (the baseline's order) and one verdict column per variant.
+pub fn write_variant_claims(
+    ctx: &mut super::StudyContext,
+    baseline: &[Claim],
+    variants: &[(String, Vec<Claim>)],
+) -> anyhow::Result<()> {
+    if variants.is_empty() {
+        return Ok(());
+    }
+    for (name, claims) in variants {
+        let rows: Vec<ClaimRow> = claims
+            .iter()
+            .map(|c| ClaimRow {
+                id: c.id.clone(),
+                claim: c.claim.clone(),
+                paper_value: c.paper_value.clone(),
+                ours: c.ours.clone(),
+                verdict: c.verdict,
+            })
+            .collect();
+        ctx.write_table(&format!("claims_{name}.csv"), &rows)?;
+    }
+    let name = |v: Verdict| {
+        serde_json::to_value(v)
+            .ok()
+            .and_then(|j| j.as_str().map(str::to_string))
+            .unwrap_or_default()
+    };
+    let mut header = vec!["id", "baseline"];
+    header.extend(variants.iter().map(|(n, _)| n.as_str()));
+    let rows: Vec<Vec<crate::report::Cell>> = baseline
+        .iter()
+        .map(|c| {
+            let mut row = vec![
+                crate::report::Cell::S(c.id.clone()),
+                crate::report::Cell::S(name(c.verdict)),
+            ];
+            for (_, claims) in variants {
+                let v = claims
+                    .iter()
+                    .find(|x| x.id == c.id)
+                    .map_or("absent".to_string(), |x| name(x.verdict));
+                row.push(crate::report::Cell::S(v));
+            }
+            row
+        })
+        .collect();
+    ctx.write_csv("claims_by_variant.csv", &header, &rows)?;
+    let matrix: serde_json::Map<String, serde_json::Value> = baseline
+        .iter()
+        .zip(&rows)
+        .map(|(c, r)| {
+            let cells: Vec<String> = r[1..].iter().map(|x| x.to_string()).collect();
+            (c.id.clone(), serde_json::json!(cells))
+        })
+        .collect();
+    let mut names = vec!["baseline".to_string()];
+    names.extend(variants.iter().map(|(n, _)| n.clone()));
+    ctx.summary(
+        "claims_by_variant",
+        serde_json::json!({"variants": names, "verdicts": matrix}),
+    );
+    Ok(())
 }
 
 /// `[settings]`, checked as a whole (e.g. `p_tol <= p_max`) where the file is read, so an
@@ -75,6 +230,19 @@ pub fn bound_settings(settings: &Settings) -> Settings {
     Settings {
         pose: PoseSettings::default(),
         ..settings.clone()
+    }
+}
+
+/// `settings` as a cache key for work on `strategy` alone: `utr_scale` is reset unless the
+/// strategy is UTR, so a variant that changes only UTR recomputes only UTR.
+pub fn strategy_settings(settings: &Settings, strategy: crate::pendulum::Strategy) -> Settings {
+    if strategy == crate::pendulum::Strategy::Utr {
+        settings.clone()
+    } else {
+        Settings {
+            utr_scale: Default::default(),
+            ..settings.clone()
+        }
     }
 }
 

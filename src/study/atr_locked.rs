@@ -107,24 +107,10 @@ struct LockedRow {
 }
 
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
-    let s = &cfg.settings;
-    let m = model(&cfg.model.links, s)?;
+    let m = model(&cfg.model.links, &cfg.settings)?;
+    let variants = cfg.variants.settings(&cfg.settings)?;
     let ys = cfg.sweep.heights.values()?;
-    let settings = Settings {
-        pose: effort_pose_settings(s).pose,
-        ..s.clone()
-    };
-    let points: Vec<Point> = ys
-        .iter()
-        .map(|&y| Point {
-            links: &cfg.model.links,
-            y_com: y,
-            settings: settings.clone(),
-        })
-        .collect();
-    let outs: Vec<Out> = ctx.sweep("locked", &points, |p| {
-        locked_comparison(&m, p.y_com, &p.settings)
-    })?;
+    let outs = compute(ctx, cfg, &m, &cfg.settings, &ys)?;
     let rows: Vec<LockedRow> = ys
         .iter()
         .zip(&outs)
@@ -143,10 +129,41 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         .collect();
     ctx.write_table("fig7_locked.csv", &rows)?;
     write_figure(ctx, &ys, &outs)?;
-    for c in claims(&outs, &cfg.paper) {
-        ctx.claim(c);
+    let baseline = claims(&outs, &cfg.paper);
+    for c in &baseline {
+        ctx.claim(c.clone());
     }
-    Ok(())
+    let mut by_variant = Vec::new();
+    for (name, vs) in &variants {
+        let outs = compute(ctx, cfg, &m, vs, &ys)?;
+        by_variant.push((name.clone(), claims(&outs, &cfg.paper)));
+    }
+    super::atr_common::write_variant_claims(ctx, &baseline, &by_variant)
+}
+
+/// The locked and unlocked comparison at every height under `s`.
+fn compute(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    m: &crate::pendulum::Model,
+    s: &Settings,
+    ys: &[f64],
+) -> Result<Vec<Out>> {
+    let settings = Settings {
+        pose: effort_pose_settings(s).pose,
+        ..s.clone()
+    };
+    let points: Vec<Point> = ys
+        .iter()
+        .map(|&y| Point {
+            links: &cfg.model.links,
+            y_com: y,
+            settings: settings.clone(),
+        })
+        .collect();
+    ctx.sweep("locked", &points, |p| {
+        locked_comparison(m, p.y_com, &p.settings)
+    })
 }
 
 fn write_figure(ctx: &mut StudyContext, ys: &[f64], outs: &[Out]) -> Result<()> {

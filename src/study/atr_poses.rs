@@ -8,11 +8,15 @@ use serde::{Deserialize, Serialize};
 
 use super::StudyContext;
 use super::atr_common::{
-    Heights, SweepConfig, bound_settings, claim, gain_percent, model, range, range_matches, verdict,
+    Heights, SweepConfig, bound_settings, claim, gain_percent, model, range, range_matches,
+    strategy_settings, verdict, write_variant_claims,
 };
-use crate::pendulum::bounds::{run_impulse, scan_impulses};
-use crate::pendulum::pose::{Criterion, check_reachable, effort_pose_settings, optimal_pose};
-use crate::pendulum::{Bounds, Controller, Model, Settings, SimOptions, Strategy, bounds_of};
+use crate::pendulum::bounds::{horizon_limited, run_impulse, scan_impulses};
+use crate::pendulum::pose::{Criterion, Pose, check_reachable, effort_pose, effort_pose_settings};
+use crate::pendulum::robust::{FamilyCell, FamilyGrid, RobustPose, family_grid, robust_pose};
+use crate::pendulum::{
+    Bounds, Controller, Failure, Model, Settings, SimOptions, Strategy, bounds_detail,
+};
 use crate::report::Claim;
 use crate::report::plot::{Figure, Panel, Series};
 use crate::search::{IntervalBreaks, interval_breaks};
@@ -58,9 +62,18 @@ fn two() -> f64 {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Paper {
-    /// ATR and UTR over LQR at the same pose, every pose family (percent).
+    /// ATR and UTR over LQR at the same pose, every pose family (percent; the abstract).
     #[serde(deserialize_with = "super::config::value::finite_pair")]
     pub gain_over_lqr_percent: [f64; 2],
+    /// The same at the least-effort poses (Fig. 4d).
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
+    pub gain_sse_percent: [f64; 2],
+    /// The same at the LQR-robust poses (Fig. 4e).
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
+    pub gain_lqr_pose_percent: [f64; 2],
+    /// The largest gain at the UTR-robust poses (Fig. 4f).
+    #[serde(deserialize_with = "super::config::value::finite")]
+    pub gain_utr_pose_max_percent: f64,
     /// Each strategy at its own robust poses over LQR at its own, smaller bound (percent).
     pub own_pose_gain_percent: OwnPoseGain,
     /// The y_com range (m) where UTR's forward bound need not exceed ATR's.
@@ -97,6 +110,16 @@ pub struct Agreement {
     /// Accepted range of the peak ankle torque (N m).
     #[serde(deserialize_with = "super::config::value::finite_pair")]
     pub peak_ankle_torque_nm: [f64; 2],
+    /// Neighbouring heights' robust bounds may differ by this fraction (our check of the search).
+    #[serde(
+        default = "tenth",
+        deserialize_with = "super::config::value::finite_nonneg"
+    )]
+    pub smooth_fraction: f64,
+}
+
+fn tenth() -> f64 {
+    0.1
 }
 
 /// A pose to optimise; `settings` holds only what the criterion's optimiser reads.
@@ -115,8 +138,36 @@ struct PoseOut {
     y_com: f64,
     effort: f64,
     evaluations: usize,
+    /// Evaluations of the robust search found horizon-limited (never chosen).
+    horizon_limited_evaluations: usize,
     /// Why no pose exists (then the other fields are empty / NaN).
     error: Option<String>,
+}
+
+impl PoseOut {
+    fn of(q: Pose, evaluations: usize, horizon_limited_evaluations: usize) -> Self {
+        PoseOut {
+            theta: q.theta,
+            x_com: q.x_com,
+            y_com: q.y_com,
+            effort: q.effort,
+            evaluations,
+            horizon_limited_evaluations,
+            error: None,
+        }
+    }
+
+    fn failed(y_com: f64, error: String) -> Self {
+        PoseOut {
+            theta: vec![],
+            x_com: f64::NAN,
+            y_com,
+            effort: f64::NAN,
+            evaluations: 0,
+            horizon_limited_evaluations: 0,
+            error: Some(error),
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -130,6 +181,11 @@ struct BoundPoint<'a> {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct BoundOut {
     bounds: Bounds,
+    /// The rule that failed the smallest failed impulse past each bound.
+    limit_plus: Option<Failure>,
+    limit_minus: Option<Failure>,
+    /// A bound set by the convergence rule moves with twice the horizon.
+    horizon_limited: bool,
     /// Largest |tau1| (N m) in the two runs at the bounds.
     peak_tau1: f64,
 }
@@ -154,6 +210,8 @@ struct IntervalOut {
 /// Every pose and bound of the study, indexed by (criterion, height index, strategy).
 struct Grid {
     ys: Vec<f64>,
+    /// Horizon-limited cells of the family grids (all heights and strategies).
+    grid_limited: usize,
     /// In [`Grid::cells`] order.
     poses: Vec<PoseOut>,
     /// Per cell, per strategy in [`Strategy::ALL`] order; `None` where the pose does not exist.
@@ -165,6 +223,7 @@ impl Grid {
         let n = poses.len() * Strategy::ALL.len();
         Grid {
             ys,
+            grid_limited: 0,
             poses,
             bounds: vec![None; n],
         }
@@ -246,84 +305,283 @@ fn check_scan_size(ic: &IntervalCheck, s: &Settings) -> Result<()> {
 
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let m = model(&cfg.model.links, &cfg.settings)?;
+    let variants = cfg.variants.settings(&cfg.settings)?;
     if let Some(ic) = &cfg.sweep.interval_check {
         check_scan_size(ic, &cfg.settings)?;
     }
-    for &y in &cfg.sweep.heights.values()? {
-        check_reachable(&m, y, &cfg.settings).map_err(|e| anyhow::anyhow!("sweep.heights: {e}"))?;
+    let ys = cfg.sweep.heights.values()?;
+    for s in std::iter::once(&cfg.settings).chain(variants.iter().map(|v| &v.1)) {
+        for &y in &ys {
+            check_reachable(&m, y, s).map_err(|e| anyhow::anyhow!("sweep.heights: {e}"))?;
+        }
     }
-    let grid = compute(ctx, cfg, &m)?;
+    let links = cfg.model.links.as_str();
+    let grid = compute(ctx, links, &cfg.settings, &ys)?;
     write_poses(ctx, &grid, &cfg.settings)?;
     write_sticks(ctx, &grid, &m, &cfg.sweep.stick_heights)?;
     write_bounds(ctx, &grid)?;
     write_tradeoff(ctx, &grid)?;
-    for c in claims(&grid, &cfg.paper) {
-        ctx.claim(c);
+    let baseline = claims(&grid, &cfg.paper);
+    for c in &baseline {
+        ctx.claim(c.clone());
     }
     if let Some(ic) = &cfg.sweep.interval_check {
         interval_check(ctx, cfg, ic, &m, &grid)?;
     }
+    let mut by_variant = Vec::new();
+    for (name, vs) in &variants {
+        let g = compute(ctx, links, vs, &ys)?;
+        ctx.write_table(&format!("fig4_bounds_{name}.csv"), &bound_rows(&g))?;
+        by_variant.push((name.clone(), claims(&g, &cfg.paper)));
+    }
+    write_variant_claims(ctx, &baseline, &by_variant)?;
     let evals: usize = grid.poses.iter().map(|p| p.evaluations).sum();
+    let limited: usize = grid
+        .poses
+        .iter()
+        .map(|p| p.horizon_limited_evaluations)
+        .sum();
     ctx.summary("robust_cost_evaluations", evals.into());
+    ctx.summary(
+        "horizon_limited",
+        serde_json::json!({
+            "robust_search_evaluations": limited,
+            "family_grid_cells": grid.grid_limited,
+            "bounds": grid.bounds.iter().flatten().filter(|b| b.horizon_limited).count(),
+        }),
+    );
     ctx.summary("heights", serde_json::to_value(&grid.ys)?);
     Ok(())
 }
 
 /// The poses of every criterion at every height, then the bounds of every strategy at every
-/// pose (full-range bisections, so every entry is computed the same way whatever optimiser
-/// found the pose).
-fn compute(ctx: &mut StudyContext, cfg: &Config, m: &Model) -> Result<Grid> {
-    let s = &cfg.settings;
-    let ys = cfg.sweep.heights.values()?;
-    let pose_points: Vec<PosePoint> = Grid::cells(ys.len())
-        .map(|(c, y)| PosePoint {
-            links: &cfg.model.links,
-            y_com: ys[y],
-            family: c,
-            settings: match c {
-                Criterion::Sse => effort_pose_settings(s),
-                Criterion::Robust(_) => s.clone(),
-            },
+/// pose (full-range bisections, so every entry is computed the same way whatever search found
+/// the pose).
+///
+/// Robust poses come from one family grid per height shared by the three strategies, a local
+/// search per (height, strategy), and a continuation pass that restarts each height's search
+/// from its neighbours' optima and keeps the better answer.
+fn compute(ctx: &mut StudyContext, links: &str, s: &Settings, ys: &[f64]) -> Result<Grid> {
+    let m = model(links, s)?;
+    let sse_points: Vec<PosePoint> = ys
+        .iter()
+        .map(|&y| PosePoint {
+            links,
+            y_com: y,
+            family: Criterion::Sse,
+            settings: effort_pose_settings(s),
         })
         .collect();
-    let poses: Vec<PoseOut> = ctx.sweep("poses", &pose_points, |p| {
-        Ok(match optimal_pose(m, p.y_com, p.family, &p.settings) {
-            Ok((q, evaluations)) => PoseOut {
-                theta: q.theta,
-                x_com: q.x_com,
-                y_com: q.y_com,
-                effort: q.effort,
-                evaluations,
-                error: None,
-            },
-            Err(e) => PoseOut {
-                theta: vec![],
-                x_com: f64::NAN,
-                y_com: p.y_com,
-                effort: f64::NAN,
-                evaluations: 0,
-                error: Some(e.to_string()),
-            },
+    let sse: Vec<PoseOut> = ctx.sweep("poses", &sse_points, |p| {
+        Ok(match effort_pose(&m, p.y_com, &p.settings) {
+            Ok(q) => PoseOut::of(q, 0, 0),
+            Err(e) => PoseOut::failed(p.y_com, e.to_string()),
         })
     })?;
-    let mut grid = Grid::new(ys, poses);
+    // One grid of poses per height; each strategy's bounds on it are cached on their own, so
+    // a variant that changes one strategy recomputes only that one.
+    let grid_points: Vec<GridPoint> = Strategy::ALL
+        .into_iter()
+        .flat_map(|st| ys.iter().map(move |&y| (st, y)))
+        .map(|(st, y)| GridPoint {
+            links,
+            y_com: y,
+            strategy: st,
+            settings: strategy_settings(&family_grid_settings(s), st),
+        })
+        .collect();
+    let grids: Vec<Option<FamilyGrid>> = ctx.sweep("family_grid", &grid_points, |p| {
+        let ps = &p.settings.pose;
+        Ok(family_grid(
+            &m,
+            p.y_com,
+            &[p.strategy],
+            &p.settings,
+            ps.robust_grid,
+            ps.grid_p_tol,
+        )
+        .ok())
+    })?;
+    let robust = robust_poses(ctx, links, &m, s, ys, &grids)?;
+    let mut poses = sse;
+    poses.extend(robust);
+    let mut grid = Grid::new(ys.to_vec(), poses);
+    grid.grid_limited = grids
+        .iter()
+        .map(|g| {
+            g.as_ref().map_or(0, |g| {
+                Strategy::ALL.map(|st| g.horizon_limited(st)).iter().sum()
+            })
+        })
+        .sum();
+    bounds(ctx, links, &m, s, &mut grid)?;
+    Ok(grid)
+}
+
+/// `settings` with the budgets the family grid does not read reset to their defaults.
+fn family_grid_settings(s: &Settings) -> Settings {
+    let d = crate::pendulum::settings::PoseSettings::default();
+    Settings {
+        pose: crate::pendulum::settings::PoseSettings {
+            robust_grid: s.pose.robust_grid,
+            grid_p_tol: s.pose.grid_p_tol,
+            link_margin: s.pose.link_margin,
+            ..d
+        },
+        ..s.clone()
+    }
+}
+
+/// One family grid: a height and the strategy whose bounds it holds.
+#[derive(Debug, Serialize)]
+struct GridPoint<'a> {
+    links: &'a str,
+    y_com: f64,
+    strategy: Strategy,
+    settings: Settings,
+}
+
+/// One robust search: a height, a strategy, and the continuation starts (empty in the first
+/// pass).
+#[derive(Debug, Serialize)]
+struct RobustPoint<'a> {
+    links: &'a str,
+    y_com: f64,
+    strategy: Strategy,
+    settings: Settings,
+    continuation: Vec<FamilyCell>,
+}
+
+/// The robust poses of every strategy at every height, in [`Criterion::ALL`] order after the
+/// least-effort ones.
+fn robust_poses(
+    ctx: &mut StudyContext,
+    links: &str,
+    m: &Model,
+    s: &Settings,
+    ys: &[f64],
+    grids: &[Option<FamilyGrid>],
+) -> Result<Vec<PoseOut>> {
+    let cells: Vec<(usize, Strategy)> = Strategy::ALL
+        .into_iter()
+        .flat_map(|st| (0..ys.len()).map(move |y| (y, st)))
+        .collect();
+    let search = |p: &RobustPoint, settings: &Settings| -> Result<Option<RobustPose>> {
+        let y = ys
+            .iter()
+            .position(|v| v.to_bits() == p.y_com.to_bits())
+            .ok_or_else(|| anyhow::anyhow!("height {} is not in the sweep", p.y_com))?;
+        let k = Strategy::ALL
+            .iter()
+            .position(|st| *st == p.strategy)
+            .unwrap_or(0);
+        let Some(g) = &grids[k * ys.len() + y] else {
+            return Ok(None);
+        };
+        Ok(robust_pose(m, p.y_com, p.strategy, settings, g, &p.continuation).ok())
+    };
+    let first_points: Vec<RobustPoint> = cells
+        .iter()
+        .map(|&(y, st)| RobustPoint {
+            links,
+            y_com: ys[y],
+            strategy: st,
+            settings: strategy_settings(s, st),
+            continuation: vec![],
+        })
+        .collect();
+    let first: Vec<Option<RobustPose>> =
+        ctx.sweep("robust_poses", &first_points, |p| search(p, &p.settings))?;
+    // Continuation: restart from the neighbours' optima (same x_com and posture) alone.
+    let only_continuation = Settings {
+        pose: crate::pendulum::settings::PoseSettings {
+            robust_starts: 0,
+            ..s.pose.clone()
+        },
+        ..s.clone()
+    };
+    let at = |y: usize, st: Strategy| -> Option<&RobustPose> {
+        let i = cells.iter().position(|&c| c == (y, st))?;
+        first[i].as_ref()
+    };
+    let second_points: Vec<RobustPoint> = cells
+        .iter()
+        .map(|&(y, st)| {
+            let mut from = Vec::new();
+            for ny in [y.wrapping_sub(1), y + 1] {
+                if let Some(r) = (ny < ys.len()).then(|| at(ny, st)).flatten() {
+                    from.push(FamilyCell::of(m, &r.pose.theta));
+                }
+            }
+            RobustPoint {
+                links,
+                y_com: ys[y],
+                strategy: st,
+                settings: strategy_settings(&only_continuation, st),
+                continuation: from,
+            }
+        })
+        .collect();
+    let second: Vec<Option<RobustPose>> =
+        ctx.sweep("robust_poses_continued", &second_points, |p| {
+            if p.continuation.is_empty() {
+                return Ok(None);
+            }
+            search(p, &p.settings)
+        })?;
+    Ok(first
+        .into_iter()
+        .zip(second)
+        .zip(&cells)
+        .map(|((a, b), &(y, _))| {
+            let limited =
+                |r: &Option<RobustPose>| r.as_ref().map_or(0, |r| r.horizon_limited_evaluations);
+            let evals = |r: &Option<RobustPose>| r.as_ref().map_or(0, |r| r.evaluations);
+            let (n, hl) = (evals(&a) + evals(&b), limited(&a) + limited(&b));
+            let best = match (a, b) {
+                (Some(a), Some(b)) => Some(if b.score < a.score { b } else { a }),
+                (a, b) => a.or(b),
+            };
+            match best {
+                Some(r) => PoseOut::of(r.pose, n, hl),
+                None => PoseOut::failed(ys[y], "no admissible pose with a controller".into()),
+            }
+        })
+        .collect())
+}
+
+/// The bounds of every strategy at every pose, each with its limiting rules, the horizon
+/// check and the peak ankle torque of the runs at the bounds.
+fn bounds(
+    ctx: &mut StudyContext,
+    links: &str,
+    m: &Model,
+    s: &Settings,
+    grid: &mut Grid,
+) -> Result<()> {
     let cells: Vec<(Criterion, usize, Strategy)> = Grid::cells(grid.ny())
         .filter(|&(c, y)| grid.pose(c, y).error.is_none())
         .flat_map(|(c, y)| Strategy::ALL.map(|st| (c, y, st)))
         .collect();
     let bs = bound_settings(s);
+    let by_strategy: Vec<Settings> = Strategy::ALL
+        .iter()
+        .map(|&st| strategy_settings(&bs, st))
+        .collect();
+    let of = |st: Strategy| &by_strategy[Strategy::ALL.iter().position(|x| *x == st).unwrap_or(0)];
     let points: Vec<BoundPoint> = cells
         .iter()
         .map(|&(c, y, st)| BoundPoint {
-            links: &cfg.model.links,
+            links,
             theta: &grid.pose(c, y).theta,
             strategy: st,
-            settings: &bs,
+            settings: of(st),
         })
         .collect();
     let bounds: Vec<BoundOut> = ctx.sweep("bounds", &points, |p| {
         let ctrl = Controller::design(m, p.theta, p.strategy, p.settings)?;
-        let b = bounds_of(m, &ctrl, p.settings)?;
+        let d = bounds_detail(m, &ctrl, p.settings, None)?;
+        let b = d.bounds;
         let mut peak: f64 = 0.0;
         for pp in [b.p_plus, b.p_minus] {
             let r = run_impulse(m, &ctrl, p.settings, pp, SimOptions::default())?;
@@ -331,13 +589,16 @@ fn compute(ctx: &mut StudyContext, cfg: &Config, m: &Model) -> Result<Grid> {
         }
         Ok(BoundOut {
             bounds: b,
+            limit_plus: d.limit_plus,
+            limit_minus: d.limit_minus,
+            horizon_limited: horizon_limited(m, &ctrl, p.settings, &d)?,
             peak_tau1: peak,
         })
     })?;
     for (&(c, y, st), b) in cells.iter().zip(bounds) {
         grid.set_bound(c, y, st, b);
     }
-    Ok(grid)
+    Ok(())
 }
 
 #[derive(Serialize, Deserialize)]
@@ -352,6 +613,7 @@ struct PoseRow {
     #[serde(rename = "effort_N2m2")]
     effort: f64,
     evaluations: usize,
+    horizon_limited_evaluations: usize,
     error: Option<String>,
 }
 
@@ -371,6 +633,7 @@ fn write_poses(ctx: &mut StudyContext, grid: &Grid, s: &Settings) -> Result<()> 
                 theta3_rad: th(2),
                 effort: p.effort,
                 evaluations: p.evaluations,
+                horizon_limited_evaluations: p.horizon_limited_evaluations,
                 error: p.error.clone(),
             }
         })
@@ -456,14 +719,16 @@ struct BoundRow {
     y_com_m: f64,
     p_plus_kgm_per_s: f64,
     p_minus_kgm_per_s: f64,
+    /// The rule that failed the first impulse past each bound.
+    limit_plus: Option<Failure>,
+    limit_minus: Option<Failure>,
+    horizon_limited: bool,
     #[serde(rename = "peak_abs_tau1_Nm")]
     peak_abs_tau1: f64,
 }
 
-/// Fig. 4c-f: the bounds of every strategy at the poses of each criterion.
-fn write_bounds(ctx: &mut StudyContext, grid: &Grid) -> Result<()> {
-    let rows: Vec<BoundRow> = grid
-        .bound_cells()
+fn bound_rows(grid: &Grid) -> Vec<BoundRow> {
+    grid.bound_cells()
         .into_iter()
         .filter_map(|(c, y, st)| {
             let b = grid.bound(c, y, st)?;
@@ -473,10 +738,27 @@ fn write_bounds(ctx: &mut StudyContext, grid: &Grid) -> Result<()> {
                 y_com_m: grid.ys[y],
                 p_plus_kgm_per_s: b.bounds.p_plus,
                 p_minus_kgm_per_s: b.bounds.p_minus,
+                limit_plus: b.limit_plus,
+                limit_minus: b.limit_minus,
+                horizon_limited: b.horizon_limited,
                 peak_abs_tau1: b.peak_tau1,
             })
         })
-        .collect();
+        .collect()
+}
+
+/// The robust pose the paper evaluates a strategy at: its own, except ATR at LQR's ("its optimal
+/// poses are the same as the robustness optimizing poses for normal LQR controllers").
+fn paper_pose(st: Strategy) -> Criterion {
+    match st {
+        Strategy::Atr => Criterion::Robust(Strategy::Lqr),
+        other => Criterion::Robust(other),
+    }
+}
+
+/// Fig. 4c-f: the bounds of every strategy at the poses of each criterion.
+fn write_bounds(ctx: &mut StudyContext, grid: &Grid) -> Result<()> {
+    let rows = bound_rows(grid);
     ctx.write_table("fig4_bounds.csv", &rows)?;
     // One panel per pose choice: each strategy at its own robust pose, then each criterion.
     let strat_series = |title: &str, pose_of: &dyn Fn(Strategy) -> Criterion| {
@@ -496,8 +778,8 @@ fn write_bounds(ctx: &mut StudyContext, grid: &Grid) -> Result<()> {
         panel
     };
     let mut panels = vec![strat_series(
-        "Fig. 4c: each strategy at its own robust pose",
-        &Criterion::Robust,
+        "Fig. 4c: each strategy at its robust pose (ATR at LQR's, as the paper)",
+        &paper_pose,
     )];
     let titles = [
         "Fig. 4d: least-effort poses",
@@ -679,7 +961,7 @@ fn interval_claim(ic: &IntervalCheck, checked: usize, trials: usize, broken: &[S
     )
 }
 
-/// The paper's robustness claims, in report order.
+/// The paper's robustness claims, in report order, then our checks.
 fn claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
     let mut out = gain_claims(grid, paper);
     out.extend(own_pose_claims(grid, paper));
@@ -687,14 +969,17 @@ fn claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
     out.push(tradeoff_claim(grid, paper));
     out.push(direction_claim(grid, paper));
     out.push(peak_torque_claim(grid, paper));
+    out.push(pooled_gain_claim(grid, paper));
+    out.push(smoothness_claim(grid, paper));
     out
 }
 
-/// Gains over LQR at the same pose, both directions, every family and height with an LQR bound.
-fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
+/// Gains of ATR and UTR over LQR at the same pose, both directions, at the poses of
+/// `families`; and how many comparisons were worse than LQR, of how many.
+fn gains(grid: &Grid, families: &[Criterion]) -> (Vec<f64>, usize, usize) {
     let mut gains = Vec::new();
     let (mut worse, mut compared) = (0usize, 0usize);
-    for (c, y) in Grid::cells(grid.ny()) {
+    for (c, y) in Grid::cells(grid.ny()).filter(|(c, _)| families.contains(c)) {
         let Some(l) = grid.bounds_at(c, y, Strategy::Lqr) else {
             continue;
         };
@@ -713,63 +998,198 @@ fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
             }
         }
     }
-    let g = range(gains.iter().copied());
-    let [lo, hi] = paper.gain_over_lqr_percent;
-    let tol = paper.agreement.gain_points;
-    vec![
-        claim(
-            "atr_gain_range",
-            &format!(
-                "ATR/UTR take impulses {lo:.0}% to {hi:.0}% larger than LQR (same pose, all pose \
-                 families; ends within {tol} points)"
-            ),
-            format!("{lo:.0}% .. {hi:.0}%"),
-            format!("{:.0}% .. {:.0}%", g.0, g.1),
-            verdict(!gains.is_empty(), range_matches(g, (lo, hi), tol)),
-        ),
-        claim(
-            "atr_beat_lqr_everywhere",
-            "ATR and UTR are at least as robust as LQR at every pose, in both directions",
-            "always",
-            format!("{worse} of {compared} comparisons worse than LQR"),
-            verdict(compared > 0, worse == 0),
-        ),
-    ]
+    (gains, worse, compared)
 }
 
-/// Each strategy at its own robust pose against LQR at its own (symmetric bounds, so the
-/// smaller magnitude is compared).
+/// The paper's gains per figure (Figs. 4d, 4e, 4f) and "better than LQR everywhere".
+fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
+    let tol = paper.agreement.gain_points;
+    let mut out = Vec::new();
+    for (id, fig, family, [lo, hi]) in [
+        ("atr_gain_sse", "4d", Criterion::Sse, paper.gain_sse_percent),
+        (
+            "atr_gain_lqr_pose",
+            "4e",
+            Criterion::Robust(Strategy::Lqr),
+            paper.gain_lqr_pose_percent,
+        ),
+    ] {
+        let (g, _, _) = gains(grid, &[family]);
+        let r = range(g.iter().copied());
+        out.push(claim(
+            id,
+            &format!(
+                "Fig. {fig} ({}): ATR/UTR take impulses {lo:.0}% to {hi:.0}% larger than LQR at \
+                 the same pose, both directions (ends within {tol} points)",
+                label(family)
+            ),
+            format!("{lo:.0}% .. {hi:.0}%"),
+            format!("{:.0}% .. {:.0}%", r.0, r.1),
+            verdict(!g.is_empty(), range_matches(r, (lo, hi), tol)),
+        ));
+    }
+    let (g, _, _) = gains(grid, &[Criterion::Robust(Strategy::Utr)]);
+    let top = range(g.iter().copied()).1;
+    let want = paper.gain_utr_pose_max_percent;
+    out.push(claim(
+        "atr_gain_utr_pose_max",
+        &format!(
+            "Fig. 4f (UTR-robust poses): the largest gain over LQR is {want:.0}% (within {tol} \
+             points)"
+        ),
+        format!("{want:.0}%"),
+        format!("{top:.0}%"),
+        verdict(!g.is_empty(), (top - want).abs() <= tol),
+    ));
+    let (_, worse, compared) = gains(grid, &Criterion::ALL);
+    out.push(claim(
+        "atr_beat_lqr_everywhere",
+        "ATR and UTR are at least as robust as LQR at every pose, in both directions",
+        "always",
+        format!("{worse} of {compared} comparisons worse than LQR"),
+        verdict(compared > 0, worse == 0),
+    ));
+    out
+}
+
+/// Our check: the gains pooled over all four pose families, against the abstract's range.
+fn pooled_gain_claim(grid: &Grid, paper: &Paper) -> Claim {
+    let (g, _, _) = gains(grid, &Criterion::ALL);
+    let r = range(g.iter().copied());
+    let [lo, hi] = paper.gain_over_lqr_percent;
+    let tol = paper.agreement.gain_points;
+    claim(
+        "atr_gain_range",
+        &format!(
+            "Our check, pooled over all four pose families and both directions: the abstract's \
+             {lo:.0}% to {hi:.0}% (ends within {tol} points)"
+        ),
+        format!("{lo:.0}% .. {hi:.0}%"),
+        format!("{:.0}% .. {:.0}%", r.0, r.1),
+        verdict(!g.is_empty(), range_matches(r, (lo, hi), tol)),
+    )
+}
+
+/// Our check of the robust search: at each strategy's paper pose, neighbouring heights' bounds
+/// differ by less than `smooth_fraction`, unless the rule that limits the bound changes.
+fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
+    let frac = paper.agreement.smooth_fraction;
+    let (mut jumps, mut explained, mut pairs) = (Vec::new(), 0usize, 0usize);
+    for st in Strategy::ALL {
+        let c = paper_pose(st);
+        for y in 1..grid.ny() {
+            let (Some(a), Some(b)) = (grid.bound(c, y - 1, st), grid.bound(c, y, st)) else {
+                continue;
+            };
+            for (dir, pa, pb, la, lb) in [
+                (
+                    "p+",
+                    a.bounds.p_plus,
+                    b.bounds.p_plus,
+                    a.limit_plus,
+                    b.limit_plus,
+                ),
+                (
+                    "p-",
+                    a.bounds.p_minus,
+                    b.bounds.p_minus,
+                    a.limit_minus,
+                    b.limit_minus,
+                ),
+            ] {
+                pairs += 1;
+                let rel = (pb - pa).abs() / pa.abs().max(pb.abs()).max(f64::MIN_POSITIVE);
+                if rel <= frac {
+                    continue;
+                }
+                if la != lb {
+                    explained += 1;
+                } else {
+                    jumps.push(format!(
+                        "{} {dir} {:.2}->{:.2} m: {pa:.1} -> {pb:.1}",
+                        st.name().to_uppercase(),
+                        grid.ys[y - 1],
+                        grid.ys[y]
+                    ));
+                }
+            }
+        }
+    }
+    claim(
+        "atr_robust_bounds_smooth",
+        &format!(
+            "Our check of the pose search: neighbouring heights' bounds at the robust poses \
+             differ by < {:.0}% unless the limiting rule changes",
+            100.0 * frac
+        ),
+        "-",
+        if jumps.is_empty() {
+            format!("{pairs} neighbour pairs; {explained} larger steps, each at a change of rule")
+        } else {
+            format!(
+                "{} unexplained steps of {pairs} ({explained} at a change of rule): {}",
+                jumps.len(),
+                jumps.join("; ")
+            )
+        },
+        verdict(pairs > 0, jumps.is_empty()),
+    )
+}
+
+/// Each strategy at its robust pose against LQR at its own (symmetric bounds, so the smaller
+/// magnitude is compared). ATR is evaluated at the LQR-robust poses as the paper does; its own
+/// robust poses are our extra family.
 fn own_pose_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
     let tol = paper.agreement.gain_points;
     let own = &paper.own_pose_gain_percent;
-    [(Strategy::Utr, own.utr), (Strategy::Atr, own.atr)]
-        .into_iter()
-        .map(|(st, [lo, hi])| {
-            let v: Vec<f64> = (0..grid.ny())
-                .filter_map(|y| {
-                    let own = grid
-                        .bounds_at(Criterion::Robust(st), y, st)?
-                        .min_magnitude();
-                    let lqr = grid
-                        .bounds_at(Criterion::Robust(Strategy::Lqr), y, Strategy::Lqr)?
-                        .min_magnitude();
-                    (lqr > 0.0).then(|| gain_percent(own, lqr))
-                })
-                .collect();
-            let r = range(v.iter().copied());
-            claim(
-                &format!("{}_own_pose_gain", st.name()),
-                &format!(
-                    "{} at its own robust poses vs LQR at its own (smaller bound; ends within \
-                     {tol} points)",
-                    st.name().to_uppercase()
-                ),
-                format!("+{lo:.0}% .. +{hi:.0}%"),
-                format!("{:+.0}% .. {:+.0}%", r.0, r.1),
-                verdict(!v.is_empty(), range_matches(r, (lo, hi), tol)),
-            )
-        })
-        .collect()
+    [
+        (
+            "utr_own_pose_gain",
+            Strategy::Utr,
+            Criterion::Robust(Strategy::Utr),
+            own.utr,
+            "its own robust poses",
+        ),
+        (
+            "atr_own_pose_gain",
+            Strategy::Atr,
+            Criterion::Robust(Strategy::Lqr),
+            own.atr,
+            "the LQR-robust poses (the paper's)",
+        ),
+        (
+            "atr_own_pose_gain_atr_poses",
+            Strategy::Atr,
+            Criterion::Robust(Strategy::Atr),
+            own.atr,
+            "its own ATR-robust poses (our extra family)",
+        ),
+    ]
+    .into_iter()
+    .map(|(id, st, family, [lo, hi], where_)| {
+        let v: Vec<f64> = (0..grid.ny())
+            .filter_map(|y| {
+                let own = grid.bounds_at(family, y, st)?.min_magnitude();
+                let lqr = grid
+                    .bounds_at(Criterion::Robust(Strategy::Lqr), y, Strategy::Lqr)?
+                    .min_magnitude();
+                (lqr > 0.0).then(|| gain_percent(own, lqr))
+            })
+            .collect();
+        let r = range(v.iter().copied());
+        claim(
+            id,
+            &format!(
+                "Fig. 4c: {} at {where_} vs LQR at its own (smaller bound; ends within {tol} \
+                 points)",
+                st.name().to_uppercase()
+            ),
+            format!("+{lo:.0}% .. +{hi:.0}%"),
+            format!("{:+.0}% .. {:+.0}%", r.0, r.1),
+            verdict(!v.is_empty(), range_matches(r, (lo, hi), tol)),
+        )
+    })
+    .collect()
 }
 
 /// ATR's robust poses equal LQR's.
@@ -893,6 +1313,9 @@ mod tests {
 
     const PAPER: &str = r#"
         gain_over_lqr_percent = [10.0, 149.0]
+        gain_sse_percent = [10.0, 77.0]
+        gain_lqr_pose_percent = [10.0, 77.0]
+        gain_utr_pose_max_percent = 149.0
         own_pose_gain_percent = { utr = [39.0, 57.0], atr = [51.0, 74.0] }
         utr_forward_exception_m = [0.90, 0.96]
         peak_ankle_torque_nm = 200.0
@@ -938,6 +1361,7 @@ mod tests {
             y_com: 0.8,
             effort,
             evaluations: 1,
+            horizon_limited_evaluations: 0,
             error: None,
         }
     }
@@ -945,6 +1369,9 @@ mod tests {
     fn bound(p_plus: f64, p_minus: f64) -> BoundOut {
         BoundOut {
             bounds: Bounds { p_plus, p_minus },
+            limit_plus: Some(Failure::CopOutsideRot),
+            limit_minus: Some(Failure::CopOutsideRot),
+            horizon_limited: false,
             peak_tau1: 180.0,
         }
     }
@@ -1006,9 +1433,13 @@ mod tests {
     fn claims_follow_the_synthetic_results() {
         let v = verdicts(&synthetic([1.55, 1.70]));
         let get = |id: &str| v.iter().find(|(i, _)| i == id).unwrap().1;
-        // Gains 55% .. 75%, far from the paper's 10% .. 149%.
+        // Gains 55% .. 75%, far from the paper's 10% .. 149% and from Fig. 4d's 10% .. 77%.
         assert_eq!(get("atr_gain_range"), Verdict::Differs);
+        assert_eq!(get("atr_gain_sse"), Verdict::Differs);
+        assert_eq!(get("atr_gain_utr_pose_max"), Verdict::Differs);
         assert_eq!(get("atr_beat_lqr_everywhere"), Verdict::Reproduced);
+        // Bounds 31 -> 34 from one height to the next: within 10%.
+        assert_eq!(get("atr_robust_bounds_smooth"), Verdict::Reproduced);
         // Own-pose gains 55% .. 70%: within 10 points of ATR's 51 .. 74, not of UTR's 39 .. 57.
         assert_eq!(get("atr_own_pose_gain"), Verdict::Reproduced);
         assert_eq!(get("utr_own_pose_gain"), Verdict::Differs);
@@ -1018,10 +1449,15 @@ mod tests {
         assert_eq!(get("atr_vs_utr_direction"), Verdict::Reproduced);
         assert_eq!(get("atr_peak_ankle_torque"), Verdict::Reproduced);
         let worse = verdicts(&synthetic([0.9, 1.2]));
-        assert_eq!(
-            worse[1],
-            ("atr_beat_lqr_everywhere".into(), Verdict::Differs)
-        );
+        let get = |id: &str| worse.iter().find(|(i, _)| i == id).unwrap().1;
+        assert_eq!(get("atr_beat_lqr_everywhere"), Verdict::Differs);
+        // 18 -> 24: a 25% step with the same limiting rule.
+        assert_eq!(get("atr_robust_bounds_smooth"), Verdict::Differs);
+        // Gains 10% .. 80% at every family: within 10 points of Fig. 4d and 4e.
+        let g = verdicts(&synthetic([1.1, 1.75]));
+        let get = |id: &str| g.iter().find(|(i, _)| i == id).unwrap().1;
+        assert_eq!(get("atr_gain_sse"), Verdict::Reproduced);
+        assert_eq!(get("atr_gain_lqr_pose"), Verdict::Reproduced);
     }
 
     #[test]

@@ -20,6 +20,8 @@ pub struct Config {
     #[serde(default, deserialize_with = "super::atr_common::valid_settings")]
     pub settings: Settings,
     pub paper: Paper,
+    #[serde(default)]
+    pub variants: super::atr_common::Variants,
 }
 
 #[derive(Debug, Deserialize)]
@@ -63,10 +65,13 @@ pub struct Agreement {
 /// One recorded run: impulse (kg m/s), strategy, result.
 type Run = (f64, Strategy, SimResult);
 
-pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
-    let s = &cfg.settings;
-    let m = model(&cfg.model.links, s)?;
-    let pose = effort_pose(&m, cfg.response.y_com, s)?;
+/// Every (impulse, strategy) run at the least-effort pose under `s`.
+fn responses(
+    m: &crate::pendulum::Model,
+    theta: &[f64],
+    s: &Settings,
+    cfg: &Config,
+) -> Result<Vec<Run>> {
     let opts = SimOptions {
         record: true,
         record_every: cfg.response.record_every.max(1),
@@ -74,10 +79,19 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let mut results: Vec<Run> = Vec::new();
     for &p in &cfg.response.impulses {
         for &st in &cfg.response.strategies {
-            let ctrl = Controller::design(&m, &pose.theta, st, s)?;
-            results.push((p, st, run_impulse(&m, &ctrl, s, p, opts)?));
+            let ctrl = Controller::design(m, theta, st, s)?;
+            results.push((p, st, run_impulse(m, &ctrl, s, p, opts)?));
         }
     }
+    Ok(results)
+}
+
+pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
+    let s = &cfg.settings;
+    let m = model(&cfg.model.links, s)?;
+    let variants = cfg.variants.settings(s)?;
+    let pose = effort_pose(&m, cfg.response.y_com, s)?;
+    let results = responses(&m, &pose.theta, s, cfg)?;
     ctx.write_table("fig5_response.csv", &rows(&results, &cfg.response.impulses))?;
     let panels = cfg
         .response
@@ -96,9 +110,20 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             panels,
         ),
     )?;
-    for c in claims(&results, cfg) {
-        ctx.claim(c);
+    let handbacks = handback_runs(&m, &pose.theta, s, &cfg.response.impulses)?;
+    ctx.write_table("fig5_handback.csv", &handback_rows(&handbacks))?;
+    let baseline = claims(&results, &handbacks, cfg);
+    for c in &baseline {
+        ctx.claim(c.clone());
     }
+    let mut by_variant = Vec::new();
+    for (name, vs) in &variants {
+        let pose = effort_pose(&m, cfg.response.y_com, vs)?;
+        let results = responses(&m, &pose.theta, vs, cfg)?;
+        let handbacks = handback_runs(&m, &pose.theta, vs, &cfg.response.impulses)?;
+        by_variant.push((name.clone(), claims(&results, &handbacks, cfg)));
+    }
+    super::atr_common::write_variant_claims(ctx, &baseline, &by_variant)?;
     ctx.summary("pose_theta_rad", serde_json::to_value(&pose.theta)?);
     ctx.summary("pose_x_com_m", pose.x_com.into());
     Ok(())
@@ -185,8 +210,179 @@ fn panels(results: &[Run], p: f64, n: usize, s: &Settings) -> [Panel; 2] {
     [torques, cop]
 }
 
-/// The claims on the paper's impulse (the first one).
-fn claims(results: &[Run], cfg: &Config) -> Vec<Claim> {
+/// When a run adapted: every interval `[on, off]` (s) in which the reduction strategy was
+/// active, at the resolution of the trajectory.
+#[derive(Debug, Clone, PartialEq)]
+struct Switching {
+    recovered: bool,
+    intervals: Vec<(f64, f64)>,
+}
+
+impl Switching {
+    fn of(r: &SimResult) -> Self {
+        let mut intervals = Vec::new();
+        if let Some(tr) = &r.trajectory {
+            let mut on: Option<f64> = None;
+            for (i, &a) in tr.adapted.iter().enumerate() {
+                match (a, on) {
+                    (true, None) => on = Some(tr.t[i]),
+                    (false, Some(t0)) => {
+                        intervals.push((t0, tr.t[i]));
+                        on = None;
+                    }
+                    _ => {}
+                }
+            }
+            if let (Some(t0), Some(&t1)) = (on, tr.t.last()) {
+                intervals.push((t0, t1));
+            }
+        }
+        Switching {
+            recovered: r.success(),
+            intervals,
+        }
+    }
+
+    /// The last hand-back to the default controller (s).
+    fn hand_back(&self) -> Option<f64> {
+        self.intervals.last().map(|i| i.1)
+    }
+}
+
+/// ATR's and UTR's switching after one impulse.
+#[derive(Debug, Clone)]
+struct Handback {
+    impulse: f64,
+    /// The largest impulse both recover from (else one of the study's impulses).
+    largest_both: bool,
+    atr: Switching,
+    utr: Switching,
+}
+
+/// ATR and UTR at the largest forward impulse both recover from (bisected to `p_tol`), then at
+/// each of `impulses`, recorded at every RK4 step so every switch is seen.
+fn handback_runs(
+    m: &crate::pendulum::Model,
+    theta: &[f64],
+    s: &Settings,
+    impulses: &[f64],
+) -> Result<Vec<Handback>> {
+    let atr = Controller::design(m, theta, Strategy::Atr, s)?;
+    let utr = Controller::design(m, theta, Strategy::Utr, s)?;
+    let both =
+        crate::pendulum::bound(m, &atr, s, 1.0)?.min(crate::pendulum::bound(m, &utr, s, 1.0)?);
+    let opts = SimOptions {
+        record: true,
+        record_every: 1,
+    };
+    std::iter::once((both, true))
+        .chain(impulses.iter().map(|&p| (p, false)))
+        .map(|(p, largest_both)| {
+            Ok(Handback {
+                impulse: p,
+                largest_both,
+                atr: Switching::of(&run_impulse(m, &atr, s, p, opts)?),
+                utr: Switching::of(&run_impulse(m, &utr, s, p, opts)?),
+            })
+        })
+        .collect()
+}
+
+#[derive(Serialize, Deserialize)]
+struct HandbackRow {
+    impulse_kgm_per_s: f64,
+    largest_both_recover: bool,
+    strategy: Strategy,
+    recovered: bool,
+    switches_to_reduction: usize,
+    /// Space-separated `on-off` intervals (s).
+    adapting_s: String,
+    hand_back_s: Option<f64>,
+}
+
+fn handback_rows(h: &[Handback]) -> Vec<HandbackRow> {
+    h.iter()
+        .flat_map(|h| {
+            [(Strategy::Atr, &h.atr), (Strategy::Utr, &h.utr)].map(|(st, sw)| HandbackRow {
+                impulse_kgm_per_s: h.impulse,
+                largest_both_recover: h.largest_both,
+                strategy: st,
+                recovered: sw.recovered,
+                switches_to_reduction: sw.intervals.len(),
+                adapting_s: sw
+                    .intervals
+                    .iter()
+                    .map(|(a, b)| format!("{a:.3}-{b:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                hand_back_s: sw.hand_back(),
+            })
+        })
+        .collect()
+}
+
+/// "UTR switches back about 0.05 s earlier than ATR", at one impulse: compared only when both
+/// runs recover (a failed run's last adaptation is its fall, not a hand-back).
+fn switch_back_claim(h: &Handback, cfg: &Config) -> Claim {
+    let (earlier, tol) = (
+        cfg.paper.switch_back_earlier_s,
+        cfg.paper.agreement.switch_back_s,
+    );
+    let id = if h.largest_both {
+        "atr_fig5_switch_back".to_string()
+    } else {
+        format!("atr_fig5_switch_back_at_{}", h.impulse)
+    };
+    let at = if h.largest_both {
+        format!(
+            "{:.2} kg m/s, the largest impulse both recover from",
+            h.impulse
+        )
+    } else {
+        format!("{} kg m/s", h.impulse)
+    };
+    let describe = |name: &str, sw: &Switching| match sw.hand_back() {
+        Some(t) if sw.recovered => format!(
+            "{name} hands back at {t:.3} s after {} switch(es)",
+            sw.intervals.len()
+        ),
+        _ if sw.recovered => format!("{name} never adapts"),
+        _ => format!("{name} fails"),
+    };
+    let comparable = h.atr.recovered && h.utr.recovered;
+    let (ours, v) = match (comparable, h.atr.hand_back(), h.utr.hand_back()) {
+        (true, Some(a), Some(u)) => (
+            format!(
+                "UTR {:.3} s earlier ({}; {})",
+                a - u,
+                describe("ATR", &h.atr),
+                describe("UTR", &h.utr)
+            ),
+            verdict(true, ((a - u) - earlier).abs() <= tol),
+        ),
+        _ => (
+            format!(
+                "not comparable: {}; {}",
+                describe("ATR", &h.atr),
+                describe("UTR", &h.utr)
+            ),
+            verdict(false, false),
+        ),
+    };
+    claim(
+        &id,
+        &format!(
+            "Fig. 5 at {at}: UTR switches back to LQR about {earlier} s earlier than ATR (last \
+             hand-back of runs that recover; within {tol} s)"
+        ),
+        format!("{earlier} s earlier"),
+        ours,
+        v,
+    )
+}
+
+/// The claims on the paper's impulse (the first one), then the hand-back comparisons.
+fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
     let p0 = cfg.response.impulses.first().copied().unwrap_or(f64::NAN);
     let run_of = |st: Strategy| results.iter().find(|r| r.0 == p0 && r.1 == st);
     let outcome = |st: Strategy| run_of(st).map(|r| r.2.success());
@@ -210,16 +406,12 @@ fn claims(results: &[Run], cfg: &Config) -> Vec<Claim> {
             _ => verdict(false, false),
         },
     );
-    // While adapting, the CoP sits on the edge; and UTR hands back earlier than ATR.
     let rot = cfg.settings.rot;
     let (ta, worst_a) = run_of(Strategy::Atr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
     let (tu, worst_u) = run_of(Strategy::Utr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
+    // While adapting, the CoP sits on the edge.
     let worst = worst_a.max(worst_u);
-    let (edge_tol, earlier, tol) = (
-        cfg.paper.agreement.cop_edge_m,
-        cfg.paper.switch_back_earlier_s,
-        cfg.paper.agreement.switch_back_s,
-    );
+    let edge_tol = cfg.paper.agreement.cop_edge_m;
     let on_edge = claim(
         "atr_fig5_cop_on_edge",
         &format!(
@@ -231,23 +423,9 @@ fn claims(results: &[Run], cfg: &Config) -> Vec<Claim> {
         format!("max |CoP - edge| = {worst:.1e} m"),
         verdict(ta.is_some() || tu.is_some(), worst <= edge_tol),
     );
-    let switch_back = claim(
-        "atr_fig5_switch_back",
-        &format!("UTR switches back to LQR about {earlier} s earlier than ATR (within {tol} s)"),
-        format!("{earlier} s earlier"),
-        match (ta, tu) {
-            (Some(a), Some(u)) => format!(
-                "{:.3} s earlier (ATR last adapted at {a:.3} s, UTR at {u:.3} s)",
-                a - u
-            ),
-            _ => "no adaptation recorded".into(),
-        },
-        match (ta, tu) {
-            (Some(a), Some(u)) => verdict(true, ((a - u) - earlier).abs() <= tol),
-            _ => verdict(false, false),
-        },
-    );
-    vec![recovery, on_edge, switch_back]
+    let mut out = vec![recovery, on_edge];
+    out.extend(handbacks.iter().map(|h| switch_back_claim(h, cfg)));
+    out
 }
 
 /// The last recorded time a run was adapting, and the largest distance of its CoP from the
@@ -338,10 +516,39 @@ mod tests {
     }
 
     #[test]
+    fn every_adaptation_interval_is_counted() {
+        let mut r = run(Strategy::Atr, true, 0.18, 0.2).2;
+        let tr = r.trajectory.as_mut().unwrap();
+        for (i, a) in tr.adapted.iter_mut().enumerate() {
+            *a = (5..10).contains(&i) || (30..31).contains(&i);
+        }
+        let sw = Switching::of(&r);
+        assert_eq!(sw.intervals.len(), 2);
+        assert!(
+            (sw.intervals[0].0 - 0.05).abs() < 1e-12 && (sw.intervals[0].1 - 0.10).abs() < 1e-12
+        );
+        assert!((sw.hand_back().unwrap() - 0.31).abs() < 1e-12);
+    }
+
+    #[test]
     fn claims_follow_the_synthetic_runs() {
         let cfg = config();
+        // The hand-back is measured on the same two runs, as the largest impulse both survive.
         let verdicts = |runs: &[Run]| -> Vec<Verdict> {
-            claims(runs, &cfg).iter().map(|c| c.verdict).collect()
+            let of = |st: Strategy| runs.iter().find(|r| r.1 == st).map(|r| Switching::of(&r.2));
+            let handbacks: Vec<Handback> = match (of(Strategy::Atr), of(Strategy::Utr)) {
+                (Some(atr), Some(utr)) => vec![Handback {
+                    impulse: 45.0,
+                    largest_both: true,
+                    atr,
+                    utr,
+                }],
+                _ => vec![],
+            };
+            claims(runs, &handbacks, &cfg)
+                .iter()
+                .map(|c| c.verdict)
+                .collect()
         };
         let paper_like = [
             run(Strategy::Atr, true, 0.18, 0.455),
@@ -354,7 +561,11 @@ mod tests {
             run(Strategy::Utr, false, 0.18, 0.855),
             run(Strategy::Lqr, false, 0.0, -1.0),
         ];
-        assert_eq!(verdicts(&off_edge), [Verdict::Differs; 3]);
-        assert_eq!(verdicts(&[]), [Verdict::NotRun; 3]);
+        // A failed run's last adaptation is its fall: the hand-back is not comparable.
+        assert_eq!(
+            verdicts(&off_edge),
+            [Verdict::Differs, Verdict::Differs, Verdict::NotRun]
+        );
+        assert_eq!(verdicts(&[]), [Verdict::NotRun; 2]);
     }
 }
