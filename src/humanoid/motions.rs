@@ -1,7 +1,9 @@
 //! The reference motions and disturbances of TMSR Sec. V-D: a push on the torso, fast and slow
 //! arm swings, and a hip rock-and-roll. A motion gives joint references `q_ref(t)` (offsets
-//! from the standing pose on named joints) and external forces; rates and accelerations of the
-//! references come from central differences of the (smooth) profiles.
+//! from the standing pose on named joints) and external forces. Rates and accelerations of the
+//! references are the profiles' analytic derivatives. Every profile is built from the quintic
+//! minimum-jerk step `s^3 (10 - 15 s + 6 s^2)`, so references start and end with zero rate and
+//! zero acceleration and their jerk is bounded (CONVENTIONS.md).
 
 use super::HumanoidError;
 use super::robot::{Robot, closest};
@@ -30,9 +32,10 @@ pub enum MotionSpec {
         #[serde(default = "default_push_direction")]
         direction: [f64; 2],
     },
-    /// Joints matching `joints` go `0 -> amplitude -> 0` (rad) in `duration` s with a cosine
-    /// profile `amplitude (1 - cos(2 pi s)) / 2`, `s = (t - start) / duration`: half the
-    /// duration out, half back, zero rate and finite jerk at both ends.
+    /// Joints matching `joints` go `0 -> amplitude -> 0` (rad) in `duration` s: out in the
+    /// first half and back in the second, each half a quintic minimum-jerk step, so rate and
+    /// acceleration are zero at the start, at the turn and at the end, and the jerk is bounded
+    /// by `60 |amplitude| / (duration / 2)^3`.
     ArmSwing {
         #[serde(default = "default_arm_joints")]
         joints: Vec<String>,
@@ -115,7 +118,7 @@ fn default_pitch_joints() -> Vec<(String, f64)> {
 /// Scalar profile of a motion channel.
 #[derive(Clone, Debug)]
 enum Profile {
-    Cosine {
+    OutAndBack {
         amplitude: f64,
         start: f64,
         duration: f64,
@@ -130,25 +133,47 @@ enum Profile {
     },
 }
 
-fn smoothstep(x: f64) -> f64 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+/// The quintic minimum-jerk step on `[0, 1]` and its first two derivatives (clamped outside).
+fn smoothstep(x: f64) -> [f64; 3] {
+    if x <= 0.0 {
+        return [0.0; 3];
+    }
+    if x >= 1.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    let x2 = x * x;
+    [
+        x2 * x * (10.0 - 15.0 * x + 6.0 * x2),
+        30.0 * x2 * (1.0 - x) * (1.0 - x),
+        60.0 * x * (1.0 - x) * (1.0 - 2.0 * x),
+    ]
 }
 
 impl Profile {
-    fn value(&self, t: f64) -> f64 {
+    /// Value, rate and acceleration at `t`.
+    fn eval(&self, t: f64) -> [f64; 3] {
         match *self {
-            Profile::Cosine {
+            Profile::OutAndBack {
                 amplitude,
                 start,
                 duration,
             } => {
-                let s = (t - start) / duration;
-                if (0.0..=1.0).contains(&s) {
-                    amplitude * (1.0 - (2.0 * PI * s).cos()) / 2.0
-                } else {
-                    0.0
+                let half = duration / 2.0;
+                let tau = t - start;
+                if !(0.0..=duration).contains(&tau) {
+                    return [0.0; 3];
                 }
+                let (s, sign) = if tau <= half {
+                    (tau / half, 1.0)
+                } else {
+                    ((duration - tau) / half, -1.0)
+                };
+                let [f, f1, f2] = smoothstep(s);
+                [
+                    amplitude * f,
+                    amplitude * sign * f1 / half,
+                    amplitude * f2 / (half * half),
+                ]
             }
             Profile::Rock {
                 amplitude,
@@ -160,10 +185,23 @@ impl Profile {
             } => {
                 let tau = t - start;
                 if !(0.0..=duration).contains(&tau) {
-                    return 0.0;
+                    return [0.0; 3];
                 }
-                let e = smoothstep(tau / ramp) * smoothstep((duration - tau) / ramp);
-                amplitude * e * (2.0 * PI * tau / period + phase).sin()
+                // Envelope e = up(tau / ramp) * down((duration - tau) / ramp).
+                let [u, u1, u2] = smoothstep(tau / ramp);
+                let [d, d1, d2] = smoothstep((duration - tau) / ramp);
+                let (u1, u2) = (u1 / ramp, u2 / (ramp * ramp));
+                let (d1, d2) = (-d1 / ramp, d2 / (ramp * ramp));
+                let e = u * d;
+                let e1 = u1 * d + u * d1;
+                let e2 = u2 * d + 2.0 * u1 * d1 + u * d2;
+                let w = 2.0 * PI / period;
+                let (sn, cs) = (w * tau + phase).sin_cos();
+                [
+                    amplitude * e * sn,
+                    amplitude * (e1 * sn + e * w * cs),
+                    amplitude * (e2 * sn + 2.0 * e1 * w * cs - e * w * w * sn),
+                ]
             }
         }
     }
@@ -250,7 +288,7 @@ impl Motion {
                 start,
             } => {
                 positive(*duration, "arm swing duration")?;
-                m.profiles.push(Profile::Cosine {
+                m.profiles.push(Profile::OutAndBack {
                     amplitude: *amplitude,
                     start: *start,
                     duration: *duration,
@@ -302,28 +340,28 @@ impl Motion {
         Ok(m)
     }
 
-    /// Offsets of the actuated joints from the standing pose at `t` (na).
-    pub fn joint_offsets(&self, t: f64, out: &mut DVector<f64>) {
-        out.fill(0.0);
+    /// `(offset, rate, acceleration)` of the actuated joints at `t`, into `out` (na each).
+    pub fn reference_into(&self, t: f64, out: &mut [DVector<f64>; 3]) {
+        for o in out.iter_mut() {
+            o.fill(0.0);
+        }
         for &(i, c, p) in &self.channels {
-            out[i] += c * self.profiles[p].value(t);
+            let v = self.profiles[p].eval(t);
+            for k in 0..3 {
+                out[k][i] += c * v[k];
+            }
         }
     }
 
-    /// `(offset, rate, acceleration)` of the actuated joints at `t` (central differences).
+    /// `(offset, rate, acceleration)` of the actuated joints at `t`.
     pub fn reference(&self, t: f64) -> (DVector<f64>, DVector<f64>, DVector<f64>) {
-        let h = 1e-4;
-        let size = self.na;
-        let (mut q, mut qp, mut qm) = (
-            DVector::zeros(size),
-            DVector::zeros(size),
-            DVector::zeros(size),
-        );
-        self.joint_offsets(t, &mut q);
-        self.joint_offsets(t + h, &mut qp);
-        self.joint_offsets(t - h, &mut qm);
-        let qd = (&qp - &qm) / (2.0 * h);
-        let qdd = (&qp - &q * 2.0 + &qm) / (h * h);
+        let mut out = [
+            DVector::zeros(self.na),
+            DVector::zeros(self.na),
+            DVector::zeros(self.na),
+        ];
+        self.reference_into(t, &mut out);
+        let [q, qd, qdd] = out;
         (q, qd, qdd)
     }
 
@@ -340,5 +378,91 @@ impl Motion {
     /// Whether any joint reference moves.
     pub fn moves_joints(&self) -> bool {
         !self.channels.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn swing() -> Profile {
+        Profile::OutAndBack {
+            amplitude: -1.25,
+            start: 0.1,
+            duration: 1.0,
+        }
+    }
+
+    fn rock() -> Profile {
+        Profile::Rock {
+            amplitude: 0.04,
+            start: 0.1,
+            duration: 4.0,
+            period: 2.0,
+            ramp: 0.5,
+            phase: 0.3,
+        }
+    }
+
+    #[test]
+    fn profiles_start_turn_and_end_at_rest() {
+        let p = swing();
+        for t in [0.0, 0.1, 0.6, 1.1, 1.5] {
+            let [_, v, a] = p.eval(t);
+            assert!(
+                v.abs() < 1e-12 && a.abs() < 1e-9,
+                "t = {t}: rate {v}, acc {a}"
+            );
+        }
+        assert!(
+            (p.eval(0.6)[0] + 1.25).abs() < 1e-12,
+            "the turn reaches the amplitude"
+        );
+        let r = rock();
+        for t in [0.1, 4.1] {
+            let [x, v, a] = r.eval(t);
+            assert!(
+                x.abs() < 1e-12 && v.abs() < 1e-12 && a.abs() < 1e-9,
+                "t = {t}"
+            );
+        }
+    }
+
+    #[test]
+    fn analytic_rates_match_differences_of_the_value() {
+        let h = 1e-5;
+        for p in [swing(), rock()] {
+            for k in 1..200 {
+                let t = 0.1 + k as f64 * 0.0213;
+                let [_, v, a] = p.eval(t);
+                let fd_v = (p.eval(t + h)[0] - p.eval(t - h)[0]) / (2.0 * h);
+                let fd_a = (p.eval(t + h)[1] - p.eval(t - h)[1]) / (2.0 * h);
+                assert!((v - fd_v).abs() < 1e-6 * (1.0 + v.abs()), "{p:?} t = {t}");
+                assert!((a - fd_a).abs() < 1e-5 * (1.0 + a.abs()), "{p:?} t = {t}");
+            }
+        }
+    }
+
+    /// Jerk as the difference quotient of the analytic acceleration over the whole swing,
+    /// across its start, turn and end: a profile whose acceleration jumps (the cosine it
+    /// replaced jumps by 2 pi^2 |A| / T^2 at both ends) fails this by orders of magnitude.
+    #[test]
+    fn the_swing_jerk_stays_within_the_quintic_bound() {
+        let p = swing();
+        let half: f64 = 0.5;
+        let bound = 60.0 * 1.25 / half.powi(3);
+        let h = 1e-6;
+        let mut worst: f64 = 0.0;
+        let mut t = 0.0;
+        while t < 1.3 {
+            let jerk = (p.eval(t + h)[2] - p.eval(t)[2]) / h;
+            worst = worst.max(jerk.abs());
+            t += 1e-4;
+        }
+        assert!(worst <= bound * 1.001, "jerk {worst} above {bound}");
+        assert!(
+            worst > 0.5 * bound,
+            "jerk {worst}: the profile barely moves"
+        );
     }
 }
