@@ -1,7 +1,9 @@
 //! The 34-DOF humanoid of TMSR Table I: building its linear model (equilibrium, exact
 //! linearisation of the KKT dynamics, null-space minimal realisation; target < 20 ms; central
 //! differences beside it for comparison) and running MSR for all four Table-I tasks on it
-//! (target < 50 ms), one core.
+//! (target < 50 ms), one core. Then the nonlinear simulation of TMSR Sec. V: one simulated
+//! second of standing under direct control (R4, target < 0.03 s) and under the QP (R1, target
+//! < 0.1 s) with the settings of `studies/tmsr_sim.toml`, and one bare simulator step.
 //!
 //! Needs in Cargo.toml:
 //! ```toml
@@ -12,9 +14,15 @@
 //! Run with `cargo bench --bench humanoid`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::DVector;
+use stance::humanoid::closed_loop::{ControllerKind, Plant, RunSettings, run_experiment};
+use stance::humanoid::control::ReducedModel;
+use stance::humanoid::motions::MotionSpec;
+use stance::humanoid::sim::Simulator;
 use stance::humanoid::{
     LinearizeMethod, LinearizeOptions, Robot, TaskSpec, linearize, minimal_realization, task_output,
 };
+use stance::linalg::to_na;
 use stance::lti::{MsrOptions, StateSpace, msr};
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -121,6 +129,54 @@ fn bench(c: &mut Criterion) {
     g.bench_function("table1_four_tasks_pole_tol_1e-8", |b| {
         b.iter(|| table1(&tol_1e8))
     });
+    g.finish();
+
+    let reduced = |name: &str| {
+        let (_, spec) = tasks.iter().find(|(n, _)| *n == name).expect("task");
+        let out = task_output(&lin, name, spec).expect("task");
+        let sys =
+            StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).expect("system");
+        ReducedModel::from_msr(&msr(&sys, &tol_1e8).expect("msr"), &min.um)
+    };
+    let (whole, com) = (reduced("whole"), reduced("com"));
+    let plant = Plant::new(&robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref())).expect("plant");
+    let toml_text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/tmsr_sim.toml"),
+    )
+    .expect("studies/tmsr_sim.toml");
+    let file: toml::Value = toml::from_str(&toml_text).expect("tmsr_sim.toml");
+    let mut run: RunSettings = file["run"].clone().try_into().expect("[run]");
+    run.horizon = 1.0;
+    run.settle = 0.0;
+    run.log_dt = 5e-3;
+    let mut g = c.benchmark_group("humanoid34_sim");
+    g.measurement_time(Duration::from_secs(10)).sample_size(10);
+    let mut sim = Simulator::new(&robot, &run.sim).expect("simulator");
+    let tau0: DVector<f64> = lin.tau0.clone();
+    let (q0, v0) = (sim.q.clone(), sim.v.clone());
+    // 100 steps from the same state each time: on tau0 alone the robot would fall over the
+    // thousands of steps criterion takes.
+    g.bench_function("bare_100_steps", |b| {
+        b.iter(|| {
+            sim.set_state(q0.clone(), v0.clone()).expect("state");
+            for _ in 0..100 {
+                sim.step(black_box(&tau0), &[]).expect("step");
+            }
+        })
+    });
+    for (name, model, controller) in [
+        ("one_second_direct_r4", &whole, ControllerKind::Direct),
+        ("one_second_qp_r1", &com, ControllerKind::Qp),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let o = run_experiment(&plant, model, controller, &MotionSpec::Stand, &run)
+                    .expect("run");
+                assert!(o.success, "{name}: the robot should stand");
+                o
+            })
+        });
+    }
     g.finish();
 }
 

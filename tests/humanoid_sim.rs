@@ -207,7 +207,7 @@ fn observer_error_dynamics_have_the_placed_poles() {
 #[test]
 fn qp_limits_reproduce_the_constrained_dynamics_and_the_lqr_torque() {
     use stance::humanoid::constrained_forward_dynamics;
-    use stance::humanoid::control::{QpWeights, qp_torques};
+    use stance::humanoid::control::{QpTargets, QpWeights, qp_torques};
     let robot = robot();
     let tau_eq = tau0(&robot);
     let mut data = Data::new(&robot.model);
@@ -230,7 +230,13 @@ fn qp_limits_reproduce_the_constrained_dynamics_and_the_lqr_torque() {
         kd: 0.0,
     };
     let zero = DVector::zeros(nv);
-    let sol = qp_torques(&robot, &mut data, &q, &v, &zero, &u_cmd, &w).unwrap();
+    let fc0 = DVector::zeros(6 * robot.feet.len());
+    let targets = QpTargets {
+        qdd_d: &zero,
+        u_cmd: &u_cmd,
+        fc0: &fc0,
+    };
+    let sol = qp_torques(&robot, &mut data, &q, &v, &targets, &w).unwrap();
     let dtau = (&sol.tau - &u_cmd).amax();
     assert!(dtau < 1e-3, "tau follows the LQR torque, off by {dtau} N m");
     let exact = constrained_forward_dynamics(&robot, &mut data, &q, &v, &u_cmd).unwrap();
@@ -243,5 +249,92 @@ fn qp_limits_reproduce_the_constrained_dynamics_and_the_lqr_torque() {
     assert!(
         relf < 1e-4,
         "QP foot wrenches vs the KKT solve: relative error {relf}"
+    );
+}
+
+#[test]
+fn sole_edges_are_heel_toe_and_the_sides_facing_towards_and_away_from_the_other_foot() {
+    use stance::humanoid::sim::Edge;
+    let robot = robot();
+    let settings = SimSettings::default();
+    let c = &settings.contact;
+    let sim = Simulator::new(&robot, &settings).unwrap();
+    assert_eq!(sim.edges.len(), 4 * robot.feet.len());
+    for e in &sim.edges {
+        assert_eq!(e.points.len(), 2, "{e:?}");
+        let offsets: Vec<_> = e.points.iter().map(|&i| sim.points[i].offset).collect();
+        assert!(e.points.iter().all(|&i| sim.points[i].foot == e.foot));
+        // The inner side faces the other foot: y < 0 on the left sole, y > 0 on the right.
+        let left = robot.foot_names[e.foot] == "l_sole";
+        let inner_y = if left {
+            -c.sole_half_width
+        } else {
+            c.sole_half_width
+        };
+        let want = |p: &Vector3<f64>| match e.edge {
+            Edge::Heel => p.x == c.sole_back,
+            Edge::Toe => p.x == c.sole_front,
+            Edge::Inner => p.y == inner_y,
+            Edge::Outer => p.y == -inner_y,
+        };
+        assert!(offsets.iter().all(want), "{e:?}: {offsets:?}");
+    }
+}
+
+#[test]
+fn actuators_deliver_at_most_their_urdf_effort_limit() {
+    let robot = robot();
+    // humanoid34 states effort="300.0" on every joint.
+    assert!(robot.effort_limits.iter().all(|&l| l == 300.0));
+    let settings = SimSettings::default();
+    let mut at_limit = Simulator::new(&robot, &settings).unwrap();
+    let mut beyond = Simulator::new(&robot, &settings).unwrap();
+    let na = robot.na();
+    let sign = |i: usize| if i % 2 == 0 { 1.0 } else { -1.0 };
+    let tau_limit = DVector::from_fn(na, |i, _| 300.0 * sign(i));
+    let tau_big = DVector::from_fn(na, |i, _| 5000.0 * sign(i));
+    for _ in 0..20 {
+        at_limit.step(&tau_limit, &[]).unwrap();
+        beyond.step(&tau_big, &[]).unwrap();
+    }
+    assert_eq!(at_limit.saturated, 0);
+    assert_eq!(beyond.saturated, na);
+    assert_eq!(
+        at_limit.v, beyond.v,
+        "a command beyond the limit acts as the limit"
+    );
+}
+
+#[test]
+fn a_large_contact_force_weight_holds_the_qp_wrenches_at_the_equilibrium() {
+    use stance::humanoid::control::{QpTargets, QpWeights, qp_torques};
+    let robot = robot();
+    let mut data = Data::new(&robot.model);
+    let eq = equilibrium(&robot, &mut data).unwrap();
+    let nv = robot.nv();
+    let q = robot.model.integrate(
+        &robot.q0,
+        &DVector::from_fn(nv, |i, _| 0.01 * (i as f64).sin()),
+    );
+    let v = DVector::from_fn(nv, |i, _| 0.1 * (i as f64).cos());
+    let u_cmd = &eq.tau0 + DVector::from_fn(robot.na(), |i, _| 20.0 * (i as f64 * 0.3).sin());
+    let zero = DVector::zeros(nv);
+    let targets = QpTargets {
+        qdd_d: &zero,
+        u_cmd: &u_cmd,
+        fc0: &eq.fc0,
+    };
+    let dev = |w_f: f64| {
+        let w = QpWeights {
+            w_f,
+            ..QpWeights::default()
+        };
+        let sol = qp_torques(&robot, &mut data, &q, &v, &targets, &w).unwrap();
+        (&sol.fc - &eq.fc0).amax()
+    };
+    let (small, large) = (dev(1e-6), dev(1e6));
+    assert!(
+        large < 1e-2 * small && large < 1.0,
+        "|fc - fc0| = {large} N with W_f = 1e6, {small} N with 1e-6"
     );
 }

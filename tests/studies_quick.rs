@@ -82,6 +82,27 @@ fn every_study_runs_quick_and_writes_its_outputs() {
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(sim.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["push_scan"]["step_n"], 50.0);
+    // The quick success maps: 3 models x a 2 x 2 grid x 2 lift rules, and a claim per motion.
+    for motion in ["hip_rock", "arm_swing"] {
+        let mut map =
+            csv::Reader::from_path(sim.join(format!("success_map_{motion}.csv"))).unwrap();
+        let rules: Vec<String> = map.records().map(|r| r.unwrap()[6].to_string()).collect();
+        assert_eq!(rules.len(), 24, "{motion}");
+        assert_eq!(
+            rules.iter().filter(|r| *r == "edge").count(),
+            12,
+            "{motion}"
+        );
+        let id = format!("tmsr_sim_map_{motion}_msr");
+        assert!(
+            summary["claims"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|c| c["id"] == id.as_str()),
+            "{id}"
+        );
+    }
     assert!(summary["push_scan"]["interval_everywhere"].is_boolean());
     // Table I's numbers against stored references: the paper's pole split 14 / 14 / 16 with
     // nothing undecided, and every task's r_min decided at pole_tol = 1e-8 (the smallest that
@@ -192,7 +213,7 @@ fn stored_references_hold(out: &Path) {
     let force = cell(
         out,
         "tmsr_sim/experiments.csv",
-        &[("experiment", "push_direct_r4")],
+        &[("experiment", "push_direct_r4"), ("rule", "edge")],
         "peak_foot_force_n",
     );
     close(

@@ -2,10 +2,12 @@
 //! motion, and the failure rules of the study file, with a trace for the figures.
 
 use super::HumanoidError;
-use super::control::{ObserverSettings, QpWeights, ReducedModel, ReducedObserver, qp_torques};
+use super::control::{
+    ObserverSettings, QpTargets, QpWeights, ReducedModel, ReducedObserver, qp_torques,
+};
 use super::motions::{Motion, MotionSpec};
 use super::robot::Robot;
-use super::sim::{SimSettings, Simulator, tangent_difference};
+use super::sim::{Edge, SimSettings, Simulator, tangent_difference};
 use crate::rbd::Data;
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
@@ -19,11 +21,42 @@ pub enum ControllerKind {
     Qp,
 }
 
+/// When a lifting foot fails a run.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum LiftRule {
+    /// The paper's words ("loses heel contact"): every contact point of one edge of a sole
+    /// (heel, toe, inner or outer side), all of which had touched the ground, is above
+    /// `lift_height`. The foot is rolling onto the opposite edge.
+    Edge,
+    /// Stricter: any single contact point that had touched the ground is above `lift_height`.
+    Corner,
+}
+
+impl LiftRule {
+    /// Every rule, in the order the tables list them.
+    pub const ALL: [LiftRule; 2] = [LiftRule::Edge, LiftRule::Corner];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            LiftRule::Edge => "edge",
+            LiftRule::Corner => "corner",
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
 /// The same rules judge every experiment (CONVENTIONS.md).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct FailureRules {
-    /// A contact point that has touched the ground rises above this height (m).
+    /// The lift rule that decides a run's outcome (claims, push bounds); both rules are
+    /// evaluated on every run and reported beside each other.
+    pub lift_rule: LiftRule,
+    /// Lift threshold (m) of both lift rules.
     pub lift_height: f64,
     /// The CoM drops more than this below its initial height (m).
     pub com_drop: f64,
@@ -36,6 +69,7 @@ pub struct FailureRules {
 impl Default for FailureRules {
     fn default() -> Self {
         FailureRules {
+            lift_rule: LiftRule::Edge,
             lift_height: 0.005,
             com_drop: 0.2,
             max_foot_force_weights: 1.5,
@@ -52,6 +86,10 @@ pub struct RunSettings {
     pub horizon: f64,
     /// Controller period (s, a multiple of the simulator step; torques held in between).
     pub control_dt: f64,
+    /// The QP's controller period (s; default `control_dt`). The QP tracks with gentler gains
+    /// than the reduced LQR alone, so it may run slower than direct control (README).
+    #[serde(deserialize_with = "positive_seconds")]
+    pub qp_control_dt: Option<f64>,
     /// Trace sampling period (s).
     pub log_dt: f64,
     /// Time (s) the robot stands on `tau0` alone before the clock starts, so that the feet's
@@ -69,6 +107,7 @@ impl Default for RunSettings {
         RunSettings {
             horizon: 3.0,
             control_dt: 1e-4,
+            qp_control_dt: None,
             log_dt: 5e-3,
             settle: 0.05,
             sim: SimSettings::default(),
@@ -76,6 +115,18 @@ impl Default for RunSettings {
             qp: QpWeights::default(),
             rules: FailureRules::default(),
         }
+    }
+}
+
+/// A period in seconds, checked where the study file is read (so the error names its line).
+fn positive_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    let v = f64::deserialize(d)?;
+    if v > 0.0 && v.is_finite() {
+        Ok(Some(v))
+    } else {
+        Err(serde::de::Error::custom(format!(
+            "expected a period > 0 s, got {v}"
+        )))
     }
 }
 
@@ -93,6 +144,8 @@ pub struct Trace {
     pub foot_max_height: Vec<Vec<f64>>,
     /// Reduced measured state `Tr Um (x - x_d)`.
     pub xr: Vec<Vec<f64>>,
+    /// Most joints saturated at their effort limit in one step since the previous sample.
+    pub saturated: Vec<usize>,
 }
 
 /// The first rule a run broke. Written and cached as the sentence [`Display`] gives (tables,
@@ -102,6 +155,13 @@ pub struct Trace {
 pub enum Failure {
     /// The simulator could not take a step.
     Diverged(String),
+    /// Every point of a sole's edge, all of which had touched down, rose above the lift
+    /// height: the foot, the edge and the edge's lowest point's height (m).
+    EdgeLift {
+        foot: String,
+        edge: Edge,
+        height: f64,
+    },
     /// A contact point that had touched down rose above the lift height: the foot, the point's
     /// offset in the sole (m) and its height (m).
     Lift {
@@ -120,6 +180,12 @@ impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Failure::Diverged(e) => write!(f, "diverged: {e}"),
+            Failure::EdgeLift { foot, edge, height } => write!(
+                f,
+                "{foot} {} edge lifted {:.1} mm",
+                edge.name(),
+                height * 1e3
+            ),
             Failure::Lift { foot, x, y, height } => write!(
                 f,
                 "{foot} contact point at ({x:.2}, {y:.2}) lifted {:.1} mm",
@@ -166,6 +232,17 @@ impl TryFrom<String> for Failure {
                 limit: num(limit)?,
             });
         }
+        if let Some((head, mm)) = s
+            .strip_suffix(" mm")
+            .and_then(|t| t.split_once(" edge lifted "))
+        {
+            let (foot, edge) = head.rsplit_once(' ').ok_or_else(bad)?;
+            return Ok(Failure::EdgeLift {
+                foot: foot.to_string(),
+                edge: Edge::from_name(edge).ok_or_else(bad)?,
+                height: num(mm)? * 1e-3,
+            });
+        }
         let (foot, rest) = s.split_once(" contact point at (").ok_or_else(bad)?;
         let (xy, mm) = rest
             .strip_suffix(" mm")
@@ -181,16 +258,33 @@ impl TryFrom<String> for Failure {
     }
 }
 
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Outcome {
+/// A run judged under one lift rule.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RuleOutcome {
+    pub rule: LiftRule,
     pub success: bool,
     /// First rule broken, and when.
     pub failure: Option<Failure>,
     pub failure_time: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Outcome {
+    /// Under the study's `lift_rule`.
+    pub success: bool,
+    /// First rule broken, and when, under the study's `lift_rule`.
+    pub failure: Option<Failure>,
+    pub failure_time: Option<f64>,
+    /// The same run under every lift rule (`LiftRule::ALL` order).
+    pub by_rule: Vec<RuleOutcome>,
     /// Largest total normal force on one foot (N).
     pub peak_foot_force: f64,
     /// Largest height reached by a contact point that had touched down (m).
     pub max_lift: f64,
+    /// Largest height of a sole edge's lowest point (m), edges whose points had all touched.
+    pub max_edge_lift: f64,
+    /// Simulated time (s) during which at least one joint was saturated at its effort limit.
+    pub saturated_s: f64,
     /// Largest CoM drop (m) and final CoM horizontal displacement (m).
     pub max_com_drop: f64,
     pub final_com_shift: f64,
@@ -206,6 +300,8 @@ pub struct Plant<'a> {
     pub robot: &'a Robot,
     /// Equilibrium torques at the standing pose.
     pub tau0: &'a DVector<f64>,
+    /// Equilibrium foot wrenches (LOCAL frames), the QP's `fc0`.
+    pub fc0: &'a DVector<f64>,
     /// `G` (6 x na): the root displacement that keeps the feet in place when the joints move by
     /// `dq_j`, `dq_root = G dq_j` with `G = -Jc_root^+ Jc_joints` (first order). The desired
     /// state of a joint motion moves the root with it (a hip sway moves the pelvis); without it
@@ -218,6 +314,7 @@ impl<'a> Plant<'a> {
     pub fn new(
         robot: &'a Robot,
         tau0: &'a DVector<f64>,
+        fc0: &'a DVector<f64>,
         jc: &DMatrix<f64>,
     ) -> Result<Self, HumanoidError> {
         let root: Vec<usize> = (0..robot.nv())
@@ -231,6 +328,7 @@ impl<'a> Plant<'a> {
         Ok(Plant {
             robot,
             tau0,
+            fc0,
             root_from_joints: -(pinv * jj),
         })
     }
@@ -248,7 +346,17 @@ pub fn run_experiment(
     let start = std::time::Instant::now();
     let robot = plant.robot;
     let dt = settings.sim.dt;
-    let steps_per_control = (settings.control_dt / dt).round().max(1.0) as usize;
+    let control_dt = match controller {
+        ControllerKind::Qp => settings.qp_control_dt.unwrap_or(settings.control_dt),
+        ControllerKind::Direct => settings.control_dt,
+    };
+    if !(control_dt > 0.0 && control_dt.is_finite() && settings.log_dt > 0.0) {
+        return Err(HumanoidError::Numerics(format!(
+            "run settings: control period {control_dt} s and log_dt {} s must be > 0",
+            settings.log_dt
+        )));
+    }
+    let steps_per_control = (control_dt / dt).round().max(1.0) as usize;
     let steps_per_log = (settings.log_dt / dt).round().max(1.0) as usize;
     let steps = (settings.horizon / dt).round() as usize;
     let motion = Motion::new(robot, motion)?;
@@ -267,8 +375,19 @@ pub fn run_experiment(
         success: true,
         failure: None,
         failure_time: None,
+        by_rule: LiftRule::ALL
+            .iter()
+            .map(|&rule| RuleOutcome {
+                rule,
+                success: true,
+                failure: None,
+                failure_time: None,
+            })
+            .collect(),
         peak_foot_force: 0.0,
         max_lift: 0.0,
+        max_edge_lift: 0.0,
+        saturated_s: 0.0,
         max_com_drop: 0.0,
         final_com_shift: 0.0,
         weight,
@@ -277,38 +396,58 @@ pub fn run_experiment(
     };
     let mut stop_at = steps;
     let mut k = 0;
+    let mut saturated_since_sample = 0;
+    // The run goes on until every lift rule has failed (the corner rule, the stricter, fails
+    // first), so one simulation judges both.
+    let extra = (settings.rules.after_failure / dt).round() as usize;
     while k < stop_at {
         let t = sim.t;
         if k % steps_per_control == 0 {
             ctl.update(&motion, &sim, t, &settings.qp)?;
         }
         if let Err(e) = sim.step(&ctl.tau, &motion.external(t)) {
-            if out.failure.is_none() {
-                out.success = false;
-                out.failure = Some(Failure::Diverged(e.to_string()));
-                out.failure_time = Some(sim.t);
+            for r in &mut out.by_rule {
+                if r.success {
+                    r.success = false;
+                    r.failure = Some(Failure::Diverged(e.to_string()));
+                    r.failure_time = Some(sim.t);
+                }
             }
             break;
         }
         k += 1;
+        if sim.saturated > 0 {
+            out.saturated_s += dt;
+        }
+        saturated_since_sample = saturated_since_sample.max(sim.saturated);
         // Rules, on the contact state the step just used.
         let forces = sim.foot_normal_forces();
         let log_now = k % steps_per_log == 0;
         let check_com = k % steps_per_control == 0 || log_now;
         let (broken, com) = judge.rules(&mut sim, &forces, check_com, &mut out);
-        if let Some(failure) = broken
-            && out.failure.is_none()
-        {
-            out.success = false;
-            out.failure = Some(failure);
-            out.failure_time = Some(sim.t);
-            let extra = (settings.rules.after_failure / dt).round() as usize;
+        let mut newly = false;
+        for (r, failure) in out.by_rule.iter_mut().zip(broken) {
+            if let Some(f) = failure
+                && r.success
+            {
+                r.success = false;
+                r.failure = Some(f);
+                r.failure_time = Some(sim.t);
+                newly = true;
+            }
+        }
+        if newly && out.by_rule.iter().all(|r| !r.success) {
             stop_at = stop_at.min(k + extra);
         }
         if log_now {
-            trace.sample(&mut sim, forces, com, &ctl);
+            trace.sample(&mut sim, forces, com, &ctl, saturated_since_sample);
+            saturated_since_sample = 0;
         }
     }
+    let main = &out.by_rule[settings.rules.lift_rule.index()];
+    out.success = main.success;
+    out.failure = main.failure.clone();
+    out.failure_time = main.failure_time;
     let c = sim.com();
     let com0 = judge.com0;
     out.final_com_shift = ((c.x - com0.x).powi(2) + (c.y - com0.y).powi(2)).sqrt();
@@ -389,7 +528,12 @@ impl<'p, 'r> Feedback<'p, 'r> {
                 for (i, &iv) in robot.actuated.iter().enumerate() {
                     qdd_d[iv] += qddr[i];
                 }
-                qp_torques(robot, &mut self.data, &sim.q, &sim.v, &qdd_d, &u_cmd, w)?.tau
+                let targets = QpTargets {
+                    qdd_d: &qdd_d,
+                    u_cmd: &u_cmd,
+                    fc0: self.plant.fc0,
+                };
+                qp_torques(robot, &mut self.data, &sim.q, &sim.v, &targets, w)?.tau
             }
         };
         debug_assert_eq!(self.tau.len(), na);
@@ -450,26 +594,28 @@ impl<'s> Judge<'s> {
         }
     }
 
-    /// The first rule the last step broke (contact lift, foot force, then the CoM drop when
-    /// `check_com`), with the extremes kept in `out` and the CoM if it was computed.
+    /// The first rule the last step broke under each lift rule (`LiftRule::ALL` order): the
+    /// lift, then the foot force, then the CoM drop when `check_com`. The extremes are kept in
+    /// `out`; the CoM is returned if it was computed.
     fn rules(
         &mut self,
         sim: &mut Simulator,
         forces: &[f64],
         check_com: bool,
         out: &mut Outcome,
-    ) -> (Option<Failure>, Option<Vector3<f64>>) {
+    ) -> ([Option<Failure>; 2], Option<Vector3<f64>>) {
         let peak = forces.iter().cloned().fold(0.0, f64::max);
         out.peak_foot_force = out.peak_foot_force.max(peak);
-        let mut broken = None;
+        let h = self.rules.lift_height;
+        let mut corner = None;
         for (p, was) in sim.points.iter().zip(self.touched.iter_mut()) {
             let z = p.position.z;
             if z < 0.0 {
                 *was = true;
             } else if *was {
                 out.max_lift = out.max_lift.max(z);
-                if z > self.rules.lift_height && broken.is_none() {
-                    broken = Some(Failure::Lift {
+                if z > h && corner.is_none() {
+                    corner = Some(Failure::Lift {
                         foot: self.foot_names[p.foot].clone(),
                         x: p.offset.x,
                         y: p.offset.y,
@@ -478,8 +624,28 @@ impl<'s> Judge<'s> {
                 }
             }
         }
-        if peak > self.force_limit && broken.is_none() {
-            broken = Some(Failure::FootForce {
+        let mut edge = None;
+        for e in &sim.edges {
+            if e.points.is_empty() || !e.points.iter().all(|&i| self.touched[i]) {
+                continue;
+            }
+            let low = e
+                .points
+                .iter()
+                .map(|&i| sim.points[i].position.z)
+                .fold(f64::INFINITY, f64::min);
+            out.max_edge_lift = out.max_edge_lift.max(low);
+            if low > h && edge.is_none() {
+                edge = Some(Failure::EdgeLift {
+                    foot: self.foot_names[e.foot].clone(),
+                    edge: e.edge,
+                    height: low,
+                });
+            }
+        }
+        let mut shared = None;
+        if peak > self.force_limit {
+            shared = Some(Failure::FootForce {
                 force: peak,
                 limit: self.force_limit,
             });
@@ -489,10 +655,18 @@ impl<'s> Judge<'s> {
             let c = sim.com();
             let drop = self.com0.z - c.z;
             out.max_com_drop = out.max_com_drop.max(drop);
-            if drop > self.rules.com_drop && broken.is_none() {
-                broken = Some(Failure::ComDrop { drop });
+            if drop > self.rules.com_drop && shared.is_none() {
+                shared = Some(Failure::ComDrop { drop });
             }
             com = Some(c);
+        }
+        let mut broken = [None, None];
+        for rule in LiftRule::ALL {
+            let lift = match rule {
+                LiftRule::Edge => &edge,
+                LiftRule::Corner => &corner,
+            };
+            broken[rule.index()] = lift.clone().or_else(|| shared.clone());
         }
         (broken, com)
     }
@@ -507,6 +681,7 @@ impl Trace {
         forces: Vec<f64>,
         com: Option<Vector3<f64>>,
         ctl: &Feedback,
+        saturated: usize,
     ) {
         let c = com.unwrap_or_else(|| sim.com());
         self.t.push(sim.t);
@@ -520,6 +695,7 @@ impl Trace {
         self.foot_max_height.push(hi);
         self.xr
             .push(ctl.observer.measure(&ctl.x_err).iter().cloned().collect());
+        self.saturated.push(saturated);
     }
 }
 
@@ -547,6 +723,14 @@ mod tests {
                 "foot normal force 1234 N exceeds the limit 1100 N",
             ),
             (Failure::ComDrop { drop: 0.2049 }, "CoM dropped 0.20 m"),
+            (
+                Failure::EdgeLift {
+                    foot: "r_sole".into(),
+                    edge: Edge::Heel,
+                    height: 0.00612,
+                },
+                "r_sole heel edge lifted 6.1 mm",
+            ),
             (
                 Failure::Diverged("numerics: x".into()),
                 "diverged: numerics: x",

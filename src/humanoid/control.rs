@@ -219,7 +219,8 @@ pub struct QpWeights {
     pub w_c: f64,
     /// `W_tau` on the torques themselves.
     pub w_tau: f64,
-    /// `W_f` on the foot wrenches.
+    /// `W_f` on the foot wrenches' deviation from the equilibrium wrenches `fc - fc0` (Eq. 19
+    /// on the linearised model of Eqs. 4 and 15, whose `fc` is that deviation).
     pub w_f: f64,
     /// Eq. 13 gains (1/s^2, 1/s).
     pub kp: f64,
@@ -234,7 +235,7 @@ impl Default for QpWeights {
             w_q_root: 0.0,
             w_c: 1.0e3,
             w_tau: 1.0e-4,
-            w_f: 1.0e-6,
+            w_f: 1.0,
             kp: 100.0,
             kd: 20.0,
         }
@@ -250,17 +251,27 @@ pub struct QpSolution {
     pub qdd: DVector<f64>,
 }
 
-/// Minimises `Z = Z_u + Z_q + Z_c + Z_tau + Z_f` over `[tau; fc]`: `A z = b`.
-/// `u_cmd` is the torque the LQR asks for (`tau0 + u`), `qdd_d` the Eq. 13 accelerations.
+/// What the QP tracks at one state.
+pub struct QpTargets<'a> {
+    /// The Eq. 13 accelerations (nv).
+    pub qdd_d: &'a DVector<f64>,
+    /// The torque the LQR asks for, `tau0 + u` (na).
+    pub u_cmd: &'a DVector<f64>,
+    /// The equilibrium foot wrenches (LOCAL frames, 6 per foot), which `W_f` pulls towards.
+    pub fc0: &'a DVector<f64>,
+}
+
+/// Minimises `Z = Z_u + Z_q + Z_c + Z_tau + Z_f` over `[tau; fc]`: `A z = b`, with
+/// `Z_f = (fc - fc0)^T W_f (fc - fc0) / 2`.
 pub fn qp_torques(
     robot: &Robot,
     data: &mut Data,
     q: &DVector<f64>,
     v: &DVector<f64>,
-    qdd_d: &DVector<f64>,
-    u_cmd: &DVector<f64>,
+    targets: &QpTargets,
     w: &QpWeights,
 ) -> Result<QpSolution, HumanoidError> {
+    let QpTargets { qdd_d, u_cmd, fc0 } = *targets;
     let model = &robot.model;
     let (nv, na) = (model.nv, robot.na());
     let h = rbd::bias(model, data, q, v);
@@ -294,8 +305,15 @@ pub fn qp_torques(
         a[(i, i)] += w.w_u + w.w_tau;
         b[i] += w.w_u * u_cmd[i];
     }
+    if fc0.len() != nc {
+        return Err(HumanoidError::Numerics(format!(
+            "QP: {} equilibrium wrench entries for {nc} contact rows",
+            fc0.len()
+        )));
+    }
     for i in na..nz {
         a[(i, i)] += w.w_f;
+        b[i] += w.w_f * fc0[i - na];
     }
     let z = a.clone().cholesky().map(|c| c.solve(&b)).ok_or_else(|| {
         HumanoidError::Numerics("QP Hessian is not positive definite (all weights zero?)".into())

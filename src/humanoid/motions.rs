@@ -81,6 +81,32 @@ impl MotionSpec {
     }
 }
 
+impl MotionSpec {
+    /// The default arm swing (shoulder pitches) of `amplitude` rad in `duration` s.
+    pub fn arm_swing(amplitude: f64, duration: f64) -> Self {
+        MotionSpec::ArmSwing {
+            joints: default_arm_joints(),
+            amplitude,
+            duration,
+            start: default_motion_start(),
+        }
+    }
+
+    /// The default hip rock-and-roll with equal roll and pitch amplitudes (rad) and `period` s.
+    pub fn hip_rock(amplitude: f64, period: f64) -> Self {
+        MotionSpec::HipRock {
+            duration: default_rock_duration(),
+            period,
+            roll_amplitude: amplitude,
+            pitch_amplitude: amplitude,
+            ramp: default_rock_ramp(),
+            start: default_motion_start(),
+            roll_joints: default_roll_joints(),
+            pitch_joints: default_pitch_joints(),
+        }
+    }
+}
+
 fn default_push_start() -> f64 {
     0.1
 }

@@ -19,6 +19,9 @@ pub struct Robot {
     /// Velocity indices of the actuated joints (every joint but the free-flyer root).
     pub actuated: Vec<usize>,
     pub actuated_names: Vec<String>,
+    /// Effort limit of each actuated joint (URDF `<limit effort>`; `INFINITY` where the model
+    /// states none): the simulator's actuators saturate there.
+    pub effort_limits: Vec<f64>,
 }
 
 impl Robot {
@@ -52,6 +55,7 @@ impl Robot {
         }
         let mut actuated = Vec::new();
         let mut actuated_names = Vec::new();
+        let mut effort_limits = Vec::new();
         for j in &model.joints[1..] {
             if j.nv() != 1 {
                 return Err(HumanoidError::Robot(format!(
@@ -61,6 +65,7 @@ impl Robot {
             }
             actuated.push(j.idx_v);
             actuated_names.push(j.name.clone());
+            effort_limits.push(j.effort_limit);
         }
         let frame_names: Vec<&str> = model.frames.iter().map(|f| f.name.as_str()).collect();
         let mut foot_ids = Vec::new();
@@ -108,6 +113,7 @@ impl Robot {
             q0,
             actuated,
             actuated_names,
+            effort_limits,
         })
     }
 

@@ -98,6 +98,43 @@ pub struct ContactPoint {
     pub force: Vector3<f64>,
 }
 
+/// A straight edge of a sole, by the paper's words for a foot that rolls: "loses heel contact".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Edge {
+    Heel,
+    Toe,
+    /// The long side facing the other foot.
+    Inner,
+    /// The long side facing away from it.
+    Outer,
+}
+
+impl Edge {
+    pub fn name(self) -> &'static str {
+        match self {
+            Edge::Heel => "heel",
+            Edge::Toe => "toe",
+            Edge::Inner => "inner",
+            Edge::Outer => "outer",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Edge> {
+        [Edge::Heel, Edge::Toe, Edge::Inner, Edge::Outer]
+            .into_iter()
+            .find(|e| e.name() == s)
+    }
+}
+
+/// The contact points along one edge of one sole (indices into `Simulator::points`).
+#[derive(Clone, Debug)]
+pub struct SoleEdge {
+    pub foot: usize,
+    pub edge: Edge,
+    pub points: Vec<usize>,
+}
+
 /// The simulated robot: state, contact points and work buffers.
 pub struct Simulator {
     pub robot: Robot,
@@ -106,6 +143,10 @@ pub struct Simulator {
     pub v: DVector<f64>,
     pub t: f64,
     pub points: Vec<ContactPoint>,
+    /// The four edges of every sole.
+    pub edges: Vec<SoleEdge>,
+    /// Actuated joints whose commanded torque the last step clipped at the effort limit.
+    pub saturated: usize,
     data: Data,
     jac: DMatrix<f64>,
     generalized: DVector<f64>,
@@ -146,7 +187,12 @@ impl Simulator {
         for foot in 0..robot.feet.len() {
             for i in 0..c.points_along {
                 let s = i as f64 / (c.points_along - 1) as f64;
-                let x = c.sole_back + s * (c.sole_front - c.sole_back);
+                // The ends exactly at the heel and toe, which name the edges.
+                let x = if i + 1 == c.points_along {
+                    c.sole_front
+                } else {
+                    c.sole_back + s * (c.sole_front - c.sole_back)
+                };
                 for y in [-c.sole_half_width, c.sole_half_width] {
                     points.push(ContactPoint {
                         foot,
@@ -160,6 +206,7 @@ impl Simulator {
             }
         }
         let model = &robot.model;
+        let edges = sole_edges(robot, &points, c);
         let mut q = robot.q0.clone();
         let weight = model.mass() * model.gravity.norm();
         q[2] -= weight / (points.len() as f64 * c.normal_stiffness);
@@ -171,6 +218,8 @@ impl Simulator {
             v: DVector::zeros(nv),
             t: 0.0,
             points,
+            edges,
+            saturated: 0,
             data: Data::new(model),
             jac: DMatrix::zeros(6, nv),
             generalized: DVector::zeros(nv),
@@ -194,6 +243,7 @@ impl Simulator {
     /// Removes every contact point (free flight, e.g. for energy tests).
     pub fn clear_contacts(&mut self) {
         self.points.clear();
+        self.edges.clear();
     }
 
     fn update_contacts_kinematics(&mut self) {
@@ -263,7 +313,10 @@ impl Simulator {
         }
     }
 
-    /// One semi-implicit Euler step with actuator torques `tau` (na) and external forces.
+    /// One semi-implicit Euler step with commanded actuator torques `tau` (na) and external
+    /// forces. The actuators deliver `tau` clipped to the robot's effort limits (the paper's
+    /// QP leaves torque limits out; a real motor does not), and `saturated` counts the clipped
+    /// joints.
     pub fn step(
         &mut self,
         tau: &DVector<f64>,
@@ -283,8 +336,14 @@ impl Simulator {
         self.point_kinematics();
         self.contact_forces();
         self.generalized.fill(0.0);
+        self.saturated = 0;
         for (i, &iv) in self.robot.actuated.iter().enumerate() {
-            self.generalized[iv] = tau[i] - self.settings.joint_damping * self.v[iv];
+            let limit = self.robot.effort_limits[i];
+            let applied = tau[i].clamp(-limit, limit);
+            if applied != tau[i] {
+                self.saturated += 1;
+            }
+            self.generalized[iv] = applied - self.settings.joint_damping * self.v[iv];
         }
         for foot in 0..self.robot.feet.len() {
             let frame = self.robot.feet[foot];
@@ -373,6 +432,57 @@ impl Simulator {
         }
         out
     }
+}
+
+/// Heel, toe, inner and outer edge of each sole. A foot's inner side is the one whose lateral
+/// offset (in the world, at the standing pose) points towards the centre of the feet.
+fn sole_edges(robot: &Robot, points: &[ContactPoint], c: &ContactSettings) -> Vec<SoleEdge> {
+    let model = &robot.model;
+    let mut data = Data::new(model);
+    rbd::forward_kinematics(model, &mut data, &robot.q0);
+    let placements: Vec<SE3> = robot
+        .feet
+        .iter()
+        .map(|&f| rbd::frame_placement(model, &data, f))
+        .collect();
+    let centre = placements
+        .iter()
+        .map(|p| p.translation)
+        .sum::<Vector3<f64>>()
+        / placements.len().max(1) as f64;
+    let mut edges = Vec::new();
+    for (foot, pl) in placements.iter().enumerate() {
+        let mine = |keep: &dyn Fn(&ContactPoint) -> bool| -> Vec<usize> {
+            (0..points.len())
+                .filter(|&i| points[i].foot == foot && keep(&points[i]))
+                .collect()
+        };
+        // World-lateral direction from the foot towards the centre (a single foot: +y).
+        let mut inward = centre - pl.translation;
+        inward.z = 0.0;
+        if inward.norm() < 1e-9 {
+            inward = Vector3::y();
+        }
+        let plus_y_inward = (pl.rotation * Vector3::y()).dot(&inward) > 0.0;
+        let (inner_y, outer_y) = if plus_y_inward {
+            (c.sole_half_width, -c.sole_half_width)
+        } else {
+            (-c.sole_half_width, c.sole_half_width)
+        };
+        for (edge, pts) in [
+            (Edge::Heel, mine(&|p| p.offset.x == c.sole_back)),
+            (Edge::Toe, mine(&|p| p.offset.x == c.sole_front)),
+            (Edge::Inner, mine(&|p| p.offset.y == inner_y)),
+            (Edge::Outer, mine(&|p| p.offset.y == outer_y)),
+        ] {
+            edges.push(SoleEdge {
+                foot,
+                edge,
+                points: pts,
+            });
+        }
+    }
+    edges
 }
 
 /// Tangent-space difference `dq` with `q = q0 (+) dq` (the linearisation's coordinates): joint

@@ -90,6 +90,9 @@ pub struct Joint {
     pub inertia: Inertia,
     pub idx_q: usize,
     pub idx_v: usize,
+    /// Largest actuator effort (N m or N) the joint's motor gives; `INFINITY` when the model
+    /// states none (URDF `<limit effort>` absent or 0).
+    pub effort_limit: f64,
 }
 
 impl Joint {
@@ -165,6 +168,7 @@ impl Model {
             inertia,
             idx_q: self.nq,
             idx_v: self.nv,
+            effort_limit: f64::INFINITY,
         });
         self.nq += nq;
         self.nv += nv;

@@ -236,7 +236,13 @@ fn visit(
                 )?;
             }
             Some(kind) => {
+                let floating = kind == JointKind::FreeFlyer;
                 let id = model.add_joint(&j.name, kind, body, in_body, inertias[c])?;
+                // urdf-rs reads a missing effort as 0, which no motor means: no limit stated.
+                let effort = j.limit.effort;
+                if effort > 0.0 && effort.is_finite() && !floating {
+                    model.joints[id].effort_limit = effort;
+                }
                 visit(
                     robot,
                     link_index,
@@ -300,4 +306,30 @@ fn link_inertia(l: &urdf_rs::Link) -> Result<Inertia, String> {
         origin.translation,
         origin.rotation * ic * origin.rotation.transpose(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn effort_limits_are_read_and_a_missing_one_is_no_limit() {
+        let text = r#"<robot name="r">
+            <link name="a"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+            <link name="b"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+            <link name="c"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+            <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>
+              <limit lower="-1" upper="1" effort="42.5" velocity="3"/></joint>
+            <joint name="j2" type="continuous"><parent link="b"/><child link="c"/><axis xyz="0 1 0"/></joint>
+        </robot>"#;
+        let m = load_urdf_str(text, "test", RootJoint::FreeFlyer).unwrap();
+        let limit = |name: &str| m.joints[m.joint_id(name).unwrap()].effort_limit;
+        assert_eq!(limit("j1"), 42.5);
+        assert_eq!(limit("j2"), f64::INFINITY);
+        assert_eq!(
+            m.joints[0].effort_limit,
+            f64::INFINITY,
+            "the free-flyer root"
+        );
+    }
 }

@@ -220,6 +220,17 @@ pub mod value {
         }
     }
 
+    /// A non-empty list of finite numbers > 0.
+    pub fn nonempty_positive<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let v = nonempty_finite(d)?;
+        match v.iter().find(|x| **x <= 0.0) {
+            Some(x) => Err(D::Error::custom(format!(
+                "expected finite numbers > 0, got {x}"
+            ))),
+            None => Ok(v),
+        }
+    }
+
     /// A count `LO..=HI` (an upper limit keeps a typo from allocating without bound).
     pub fn count_in<'de, D: Deserializer<'de>, const LO: u64, const HI: u64>(
         d: D,

@@ -9,7 +9,7 @@ use super::humanoid_common::{
     LoadedModel, ModelConfig, ModelKey, MsrConfig, load_model, reduced_model,
 };
 use crate::humanoid::closed_loop::{
-    ControllerKind, Failure, Outcome, Plant, RunSettings, run_experiment,
+    ControllerKind, Failure, Outcome, Plant, RuleOutcome, RunSettings, run_experiment,
 };
 use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
@@ -79,6 +79,69 @@ pub struct PushBounds {
     pub scan_step: Option<f64>,
 }
 
+/// `[success_maps]`: the QP with each task's model over a grid of the parameters the paper
+/// leaves open (the hip rock-and-roll's amplitude and period, the arm swing's amplitude and
+/// duration), so that a claim is judged over a region instead of at one guess.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuccessMaps {
+    pub enabled: bool,
+    #[serde(deserialize_with = "super::config::value::nonempty")]
+    pub tasks: Vec<String>,
+    /// Also run every map at the paper's orders (`[paper_r]`), beside MSR's.
+    #[serde(default)]
+    pub paper_orders: bool,
+    #[serde(default)]
+    pub hip_rock: Option<HipRockMap>,
+    #[serde(default)]
+    pub arm_swing: Option<ArmSwingMap>,
+}
+
+/// The paper's task-specific pattern on a map: the `succeed` tasks succeed and the `fail`
+/// tasks fail in the same cell.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapPattern {
+    pub claim: String,
+    #[serde(default)]
+    pub succeed: Vec<String>,
+    #[serde(default)]
+    pub fail: Vec<String>,
+}
+
+/// Hip rock-and-roll grid: equal roll and pitch amplitudes (rad) x period (s).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HipRockMap {
+    #[serde(deserialize_with = "super::config::value::nonempty_positive")]
+    pub amplitudes: Vec<f64>,
+    #[serde(deserialize_with = "super::config::value::nonempty_positive")]
+    pub periods: Vec<f64>,
+    /// Simulated time per cell (s).
+    #[serde(deserialize_with = "super::config::value::positive")]
+    pub horizon: f64,
+    /// The setting of the study's experiments, marked on the figure: `[amplitude, period]`.
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
+    pub marked: [f64; 2],
+    pub pattern: MapPattern,
+}
+
+/// Arm swing grid: amplitude (rad, shoulder pitch) x duration (s).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSwingMap {
+    #[serde(deserialize_with = "super::config::value::nonempty_finite")]
+    pub amplitudes: Vec<f64>,
+    #[serde(deserialize_with = "super::config::value::nonempty_positive")]
+    pub durations: Vec<f64>,
+    #[serde(deserialize_with = "super::config::value::positive")]
+    pub horizon: f64,
+    /// The paper's fast swing, marked on the figure: `[amplitude, duration]`.
+    #[serde(deserialize_with = "super::config::value::finite_pair")]
+    pub marked: [f64; 2],
+    pub pattern: MapPattern,
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
@@ -101,6 +164,8 @@ pub struct Config {
     pub comparisons: Vec<Comparison>,
     #[serde(default)]
     pub push_bounds: Option<PushBounds>,
+    #[serde(default)]
+    pub success_maps: Option<SuccessMaps>,
     #[serde(default)]
     pub limits: Limits,
     #[serde(default)]
@@ -232,7 +297,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let loaded = load_model(&urdf, &cfg.model, &cfg.linearize)?;
     let models = reduced_models(cfg, &loaded)?;
     let (robot, lin) = (&loaded.robot, &loaded.lin);
-    let plant = Plant::new(robot, &lin.tau0, &to_na(lin.jc.as_ref()))?;
+    let plant = Plant::new(robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref()))?;
     let points: Vec<Point> = cfg
         .experiments
         .iter()
@@ -272,12 +337,39 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     if let Some(b) = cfg.push_bounds.as_ref().filter(|b| b.enabled) {
         push_bounds(ctx, cfg, b, &plant, &models, &loaded.key)?;
     }
+    if let Some(m) = cfg.success_maps.as_ref().filter(|m| m.enabled) {
+        success_maps(ctx, cfg, m, &plant, &models, &loaded.key)?;
+    }
     Ok(())
 }
 
 /// Every experiment names a task of the file, and no two share a name (their traces and
-/// claims would overwrite each other).
+/// claims would overwrite each other); the success maps name tasks of the file.
 fn check_names(cfg: &Config) -> Result<()> {
+    if let Some(m) = &cfg.success_maps {
+        let patterns = [
+            m.hip_rock.as_ref().map(|h| &h.pattern),
+            m.arm_swing.as_ref().map(|a| &a.pattern),
+        ];
+        let named = patterns
+            .iter()
+            .flatten()
+            .flat_map(|p| p.succeed.iter().chain(&p.fail));
+        for t in m.tasks.iter().chain(named) {
+            if !cfg.tasks.contains_key(t) {
+                bail!("[success_maps] names task '{t}', which is not a [tasks.{t}] table");
+            }
+        }
+        for t in patterns
+            .iter()
+            .flatten()
+            .flat_map(|p| p.succeed.iter().chain(&p.fail))
+        {
+            if !m.tasks.contains(t) {
+                bail!("[success_maps] pattern names task '{t}', which is not in its `tasks`");
+            }
+        }
+    }
     let mut seen = std::collections::BTreeSet::new();
     for e in &cfg.experiments {
         if !cfg.tasks.contains_key(&e.task) {
@@ -308,12 +400,26 @@ fn reduced_models<'a>(cfg: &'a Config, loaded: &LoadedModel) -> Result<Models<'a
             reduced_model(lin, min, name, spec, &cfg.msr, None)?,
         );
     }
-    for e in &cfg.experiments {
-        if let Some(r) = e.r
-            && let std::collections::btree_map::Entry::Vacant(slot) = models.entry(e.model_id())
-        {
-            let spec = &cfg.tasks[&e.task];
-            slot.insert(reduced_model(lin, min, &e.task, spec, &cfg.msr, Some(r))?);
+    let mut fixed: Vec<(&str, usize)> = cfg
+        .experiments
+        .iter()
+        .filter_map(|e| e.r.map(|r| (e.task.as_str(), r)))
+        .collect();
+    if let Some(m) = cfg
+        .success_maps
+        .as_ref()
+        .filter(|m| m.enabled && m.paper_orders)
+    {
+        fixed.extend(
+            m.tasks
+                .iter()
+                .filter_map(|t| cfg.paper_r.get_key_value(t).map(|(t, &r)| (t.as_str(), r))),
+        );
+    }
+    for (task, r) in fixed {
+        if let std::collections::btree_map::Entry::Vacant(slot) = models.entry((task, Some(r))) {
+            let spec = &cfg.tasks[task];
+            slot.insert(reduced_model(lin, min, task, spec, &cfg.msr, Some(r))?);
         }
     }
     Ok(models)
@@ -331,21 +437,26 @@ fn write_experiments(
         .experiments
         .iter()
         .zip(outcomes)
-        .map(|(e, o)| ExperimentRow {
-            experiment: e.name.clone(),
-            task: e.task.clone(),
-            model: cfg.label(&e.task),
-            r: models[&e.model_id()].r(),
-            controller: controller_name(e.controller).to_string(),
-            motion: motion_name(&e.motion),
-            outcome: outcome(o.success),
-            failure: failure_text(o.failure.as_ref()),
-            failure_time_s: o.failure_time,
-            peak_foot_force_n: o.peak_foot_force,
-            max_lift_m: o.max_lift,
-            max_com_drop_m: o.max_com_drop,
-            final_com_shift_m: o.final_com_shift,
-            paper_outcome: e.paper_success.map(outcome),
+        .flat_map(|(e, o)| {
+            o.by_rule.iter().map(move |ro| ExperimentRow {
+                experiment: e.name.clone(),
+                rule: ro.rule.name().to_string(),
+                task: e.task.clone(),
+                model: cfg.label(&e.task),
+                r: models[&e.model_id()].r(),
+                controller: controller_name(e.controller).to_string(),
+                motion: motion_name(&e.motion),
+                outcome: outcome(ro.success),
+                failure: failure_text(ro.failure.as_ref()),
+                failure_time_s: ro.failure_time,
+                peak_foot_force_n: o.peak_foot_force,
+                max_lift_m: o.max_lift,
+                max_edge_lift_m: o.max_edge_lift,
+                max_com_drop_m: o.max_com_drop,
+                final_com_shift_m: o.final_com_shift,
+                saturated_s: o.saturated_s,
+                paper_outcome: e.paper_success.map(outcome),
+            })
         })
         .collect();
     ctx.write_table("experiments.csv", &rows)?;
@@ -369,7 +480,8 @@ fn write_experiments(
                     serde_json::json!({"name": e.name, "task": e.task, "r": models[&e.model_id()].r(),
                     "controller": controller_name(e.controller), "success": o.success,
                     "failure": o.failure, "failure_time_s": o.failure_time,
-                    "peak_foot_force_n": o.peak_foot_force, "wall_seconds": o.seconds})
+                    "peak_foot_force_n": o.peak_foot_force, "saturated_s": o.saturated_s,
+                    "by_rule": o.by_rule, "wall_seconds": o.seconds})
                 })
                 .collect::<Vec<_>>(),
         )?,
@@ -483,11 +595,13 @@ struct ScanRow {
     max_lift_m: f64,
 }
 
-/// `experiments.csv`: one row per experiment. Wall times are in `summary.json`
-/// (`experiments[].wall_seconds`), so the table is the same bytes on every run.
+/// `experiments.csv`: one row per experiment and lift rule (one simulation judged by both;
+/// the extremes are the run's, which goes on until both rules have failed). Wall times are in
+/// `summary.json` (`experiments[].wall_seconds`), so the table is the same bytes on every run.
 #[derive(Serialize, Deserialize)]
 struct ExperimentRow {
     experiment: String,
+    rule: String,
     task: String,
     model: String,
     r: usize,
@@ -498,8 +612,11 @@ struct ExperimentRow {
     failure_time_s: Option<f64>,
     peak_foot_force_n: f64,
     max_lift_m: f64,
+    max_edge_lift_m: f64,
     max_com_drop_m: f64,
     final_com_shift_m: f64,
+    /// Simulated time with at least one joint at its effort limit.
+    saturated_s: f64,
     paper_outcome: Option<String>,
 }
 
@@ -738,6 +855,334 @@ fn push_scan(
     Ok(scans)
 }
 
+/// One cell of a success map: the QP with one task's model (at MSR's or the paper's order)
+/// through one motion.
+#[derive(Serialize)]
+struct MapPoint<'a> {
+    motion: MotionSpec,
+    task: &'a str,
+    order: Option<usize>,
+    spec: &'a TaskSpec,
+    model: &'a ModelKey<'a>,
+    msr: &'a MsrConfig,
+    run: &'a RunSettings,
+    horizon: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct MapResult {
+    by_rule: Vec<RuleOutcome>,
+}
+
+/// One motion's grid, as the map code sees it.
+struct MapGrid<'a> {
+    /// File and claim stem: "hip_rock" or "arm_swing".
+    motion: &'static str,
+    title: &'static str,
+    /// Column names (SI units) of the two parameters: `(y, x)` on the figure.
+    columns: [&'static str; 2],
+    /// Their axis labels.
+    axes: [&'static str; 2],
+    /// Each cell's `(y, x)` parameters and motion.
+    cells: Vec<([f64; 2], MotionSpec)>,
+    horizon: f64,
+    marked: [f64; 2],
+    pattern: &'a MapPattern,
+}
+
+fn map_grids(m: &SuccessMaps) -> Vec<MapGrid<'_>> {
+    let mut grids = Vec::new();
+    if let Some(h) = &m.hip_rock {
+        let cells = h
+            .amplitudes
+            .iter()
+            .flat_map(|&a| {
+                h.periods
+                    .iter()
+                    .map(move |&p| ([a, p], MotionSpec::hip_rock(a, p)))
+            })
+            .collect();
+        grids.push(MapGrid {
+            motion: "hip_rock",
+            title: "Hip rock-and-roll",
+            columns: ["amplitude_rad", "period_s"],
+            axes: ["roll = pitch amplitude (rad)", "period (s)"],
+            cells,
+            horizon: h.horizon,
+            marked: h.marked,
+            pattern: &h.pattern,
+        });
+    }
+    if let Some(arm) = &m.arm_swing {
+        let cells = arm
+            .amplitudes
+            .iter()
+            .flat_map(|&a| {
+                arm.durations
+                    .iter()
+                    .map(move |&d| ([a, d], MotionSpec::arm_swing(a, d)))
+            })
+            .collect();
+        grids.push(MapGrid {
+            motion: "arm_swing",
+            title: "Arm swing",
+            columns: ["amplitude_rad", "duration_s"],
+            axes: ["shoulder pitch amplitude (rad)", "duration (s)"],
+            cells,
+            horizon: arm.horizon,
+            marked: arm.marked,
+            pattern: &arm.pattern,
+        });
+    }
+    grids
+}
+
+/// The order sets a map runs at: MSR's r_min, and the paper's r when asked for. Where the two
+/// agree (R1: 14) the paper's set names MSR's model, so the sweep runs those cells once.
+fn map_orders(
+    cfg: &Config,
+    m: &SuccessMaps,
+    models: &Models,
+    task: &str,
+) -> Vec<(&'static str, Option<usize>)> {
+    let mut orders = vec![("msr", None)];
+    if m.paper_orders
+        && let Some(&r) = cfg.paper_r.get(task)
+    {
+        let same = models.get(&(task, None)).is_some_and(|md| md.r() == r);
+        orders.push(("paper", if same { None } else { Some(r) }));
+    }
+    orders
+}
+
+/// `[lo, hi]` widened by a tenth of its span on both sides (a point on the border stays
+/// visible); a single value gets a unit-relative margin.
+fn padded(values: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let lo = values.clone().fold(f64::INFINITY, f64::min);
+    let hi = values.fold(f64::NEG_INFINITY, f64::max);
+    let pad = if hi > lo {
+        0.1 * (hi - lo)
+    } else {
+        0.1 * lo.abs().max(1e-3)
+    };
+    (lo - pad, hi + pad)
+}
+
+/// `success_map_<motion>.csv`, `success_map_<motion>.svg` and, per order set, the claim whether
+/// (and on what fraction of the grid) the paper's task-specific pattern holds.
+fn success_maps(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    m: &SuccessMaps,
+    plant: &Plant,
+    models: &Models,
+    model_key: &ModelKey,
+) -> Result<()> {
+    for grid in map_grids(m) {
+        // (task, order set name, order) of every map series, then every cell of each.
+        let mut series = Vec::new();
+        for t in &m.tasks {
+            for (set, order) in map_orders(cfg, m, models, t) {
+                series.push((t.as_str(), set, order));
+            }
+        }
+        let mut points = Vec::new();
+        for &(task, _, order) in &series {
+            for (_, motion) in &grid.cells {
+                points.push(MapPoint {
+                    motion: motion.clone(),
+                    task,
+                    order,
+                    spec: &cfg.tasks[task],
+                    model: model_key,
+                    msr: &cfg.msr,
+                    run: &cfg.run,
+                    horizon: grid.horizon,
+                });
+            }
+        }
+        let results: Vec<MapResult> =
+            ctx.sweep(&format!("success_map_{}", grid.motion), &points, |p| {
+                let mut settings = p.run.clone();
+                settings.horizon = p.horizon;
+                settings.log_dt = p.horizon;
+                settings.rules.after_failure = 0.0;
+                let o = run_experiment(
+                    plant,
+                    &models[&(p.task, p.order)],
+                    ControllerKind::Qp,
+                    &p.motion,
+                    &settings,
+                )?;
+                Ok(MapResult { by_rule: o.by_rule })
+            })?;
+        let ncell = grid.cells.len();
+        // success[series][cell] under the study's lift rule.
+        let main = cfg.run.rules.lift_rule;
+        let success: Vec<Vec<bool>> = (0..series.len())
+            .map(|s| {
+                (0..ncell)
+                    .map(|c| {
+                        results[s * ncell + c]
+                            .by_rule
+                            .iter()
+                            .any(|r| r.rule == main && r.success)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut header = vec![
+            "model",
+            "task",
+            "orders",
+            "r",
+            grid.columns[0],
+            grid.columns[1],
+        ];
+        header.extend(["rule", "outcome", "failure", "failure_time_s"]);
+        let mut rows = Vec::new();
+        for (s, &(task, set, order)) in series.iter().enumerate() {
+            for (c, (params, _)) in grid.cells.iter().enumerate() {
+                for r in &results[s * ncell + c].by_rule {
+                    rows.push(vec![
+                        Cell::from(cfg.label(task)),
+                        Cell::from(task),
+                        Cell::from(set),
+                        Cell::from(models[&(task, order)].r()),
+                        Cell::from(params[0]),
+                        Cell::from(params[1]),
+                        Cell::from(r.rule.name()),
+                        Cell::from(if r.success { "success" } else { "failure" }),
+                        Cell::from(failure_text(r.failure.as_ref())),
+                        r.failure_time.map_or(Cell::from(""), Cell::from),
+                    ]);
+                }
+            }
+        }
+        ctx.write_csv(&format!("success_map_{}.csv", grid.motion), &header, &rows)?;
+        let xs = grid.cells.iter().map(|(p, _)| p[1]).chain([grid.marked[1]]);
+        let ys = grid.cells.iter().map(|(p, _)| p[0]).chain([grid.marked[0]]);
+        let ((x0, x1), (y0, y1)) = (padded(xs), padded(ys));
+        let mut panels = Vec::new();
+        for (s, &(task, set, order)) in series.iter().enumerate() {
+            let pick = |want: bool| -> Vec<(f64, f64)> {
+                grid.cells
+                    .iter()
+                    .zip(&success[s])
+                    .filter(|(_, ok)| **ok == want)
+                    .map(|((p, _), _)| (p[1], p[0]))
+                    .collect()
+            };
+            panels.push(
+                Panel::new(
+                    format!(
+                        "{} ({set} r = {})",
+                        cfg.label(task),
+                        models[&(task, order)].r()
+                    ),
+                    grid.axes[1],
+                    grid.axes[0],
+                )
+                .x_range(x0, x1)
+                .y_range(y0, y1)
+                .series(Series::points("success", pick(true)).color(2))
+                .series(Series::points("failure", pick(false)).color(3))
+                .series(
+                    Series::points("study's experiment", vec![(grid.marked[1], grid.marked[0])])
+                        .color(0),
+                )
+                .legend_at(Corner::UpperRight),
+            );
+        }
+        ctx.write_figure(
+            &format!("success_map_{}.svg", grid.motion),
+            &Figure::grid(
+                format!(
+                    "{}: QP outcome per model over the grid ({} rule)",
+                    grid.title,
+                    main.name()
+                ),
+                series.len().min(4),
+                panels,
+            ),
+        )?;
+        map_claims(ctx, &grid, &series, &success)?;
+    }
+    Ok(())
+}
+
+/// Per order set: the cells where the pattern holds, as a fraction of the grid, and the cell of
+/// the study's own experiment.
+fn map_claims(
+    ctx: &mut StudyContext,
+    grid: &MapGrid,
+    series: &[(&str, &str, Option<usize>)],
+    success: &[Vec<bool>],
+) -> Result<()> {
+    let mut sets: Vec<&str> = series.iter().map(|s| s.1).collect();
+    sets.dedup();
+    let ncell = grid.cells.len();
+    for set in sets {
+        let find = |task: &str| {
+            series
+                .iter()
+                .position(|s| s.0 == task && s.1 == set)
+                .with_context(|| format!("success map: task '{task}' has no {set} series"))
+        };
+        let want: Vec<(usize, bool)> = grid
+            .pattern
+            .succeed
+            .iter()
+            .map(|t| find(t).map(|i| (i, true)))
+            .chain(
+                grid.pattern
+                    .fail
+                    .iter()
+                    .map(|t| find(t).map(|i| (i, false))),
+            )
+            .collect::<Result<_>>()?;
+        let holds: Vec<bool> = (0..ncell)
+            .map(|c| want.iter().all(|&(i, ok)| success[i][c] == ok))
+            .collect();
+        let n = holds.iter().filter(|h| **h).count();
+        let region: Vec<String> = grid
+            .cells
+            .iter()
+            .zip(&holds)
+            .filter(|(_, h)| **h)
+            .map(|((p, _), _)| format!("({}, {})", p[0], p[1]))
+            .collect();
+        let marked = grid
+            .cells
+            .iter()
+            .position(|(p, _)| p[0] == grid.marked[0] && p[1] == grid.marked[1])
+            .map_or("not on the grid".to_string(), |c| {
+                if holds[c] { "holds" } else { "does not hold" }.to_string()
+            });
+        ctx.claim_with(
+            &format!("tmsr_sim_map_{}_{set}", grid.motion),
+            "TMSR",
+            &format!(
+                "{} (somewhere on the {} x {} grid, {set} orders)",
+                grid.pattern.claim, grid.columns[0], grid.columns[1]
+            ),
+            "a region where it holds",
+            format!(
+                "holds on {n} of {ncell} cells ({:.0}%){}; at the study's setting {}",
+                100.0 * n as f64 / ncell.max(1) as f64,
+                if region.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", region.join(" "))
+                },
+                marked
+            ),
+            Verdict::from_bool(n > 0),
+        );
+    }
+    Ok(())
+}
+
 /// `trace_<experiment>.csv` (its columns depend on the feet and on the states shown, so it is
 /// written from cells); returns the reduced states it shows.
 fn write_trace(
@@ -773,6 +1218,7 @@ fn write_trace(
         header.push(format!("{f}_min_point_height_m"));
         header.push(format!("{f}_max_point_height_m"));
     }
+    header.push("saturated_joints".into());
     for &i in &shown {
         header.push(format!("xr{}", i + 1));
     }
@@ -789,6 +1235,7 @@ fn write_trace(
                 row.push(Cell::from(tr.foot_min_height[k][f]));
                 row.push(Cell::from(tr.foot_max_height[k][f]));
             }
+            row.push(Cell::from(tr.saturated[k]));
             for &i in &shown {
                 row.push(Cell::from(tr.xr[k][i]));
             }
