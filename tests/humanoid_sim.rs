@@ -290,7 +290,7 @@ fn actuators_deliver_at_most_their_urdf_effort_limit() {
     let mut at_limit = Simulator::new(&robot, &settings).unwrap();
     let mut beyond = Simulator::new(&robot, &settings).unwrap();
     let na = robot.na();
-    let sign = |i: usize| if i % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = |i: usize| if i.is_multiple_of(2) { 1.0 } else { -1.0 };
     let tau_limit = DVector::from_fn(na, |i, _| 300.0 * sign(i));
     let tau_big = DVector::from_fn(na, |i, _| 5000.0 * sign(i));
     for _ in 0..20 {
@@ -324,7 +324,7 @@ fn a_large_contact_force_weight_holds_the_qp_wrenches_at_the_equilibrium() {
         u_cmd: &u_cmd,
         fc0: &eq.fc0,
     };
-    let dev = |w_f: f64| {
+    let mut dev = |w_f: f64| {
         let w = QpWeights {
             w_f,
             ..QpWeights::default()

@@ -1119,8 +1119,12 @@ fn map_claims(
     series: &[(&str, &str, Option<usize>)],
     success: &[Vec<bool>],
 ) -> Result<()> {
-    let mut sets: Vec<&str> = series.iter().map(|s| s.1).collect();
-    sets.dedup();
+    let mut sets: Vec<&str> = Vec::new();
+    for s in series {
+        if !sets.contains(&s.1) {
+            sets.push(s.1);
+        }
+    }
     let ncell = grid.cells.len();
     for set in sets {
         let find = |task: &str| {
