@@ -45,7 +45,7 @@ enum Command {
     },
     /// Minimum stable reduction (MSR) of a system given as CSV matrices (no header).
     #[command(
-        after_help = "Prints one JSON line {\"r_min\",\"n\",\"unstable\",\"stable\",\"marginal\",\"seconds\"}\nand writes Ar.csv Br.csv Cr.csv Tr.csv hsv.csv into --out.\n\nExample:\n  stance reduce --a A.csv --b B.csv --c C.csv --out reduced/"
+        after_help = "Prints one JSON line {\"r_min\",\"decided\",\"n\",\"unstable\",\"stable\",\"marginal\",\"unobservable_unstable\",\"warnings\",...}\n(warnings also go to stderr) and writes Ar.csv Br.csv Cr.csv Tr.csv hsv.csv into --out.\n\nExample:\n  stance reduce --a A.csv --b B.csv --c C.csv --out reduced/"
     )]
     Reduce {
         #[arg(long)]
@@ -178,7 +178,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 regularization,
                 stability_margin,
             };
-            println!("{}", stance::cli::reduce::reduce(&args)?);
+            let summary = stance::cli::reduce::reduce(&args)?;
+            for w in summary["warnings"].as_array().into_iter().flatten() {
+                eprintln!("warning: {}", w.as_str().unwrap_or_default());
+            }
+            println!("{summary}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Pendulum { command } => {

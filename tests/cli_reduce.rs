@@ -69,6 +69,8 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
             "stable",
             "marginal",
             "undecided",
+            "unobservable_unstable",
+            "warnings",
             "seconds"
         ]
     );
@@ -84,6 +86,29 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
     for f in ["Ar.csv", "Br.csv", "Cr.csv"] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_unstable_mode_the_output_cannot_see_is_reported() {
+    let dir = scratch("hidden");
+    // +1 is controllable but C sees only the stable -1 mode.
+    let o = reduce(&dir, "1,0\n0,-1\n", "1\n1\n", "0,1\n", &dir.join("out"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(String::from_utf8(o.stdout).unwrap().trim()).unwrap();
+    let hidden = v["unobservable_unstable"].as_array().unwrap();
+    assert_eq!(hidden.len(), 1);
+    assert!((hidden[0]["re"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning: 1 unstable open-loop pole(s) cannot be seen by C"),
+        "{err}"
+    );
+    // A seen unstable mode gives no warning.
+    let o = reduce(&dir, "1,0\n0,-1\n", "1\n1\n", "1,1\n", &dir.join("out2"));
+    assert!(o.status.success());
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -224,6 +224,11 @@ fn an_impulse_grid_agrees_with_the_bisected_bound() {
         assert_eq!(ok, p <= b.p_plus, "impulse {p} vs bound {}", b.p_plus);
     }
     assert!(stance::pendulum::bounds::scan_impulses(&m, &ctrl, &s, 1.0, 0.0, 10.0).is_err());
+    // A scan of 1e20 impulses is refused by the library itself, before it allocates or runs.
+    let err = stance::pendulum::bounds::scan_impulses(&m, &ctrl, &s, 1.0, 1.0, 1e20)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("at most 100000"), "{err}");
 }
 
 #[test]

@@ -183,4 +183,12 @@ fn invalid_msr_weights_and_tolerances_are_load_errors() {
             &[key, "expected a finite number"],
         );
     }
+    // A weight the Riccati solvers would square into an overflow is refused for its size,
+    // not reported as "not positive definite".
+    load_error(
+        "r-huge",
+        "tmsr_table1",
+        replace("r_weight = 1.0", "r_weight = 1e308"),
+        &["r_weight", "at most 1e150", "scale both down"],
+    );
 }

@@ -119,6 +119,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
             args.c.display()
         )
     })?;
+    let hidden = hidden_unstable_modes(&sys, args.pole_tol)?;
     let seconds = start.elapsed().as_secs_f64();
     let hsv = Mat::from_fn(res.hsv.len(), 1, |i, _| res.hsv[i]);
     write_all_or_none(
@@ -146,8 +147,53 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
         "stable": res.open_loop.stable,
         "marginal": res.open_loop.marginal,
         "undecided": res.open_loop.undecided,
+        "unobservable_unstable": hidden.iter().map(|l| serde_json::json!({"re": l.re, "im": l.im})).collect::<Vec<_>>(),
+        "warnings": unobservable_warning(&hidden, args.regularization).into_iter().collect::<Vec<_>>(),
         "seconds": seconds,
     }))
+}
+
+/// The open loop's unstable poles that C cannot see (PBH, relative tolerance 1e-8).
+fn hidden_unstable_modes(sys: &StateSpace, pole_tol: f64) -> Result<Vec<crate::linalg::C64>> {
+    let unstable: Vec<_> = sys
+        .spectrum()?
+        .iter()
+        .filter(|p| p.class(pole_tol) == lti::PoleClass::Unstable)
+        .map(|p| p.value)
+        .collect();
+    Ok(lti::pbh_unobservable(
+        sys.a.as_ref(),
+        sys.c.as_ref(),
+        &unstable,
+        1e-8,
+    )?)
+}
+
+/// Why an answer over hidden unstable modes needs a second look.
+fn unobservable_warning(hidden: &[crate::linalg::C64], eps: f64) -> Option<String> {
+    if hidden.is_empty() {
+        return None;
+    }
+    let list: Vec<String> = hidden
+        .iter()
+        .map(|l| match l.im {
+            0.0 => format!("{:+.4e}", l.re),
+            im => format!(
+                "{:+.4e} {} {:.4e}i",
+                l.re,
+                if im < 0.0 { '-' } else { '+' },
+                im.abs()
+            ),
+        })
+        .collect();
+    Some(format!(
+        "{} unstable open-loop pole(s) cannot be seen by C ({}): the balanced reduction ranks \
+         them only through the regularisation eps = {eps:e} of FBR's Riccati equation, so r_min \
+         says nothing about how the task output weighs them; add outputs that see them, or check \
+         the reduced controller on the full system",
+        hidden.len(),
+        list.join(", ")
+    ))
 }
 
 /// Writes every matrix under a temporary name first and renames them only when all were

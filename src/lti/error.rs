@@ -40,6 +40,11 @@ pub enum LtiError {
         "MSR found no reduced order r <= n = {n} whose LQR stabilises the full system (best max Re of the closed loop: {best_abscissa:e})"
     )]
     MsrNotStabilised { n: usize, best_abscissa: f64 },
+    /// MSR tried every order and none had a reduced LQR to test.
+    #[error(
+        "MSR: the reduced Riccati equation had no stabilising solution at any order r = {first}..{n}, so no reduced LQR could be tested (very unequal weights, e.g. an R/Q ratio of 1e14, leave the Hamiltonian too badly scaled for the solver; try weights closer to each other)"
+    )]
+    MsrNoReducedLqr { first: usize, n: usize },
     /// MSR at a fixed order: its reduced LQR does not exist or is not proven to stabilise the
     /// full system.
     #[error("MSR at the fixed order r = {r}: {detail}")]

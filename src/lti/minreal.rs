@@ -4,7 +4,7 @@
 use super::error::LtiError;
 use super::statespace::StateSpace;
 use super::util::{check_finite, check_square, fro, shape};
-use crate::linalg::Mat;
+use crate::linalg::{C64, Mat};
 use faer::MatRef;
 
 /// Orthonormal basis (n x k) of the controllable subspace of `(A, B)`.
@@ -80,6 +80,59 @@ pub fn minreal(sys: &StateSpace, tol: f64) -> Result<(StateSpace, Mat), LtiError
     Ok((StateSpace::new(am, bm, cm)?, u))
 }
 
+/// The eigenvalues in `modes` that `C` cannot see, by the PBH test: `lambda` is unobservable
+/// when the smallest singular value of `[A - lambda I; C]` is below `tol * max(|A|_F, |C|_F)`.
+///
+/// The complex matrix is tested through its real embedding `[[Re M, -Im M], [Im M, Re M]]`,
+/// whose singular values are those of `M`, each twice.
+pub fn pbh_unobservable(
+    a: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    modes: &[C64],
+    tol: f64,
+) -> Result<Vec<C64>, LtiError> {
+    let n = check_square("PBH test: A", a)?;
+    if c.ncols() != n {
+        return Err(LtiError::dims(
+            "PBH test: C",
+            format!("{n} columns"),
+            shape(c),
+        ));
+    }
+    check_finite("PBH test: C", c)?;
+    let p = c.nrows();
+    let scale = fro(a).max(fro(c)).max(f64::MIN_POSITIVE);
+    let mut hidden = Vec::new();
+    for &lambda in modes {
+        let re = |i: usize, j: usize| {
+            if i < n {
+                a[(i, j)] - if i == j { lambda.re } else { 0.0 }
+            } else {
+                c[(i - n, j)]
+            }
+        };
+        let im = |i: usize, j: usize| if i == j { -lambda.im } else { 0.0 };
+        let rows = n + p;
+        let m = Mat::from_fn(2 * rows, 2 * n, |i, j| {
+            let (bi, ii) = (i / rows, i % rows);
+            let (bj, jj) = (j / n, j % n);
+            match (bi, bj) {
+                (0, 0) | (1, 1) => re(ii, jj),
+                (0, 1) => -im(ii, jj),
+                _ => im(ii, jj),
+            }
+        });
+        let s = m.singular_values().map_err(|_| LtiError::NoConvergence {
+            what: "PBH test: singular values of [A - lambda I; C]".to_string(),
+        })?;
+        let smin = s.iter().cloned().fold(f64::INFINITY, f64::min);
+        if smin < tol * scale {
+            hidden.push(lambda);
+        }
+    }
+    Ok(hidden)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -98,5 +151,18 @@ mod tests {
         // Same transfer function: C B product (Markov parameter) preserved.
         assert!(((&m.c * &m.b)[(0, 0)] - 2.0).abs() < 1e-14);
         assert!(((&u * u.transpose())[(0, 0)] - 1.0).abs() < 1e-14);
+    }
+    #[test]
+    fn pbh_finds_the_unstable_modes_that_c_cannot_see() {
+        // +1 is hidden from C, +2 (a rotation pair 2 +- 3i) is seen through its first state.
+        let a = from_rows(&[&[1.0, 0.0, 0.0], &[0.0, 2.0, 3.0], &[0.0, -3.0, 2.0]]);
+        let c = from_rows(&[&[0.0, 1.0, 0.0]]);
+        let modes = [C64::new(1.0, 0.0), C64::new(2.0, 3.0), C64::new(2.0, -3.0)];
+        let hidden = pbh_unobservable(a.as_ref(), c.as_ref(), &modes, 1e-8).unwrap();
+        assert_eq!(hidden, vec![C64::new(1.0, 0.0)]);
+        // The pair is hidden from an output that sees only the first state.
+        let c1 = from_rows(&[&[1.0, 0.0, 0.0]]);
+        let hidden = pbh_unobservable(a.as_ref(), c1.as_ref(), &modes, 1e-8).unwrap();
+        assert_eq!(hidden, modes[1..].to_vec());
     }
 }

@@ -46,7 +46,7 @@ pub use error::LtiError;
 pub use fbr::{Fbr, fbr};
 pub use io::{MatrixFileError, parse_matrix_csv, read_matrix_csv, write_matrix_csv};
 pub use lyap::{KRONECKER_MAX_N, LyapSolver, lyap, lyap_residual};
-pub use minreal::{krylov_basis, minreal};
+pub use minreal::{krylov_basis, minreal, pbh_unobservable};
 pub use msr::{MsrOptions, MsrResult, msr, msr_at_order, tmsr};
 pub use place::place;
 pub use sign::stable_part;

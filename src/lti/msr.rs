@@ -136,6 +136,12 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
             .map(|&(_, a)| a)
             .filter(|a| !a.is_nan())
             .fold(f64::INFINITY, f64::min);
+        if best.is_infinite() {
+            return Err(LtiError::MsrNoReducedLqr {
+                first: open_loop.unstable,
+                n,
+            });
+        }
         return Err(LtiError::MsrNotStabilised {
             n,
             best_abscissa: best,

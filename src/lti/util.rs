@@ -55,9 +55,29 @@ pub(crate) fn all_finite(m: MatRef<'_, f64>) -> bool {
     check_finite("", m).is_ok()
 }
 
-/// The symmetric positive definite check used for weights: symmetric to 1e-10 relative and a
-/// Cholesky factor exists.
+/// Weights above this overflow the Riccati solvers' products (`X B R^-1 B^T X` squares them).
+pub(crate) const MAX_WEIGHT: f64 = 1e150;
+
+/// A weight whose entries the Riccati solvers can square without overflow.
+fn check_weight_magnitude(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> {
+    let largest = crate::linalg::max_abs(m);
+    if largest > MAX_WEIGHT {
+        return Err(LtiError::InvalidArgument {
+            what: what.to_string(),
+            detail: format!(
+                "has an entry of magnitude {largest:e}, above {MAX_WEIGHT:e}, which the Riccati \
+                 solvers cannot square in double precision; only the ratio of Q and R sets the \
+                 LQR gain, so scale both down together"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The symmetric positive definite check used for weights: entries below [`MAX_WEIGHT`],
+/// symmetric to 1e-10 relative and a Cholesky factor exists.
 pub(crate) fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> {
+    check_weight_magnitude(what, m)?;
     let scale = fro(m).max(f64::MIN_POSITIVE);
     let asym = fro((m - m.transpose()).as_ref());
     if asym > 1e-10 * scale {
@@ -75,6 +95,7 @@ pub(crate) fn check_spd(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> 
 
 /// Symmetric positive semidefinite check (smallest eigenvalue >= -1e-12 * scale).
 pub(crate) fn check_psd(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> {
+    check_weight_magnitude(what, m)?;
     let scale = fro(m).max(f64::MIN_POSITIVE);
     let asym = fro((m - m.transpose()).as_ref());
     if asym > 1e-10 * scale {
@@ -107,5 +128,30 @@ pub(crate) fn uniform_stream(mut seed: u64) -> impl FnMut() -> f64 {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_huge_weight_is_refused_for_its_size_not_as_indefinite() {
+        let r = Mat::from_fn(1, 1, |_, _| 1e308);
+        let msg = check_spd("R", r.as_ref()).unwrap_err().to_string();
+        assert!(
+            msg.contains("1e308") && msg.contains("scale both down"),
+            "{msg}"
+        );
+        let q = Mat::identity(2, 2) * 1e200;
+        assert!(
+            check_psd("Q", q.as_ref())
+                .unwrap_err()
+                .to_string()
+                .contains("1e200")
+        );
+        // Large but representable weights pass.
+        let ok = Mat::identity(2, 2) * 1e100;
+        assert!(check_spd("R", ok.as_ref()).is_ok() && check_psd("Q", ok.as_ref()).is_ok());
     }
 }

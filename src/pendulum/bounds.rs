@@ -139,6 +139,10 @@ fn bisect(trials: &mut Trials, sign: f64, guess: Option<f64>) -> (f64, Option<Fa
     }
 }
 
+/// Most simulations one [`scan_impulses`] may run: a scan is a check, not a sweep, and a
+/// mistyped range must not allocate or run without bound.
+pub const MAX_SCAN_IMPULSES: usize = 100_000;
+
 /// Outcomes of the impulses `k step` (k = 1, 2, ...) up to `upto` (kg m/s) in direction `sign`:
 /// `(p, recovered)`. The bisection assumes the recovered impulses form an interval around 0;
 /// a recovery above a failure on this grid shows where they do not.
@@ -153,6 +157,13 @@ pub fn scan_impulses(
     if !(step > 0.0 && step.is_finite() && upto.is_finite()) {
         return Err(super::PendulumError::Settings(format!(
             "an impulse scan needs a finite step > 0 and a finite end, got step {step}, end {upto}"
+        )));
+    }
+    let count = upto / step;
+    if count > MAX_SCAN_IMPULSES as f64 {
+        return Err(super::PendulumError::Settings(format!(
+            "an impulse scan up to {upto} kg m/s in steps of {step} kg m/s runs {count:e} \
+             simulations; expected at most {MAX_SCAN_IMPULSES} (raise the step or lower the end)"
         )));
     }
     let mut trials = Trials::new(model, ctrl, settings)?;

@@ -592,7 +592,8 @@ fn crossings(prob: &Problem, grid: &FamilyGrid, k: usize) -> Vec<(f64, Start)> {
     let mut out = Vec::new();
     for i in 1..grid.cells.len() {
         let (c0, c1) = (&grid.cells[i - 1], &grid.cells[i]);
-        let same_row = c0.branch == c1.branch && c0.u.len() > 1 && c0.u[1..] == c1.u[1..];
+        // A two-link family has only x_com (u of length 1): its one row is the whole grid.
+        let same_row = c0.branch == c1.branch && !c0.u.is_empty() && c0.u[1..] == c1.u[1..];
         let (Some(e0), Some(e1)) = (usable(&grid.evals[i - 1][k]), usable(&grid.evals[i][k]))
         else {
             continue;
@@ -808,5 +809,53 @@ mod tests {
             // A row shares the torso angle.
             assert!(row.iter().all(|c| c.u[1] == row[0].u[1]));
         }
+    }
+    #[test]
+    fn a_two_link_family_row_crosses_symmetry() {
+        // Shank and thigh of Atlas: u = (x_com) alone, so every cell of a branch is one row.
+        let atlas = Model::atlas3(9.81).unwrap();
+        let model = Model::new(atlas.links()[..2].to_vec(), 9.81).unwrap();
+        let s = Settings::default();
+        let prob = Problem {
+            model: &model,
+            y_des: 0.5,
+            strategy: Strategy::Lqr,
+            settings: &s,
+        };
+        let eval = |p, m| {
+            Some(Evaluation {
+                detail: BoundsDetail {
+                    bounds: Bounds {
+                        p_plus: p,
+                        p_minus: m,
+                    },
+                    limit_plus: None,
+                    limit_minus: None,
+                },
+                horizon_limited: false,
+            })
+        };
+        let cell = |x: f64| FamilyCell {
+            branch: 1.0,
+            u: vec![x],
+        };
+        let grid = FamilyGrid {
+            y_com: 0.5,
+            per_dim: 3,
+            p_tol: 0.5,
+            strategies: vec![Strategy::Lqr],
+            cells: vec![cell(-0.02), cell(0.0), cell(0.02)],
+            evals: vec![
+                vec![eval(30.0, -20.0)],
+                vec![eval(26.0, -24.0)],
+                vec![eval(20.0, -30.0)],
+            ],
+        };
+        let cross = crossings(&prob, &grid, 0);
+        assert_eq!(cross.len(), 1, "one sign change of p+ + p- along x_com");
+        let start = &cross[0].1;
+        // Asymmetry +2 at 0.0 and -10 at 0.02: the crossing is a sixth of the way along.
+        assert!((start.cell.u[0] - 0.02 / 6.0).abs() < 1e-12);
+        assert!((start.slope - (-600.0)).abs() < 1e-9);
     }
 }

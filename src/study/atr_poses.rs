@@ -286,8 +286,9 @@ fn label(c: Criterion) -> String {
     }
 }
 
-/// Most impulses one interval-check scan may run (`range * p_max / step`).
-const MAX_SCAN: f64 = 100_000.0;
+/// Most impulses one interval-check scan may run (`range * p_max / step`): the library's cap,
+/// checked here before anything runs.
+const MAX_SCAN: f64 = crate::pendulum::bounds::MAX_SCAN_IMPULSES as f64;
 
 /// Refuses an interval check whose scans could run without bound, before anything runs.
 fn check_scan_size(ic: &IntervalCheck, s: &Settings) -> Result<()> {
@@ -351,7 +352,31 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         }),
     );
     ctx.summary("heights", serde_json::to_value(&grid.ys)?);
+    let failures = pose_failures(&grid);
+    for f in &failures {
+        eprintln!(
+            "{}: no {} pose at y_com = {} m: {}",
+            ctx.name(),
+            f["family"].as_str().unwrap_or_default(),
+            f["y_com_m"],
+            f["error"].as_str().unwrap_or_default()
+        );
+    }
+    ctx.summary("pose_failures", failures.into());
     Ok(())
+}
+
+/// Every (family, height) without a pose, and why: their rows are blank, their bounds absent,
+/// and the claims are computed over the remaining heights.
+fn pose_failures(grid: &Grid) -> Vec<serde_json::Value> {
+    Grid::cells(grid.ny())
+        .filter_map(|(c, y)| {
+            let p = grid.pose(c, y);
+            p.error
+                .as_ref()
+                .map(|e| serde_json::json!({"family": label(c), "y_com_m": grid.ys[y], "error": e}))
+        })
+        .collect()
 }
 
 /// The poses of every criterion at every height, then the bounds of every strategy at every
@@ -601,44 +626,49 @@ fn bounds(
     Ok(())
 }
 
+/// A height without a pose has empty cells and its `error`, never NaN.
 #[derive(Serialize, Deserialize)]
 struct PoseRow {
     family: Criterion,
     y_com_target_m: f64,
-    x_com_m: f64,
-    y_com_m: f64,
-    theta1_rad: f64,
-    theta2_rad: f64,
-    theta3_rad: f64,
+    x_com_m: Option<f64>,
+    y_com_m: Option<f64>,
+    theta1_rad: Option<f64>,
+    theta2_rad: Option<f64>,
+    theta3_rad: Option<f64>,
     #[serde(rename = "effort_N2m2")]
-    effort: f64,
+    effort: Option<f64>,
     evaluations: usize,
     horizon_limited_evaluations: usize,
     error: Option<String>,
 }
 
-/// Fig. 4a: CoM locations; the CSV has the full poses.
-fn write_poses(ctx: &mut StudyContext, grid: &Grid, s: &Settings) -> Result<()> {
-    let rows: Vec<PoseRow> = Grid::cells(grid.ny())
+fn pose_rows(grid: &Grid) -> Vec<PoseRow> {
+    Grid::cells(grid.ny())
         .map(|(c, y)| {
             let p = grid.pose(c, y);
-            let th = |k: usize| p.theta.get(k).copied().unwrap_or(f64::NAN);
+            let ok = p.error.is_none();
+            let th = |k: usize| p.theta.get(k).copied().filter(|_| ok);
             PoseRow {
                 family: c,
                 y_com_target_m: grid.ys[y],
-                x_com_m: p.x_com,
-                y_com_m: p.y_com,
+                x_com_m: Some(p.x_com).filter(|_| ok),
+                y_com_m: Some(p.y_com).filter(|_| ok),
                 theta1_rad: th(0),
                 theta2_rad: th(1),
                 theta3_rad: th(2),
-                effort: p.effort,
+                effort: Some(p.effort).filter(|_| ok),
                 evaluations: p.evaluations,
                 horizon_limited_evaluations: p.horizon_limited_evaluations,
                 error: p.error.clone(),
             }
         })
-        .collect();
-    ctx.write_table("fig4a_poses.csv", &rows)?;
+        .collect()
+}
+
+/// Fig. 4a: CoM locations; the CSV has the full poses.
+fn write_poses(ctx: &mut StudyContext, grid: &Grid, s: &Settings) -> Result<()> {
+    ctx.write_table("fig4a_poses.csv", &pose_rows(grid))?;
     let mut panel = Panel::new("Fig. 4a: optimal CoM locations", "x_com (m)", "y_com (m)");
     for c in Criterion::ALL {
         let pts = (0..grid.ny())
@@ -1470,5 +1500,25 @@ mod tests {
         for (id, v) in verdicts(&grid) {
             assert_eq!(v, Verdict::NotRun, "{id}");
         }
+    }
+
+    #[test]
+    fn a_height_without_a_pose_is_blank_and_listed_not_nan() {
+        let failed = PoseOut::failed(0.8, "no admissible pose with a controller".into());
+        let mut poses = vec![pose(0.01, 0.8); Criterion::ALL.len()];
+        poses[1] = failed;
+        let grid = Grid::new(vec![0.8], poses);
+        let rows = pose_rows(&grid);
+        let bad = rows.iter().filter(|r| r.error.is_some()).count();
+        assert_eq!(bad, 1);
+        for r in &rows {
+            let blank = r.error.is_some();
+            let cells = [r.x_com_m, r.y_com_m, r.theta1_rad, r.effort];
+            assert!(cells.iter().all(|c| c.is_none() == blank), "{cells:?}");
+            assert!(cells.iter().flatten().all(|v| v.is_finite()));
+        }
+        let listed = pose_failures(&grid);
+        assert_eq!(listed.len(), 1);
+        assert_eq!(listed[0]["error"], "no admissible pose with a controller");
     }
 }

@@ -153,6 +153,19 @@ pub mod value {
         finite_above(d, 0.0, true)
     }
 
+    /// An LQR weight: > 0 and at most 1e150, above which the Riccati solvers' products
+    /// overflow (only the ratio of Q and R matters, so scale both down).
+    pub fn weight<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        let v = positive(d)?;
+        if v > 1e150 {
+            return Err(D::Error::custom(format!(
+                "expected a weight of at most 1e150 (the Riccati solvers square it), got {v:e}; \
+                 only the ratio of q_weight and r_weight sets the gain, so scale both down"
+            )));
+        }
+        Ok(v)
+    }
+
     /// An optional finite number > 0 (use with `#[serde(default)]`).
     pub fn positive_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
         positive(d).map(Some)

@@ -88,9 +88,9 @@ pub struct MsrConfig {
     #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub fbr_regularization: f64,
     /// LQR weights `Q = q_weight I` (on the minimal states) and `R = r_weight I`.
-    #[serde(deserialize_with = "super::config::value::positive")]
+    #[serde(deserialize_with = "super::config::value::weight")]
     pub q_weight: f64,
-    #[serde(deserialize_with = "super::config::value::positive")]
+    #[serde(deserialize_with = "super::config::value::weight")]
     pub r_weight: f64,
     /// Required decay `Re < -margin` of the closed loop (0: the paper's criterion).
     #[serde(deserialize_with = "super::config::value::finite_nonneg")]

@@ -890,45 +890,38 @@ struct MapGrid<'a> {
     pattern: &'a MapPattern,
 }
 
+/// The cells of a `ys x xs` grid, `motion(y, x)` at each.
+fn grid_cells(
+    ys: &[f64],
+    xs: &[f64],
+    motion: fn(f64, f64) -> MotionSpec,
+) -> Vec<([f64; 2], MotionSpec)> {
+    ys.iter()
+        .flat_map(|&y| xs.iter().map(move |&x| ([y, x], motion(y, x))))
+        .collect()
+}
+
 fn map_grids(m: &SuccessMaps) -> Vec<MapGrid<'_>> {
     let mut grids = Vec::new();
     if let Some(h) = &m.hip_rock {
-        let cells = h
-            .amplitudes
-            .iter()
-            .flat_map(|&a| {
-                h.periods
-                    .iter()
-                    .map(move |&p| ([a, p], MotionSpec::hip_rock(a, p)))
-            })
-            .collect();
         grids.push(MapGrid {
             motion: "hip_rock",
             title: "Hip rock-and-roll",
             columns: ["amplitude_rad", "period_s"],
             axes: ["roll = pitch amplitude (rad)", "period (s)"],
-            cells,
+            cells: grid_cells(&h.amplitudes, &h.periods, MotionSpec::hip_rock),
             horizon: h.horizon,
             marked: h.marked,
             pattern: &h.pattern,
         });
     }
     if let Some(arm) = &m.arm_swing {
-        let cells = arm
-            .amplitudes
-            .iter()
-            .flat_map(|&a| {
-                arm.durations
-                    .iter()
-                    .map(move |&d| ([a, d], MotionSpec::arm_swing(a, d)))
-            })
-            .collect();
         grids.push(MapGrid {
             motion: "arm_swing",
             title: "Arm swing",
             columns: ["amplitude_rad", "duration_s"],
             axes: ["shoulder pitch amplitude (rad)", "duration (s)"],
-            cells,
+            cells: grid_cells(&arm.amplitudes, &arm.durations, MotionSpec::arm_swing),
             horizon: arm.horizon,
             marked: arm.marked,
             pattern: &arm.pattern,
