@@ -3,7 +3,7 @@ CARGO ?= cargo
 STUDIES := $(wildcard studies/*.toml)
 OUT ?= output
 
-.PHONY: study test bench clean quick models
+.PHONY: study test bench clean quick models fuzz
 
 study: models
 	$(CARGO) run --release --bin stance -- study $(STUDIES) --out $(OUT)
@@ -19,6 +19,14 @@ test: models
 
 bench:
 	$(CARGO) bench
+
+# Random mutations of every shipped study file, each run in full (RUN=load: only loaded and
+# checked), for MINUTES minutes (STANCE_FUZZ_SEED=N repeats a run); prints the counts the
+# README quotes.
+MINUTES ?= 10
+RUN ?= full
+fuzz: models
+	STANCE_FUZZ_MINUTES=$(MINUTES) STANCE_FUZZ_RUN=$(RUN) $(CARGO) test --release --test fuzz_studies fuzz_for_minutes -- --ignored --nocapture
 
 # Third-party robot descriptions used by the example studies (never committed).
 models:

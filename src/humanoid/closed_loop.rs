@@ -57,12 +57,16 @@ pub struct FailureRules {
     /// evaluated on every run and reported beside each other.
     pub lift_rule: LiftRule,
     /// Lift threshold (m) of both lift rules.
+    #[serde(deserialize_with = "positive")]
     pub lift_height: f64,
     /// The CoM drops more than this below its initial height (m).
+    #[serde(deserialize_with = "positive")]
     pub com_drop: f64,
     /// A foot's total normal force exceeds this multiple of the robot's weight.
+    #[serde(deserialize_with = "positive")]
     pub max_foot_force_weights: f64,
     /// Simulated time kept after a failure, for the figures (s).
+    #[serde(deserialize_with = "seconds")]
     pub after_failure: f64,
 }
 
@@ -83,18 +87,22 @@ impl Default for FailureRules {
 #[serde(deny_unknown_fields, default)]
 pub struct RunSettings {
     /// Simulated time (s).
+    #[serde(deserialize_with = "seconds")]
     pub horizon: f64,
     /// Controller period (s, a multiple of the simulator step; torques held in between).
+    #[serde(deserialize_with = "positive")]
     pub control_dt: f64,
     /// The QP's controller period (s; default `control_dt`). The QP tracks with gentler gains
     /// than the reduced LQR alone, so it may run slower than direct control (README).
     #[serde(deserialize_with = "positive_seconds")]
     pub qp_control_dt: Option<f64>,
     /// Trace sampling period (s).
+    #[serde(deserialize_with = "positive")]
     pub log_dt: f64,
     /// Time (s) the robot stands on `tau0` alone before the clock starts, so that the feet's
     /// contact springs settle from the uniform initial sink to the equilibrium distribution.
     /// Then the observer starts at the measured reduced state.
+    #[serde(deserialize_with = "seconds")]
     pub settle: f64,
     pub sim: SimSettings,
     pub observer: ObserverSettings,
@@ -117,6 +125,9 @@ impl Default for RunSettings {
         }
     }
 }
+
+pub use super::serde_checks::MAX_SIMULATED_S;
+use super::serde_checks::{positive, seconds};
 
 /// A period in seconds, checked where the study file is read (so the error names its line).
 fn positive_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {

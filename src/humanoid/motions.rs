@@ -7,6 +7,7 @@
 
 use super::HumanoidError;
 use super::robot::{Robot, closest};
+use super::serde_checks as checks;
 use super::sim::ExternalForce;
 use super::tasks::glob_match;
 use nalgebra::{DVector, Vector3};
@@ -22,14 +23,21 @@ pub enum MotionSpec {
     /// A constant world force (N) on a body frame's origin from `start` for `duration` s,
     /// along the horizontal direction `direction` (normalised; default +x, forward).
     Push {
+        #[serde(deserialize_with = "checks::finite")]
         force: f64,
-        #[serde(default = "default_push_start")]
+        #[serde(default = "default_push_start", deserialize_with = "checks::seconds")]
         start: f64,
-        #[serde(default = "default_push_duration")]
+        #[serde(
+            default = "default_push_duration",
+            deserialize_with = "checks::duration"
+        )]
         duration: f64,
         #[serde(default = "default_push_frame")]
         frame: String,
-        #[serde(default = "default_push_direction")]
+        #[serde(
+            default = "default_push_direction",
+            deserialize_with = "checks::finite_pair"
+        )]
         direction: [f64; 2],
     },
     /// Joints matching `joints` go `0 -> amplitude -> 0` (rad) in `duration` s: out in the
@@ -39,9 +47,11 @@ pub enum MotionSpec {
     ArmSwing {
         #[serde(default = "default_arm_joints")]
         joints: Vec<String>,
+        #[serde(deserialize_with = "checks::finite")]
         amplitude: f64,
+        #[serde(deserialize_with = "checks::duration")]
         duration: f64,
-        #[serde(default = "default_motion_start")]
+        #[serde(default = "default_motion_start", deserialize_with = "checks::seconds")]
         start: f64,
     },
     /// Hip circling with the feet flat: the legs tilt as parallel links, sideways by
@@ -51,19 +61,30 @@ pub enum MotionSpec {
     /// `+phi` to the hip joint and `-phi` to the ankle joint of the same axis on both legs, so
     /// pelvis and soles stay level and the pelvis moves about `leg length x phi`.
     HipRock {
-        #[serde(default = "default_rock_duration")]
+        #[serde(
+            default = "default_rock_duration",
+            deserialize_with = "checks::duration"
+        )]
         duration: f64,
-        #[serde(default = "default_rock_period")]
+        #[serde(default = "default_rock_period", deserialize_with = "checks::duration")]
         period: f64,
+        #[serde(deserialize_with = "checks::finite")]
         roll_amplitude: f64,
+        #[serde(deserialize_with = "checks::finite")]
         pitch_amplitude: f64,
-        #[serde(default = "default_rock_ramp")]
+        #[serde(default = "default_rock_ramp", deserialize_with = "checks::seconds")]
         ramp: f64,
-        #[serde(default = "default_motion_start")]
+        #[serde(default = "default_motion_start", deserialize_with = "checks::seconds")]
         start: f64,
-        #[serde(default = "default_roll_joints")]
+        #[serde(
+            default = "default_roll_joints",
+            deserialize_with = "checks::finite_gains"
+        )]
         roll_joints: Vec<(String, f64)>,
-        #[serde(default = "default_pitch_joints")]
+        #[serde(
+            default = "default_pitch_joints",
+            deserialize_with = "checks::finite_gains"
+        )]
         pitch_joints: Vec<(String, f64)>,
     },
 }

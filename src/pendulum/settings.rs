@@ -4,6 +4,9 @@ use serde::{Deserialize, Serialize};
 
 use super::{PendulumError, Result};
 
+/// Most integration steps one simulation may take (`horizon / dt`).
+pub const MAX_STEPS: usize = 1_000_000;
+
 /// Settings of the model environment, simulation, controller design, bisection and pose
 /// optimisation. Study TOML files override any subset (unknown keys are errors).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -178,6 +181,16 @@ impl Settings {
         }
         if !(positive(self.dt) && self.horizon.is_finite() && self.horizon >= self.dt) {
             return bad("need dt > 0 and horizon >= dt");
+        }
+        // A bisection runs dozens of these simulations per bound: a mistyped horizon must not
+        // turn into a run of days.
+        let steps = self.horizon / self.dt;
+        if steps > MAX_STEPS as f64 {
+            return Err(PendulumError::Settings(format!(
+                "horizon / dt = {} s / {} s = {steps:e} steps per simulation; expected at most \
+                 {MAX_STEPS:e} (shorten the horizon or raise dt)",
+                self.horizon, self.dt
+            )));
         }
         // Finite bounds keep every bisection and bracket finite: at most
         // log2(p_max / p_tol) + log2(p_max / bracket_step) + 2 trials per bound.

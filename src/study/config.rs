@@ -166,6 +166,24 @@ pub mod value {
         Ok(v)
     }
 
+    /// A simulated time: > 0 and at most the humanoid simulator's cap (1000 s), so that a
+    /// mistyped horizon is refused instead of running for days.
+    pub fn sim_time<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        let v = positive(d)?;
+        let cap = crate::humanoid::closed_loop::MAX_SIMULATED_S;
+        if v > cap {
+            return Err(D::Error::custom(format!(
+                "expected a simulated time of at most {cap} s, got {v:e}"
+            )));
+        }
+        Ok(v)
+    }
+
+    /// An optional [`sim_time`] (use with `#[serde(default)]`).
+    pub fn sim_time_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        sim_time(d).map(Some)
+    }
+
     /// An optional finite number > 0 (use with `#[serde(default)]`).
     pub fn positive_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
         positive(d).map(Some)
@@ -226,6 +244,17 @@ pub mod value {
     pub fn nonempty_nonneg<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
         let v = nonempty_finite(d)?;
         match v.iter().find(|x| **x < 0.0) {
+            Some(x) => Err(D::Error::custom(format!(
+                "expected finite numbers >= 0, got {x}"
+            ))),
+            None => Ok(v),
+        }
+    }
+
+    /// A list (possibly empty) of finite numbers >= 0.
+    pub fn list_nonneg<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let v = Vec::<f64>::deserialize(d)?;
+        match v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
             Some(x) => Err(D::Error::custom(format!(
                 "expected finite numbers >= 0, got {x}"
             ))),

@@ -56,9 +56,11 @@ pub struct Config {
 #[serde(deny_unknown_fields, default)]
 pub struct SweepConfig {
     /// Extra stability margins for which r_min is reported.
+    #[serde(deserialize_with = "super::config::value::list_nonneg")]
     pub stability_margins: Vec<f64>,
     /// Extra pole tolerances (margin 0) for which r_min is reported: the paper gives none, so
     /// the study shows where each r_min is decided and what it is there.
+    #[serde(deserialize_with = "super::config::value::list_nonneg")]
     pub pole_tols: Vec<f64>,
     /// Evaluate every order r up to n for the abscissa-vs-r figure.
     pub scan_all: bool,
@@ -78,6 +80,7 @@ impl Default for SweepConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct ReportConfig {
     /// Pole tolerance for counting poles in the report (Fig. 2b).
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub pole_tol: f64,
     /// Task order in tables and figures (default: the table's order).
     pub task_order: Vec<String>,
