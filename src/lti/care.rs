@@ -28,6 +28,11 @@ const RESIDUAL_GOAL: f64 = 1e-14;
 /// refinement's cost). Above it the line-searched steps of an ill-conditioned start may
 /// legitimately gain slowly, and refinement goes on.
 const STAGNATION_LEVEL: f64 = 1e-10;
+/// Relative change of X above which the next Newton-Kleinman step factors the new closed loop
+/// rather than reusing the previous one's Lyapunov operator (a chord step). At 1e-6 the stale
+/// operator is off by about that much relative, so a chord step cuts the error by about a
+/// million, as good as Newton at the residuals where refinement starts.
+const CHORD_CHANGE: f64 = 1e-6;
 /// A solution whose relative residual stays above this is rejected. Not tighter: on badly
 /// conditioned problems (|X| ~ 1e11) scipy's Schur method also stops near 1e-6.
 const RESIDUAL_ACCEPT: f64 = 1e-5;
@@ -171,14 +176,28 @@ pub(crate) fn care_g(
         Refine::Light => 1,
     };
     let (mut res, mut scale) = residual(a, g, q, x.as_ref());
+    // The factored Lyapunov operator of the closed loop, kept while X moves by less than
+    // CHORD_CHANGE: then Ac moves as little, and a step with the old operator gains as much
+    // as an exact Newton step, without another closed-loop sign iteration.
+    let mut solver: Option<LyapSolver> = None;
     for _ in 0..steps {
         let rel = fro(res.as_ref()) / scale;
         if rel < RESIDUAL_GOAL {
             break;
         }
-        let ac = a - g * &x;
-        // Ac^T E + E Ac + R(X) = 0 is the exact Newton step for the Riccati operator.
-        let e = match LyapSolver::new(ac.as_ref()).and_then(|s| s.solve_transposed(res.as_ref())) {
+        let reused = solver.is_some();
+        if !reused {
+            let ac = a - g * &x;
+            solver = match LyapSolver::new(ac.as_ref()) {
+                Ok(s) => Some(s),
+                Err(_) => break,
+            };
+        }
+        let Some(lyap) = &solver else { break };
+        // Ac^T E + E Ac + R(X) = 0 is the exact Newton step for the Riccati operator. Its
+        // own residual correction would double the cost for nothing: the next Newton step
+        // corrects X.
+        let e = match lyap.solve_transposed_uncorrected(res.as_ref()) {
             Ok(e) => e,
             Err(_) => break,
         };
@@ -191,7 +210,15 @@ pub(crate) fn care_g(
         let (res1, scale1) = residual(a, g, q, x1.as_ref());
         let rel1 = fro(res1.as_ref()) / scale1;
         if rel1 >= rel {
+            if reused {
+                // The stale operator may be what failed: one more try with a fresh one.
+                solver = None;
+                continue;
+            }
             break;
+        }
+        if t * fro(e.as_ref()) > CHORD_CHANGE * fro(x1.as_ref()) {
+            solver = None;
         }
         x = x1;
         res = res1;

@@ -244,25 +244,24 @@ type Mat64c = faer::Mat<C64>;
 /// the two packings the solver used: the condition number needs the adjoint one.
 fn fix_left_convention(a: MatRef<'_, f64>, values: &[C64], left: &mut Mat64c) {
     let n = a.nrows();
+    if values.iter().all(|l| l.im == 0.0) {
+        return;
+    }
+    // Row j of Y^H A is y_j^H A, of Y^T A is y_j^T A: two products instead of 2 n^3 scalar
+    // steps with checked indexing.
+    let ac = Mat64c::from_fn(n, n, |i, k| C64::new(a[(i, k)], 0.0));
+    let yh_a = left.adjoint() * &ac;
+    let yt_a = left.transpose() * &ac;
     for j in 0..n {
         if values[j].im == 0.0 {
             continue;
         }
-        let y = left.col(j);
         // r = A^T conj(y) - conj(l) conj(y) is small when y^H A = l y^H.
-        let mut res = 0.0f64;
-        let mut res_t = 0.0f64;
+        let (mut res, mut res_t) = (0.0f64, 0.0f64);
         for k in 0..n {
-            let mut s = C64::new(0.0, 0.0);
-            for i in 0..n {
-                s += y[i].conj() * a[(i, k)];
-            }
-            res += (s - values[j] * y[k].conj()).norm();
-            let mut t = C64::new(0.0, 0.0);
-            for i in 0..n {
-                t += y[i] * a[(i, k)];
-            }
-            res_t += (t - values[j] * y[k]).norm();
+            let y = left[(k, j)];
+            res += (yh_a[(j, k)] - values[j] * y.conj()).norm();
+            res_t += (yt_a[(j, k)] - values[j] * y).norm();
         }
         if res_t < res {
             for i in 0..n {
@@ -547,6 +546,15 @@ pub struct Stability {
 /// that one pole (inverse iteration); the full eigendecomposition with left and right vectors
 /// is computed only when that does not settle it.
 pub fn stability(a: MatRef<'_, f64>, threshold: f64) -> Result<Stability, LtiError> {
+    Ok(stability_with_poles(a, threshold)?.0)
+}
+
+/// [`stability`], with the bounded poles when they were computed (always when the verdict is
+/// not `Unstable`), so that a caller who needs them does not solve the eigenproblem again.
+pub(crate) fn stability_with_poles(
+    a: MatRef<'_, f64>,
+    threshold: f64,
+) -> Result<(Stability, Option<Vec<Pole>>), LtiError> {
     let raw = eigvals_unrefined(a)?;
     let unit = backward_error(a);
     if let Some(&top) = raw.last()
@@ -554,14 +562,16 @@ pub fn stability(a: MatRef<'_, f64>, threshold: f64) -> Result<Stability, LtiErr
     {
         let b = condition_of(a, top) * unit;
         if top.re - b > threshold && b.is_finite() {
-            return Ok(Stability {
+            let s = Stability {
                 verdict: StabilityVerdict::Unstable,
                 abscissa: top.re,
                 abscissa_bound: b,
-            });
+            };
+            return Ok((s, None));
         }
     }
-    Ok(stability_of(&eig_bounded(a)?, threshold))
+    let poles = eig_bounded(a)?;
+    Ok((stability_of(&poles, threshold), Some(poles)))
 }
 
 /// [`stability`] of poles already computed by [`eig_bounded`].

@@ -133,6 +133,19 @@ impl LyapSolver {
         Ok(x)
     }
 
+    /// `A^T X + X A + Q = 0` without the residual-correction step: for callers that correct
+    /// the result themselves (Newton-Kleinman steps).
+    pub(crate) fn solve_transposed_uncorrected(&self, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
+        check_shape("lyap: Q", q, self.n(), self.n())?;
+        let x = self.apply(q, true);
+        if !super::util::all_finite(x.as_ref()) {
+            return Err(LtiError::NonFinite {
+                what: "Lyapunov solution".to_string(),
+            });
+        }
+        Ok(x)
+    }
+
     /// `A X + X A^T + Q = 0`.
     pub fn solve(&self, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
         self.solve_imp(q, false)

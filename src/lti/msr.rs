@@ -6,7 +6,10 @@
 //! eigenvalues.
 
 use super::care::Refine;
-use super::eig::{PoleCounts, Stability, StabilityVerdict, eigvals, pole_counts, stability};
+use super::eig::{
+    Pole, PoleCounts, Stability, StabilityVerdict, eigvals, expand, pole_counts,
+    stability_with_poles,
+};
 use super::error::LtiError;
 use super::fbr::{FbrBalanced, stabilise_and_balance};
 use super::statefbk::lqr_imp;
@@ -103,7 +106,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
     let mut abscissa = Vec::new();
     let mut checks = Vec::new();
     let mut decided = true;
-    let mut found: Option<(usize, Mat)> = None;
+    let mut found: Option<(usize, Mat, Option<Vec<Pole>>)> = None;
     for r in open_loop.unstable..=n {
         let (ar, br, _, _, tr) = fb.truncate(r);
         let qr = qb.as_ref().submatrix(0, 0, r, r);
@@ -114,13 +117,13 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
             checks.push((r, None));
             continue;
         };
-        let test = closed_loop_test(sys, &kr, &tr, threshold)?;
+        let (test, poles) = closed_loop_test(sys, &kr, &tr, threshold)?;
         abscissa.push((r, test.abscissa));
         checks.push((r, Some(test)));
         if found.is_none() {
             match test.verdict {
                 StabilityVerdict::Stable => {
-                    found = Some((r, kr));
+                    found = Some((r, kr, poles));
                     if !opts.scan_all {
                         break;
                     }
@@ -130,7 +133,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
             }
         }
     }
-    let Some((r_min, kr)) = found else {
+    let Some((r_min, kr, poles)) = found else {
         let best = abscissa
             .iter()
             .map(|&(_, a)| a)
@@ -146,7 +149,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
         checks,
         decided,
     };
-    result_at(sys, &fb, r_min, kr, open_loop, tried)
+    result_at(sys, &fb, r_min, kr, poles, open_loop, tried)
 }
 
 /// MSR's reduced controller at a fixed order `r` (e.g. a paper's r) instead of the smallest
@@ -174,7 +177,7 @@ pub fn msr_at_order(sys: &StateSpace, r: usize, opts: &MsrOptions) -> Result<Msr
         }
     })?;
     let threshold = stable_threshold(opts);
-    let test = closed_loop_test(sys, &kr, &tr, threshold)?;
+    let (test, poles) = closed_loop_test(sys, &kr, &tr, threshold)?;
     if test.verdict != StabilityVerdict::Stable {
         return Err(LtiError::OrderNotStabilised {
             r,
@@ -190,7 +193,7 @@ pub fn msr_at_order(sys: &StateSpace, r: usize, opts: &MsrOptions) -> Result<Msr
         checks: vec![(r, Some(test))],
         decided: true,
     };
-    result_at(sys, &fb, r, kr, open_loop, tried)
+    result_at(sys, &fb, r, kr, poles, open_loop, tried)
 }
 
 /// The weights `Q` (n x n, default I) and `R` (m x m, default I) of the options, checked with
@@ -251,15 +254,19 @@ fn reduced_gain(
     Ok(lqr_imp(ar.as_ref(), br.as_ref(), qr, rw, refine)?.k)
 }
 
-/// The stability test of the full closed loop `A - B Kr Tr`.
+/// The stability test of the full closed loop `A - B Kr Tr`, with its bounded poles when the
+/// test computed them.
 fn closed_loop_test(
     sys: &StateSpace,
     kr: &Mat,
     tr: &Mat,
     threshold: f64,
-) -> Result<Stability, LtiError> {
-    let acl = &sys.a - (&sys.b * kr) * tr;
-    stability(acl.as_ref(), threshold)
+) -> Result<(Stability, Option<Vec<Pole>>), LtiError> {
+    stability_with_poles(closed_loop(sys, kr, tr).as_ref(), threshold)
+}
+
+fn closed_loop(sys: &StateSpace, kr: &Mat, tr: &Mat) -> Mat {
+    &sys.a - (&sys.b * kr) * tr
 }
 
 /// The orders an MSR run tried (see [`MsrResult`]).
@@ -269,17 +276,22 @@ struct Tried {
     decided: bool,
 }
 
-/// The result at the chosen order `r` with its gain `kr`.
+/// The result at the chosen order `r` with its gain `kr` and, when the stability test computed
+/// them, the closed loop's bounded poles (the test's matrix is the same, bit for bit).
 fn result_at(
     sys: &StateSpace,
     fb: &FbrBalanced,
     r: usize,
     kr: Mat,
+    poles: Option<Vec<Pole>>,
     open_loop: PoleCounts,
     tried: Tried,
 ) -> Result<MsrResult, LtiError> {
     let (ar, br, cr, _, tr) = fb.truncate(r);
-    let closed_loop_poles = eigvals((&sys.a - (&sys.b * &kr) * &tr).as_ref())?;
+    let closed_loop_poles = match poles {
+        Some(p) => expand(&p),
+        None => eigvals(closed_loop(sys, &kr, &tr).as_ref())?,
+    };
     Ok(MsrResult {
         r_min: r,
         n: sys.n(),

@@ -6,7 +6,8 @@
 //! `c_k = |det A_k|^{1/n}` (Byers 1987) shortens the slow initial phase; it is switched off once
 //! a step is small, where it would only perturb the quadratic phase. The iteration stops one
 //! step after the relative step first falls below [`STEP_TOL`]: with quadratic convergence that
-//! extra step reaches rounding level.
+//! extra step reaches rounding level. Without recorded steps it stops at once when Newton's
+//! error recursion already puts the iterate at rounding level.
 
 use super::error::LtiError;
 use super::statespace::StateSpace;
@@ -53,6 +54,7 @@ fn sign_within(a: MatRef<'_, f64>, record: bool, max_iter: usize) -> Result<Sign
     if n == 0 {
         return Ok(Sign { value: ak, steps });
     }
+    let mut next = Mat::zeros(n, n);
     let mut scaling = true;
     let mut converged_once = false;
     for _ in 0..max_iter {
@@ -66,20 +68,45 @@ fn sign_within(a: MatRef<'_, f64>, record: bool, max_iter: usize) -> Result<Sign
             return Err(SignFailure::Singular);
         }
         let inv = crate::linalg::lu_inverse(&lu);
-        if !all_finite(inv.as_ref()) {
-            return Err(SignFailure::Singular);
-        }
         let c = if scaling {
             (log_det / n as f64).exp()
         } else {
             1.0
         };
-        let next = Mat::from_fn(n, n, |i, j| 0.5 * (ak[(i, j)] / c + c * inv[(i, j)]));
-        let step = fro((&next - &ak).as_ref()) / fro(next.as_ref()).max(f64::MIN_POSITIVE);
+        // The update, its step and its norm in one pass over contiguous columns: this loop
+        // and the norms were as costly as the LU inverse on the 88 x 88 Hamiltonians.
+        let (mut step2, mut next2) = (0.0f64, 0.0f64);
+        for j in 0..n {
+            let (a, x, y) = (
+                ak.col_as_slice(j),
+                inv.col_as_slice(j),
+                next.col_as_slice_mut(j),
+            );
+            for i in 0..n {
+                let v = 0.5 * (a[i] / c + c * x[i]);
+                let d = v - a[i];
+                step2 += d * d;
+                next2 += v * v;
+                y[i] = v;
+            }
+        }
+        let in_range = |s: f64| s.is_finite() && (1e-300..=1e300).contains(&s);
+        let (step, norm2) = if in_range(step2) && in_range(next2) {
+            ((step2 / next2).sqrt(), next2)
+        } else {
+            if !all_finite(inv.as_ref()) {
+                return Err(SignFailure::Singular);
+            }
+            let norm = fro(next.as_ref());
+            (
+                fro((&next - &ak).as_ref()) / norm.max(f64::MIN_POSITIVE),
+                norm * norm,
+            )
+        };
         if record {
             steps.push((c, inv));
         }
-        ak = next;
+        std::mem::swap(&mut ak, &mut next);
         if step < SCALING_OFF {
             scaling = false;
         }
@@ -87,6 +114,14 @@ fn sign_within(a: MatRef<'_, f64>, record: bool, max_iter: usize) -> Result<Sign
             return Ok(Sign { value: ak, steps });
         }
         if step < STEP_TOL {
+            // Newton's error recursion `E_{k+1} = X_k^{-1} E_k^2 / 2` with `|X_k^{-1}| ~ |S|`
+            // puts the new iterate within `step^2 |S|_F^2 / 2` (relative) of the limit: when
+            // that is below rounding the extra step would change nothing. Only for the
+            // iterate itself: replayed steps (`record`) carry right-hand sides whose error
+            // this does not bound.
+            if !record && 0.5 * step * step * norm2 < f64::EPSILON {
+                return Ok(Sign { value: ak, steps });
+            }
             converged_once = true;
         }
     }

@@ -46,9 +46,49 @@ pub(crate) fn symmetrise(m: MatRef<'_, f64>) -> Mat {
     Mat::from_fn(m.nrows(), m.ncols(), |i, j| 0.5 * (m[(i, j)] + m[(j, i)]))
 }
 
-/// Frobenius norm.
+/// Frobenius norm. A plain sum of squares: faer's `norm_l2` guards every element against
+/// overflow with three scaled accumulators, which made it as costly as the LU inverse in each
+/// sign-function step. The guarded norm is the fallback when the sum leaves the range where
+/// squaring is exact enough (above 1e150 or below 1e-150 in magnitude).
 pub(crate) fn fro(m: MatRef<'_, f64>) -> f64 {
-    m.norm_l2()
+    let ss = sum_of_squares(m);
+    if ss.is_finite() && (1e-300..=1e300).contains(&ss) {
+        ss.sqrt()
+    } else if ss == 0.0 && is_zero(m) {
+        0.0
+    } else {
+        m.norm_l2()
+    }
+}
+
+fn is_zero(m: MatRef<'_, f64>) -> bool {
+    (0..m.ncols()).all(|j| (0..m.nrows()).all(|i| m[(i, j)] == 0.0))
+}
+
+/// `sum m_ij^2` with four independent accumulators over each contiguous column.
+fn sum_of_squares(m: MatRef<'_, f64>) -> f64 {
+    let mut acc = [0.0f64; 4];
+    for j in 0..m.ncols() {
+        let col = m.col(j);
+        if let Some(c) = col.try_as_col_major() {
+            let s = c.as_slice();
+            let mut chunks = s.chunks_exact(4);
+            for ch in &mut chunks {
+                for k in 0..4 {
+                    acc[k] += ch[k] * ch[k];
+                }
+            }
+            for (k, x) in chunks.remainder().iter().enumerate() {
+                acc[k] += x * x;
+            }
+        } else {
+            for i in 0..m.nrows() {
+                let x = col[i];
+                acc[i % 4] += x * x;
+            }
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 pub(crate) fn all_finite(m: MatRef<'_, f64>) -> bool {
@@ -107,5 +147,33 @@ pub(crate) fn uniform_stream(mut seed: u64) -> impl FnMut() -> f64 {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fro_agrees_with_the_guarded_norm_at_every_scale() {
+        let mut next = uniform_stream(3);
+        let base = Mat::from_fn(37, 29, |_, _| next());
+        for scale in [1.0, 1e-200, 1e200, 1e-160, 1e160] {
+            let m = Mat::from_fn(37, 29, |i, j| scale * base[(i, j)]);
+            let want = m.norm_l2();
+            for got in [fro(m.as_ref()), fro(m.transpose())] {
+                assert!(
+                    (got - want).abs() <= 1e-14 * want,
+                    "{scale:e}: {got:e} vs {want:e}"
+                );
+            }
+        }
+        assert_eq!(fro(Mat::zeros(5, 4).as_ref()), 0.0);
+        assert_eq!(fro(Mat::zeros(0, 0).as_ref()), 0.0);
+        let mut bad = base.clone();
+        bad[(3, 4)] = f64::NAN;
+        assert!(fro(bad.as_ref()).is_nan());
+        bad[(3, 4)] = f64::INFINITY;
+        assert_eq!(fro(bad.as_ref()), f64::INFINITY);
     }
 }
