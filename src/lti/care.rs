@@ -210,8 +210,9 @@ pub(crate) fn care_g(
         let (res1, scale1) = residual(a, g, q, x1.as_ref());
         let rel1 = fro(res1.as_ref()) / scale1;
         if rel1 >= rel {
-            if reused {
-                // The stale operator may be what failed: one more try with a fresh one.
+            if reused && rel > STAGNATION_LEVEL {
+                // The stale operator may be what failed: one more try with a fresh one. Not at
+                // the accuracy floor, where no operator would gain.
                 solver = None;
                 continue;
             }

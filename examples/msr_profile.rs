@@ -1,0 +1,118 @@
+//! Runs MSR repeatedly on the humanoid34 Table I tasks (pole_tol 1e-8) and on TALOS `whole`,
+//! single-threaded, for a profiler (`perf record -g`) or plain wall-clock figures.
+//!
+//! `cargo run --release --example msr_profile -- [humanoid|talos] [reps]`
+
+use stance::humanoid::{
+    LinearizeOptions, Robot, TaskSpec, linearize, minimal_realization, task_output,
+};
+use stance::lti::{MsrOptions, StateSpace, msr};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+fn humanoid34() -> Vec<StateSpace> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/models/humanoid34.urdf");
+    let mut pose = BTreeMap::new();
+    for s in ["l", "r"] {
+        pose.insert(format!("{s}_hip_pitch"), -0.1);
+        pose.insert(format!("{s}_knee_pitch"), 0.2);
+        pose.insert(format!("{s}_ankle_pitch"), -0.1);
+    }
+    let robot =
+        Robot::from_urdf(&path, &["l_sole".into(), "r_sole".into()], &pose).expect("humanoid34");
+    let lin = linearize(&robot, &LinearizeOptions::default()).expect("linearize");
+    let min = minimal_realization(&lin).expect("minimal");
+    let legs: Vec<String> = ["*hip*", "*knee*", "*ankle*"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let specs = [
+        (
+            "com",
+            TaskSpec {
+                com: true,
+                ..Default::default()
+            },
+        ),
+        (
+            "lower",
+            TaskSpec {
+                com: true,
+                joints: legs.clone(),
+                ..Default::default()
+            },
+        ),
+        (
+            "upper",
+            TaskSpec {
+                com: true,
+                joints: vec!["*".into()],
+                exclude: legs,
+                ..Default::default()
+            },
+        ),
+        (
+            "whole",
+            TaskSpec {
+                all_states: true,
+                ..Default::default()
+            },
+        ),
+    ];
+    specs
+        .iter()
+        .map(|(name, spec)| {
+            let out = task_output(&lin, name, spec).expect("task");
+            StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).expect("system")
+        })
+        .collect()
+}
+
+fn talos() -> Vec<StateSpace> {
+    let urdf = Path::new(".models/talos/talos_reduced.urdf");
+    let feet = ["left_sole_link".to_string(), "right_sole_link".to_string()];
+    let robot = Robot::from_urdf(urdf, &feet, &Default::default()).expect("TALOS loads");
+    let lin = linearize(&robot, &LinearizeOptions::default()).expect("TALOS linearises");
+    let min = minimal_realization(&lin).expect("minimal realisation");
+    let c = min.um.transpose().to_owned();
+    vec![StateSpace::new(min.a, min.b, c).expect("consistent shapes")]
+}
+
+fn main() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut args = std::env::args().skip(1);
+    let which = args.next().unwrap_or_else(|| "humanoid".into());
+    let reps: usize = args.next().map(|s| s.parse().unwrap()).unwrap_or(50);
+    let (systems, opts) = match which.as_str() {
+        "talos" => (talos(), MsrOptions::default()),
+        _ => (
+            humanoid34(),
+            MsrOptions {
+                pole_tol: 1e-8,
+                ..Default::default()
+            },
+        ),
+    };
+    for s in &systems {
+        let r = msr(s, &opts).expect("msr");
+        eprintln!(
+            "n = {}, m = {}, p = {}: r_min = {}, tried {}, decided {}",
+            s.n(),
+            s.m(),
+            s.p(),
+            r.r_min,
+            r.abscissa.len(),
+            r.decided
+        );
+    }
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let t = Instant::now();
+        for s in &systems {
+            std::hint::black_box(msr(s, &opts).expect("msr"));
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    eprintln!("{which}: fastest of {reps}: {:.2} ms", best * 1e3);
+}
