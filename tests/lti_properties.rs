@@ -399,3 +399,24 @@ fn tmsr_with_a_task_output_iterates_until_the_full_loop_is_stable() {
     let direct = abscissa_of(&eigvals(acl.as_ref()).unwrap());
     assert!((direct - last.1).abs() < 1e-12);
 }
+
+/// Issue 12, item 7: MSR on random stabilisable systems of 400 and 600 states, with a quarter
+/// as many inputs as states and a tenth as many outputs (about half the poles unstable). In
+/// release this takes one to five minutes per system, so it is not part of `make test`:
+/// `cargo test --release --test lti_properties -- --ignored`.
+#[test]
+#[ignore = "minutes: run with --release -- --ignored"]
+fn msr_decides_on_random_systems_of_400_and_600_states() {
+    for n in [400, 600] {
+        let mut rng = Rng(0xA5A5_0000 + n as u64);
+        let a = Mat::from_fn(n, n, |_, _| rng.normal() / (n as f64).sqrt());
+        let b = rng.mat(n, n / 4);
+        let c = rng.mat(n / 10, n);
+        let sys = StateSpace::new(a, b, c).unwrap();
+        let res = msr(&sys, &MsrOptions::default()).expect("random systems are stabilisable");
+        assert!(res.decided, "n = {n}: r_min {} undecided", res.r_min);
+        assert!(res.r_min >= res.open_loop.unstable && res.r_min <= n);
+        let s = res.check_at(res.r_min).unwrap();
+        assert!(s.abscissa + s.abscissa_bound < 0.0, "n = {n}: {s:?}");
+    }
+}

@@ -231,7 +231,12 @@ pub(crate) fn care_g(
     let rel = fro(res.as_ref()) / scale;
     if rel > RESIDUAL_ACCEPT {
         return Err(LtiError::NoStabilisingSolution {
-            detail: format!("relative residual {rel:.2e} after refinement"),
+            detail: format!(
+                "relative residual {rel:.2e} after refinement, |X|_F = {:.1e}; a large |X| \
+                 means the stabilising solution, if one exists, is too ill-conditioned for \
+                 double precision (e.g. few inputs for many unstable modes)",
+                fro(x.as_ref())
+            ),
         });
     }
     let ac = a - g * &x;
