@@ -5,6 +5,7 @@
 //! - [`humanoid`]: the foot-constrained humanoid, its linearisation and task outputs (TMSR).
 //! - [`pendulum`]: the sagittal n-link model with LQR, ATR and UTR (ATR/UTR paper).
 //! - [`search`]: the largest load survived, by bisection, and the grid scan that checks it.
+//! - [`serde_checks`]: the number checks every settings struct of a study file uses.
 //! - [`study`]: TOML study files, the parallel sweep engine and its cache.
 //! - [`report`]: CSV tables, SVG figures, `summary.json` and the HTML index.
 
@@ -16,4 +17,5 @@ pub mod pendulum;
 pub mod rbd;
 pub mod report;
 pub mod search;
+pub mod serde_checks;
 pub mod study;

@@ -94,7 +94,7 @@ pub struct RunSettings {
     pub control_dt: f64,
     /// The QP's controller period (s; default `control_dt`). The QP tracks with gentler gains
     /// than the reduced LQR alone, so it may run slower than direct control (README).
-    #[serde(deserialize_with = "positive_seconds")]
+    #[serde(deserialize_with = "duration_opt")]
     pub qp_control_dt: Option<f64>,
     /// Trace sampling period (s).
     #[serde(deserialize_with = "positive")]
@@ -126,20 +126,8 @@ impl Default for RunSettings {
     }
 }
 
-pub use super::serde_checks::MAX_SIMULATED_S;
-use super::serde_checks::{positive, seconds};
-
-/// A period in seconds, checked where the study file is read (so the error names its line).
-fn positive_seconds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
-    let v = f64::deserialize(d)?;
-    if v > 0.0 && v.is_finite() {
-        Ok(Some(v))
-    } else {
-        Err(serde::de::Error::custom(format!(
-            "expected a period > 0 s, got {v}"
-        )))
-    }
-}
+pub use crate::serde_checks::MAX_SIMULATED_S;
+use crate::serde_checks::{duration_opt, positive, seconds};
 
 /// Sampled signals of a run.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]

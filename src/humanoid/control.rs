@@ -53,15 +53,15 @@ impl ReducedModel {
 #[serde(deny_unknown_fields, default)]
 pub struct ObserverSettings {
     /// Observer poles = `pole_factor` x the reduced closed-loop poles `eig(Ar - Br Kr)`.
-    #[serde(deserialize_with = "super::serde_checks::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub pole_factor: f64,
     /// Every observer pole has `Re <= -min_rate` (rad/s): the closed loop has near-marginal
     /// poles (the regularised FBR) that a factor alone would leave far too slow.
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub min_rate: f64,
     /// Poles faster than `max_rate` (|p|, rad/s) are scaled down onto that circle (caps the
     /// observer's bandwidth).
-    #[serde(deserialize_with = "super::serde_checks::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub max_rate: f64,
 }
 
@@ -212,29 +212,29 @@ fn real_block_diagonal(poles: &[C64]) -> Result<DMatrix<f64>, HumanoidError> {
 #[serde(deny_unknown_fields, default)]
 pub struct QpWeights {
     /// `W_u`: torques stay near the reduced LQR's `tau0 + u` (1 / (N m)^2).
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub w_u: f64,
     /// `W_q` on the actuated joints' accelerations (1 / (rad/s^2)^2).
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub w_q_joint: f64,
     /// `W_q` on the root's 6 accelerations. 0: the root has no reference of its own; balance
     /// is the LQR's job.
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub w_q_root: f64,
     /// `W_c` on the feet's spatial accelerations.
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub w_c: f64,
     /// `W_tau` on the torques themselves.
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub w_tau: f64,
     /// `W_f` on the foot wrenches' deviation from the equilibrium wrenches `fc - fc0` (Eq. 19
     /// on the linearised model of Eqs. 4 and 15, whose `fc` is that deviation).
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub w_f: f64,
     /// Eq. 13 gains (1/s^2, 1/s).
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub kp: f64,
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub kd: f64,
 }
 

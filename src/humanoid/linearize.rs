@@ -59,7 +59,7 @@ pub struct LinearizeOptions {
     /// (`Jc A_qq != 0`), and rounding (~u/h) splits the double zero poles of modes without
     /// gravity stiffness into pairs ~sqrt(u/h). Richardson at 1e-3 keeps the leak ~1e-12 on
     /// humanoid34 but splits those zeros to ~5e-6, 50 times the exact method's (module doc).
-    #[serde(deserialize_with = "super::serde_checks::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub step: f64,
     /// Combine steps `h` and `h/2` by Richardson extrapolation (error O(h^4) instead of O(h^2)).
     pub richardson: bool,

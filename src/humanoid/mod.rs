@@ -12,7 +12,6 @@ pub mod minimal;
 pub mod motions;
 pub mod push;
 pub mod robot;
-pub mod serde_checks;
 pub mod sim;
 pub mod tasks;
 

@@ -7,9 +7,9 @@
 
 use super::HumanoidError;
 use super::robot::{Robot, closest};
-use super::serde_checks as checks;
 use super::sim::ExternalForce;
 use super::tasks::glob_match;
+use crate::serde_checks as checks;
 use nalgebra::{DVector, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;

@@ -23,28 +23,28 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 pub struct ContactSettings {
     /// Sole extent along the foot frame's x axis (m): toe at `sole_front`, heel at `sole_back`.
-    #[serde(deserialize_with = "super::serde_checks::finite")]
+    #[serde(deserialize_with = "crate::serde_checks::finite")]
     pub sole_front: f64,
-    #[serde(deserialize_with = "super::serde_checks::finite")]
+    #[serde(deserialize_with = "crate::serde_checks::finite")]
     pub sole_back: f64,
     /// Half width of the sole along the foot frame's y axis (m).
-    #[serde(deserialize_with = "super::serde_checks::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub sole_half_width: f64,
     /// Points per sole edge along x (>= 2; 2 gives the four corners).
-    #[serde(deserialize_with = "super::serde_checks::points_along")]
+    #[serde(deserialize_with = "crate::serde_checks::count_in_usize::<_, 2, 100>")]
     pub points_along: usize,
     /// Normal spring (N/m) and damper (N s/m) per contact point.
-    #[serde(deserialize_with = "super::serde_checks::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub normal_stiffness: f64,
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub normal_damping: f64,
     /// Tangential spring (N/m) and damper (N s/m) per contact point.
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub tangential_stiffness: f64,
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub tangential_damping: f64,
     /// Coulomb friction coefficient.
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub friction: f64,
 }
 
@@ -69,10 +69,10 @@ impl Default for ContactSettings {
 #[serde(deny_unknown_fields, default)]
 pub struct SimSettings {
     /// Integration step (s).
-    #[serde(deserialize_with = "super::serde_checks::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub dt: f64,
     /// Viscous friction in every actuated joint (N m s/rad); 0 = ideal joints.
-    #[serde(deserialize_with = "super::serde_checks::nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub joint_damping: f64,
     pub contact: ContactSettings,
 }

@@ -13,46 +13,46 @@ pub const MAX_STEPS: usize = 1_000_000;
 #[serde(deny_unknown_fields, default)]
 pub struct Settings {
     /// Gravitational acceleration (m/s^2).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub g: f64,
     /// Support polygon (massless flat foot) `[x_min, x_max]` (m).
-    #[serde(deserialize_with = "crate::study::config::value::finite_pair")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_pair")]
     pub foot: [f64; 2],
     /// Region of Trust `[x_min, x_max]` (m) where the CoP must stay.
-    #[serde(deserialize_with = "crate::study::config::value::finite_pair")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_pair")]
     pub rot: [f64; 2],
     /// RK4 step (s).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub dt: f64,
     /// Simulated time after the impulse (s).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub horizon: f64,
     /// Convergence at the horizon: `max|theta - theta*|` (rad).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub theta_tol: f64,
     /// Convergence at the horizon: `max|thetadot|` (rad/s).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub thetadot_tol: f64,
     /// Failure if any absolute link angle exceeds this in magnitude (rad).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub max_link_angle: f64,
     /// LQR state weight on angle deviations (`Q = diag(q_angle.., q_rate..)`).
-    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub q_angle: f64,
     /// LQR state weight on angular rates.
-    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub q_rate: f64,
     /// LQR input weight (`R = r I`).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub r: f64,
     /// Bisection range upper end (kg m/s); the range is `[0, p_max]`.
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub p_max: f64,
     /// Bisection tolerance (kg m/s).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub p_tol: f64,
     /// First bracket step (kg m/s) when a bisection starts from a guess (pose refinement).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub bracket_step: f64,
     /// How UTR scales the LQR torque (the paper leaves the split open).
     pub utr_scale: UtrScale,
@@ -89,34 +89,34 @@ pub enum ImpulseModel {
 #[serde(deny_unknown_fields, default)]
 pub struct PoseSettings {
     /// Grid points per joint dimension of the global stage of the effort optimiser.
-    #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 2, 10000>")]
+    #[serde(deserialize_with = "crate::serde_checks::count_in_usize::<_, 2, 10000>")]
     pub effort_grid: usize,
     /// Nelder-Mead iterations of the effort optimiser's local stage.
-    #[serde(deserialize_with = "crate::study::config::value::count_in::<_, 0, 1000000>")]
+    #[serde(deserialize_with = "crate::serde_checks::count_in::<_, 0, 1000000>")]
     pub effort_iters: u64,
     /// The robust search's global stage evaluates every feasible pose of a `robust_grid^(n-1)`
     /// grid over the family at one height (`theta2..n` in `[0, pi]`, both branches).
-    #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 2, 10000>")]
+    #[serde(deserialize_with = "crate::serde_checks::count_in_usize::<_, 2, 10000>")]
     pub robust_grid: usize,
     /// Bisection tolerance (kg m/s) of the global stage (the local stage uses `p_tol`).
-    #[serde(deserialize_with = "crate::study::config::value::positive")]
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub grid_p_tol: f64,
     /// Number of best grid points refined locally by the robust optimiser.
-    #[serde(deserialize_with = "crate::study::config::value::count_in_usize::<_, 0, 1000>")]
+    #[serde(deserialize_with = "crate::serde_checks::count_in_usize::<_, 0, 1000>")]
     pub robust_starts: usize,
     /// Nelder-Mead iterations per local refinement of the robust optimiser.
-    #[serde(deserialize_with = "crate::study::config::value::count_in::<_, 0, 1000000>")]
+    #[serde(deserialize_with = "crate::serde_checks::count_in::<_, 0, 1000000>")]
     pub robust_iters: u64,
     /// Local refinements start only from global samples whose smaller bound is at least this
     /// fraction of the strongest sample's.
-    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub weak_fraction: f64,
     /// Steady-state poses keep every absolute link angle this far (rad) inside the simulation's
     /// `max_link_angle` failure limit.
-    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub link_margin: f64,
     /// Weight of the steady-state effort (N^2 m^2) added to `(p+ + p-)^2` to break ties.
-    #[serde(deserialize_with = "crate::study::config::value::finite_nonneg")]
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub tie_weight: f64,
 }
 

@@ -21,10 +21,7 @@ pub struct ModelConfig {
     /// Foot frames welded to the ground.
     pub feet: Vec<String>,
     /// Joint angles (rad) of the standing pose; unlisted joints at zero.
-    #[serde(
-        default,
-        deserialize_with = "crate::humanoid::serde_checks::finite_map"
-    )]
+    #[serde(default, deserialize_with = "super::config::value::finite_map")]
     pub pose: BTreeMap<String, f64>,
     /// When set and the URDF is missing, the study is skipped with this hint instead of failing
     /// (for third-party robots installed by `make models`).

@@ -36,7 +36,7 @@ pub struct Experiment {
     #[serde(default)]
     pub r: Option<usize>,
     /// Simulated time (s); default `run.horizon`.
-    #[serde(default, deserialize_with = "super::config::value::sim_time_opt")]
+    #[serde(default, deserialize_with = "super::config::value::duration_opt")]
     pub horizon: Option<f64>,
     /// The paper's outcome and what it says (for the claim).
     #[serde(default)]
@@ -71,7 +71,7 @@ pub struct PushBounds {
     #[serde(deserialize_with = "super::config::value::positive")]
     pub tolerance: f64,
     /// Simulated time per trial (s).
-    #[serde(deserialize_with = "super::config::value::sim_time")]
+    #[serde(deserialize_with = "super::config::value::duration")]
     pub horizon: f64,
     /// Also run every multiple of `scan_step` (N) up to `max_force`: the bisection assumes the
     /// survived pushes form an interval `[0, f*]`, and the scan shows whether they do.
@@ -118,7 +118,7 @@ pub struct HipRockMap {
     #[serde(deserialize_with = "super::config::value::nonempty_positive")]
     pub periods: Vec<f64>,
     /// Simulated time per cell (s).
-    #[serde(deserialize_with = "super::config::value::sim_time")]
+    #[serde(deserialize_with = "super::config::value::duration")]
     pub horizon: f64,
     /// The setting of the study's experiments, marked on the figure: `[amplitude, period]`.
     #[serde(deserialize_with = "super::config::value::finite_pair")]
@@ -134,7 +134,7 @@ pub struct ArmSwingMap {
     pub amplitudes: Vec<f64>,
     #[serde(deserialize_with = "super::config::value::nonempty_positive")]
     pub durations: Vec<f64>,
-    #[serde(deserialize_with = "super::config::value::sim_time")]
+    #[serde(deserialize_with = "super::config::value::duration")]
     pub horizon: f64,
     /// The paper's fast swing, marked on the figure: `[amplitude, duration]`.
     #[serde(deserialize_with = "super::config::value::finite_pair")]
@@ -177,7 +177,7 @@ pub struct Config {
 #[serde(deny_unknown_fields)]
 pub struct Limits {
     /// Caps every experiment's horizon (s).
-    #[serde(default, deserialize_with = "super::config::value::sim_time_opt")]
+    #[serde(default, deserialize_with = "super::config::value::duration_opt")]
     pub horizon: Option<f64>,
 }
 
