@@ -119,7 +119,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
             args.c.display()
         )
     })?;
-    let hidden = hidden_unstable_modes(&sys, args.pole_tol)?;
+    let hidden = hidden_unstable_modes(&sys, &res.open_loop_poles, args.pole_tol)?;
     let seconds = start.elapsed().as_secs_f64();
     let hsv = Mat::from_fn(res.hsv.len(), 1, |i, _| res.hsv[i]);
     write_all_or_none(
@@ -154,9 +154,12 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
 }
 
 /// The open loop's unstable poles that C cannot see (PBH, relative tolerance 1e-8).
-fn hidden_unstable_modes(sys: &StateSpace, pole_tol: f64) -> Result<Vec<crate::linalg::C64>> {
-    let unstable: Vec<_> = sys
-        .spectrum()?
+fn hidden_unstable_modes(
+    sys: &StateSpace,
+    open_loop: &[lti::Pole],
+    pole_tol: f64,
+) -> Result<Vec<crate::linalg::C64>> {
+    let unstable: Vec<_> = open_loop
         .iter()
         .filter(|p| p.class(pole_tol) == lti::PoleClass::Unstable)
         .map(|p| p.value)

@@ -58,6 +58,8 @@ pub struct MsrResult {
     pub n: usize,
     /// Open-loop pole classes (with `pole_tol`).
     pub open_loop: PoleCounts,
+    /// The open-loop poles with their error bounds, which the classes count.
+    pub open_loop_poles: Vec<Pole>,
     /// FBR reduced system at r_min and its state map `x_r = Tr x` (r_min x n).
     pub ar: Mat,
     pub br: Mat,
@@ -96,7 +98,8 @@ impl MsrResult {
 pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
     let (n, m) = (sys.n(), sys.m());
     let (q, rw) = checked_weights(sys, opts)?;
-    let open_loop = pole_counts(&sys.spectrum()?, opts.pole_tol);
+    let open_loop_poles = sys.spectrum()?;
+    let open_loop = pole_counts(&open_loop_poles, opts.pole_tol);
     let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
     let tb = &fb.bal.tb;
     // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
@@ -155,7 +158,15 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
         checks,
         decided,
     };
-    result_at(sys, &fb, r_min, kr, poles, open_loop, tried)
+    result_at(
+        sys,
+        &fb,
+        r_min,
+        kr,
+        poles,
+        (open_loop, open_loop_poles),
+        tried,
+    )
 }
 
 /// MSR's reduced controller at a fixed order `r` (e.g. a paper's r) instead of the smallest
@@ -172,7 +183,8 @@ pub fn msr_at_order(sys: &StateSpace, r: usize, opts: &MsrOptions) -> Result<Msr
             detail: format!("r = {r} must lie in 1..={n}"),
         });
     }
-    let open_loop = pole_counts(&sys.spectrum()?, opts.pole_tol);
+    let open_loop_poles = sys.spectrum()?;
+    let open_loop = pole_counts(&open_loop_poles, opts.pole_tol);
     let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
     let (ar, br, _, _, tr) = fb.truncate(r);
     let qr = &tr * &q * tr.transpose();
@@ -199,7 +211,7 @@ pub fn msr_at_order(sys: &StateSpace, r: usize, opts: &MsrOptions) -> Result<Msr
         checks: vec![(r, Some(test))],
         decided: true,
     };
-    result_at(sys, &fb, r, kr, poles, open_loop, tried)
+    result_at(sys, &fb, r, kr, poles, (open_loop, open_loop_poles), tried)
 }
 
 /// The weights `Q` (n x n, default I) and `R` (m x m, default I) of the options, checked with
@@ -290,7 +302,7 @@ fn result_at(
     r: usize,
     kr: Mat,
     poles: Option<Vec<Pole>>,
-    open_loop: PoleCounts,
+    (open_loop, open_loop_poles): (PoleCounts, Vec<Pole>),
     tried: Tried,
 ) -> Result<MsrResult, LtiError> {
     let (ar, br, cr, _, tr) = fb.truncate(r);
@@ -302,6 +314,7 @@ fn result_at(
         r_min: r,
         n: sys.n(),
         open_loop,
+        open_loop_poles,
         ar,
         br,
         cr,
@@ -372,7 +385,12 @@ mod tests {
         let sys = system();
         let opts = MsrOptions::default();
         // One reduced state cannot carry the two unstable modes (MSR itself starts at r = 2).
-        assert_eq!(msr(&sys, &opts).unwrap().open_loop.unstable, 2);
+        let res = msr(&sys, &opts).unwrap();
+        assert_eq!(res.open_loop.unstable, 2);
+        // The kept open-loop poles are the ones counted: all n of them, two unstable.
+        assert_eq!(res.open_loop_poles.len(), sys.n());
+        let kept = pole_counts(&res.open_loop_poles, opts.pole_tol);
+        assert_eq!(kept.unstable, 2);
         let bad = 1;
         let e = msr_at_order(&sys, bad, &opts).unwrap_err();
         assert!(
