@@ -20,65 +20,17 @@ use stance::humanoid::control::ReducedModel;
 use stance::humanoid::motions::MotionSpec;
 use stance::humanoid::sim::Simulator;
 use stance::humanoid::{
-    LinearizeMethod, LinearizeOptions, Robot, TaskSpec, linearize, minimal_realization, task_output,
+    LinearizeMethod, LinearizeOptions, linearize, minimal_realization, task_output,
 };
 use stance::linalg::to_na;
 use stance::lti::{MsrOptions, StateSpace, msr};
-use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
-fn robot() -> Robot {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/models/humanoid34.urdf");
-    let mut pose = BTreeMap::new();
-    for s in ["l", "r"] {
-        pose.insert(format!("{s}_hip_pitch"), -0.1);
-        pose.insert(format!("{s}_knee_pitch"), 0.2);
-        pose.insert(format!("{s}_ankle_pitch"), -0.1);
-    }
-    Robot::from_urdf(&path, &["l_sole".into(), "r_sole".into()], &pose).expect("humanoid34")
-}
-
-fn tasks() -> Vec<(&'static str, TaskSpec)> {
-    let legs: Vec<String> = ["*hip*", "*knee*", "*ankle*"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    vec![
-        (
-            "com",
-            TaskSpec {
-                com: true,
-                ..Default::default()
-            },
-        ),
-        (
-            "lower",
-            TaskSpec {
-                com: true,
-                joints: legs.clone(),
-                ..Default::default()
-            },
-        ),
-        (
-            "upper",
-            TaskSpec {
-                com: true,
-                joints: vec!["*".into()],
-                exclude: legs,
-                ..Default::default()
-            },
-        ),
-        (
-            "whole",
-            TaskSpec {
-                all_states: true,
-                ..Default::default()
-            },
-        ),
-    ]
-}
+#[path = "common/humanoid34.rs"]
+mod humanoid34;
+use humanoid34::{robot, tasks};
 
 fn bench(c: &mut Criterion) {
     // One core, as the targets say (and as `stance study` runs faer).

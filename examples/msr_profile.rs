@@ -3,64 +3,19 @@
 //!
 //! `cargo run --release --example msr_profile -- [humanoid|talos] [reps]`
 
-use stance::humanoid::{
-    LinearizeOptions, Robot, TaskSpec, linearize, minimal_realization, task_output,
-};
+use stance::humanoid::{LinearizeOptions, Robot, linearize, minimal_realization, task_output};
 use stance::lti::{MsrOptions, StateSpace, msr};
-use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
+#[path = "../benches/common/humanoid34.rs"]
+mod humanoid34;
+
 fn humanoid34() -> Vec<StateSpace> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/models/humanoid34.urdf");
-    let mut pose = BTreeMap::new();
-    for s in ["l", "r"] {
-        pose.insert(format!("{s}_hip_pitch"), -0.1);
-        pose.insert(format!("{s}_knee_pitch"), 0.2);
-        pose.insert(format!("{s}_ankle_pitch"), -0.1);
-    }
-    let robot =
-        Robot::from_urdf(&path, &["l_sole".into(), "r_sole".into()], &pose).expect("humanoid34");
+    let robot = humanoid34::robot();
     let lin = linearize(&robot, &LinearizeOptions::default()).expect("linearize");
     let min = minimal_realization(&lin).expect("minimal");
-    let legs: Vec<String> = ["*hip*", "*knee*", "*ankle*"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let specs = [
-        (
-            "com",
-            TaskSpec {
-                com: true,
-                ..Default::default()
-            },
-        ),
-        (
-            "lower",
-            TaskSpec {
-                com: true,
-                joints: legs.clone(),
-                ..Default::default()
-            },
-        ),
-        (
-            "upper",
-            TaskSpec {
-                com: true,
-                joints: vec!["*".into()],
-                exclude: legs,
-                ..Default::default()
-            },
-        ),
-        (
-            "whole",
-            TaskSpec {
-                all_states: true,
-                ..Default::default()
-            },
-        ),
-    ];
-    specs
+    humanoid34::tasks()
         .iter()
         .map(|(name, spec)| {
             let out = task_output(&lin, name, spec).expect("task");

@@ -194,11 +194,11 @@ struct Run {
     seconds: f64,
 }
 
-/// Runs `bin args`, killing it past `bound`.
-fn run_bounded(bin: &Path, args: &[&std::ffi::OsStr], bound: Duration) -> Run {
+/// Runs the binary with `args` (strings and paths alike), killed after `bound`.
+fn run_bounded(bin: &Path, args: &[&dyn AsRef<std::ffi::OsStr>], bound: Duration) -> Run {
     let start = Instant::now();
     let mut child = Command::new(bin)
-        .args(args)
+        .args(args.iter().map(|a| a.as_ref()))
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -306,17 +306,13 @@ fn check_study(
     }
     let out = case.join("out");
     let _ = std::fs::remove_dir_all(&out);
-    let args: Vec<&std::ffi::OsStr> = vec![
-        "study".as_ref(),
-        file.as_os_str(),
-        "--quick".as_ref(),
-        "--fresh".as_ref(),
-        "--jobs".as_ref(),
-        "1".as_ref(),
-        "--out".as_ref(),
-        out.as_os_str(),
-    ];
-    let r = run_bounded(bin, &args, bound);
+    let r = run_bounded(
+        bin,
+        &[
+            &"study", &file, &"--quick", &"--fresh", &"--jobs", &"1", &"--out", &out,
+        ],
+        bound,
+    );
     match r.outcome {
         Outcome::Accepted if m.surely_invalid => tally
             .bad
@@ -454,18 +450,14 @@ fn mutated_csv_matrices_are_refused_with_a_message_and_write_nothing() {
             });
             let out = case.join("out");
             let _ = std::fs::remove_dir_all(&out);
-            let args: Vec<&std::ffi::OsStr> = vec![
-                "reduce".as_ref(),
-                "--a".as_ref(),
-                files[0].as_os_str(),
-                "--b".as_ref(),
-                files[1].as_os_str(),
-                "--c".as_ref(),
-                files[2].as_os_str(),
-                "--out".as_ref(),
-                out.as_os_str(),
-            ];
-            let r = run_bounded(&bin, &args, Duration::from_secs(120));
+            let r = run_bounded(
+                &bin,
+                &[
+                    &"reduce", &"--a", &files[0], &"--b", &files[1], &"--c", &files[2], &"--out",
+                    &out,
+                ],
+                Duration::from_secs(120),
+            );
             let label = format!("{which}.csv, {what}");
             match r.outcome {
                 Outcome::Refused => {
@@ -590,15 +582,11 @@ fn mutated_urdfs_are_refused_with_a_message() {
         std::fs::write(case.join("mutated.urdf"), &text).unwrap();
         let out = case.join("out");
         let _ = std::fs::remove_dir_all(&out);
-        let args: Vec<&std::ffi::OsStr> = vec![
-            "study".as_ref(),
-            file.as_os_str(),
-            "--quick".as_ref(),
-            "--fresh".as_ref(),
-            "--out".as_ref(),
-            out.as_os_str(),
-        ];
-        let r = run_bounded(&bin, &args, BOUND);
+        let r = run_bounded(
+            &bin,
+            &[&"study", &file, &"--quick", &"--fresh", &"--out", &out],
+            BOUND,
+        );
         match r.outcome {
             Outcome::Refused if !r.stderr.contains("mutated.urdf") => bad.push(format!(
                 "{what}: the message does not name the URDF\n{}",

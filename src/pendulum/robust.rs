@@ -738,25 +738,29 @@ pub fn robust_pose_alone(
 mod tests {
     use super::*;
 
-    fn cand(rest: f64, p: f64, m: f64, s: f64, limited: bool) -> (FamilyCell, Evaluation, f64) {
-        (
-            FamilyCell {
-                branch: 1.0,
-                u: vec![rest],
-            },
-            Evaluation {
-                detail: BoundsDetail {
-                    bounds: Bounds {
-                        p_plus: p,
-                        p_minus: m,
-                    },
-                    limit_plus: None,
-                    limit_minus: None,
+    fn evaluation(p: f64, m: f64, limited: bool) -> Evaluation {
+        Evaluation {
+            detail: BoundsDetail {
+                bounds: Bounds {
+                    p_plus: p,
+                    p_minus: m,
                 },
-                horizon_limited: limited,
+                limit_plus: None,
+                limit_minus: None,
             },
-            s,
-        )
+            horizon_limited: limited,
+        }
+    }
+
+    fn cell(u: f64) -> FamilyCell {
+        FamilyCell {
+            branch: 1.0,
+            u: vec![u],
+        }
+    }
+
+    fn cand(rest: f64, p: f64, m: f64, s: f64, limited: bool) -> (FamilyCell, Evaluation, f64) {
+        (cell(rest), evaluation(p, m, limited), s)
     }
 
     #[test]
@@ -822,23 +826,7 @@ mod tests {
             strategy: Strategy::Lqr,
             settings: &s,
         };
-        let eval = |p, m| {
-            Some(Evaluation {
-                detail: BoundsDetail {
-                    bounds: Bounds {
-                        p_plus: p,
-                        p_minus: m,
-                    },
-                    limit_plus: None,
-                    limit_minus: None,
-                },
-                horizon_limited: false,
-            })
-        };
-        let cell = |x: f64| FamilyCell {
-            branch: 1.0,
-            u: vec![x],
-        };
+        let eval = |p, m| Some(evaluation(p, m, false));
         let grid = FamilyGrid {
             y_com: 0.5,
             per_dim: 3,
