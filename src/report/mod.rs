@@ -90,6 +90,20 @@ impl Verdict {
     }
 }
 
+/// What a claims row is: only [`ClaimKind::Paper`] rows are the papers' claims, and only they
+/// are counted at the top of the report.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClaimKind {
+    /// A claim the paper makes (a number, a figure's pattern, a sentence of its text).
+    #[default]
+    Paper,
+    /// A check of our own: an assumption we made, or a property the paper does not state.
+    Check,
+    /// A row that repeats or summarises paper claims already listed (kept for the reader).
+    Derived,
+}
+
 /// A paper's claim beside the value we obtained.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Claim {
@@ -100,6 +114,56 @@ pub struct Claim {
     pub paper_value: String,
     pub ours: String,
     pub verdict: Verdict,
+    #[serde(default)]
+    pub kind: ClaimKind,
+    /// The figure (a file of the study's folder) that shows this claim's numbers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub figure: Option<String>,
+    /// The table (a file of the study's folder) that holds this claim's numbers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<String>,
+}
+
+impl Claim {
+    /// A paper claim with no figure or table yet.
+    pub fn new(
+        id: &str,
+        paper: &str,
+        claim: &str,
+        paper_value: impl ToString,
+        ours: impl ToString,
+        verdict: Verdict,
+    ) -> Self {
+        Claim {
+            id: id.to_string(),
+            paper: paper.to_string(),
+            claim: claim.to_string(),
+            paper_value: paper_value.to_string(),
+            ours: ours.to_string(),
+            verdict,
+            kind: ClaimKind::Paper,
+            figure: None,
+            table: None,
+        }
+    }
+
+    /// Marks the row as [`ClaimKind::Check`] or [`ClaimKind::Derived`].
+    pub fn kind(&mut self, kind: ClaimKind) -> &mut Self {
+        self.kind = kind;
+        self
+    }
+
+    /// The figure this claim is read from.
+    pub fn figure(&mut self, file: &str) -> &mut Self {
+        self.figure = Some(file.to_string());
+        self
+    }
+
+    /// The table this claim is read from.
+    pub fn table(&mut self, file: &str) -> &mut Self {
+        self.table = Some(file.to_string());
+        self
+    }
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename, so a

@@ -254,14 +254,7 @@ pub fn claim(
     ours: impl ToString,
     verdict: Verdict,
 ) -> Claim {
-    Claim {
-        id: id.to_string(),
-        paper: "ATR/UTR".to_string(),
-        claim: claim.to_string(),
-        paper_value: paper_value.to_string(),
-        ours: ours.to_string(),
-        verdict,
-    }
+    Claim::new(id, "ATR/UTR", claim, paper_value, ours, verdict)
 }
 
 /// `Reproduced` / `Differs` by `holds`, or `NotRun` when nothing was compared.

@@ -395,13 +395,15 @@ fn claims(cfg: &Config, points: &[Point], results: &[PointResult]) -> Vec<Claim>
         .iter()
         .filter_map(|r| Some(r.r_min? as i64 - r.unstable as i64))
         .collect();
-    let claim = |id: &str, claim: &str, paper_value: &str, ours: String, holds: bool| Claim {
-        id: id.into(),
-        paper: "TMSR".into(),
-        claim: claim.into(),
-        paper_value: paper_value.into(),
-        ours,
-        verdict: Verdict::from_bool(holds),
+    let claim = |id: &str, claim: &str, paper_value: &str, ours: String, holds: bool| {
+        Claim::new(
+            id,
+            "TMSR",
+            claim,
+            paper_value,
+            ours,
+            Verdict::from_bool(holds),
+        )
     };
     vec![
         claim(

@@ -52,6 +52,7 @@ pub struct StudyContext {
     claims: Vec<Claim>,
     figures: Vec<String>,
     tables: Vec<String>,
+    captions: std::collections::BTreeMap<String, String>,
     extra: serde_json::Map<String, serde_json::Value>,
     /// Per sweep label: how many points it had and how many were computed.
     cache_use: std::sync::Mutex<BTreeMap<String, CacheUse>>,
@@ -78,6 +79,7 @@ impl StudyContext {
             claims: Vec::new(),
             figures: Vec::new(),
             tables: Vec::new(),
+            captions: Default::default(),
             extra: serde_json::Map::new(),
             cache_use: Default::default(),
         }
@@ -249,12 +251,14 @@ impl StudyContext {
         Ok(())
     }
 
-    /// Records a paper claim beside our value.
-    pub fn claim(&mut self, c: Claim) {
+    /// Records a paper claim beside our value; the returned row takes a kind, a figure and a
+    /// table (`ctx.claim(c).figure("fig3.svg")`).
+    pub fn claim(&mut self, c: Claim) -> &mut Claim {
         self.claims.push(c);
+        self.claims.last_mut().expect("just pushed")
     }
 
-    /// Shorthand for [`claim`](Self::claim).
+    /// Shorthand for [`claim`](Self::claim) with [`Claim::new`].
     pub fn claim_with(
         &mut self,
         id: &str,
@@ -263,15 +267,14 @@ impl StudyContext {
         paper_value: impl ToString,
         ours: impl ToString,
         verdict: Verdict,
-    ) {
-        self.claim(Claim {
-            id: id.to_string(),
-            paper: paper.to_string(),
-            claim: claim.to_string(),
-            paper_value: paper_value.to_string(),
-            ours: ours.to_string(),
-            verdict,
-        });
+    ) -> &mut Claim {
+        self.claim(Claim::new(id, paper, claim, paper_value, ours, verdict))
+    }
+
+    /// The caption of a figure in the report: what it shows and what the paper's figure showed
+    /// (one or two sentences).
+    pub fn caption(&mut self, figure: &str, text: &str) {
+        self.captions.insert(figure.to_string(), text.to_string());
     }
 
     /// An extra entry in `summary.json`.
@@ -319,6 +322,7 @@ impl StudyContext {
         m.insert("claims".into(), serde_json::to_value(&self.claims)?);
         m.insert("figures".into(), serde_json::to_value(&self.figures)?);
         m.insert("tables".into(), serde_json::to_value(&self.tables)?);
+        m.insert("captions".into(), serde_json::to_value(&self.captions)?);
         let usage = self.cache_use.lock().unwrap_or_else(|e| e.into_inner());
         m.insert("cache".into(), serde_json::to_value(&*usage)?);
         for (k, v) in &self.extra {
