@@ -148,19 +148,19 @@ impl Claim {
     }
 
     /// Marks the row as [`ClaimKind::Check`] or [`ClaimKind::Derived`].
-    pub fn kind(&mut self, kind: ClaimKind) -> &mut Self {
+    pub fn kind(mut self, kind: ClaimKind) -> Self {
         self.kind = kind;
         self
     }
 
     /// The figure this claim is read from.
-    pub fn figure(&mut self, file: &str) -> &mut Self {
+    pub fn figure(mut self, file: &str) -> Self {
         self.figure = Some(file.to_string());
         self
     }
 
     /// The table this claim is read from.
-    pub fn table(&mut self, file: &str) -> &mut Self {
+    pub fn table(mut self, file: &str) -> Self {
         self.table = Some(file.to_string());
         self
     }

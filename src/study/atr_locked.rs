@@ -232,7 +232,9 @@ fn claims(outs: &[Out], paper: &Paper) -> Vec<Claim> {
             format!(">= {want:.0}%"),
             format!("{:+.0}% .. {:+.0}%", g.0, g.1),
             verdict(!g.0.is_nan(), g.0 >= ours_min),
-        ),
+        )
+        .figure("fig7_locked.svg")
+        .table("fig7_locked.csv"),
         claim(
             "atr_locked_effort",
             "Joint-locked ATR recovers from the unlocked LQR bound p+ with less effort than \
@@ -245,7 +247,9 @@ fn claims(outs: &[Out], paper: &Paper) -> Vec<Claim> {
                 ratio.1
             ),
             verdict(!cmp.is_empty(), smaller == cmp.len()),
-        ),
+        )
+        .figure("fig7_locked.svg")
+        .table("fig7_locked.csv"),
     ]
 }
 

@@ -17,8 +17,8 @@ use crate::pendulum::robust::{FamilyCell, FamilyGrid, RobustPose, family_grid, r
 use crate::pendulum::{
     Bounds, Controller, Failure, Model, Settings, SimOptions, Strategy, bounds_detail,
 };
-use crate::report::Claim;
 use crate::report::plot::{Figure, Panel, Series};
+use crate::report::{Claim, ClaimKind};
 use crate::search::{IntervalBreaks, interval_breaks};
 
 pub type Config = SweepConfig<Sweep, Paper>;
@@ -989,6 +989,8 @@ fn interval_claim(ic: &IntervalCheck, checked: usize, trials: usize, broken: &[S
         },
         verdict(checked > 0, broken.is_empty()),
     )
+    .kind(ClaimKind::Check)
+    .table("bound_intervals.csv")
 }
 
 /// The paper's robustness claims, in report order, then our checks.
@@ -1056,29 +1058,39 @@ fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
             format!("{lo:.0}% .. {hi:.0}%"),
             format!("{:.0}% .. {:.0}%", r.0, r.1),
             verdict(!g.is_empty(), range_matches(r, (lo, hi), tol)),
-        ));
+        )
+        .figure("fig4cf_bounds.svg")
+        .table("fig4_bounds.csv"));
     }
     let (g, _, _) = gains(grid, &[Criterion::Robust(Strategy::Utr)]);
     let top = range(g.iter().copied()).1;
     let want = paper.gain_utr_pose_max_percent;
-    out.push(claim(
-        "atr_gain_utr_pose_max",
-        &format!(
-            "Fig. 4f (UTR-robust poses): the largest gain over LQR is {want:.0}% (within {tol} \
+    out.push(
+        claim(
+            "atr_gain_utr_pose_max",
+            &format!(
+                "Fig. 4f (UTR-robust poses): the largest gain over LQR is {want:.0}% (within {tol} \
              points)"
-        ),
-        format!("{want:.0}%"),
-        format!("{top:.0}%"),
-        verdict(!g.is_empty(), (top - want).abs() <= tol),
-    ));
+            ),
+            format!("{want:.0}%"),
+            format!("{top:.0}%"),
+            verdict(!g.is_empty(), (top - want).abs() <= tol),
+        )
+        .figure("fig4cf_bounds.svg")
+        .table("fig4_bounds.csv"),
+    );
     let (_, worse, compared) = gains(grid, &Criterion::ALL);
-    out.push(claim(
-        "atr_beat_lqr_everywhere",
-        "ATR and UTR are at least as robust as LQR at every pose, in both directions",
-        "always",
-        format!("{worse} of {compared} comparisons worse than LQR"),
-        verdict(compared > 0, worse == 0),
-    ));
+    out.push(
+        claim(
+            "atr_beat_lqr_everywhere",
+            "ATR and UTR are at least as robust as LQR at every pose, in both directions",
+            "always",
+            format!("{worse} of {compared} comparisons worse than LQR"),
+            verdict(compared > 0, worse == 0),
+        )
+        .figure("fig4cf_bounds.svg")
+        .table("fig4_bounds.csv"),
+    );
     out
 }
 
@@ -1098,6 +1110,9 @@ fn pooled_gain_claim(grid: &Grid, paper: &Paper) -> Claim {
         format!("{:.0}% .. {:.0}%", r.0, r.1),
         verdict(!g.is_empty(), range_matches(r, (lo, hi), tol)),
     )
+    .kind(ClaimKind::Check)
+    .figure("fig4cf_bounds.svg")
+    .table("fig4_bounds.csv")
 }
 
 /// Our check of the robust search: at each strategy's paper pose, neighbouring heights' bounds
@@ -1164,6 +1179,9 @@ fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
         },
         verdict(pairs > 0, jumps.is_empty()),
     )
+    .kind(ClaimKind::Check)
+    .figure("fig4cf_bounds.svg")
+    .table("fig4_bounds.csv")
 }
 
 /// Each strategy at its robust pose against LQR at its own (symmetric bounds, so the smaller
@@ -1218,6 +1236,14 @@ fn own_pose_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
             format!("{:+.0}% .. {:+.0}%", r.0, r.1),
             verdict(!v.is_empty(), range_matches(r, (lo, hi), tol)),
         )
+        // ATR's own robust poses are a family of ours, not the paper's.
+        .kind(if id.ends_with("_atr_poses") {
+            ClaimKind::Check
+        } else {
+            ClaimKind::Paper
+        })
+        .figure("fig4cf_bounds.svg")
+        .table("fig4_bounds.csv")
     })
     .collect()
 }
@@ -1243,6 +1269,8 @@ fn equal_pose_claim(grid: &Grid, paper: &Paper) -> Claim {
         format!("max |dx_com| = {:.1} mm", 1e3 * max_dx),
         verdict(!dx.is_empty(), max_dx <= tol),
     )
+    .figure("fig4a_com.svg")
+    .table("fig4a_poses.csv")
 }
 
 /// Effort / robustness trade-off (ATR strategy): the least-effort pose costs less and is less
@@ -1275,6 +1303,8 @@ fn tradeoff_claim(grid: &Grid, paper: &Paper) -> Claim {
         format!("holds at {holds} of {n} heights"),
         verdict(n > 0, holds as f64 >= frac * n as f64),
     )
+    .figure("fig6_tradeoff.svg")
+    .table("fig6_effort_bound.csv")
 }
 
 /// Direction preference at the least-effort poses.
@@ -1302,6 +1332,8 @@ fn direction_claim(grid: &Grid, paper: &Paper) -> Claim {
         format!("backward: {neg} of {n} heights; forward: {pos} of {n}"),
         verdict(n > 0, neg == n && pos == n),
     )
+    .figure("fig4cf_bounds.svg")
+    .table("fig4_bounds.csv")
 }
 
 fn peak_torque_claim(grid: &Grid, paper: &Paper) -> Claim {
@@ -1323,6 +1355,7 @@ fn peak_torque_claim(grid: &Grid, paper: &Paper) -> Claim {
         format!("{peak:.0} N m"),
         verdict(peak > 0.0, (lo..=hi).contains(&peak)),
     )
+    .table("fig4a_poses.csv")
 }
 
 #[cfg(test)]

@@ -9,8 +9,8 @@ use super::atr_common::{ModelConfig, claim, model, verdict};
 use crate::pendulum::bounds::run_impulse;
 use crate::pendulum::pose::effort_pose;
 use crate::pendulum::{Controller, Settings, SimOptions, SimResult, Strategy};
-use crate::report::Claim;
 use crate::report::plot::{Figure, Panel, Series, Style};
+use crate::report::{Claim, ClaimKind};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -379,6 +379,13 @@ fn switch_back_claim(h: &Handback, cfg: &Config) -> Claim {
         ours,
         v,
     )
+    .kind(if h.largest_both {
+        ClaimKind::Paper
+    } else {
+        ClaimKind::Derived
+    })
+    .table("fig5_handback.csv")
+    .figure("fig5_response.svg")
 }
 
 /// The claims on the paper's impulse (the first one), then the hand-back comparisons.
@@ -405,7 +412,9 @@ fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
             (Some(a), Some(u), Some(l)) => verdict(true, a && u && !l),
             _ => verdict(false, false),
         },
-    );
+    )
+    .figure("fig5_response.svg")
+    .table("fig5_response.csv");
     let rot = cfg.settings.rot;
     let (ta, worst_a) = run_of(Strategy::Atr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
     let (tu, worst_u) = run_of(Strategy::Utr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
@@ -422,7 +431,9 @@ fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
         "exactly at the edge",
         format!("max |CoP - edge| = {worst:.1e} m"),
         verdict(ta.is_some() || tu.is_some(), worst <= edge_tol),
-    );
+    )
+    .figure("fig5_response.svg")
+    .table("fig5_response.csv");
     let mut out = vec![recovery, on_edge];
     out.extend(handbacks.iter().map(|h| switch_back_claim(h, cfg)));
     out

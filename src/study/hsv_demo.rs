@@ -6,7 +6,7 @@
 use crate::linalg::Mat;
 use crate::lti::{self, MsrOptions, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
-use crate::report::{Claim, Verdict};
+use crate::report::{Claim, ClaimKind, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
@@ -415,7 +415,10 @@ fn claims(cfg: &Config, points: &[Point], results: &[PointResult]) -> Vec<Claim>
                 at_zero.len()
             ),
             all_stable,
-        ),
+        )
+        .kind(ClaimKind::Check)
+        .figure("hsv.svg")
+        .table("msr.csv"),
         claim(
             "msr_at_least_unstable",
             "r_min is at least the number of unstable open-loop poles",
@@ -426,7 +429,10 @@ fn claims(cfg: &Config, points: &[Point], results: &[PointResult]) -> Vec<Claim>
                 excess.iter().max().unwrap_or(&0)
             ),
             excess.iter().all(|&d| d >= 0),
-        ),
+        )
+        .kind(ClaimKind::Check)
+        .figure("hsv.svg")
+        .table("msr.csv"),
     ]
 }
 

@@ -251,11 +251,9 @@ impl StudyContext {
         Ok(())
     }
 
-    /// Records a paper claim beside our value; the returned row takes a kind, a figure and a
-    /// table (`ctx.claim(c).figure("fig3.svg")`).
-    pub fn claim(&mut self, c: Claim) -> &mut Claim {
+    /// Records a paper claim (or a check of ours, [`Claim::kind`]) beside our value.
+    pub fn claim(&mut self, c: Claim) {
         self.claims.push(c);
-        self.claims.last_mut().expect("just pushed")
     }
 
     /// Shorthand for [`claim`](Self::claim) with [`Claim::new`].
@@ -267,8 +265,8 @@ impl StudyContext {
         paper_value: impl ToString,
         ours: impl ToString,
         verdict: Verdict,
-    ) -> &mut Claim {
-        self.claim(Claim::new(id, paper, claim, paper_value, ours, verdict))
+    ) {
+        self.claim(Claim::new(id, paper, claim, paper_value, ours, verdict));
     }
 
     /// The caption of a figure in the report: what it shows and what the paper's figure showed

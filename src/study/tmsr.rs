@@ -11,7 +11,7 @@ use crate::humanoid::{LinearModel, LinearizeOptions, MinimalModel, TaskSpec};
 use crate::linalg::Mat;
 use crate::lti::{self, StateSpace};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
-use crate::report::{Cell, Verdict};
+use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -245,13 +245,16 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 ctx.name(),
                 urdf.display()
             );
-            ctx.claim_with(
-                "tmsr_urdf_available",
-                "TMSR",
-                "the robot's URDF is installed",
-                "-",
-                format!("missing: {}", urdf.display()),
-                Verdict::NotRun,
+            ctx.claim(
+                Claim::new(
+                    "tmsr_urdf_available",
+                    "TMSR",
+                    "the robot's URDF is installed",
+                    "-",
+                    format!("missing: {}", urdf.display()),
+                    Verdict::NotRun,
+                )
+                .kind(ClaimKind::Check),
             );
             return Ok(());
         }
@@ -667,21 +670,25 @@ fn add_claims(
     let by_name: BTreeMap<&str, &TaskResult> =
         results.iter().map(|r| (r.task.as_str(), r)).collect();
     if let Some(com) = by_name.get("com") {
-        ctx.claim_with(
-            "tmsr_rmin_com_is_unstable_count",
-            "TMSR",
-            "r_min of the balancing (CoM) task equals the number of unstable poles",
-            "r_min(com) = #unstable (14 on the paper's robot)",
-            format!(
-                "r_min(com) = {}, #unstable = {}",
-                shown_r_min(com, tol),
-                counts.unstable
-            ),
-            if is_decided(com) && counts.undecided == 0 {
-                Verdict::from_bool(com.r_min == Some(counts.unstable))
-            } else {
-                Verdict::Undecided
-            },
+        ctx.claim(
+            Claim::new(
+                "tmsr_rmin_com_is_unstable_count",
+                "TMSR",
+                "r_min of the balancing (CoM) task equals the number of unstable poles",
+                "r_min(com) = #unstable (14 on the paper's robot)",
+                format!(
+                    "r_min(com) = {}, #unstable = {}",
+                    shown_r_min(com, tol),
+                    counts.unstable
+                ),
+                if is_decided(com) && counts.undecided == 0 {
+                    Verdict::from_bool(com.r_min == Some(counts.unstable))
+                } else {
+                    Verdict::Undecided
+                },
+            )
+            .table("table1.csv")
+            .figure("fig3_hsv_tasks.svg"),
         );
     }
     if let Some(paper) = &cfg.paper {
@@ -757,52 +764,64 @@ fn add_paper_claims(
     tol: f64,
 ) {
     let decided = is_decided;
-    ctx.claim_with(
-        "tmsr_minimal_order",
-        "TMSR",
-        "the minimal realisation of the 34-DOF robot with 12 foot constraints has 44 states",
-        paper.n_minimal,
-        n_min,
-        Verdict::from_bool(n_min == paper.n_minimal),
+    ctx.claim(
+        Claim::new(
+            "tmsr_minimal_order",
+            "TMSR",
+            "the minimal realisation of the 34-DOF robot with 12 foot constraints has 44 states",
+            paper.n_minimal,
+            n_min,
+            Verdict::from_bool(n_min == paper.n_minimal),
+        )
+        .table("poles_minimal.csv")
+        .figure("fig2b_hsv_minimal.svg"),
     );
-    ctx.claim_with(
-        "tmsr_pole_split",
-        "TMSR",
-        "poles of the minimal system: unstable / stable / marginal",
-        format!("{} / {} / {}", paper.unstable, paper.stable, paper.marginal),
-        format!(
-            "{} / {} / {}{}",
-            counts.unstable,
-            counts.stable,
-            counts.marginal,
+    ctx.claim(
+        Claim::new(
+            "tmsr_pole_split",
+            "TMSR",
+            "poles of the minimal system: unstable / stable / marginal",
+            format!("{} / {} / {}", paper.unstable, paper.stable, paper.marginal),
+            format!(
+                "{} / {} / {}{}",
+                counts.unstable,
+                counts.stable,
+                counts.marginal,
+                if counts.undecided > 0 {
+                    format!(" (+ {} undecided)", counts.undecided)
+                } else {
+                    String::new()
+                }
+            ),
             if counts.undecided > 0 {
-                format!(" (+ {} undecided)", counts.undecided)
+                Verdict::Undecided
             } else {
-                String::new()
-            }
-        ),
-        if counts.undecided > 0 {
-            Verdict::Undecided
-        } else {
-            Verdict::from_bool(
-                (counts.unstable, counts.stable, counts.marginal)
-                    == (paper.unstable, paper.stable, paper.marginal),
-            )
-        },
+                Verdict::from_bool(
+                    (counts.unstable, counts.stable, counts.marginal)
+                        == (paper.unstable, paper.stable, paper.marginal),
+                )
+            },
+        )
+        .table("poles_minimal.csv")
+        .figure("fig2b_hsv_minimal.svg"),
     );
     for (task, &pv) in &paper.r_min {
         let res = by_name.get(task.as_str());
-        ctx.claim_with(
-            &format!("tmsr_rmin_{task}"),
-            "TMSR",
-            &format!("Table I: minimum stable reduced order of task '{task}'"),
-            pv,
-            res.map_or("not run".to_string(), |r| shown_r_min(r, tol)),
-            match res {
-                None => Verdict::NotRun,
-                Some(r) if decided(r) => Verdict::from_bool(r.r_min == Some(pv)),
-                Some(_) => Verdict::Undecided,
-            },
+        ctx.claim(
+            Claim::new(
+                &format!("tmsr_rmin_{task}"),
+                "TMSR",
+                &format!("Table I: minimum stable reduced order of task '{task}'"),
+                pv,
+                res.map_or("not run".to_string(), |r| shown_r_min(r, tol)),
+                match res {
+                    None => Verdict::NotRun,
+                    Some(r) if decided(r) => Verdict::from_bool(r.r_min == Some(pv)),
+                    Some(_) => Verdict::Undecided,
+                },
+            )
+            .table("table1.csv")
+            .figure("fig3_hsv_tasks.svg"),
         );
     }
     let seq: Vec<Option<&&TaskResult>> = paper
@@ -813,25 +832,29 @@ fn add_paper_claims(
     let all_decided = seq.iter().all(|r| r.is_some_and(|r| decided(r)));
     let values: Vec<Option<usize>> = seq.iter().map(|r| r.and_then(|r| r.r_min)).collect();
     let increasing = values.iter().all(Option::is_some) && values.windows(2).all(|w| w[0] < w[1]);
-    ctx.claim_with(
-        "tmsr_rmin_grows_with_task",
-        "TMSR",
-        &format!("r_min grows strictly along {}", paper.order.join(" < ")),
-        paper
-            .order
-            .iter()
-            .map(|t| paper.r_min.get(t).map_or("?".into(), |v| v.to_string()))
-            .collect::<Vec<_>>()
-            .join(" < "),
-        seq.iter()
-            .map(|r| r.map_or("not run".to_string(), |r| shown_r_min(r, tol)))
-            .collect::<Vec<_>>()
-            .join(", "),
-        if all_decided {
-            Verdict::from_bool(increasing)
-        } else {
-            Verdict::Undecided
-        },
+    ctx.claim(
+        Claim::new(
+            "tmsr_rmin_grows_with_task",
+            "TMSR",
+            &format!("r_min grows strictly along {}", paper.order.join(" < ")),
+            paper
+                .order
+                .iter()
+                .map(|t| paper.r_min.get(t).map_or("?".into(), |v| v.to_string()))
+                .collect::<Vec<_>>()
+                .join(" < "),
+            seq.iter()
+                .map(|r| r.map_or("not run".to_string(), |r| shown_r_min(r, tol)))
+                .collect::<Vec<_>>()
+                .join(", "),
+            if all_decided {
+                Verdict::from_bool(increasing)
+            } else {
+                Verdict::Undecided
+            },
+        )
+        .table("table1.csv")
+        .figure("fig3_hsv_tasks.svg"),
     );
 }
 

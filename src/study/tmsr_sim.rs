@@ -17,7 +17,7 @@ use crate::humanoid::push::{PushBound, PushTrial};
 use crate::humanoid::{LinearizeOptions, TaskSpec};
 use crate::linalg::to_na;
 use crate::report::plot::{Corner, Figure, Panel, Series};
-use crate::report::{Cell, Verdict};
+use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use crate::search::{self, IntervalBreaks, interval_breaks};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
@@ -504,25 +504,50 @@ fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outc
                 o.max_lift * 1e3
             ),
         };
-        ctx.claim_with(
-            &format!("tmsr_sim_{}", e.name),
-            "TMSR",
-            &format!(
-                "{} control with {} (r = {}), {}: {}",
-                controller_name(e.controller),
-                cfg.label(&e.task),
-                models[&e.model_id()].r(),
-                motion_name(&e.motion),
-                what(paper)
-            ),
-            if e.paper_note.is_empty() {
-                what(paper).to_string()
-            } else {
-                format!("{} ({})", what(paper), e.paper_note)
-            },
-            ours,
-            Verdict::from_bool(o.success == paper),
+        ctx.claim(
+            Claim::new(
+                &format!("tmsr_sim_{}", e.name),
+                "TMSR",
+                &format!(
+                    "{} control with {} (r = {}), {}: {}",
+                    controller_name(e.controller),
+                    cfg.label(&e.task),
+                    models[&e.model_id()].r(),
+                    motion_name(&e.motion),
+                    what(paper)
+                ),
+                if e.paper_note.is_empty() {
+                    what(paper).to_string()
+                } else {
+                    format!("{} ({})", what(paper), e.paper_note)
+                },
+                ours,
+                Verdict::from_bool(o.success == paper),
+            )
+            .kind(experiment_claim_kind(cfg, e))
+            .table("experiments.csv")
+            .figure(&format!("states_{}.svg", e.name)),
         );
+    }
+}
+
+/// An experiment at MSR's order is the paper's claim unless the file also runs it at the
+/// paper's order (same task, controller, motion and horizon): then that twin is the paper's
+/// experiment and this row is derived, so one claim of the paper is counted once.
+fn experiment_claim_kind(cfg: &Config, e: &Experiment) -> ClaimKind {
+    let paper_r = cfg.paper_r.get(&e.task).copied();
+    let twin = |o: &Experiment| {
+        o.task == e.task
+            && o.r.is_some()
+            && o.r == paper_r
+            && o.controller == e.controller
+            && o.horizon == e.horizon
+            && format!("{:?}", o.motion) == format!("{:?}", e.motion)
+    };
+    if e.r.is_none() && cfg.experiments.iter().any(twin) {
+        ClaimKind::Derived
+    } else {
+        ClaimKind::Paper
     }
 }
 
@@ -530,16 +555,20 @@ fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outc
 fn order_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models) {
     for (task, &r_paper) in &cfg.paper_r {
         if let Some(m) = models.get(&(task.as_str(), None)) {
-            ctx.claim_with(
-                &format!("tmsr_sim_r_{task}"),
-                "TMSR",
-                &format!(
-                    "reduced order of {} used by the controllers",
-                    cfg.label(task)
-                ),
-                r_paper,
-                m.r(),
-                Verdict::from_bool(m.r() == r_paper),
+            ctx.claim(
+                Claim::new(
+                    &format!("tmsr_sim_r_{task}"),
+                    "TMSR",
+                    &format!(
+                        "reduced order of {} used by the controllers",
+                        cfg.label(task)
+                    ),
+                    r_paper,
+                    m.r(),
+                    Verdict::from_bool(m.r() == r_paper),
+                )
+                .kind(ClaimKind::Derived)
+                .table("experiments.csv"),
             );
         }
     }
@@ -570,13 +599,17 @@ fn comparison_claims(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome])
             .map(|n| format!("{n}: succeeds"))
             .chain(c.fail.iter().map(|n| format!("{n}: fails")))
             .collect();
-        ctx.claim_with(
-            &c.id,
-            "TMSR",
-            &c.claim,
-            paper.join("; "),
-            ours.join("; "),
-            Verdict::from_bool(holds),
+        ctx.claim(
+            Claim::new(
+                &c.id,
+                "TMSR",
+                &c.claim,
+                paper.join("; "),
+                ours.join("; "),
+                Verdict::from_bool(holds),
+            )
+            .kind(ClaimKind::Derived)
+            .table("experiments.csv"),
         );
     }
     Ok(())
@@ -743,18 +776,23 @@ fn claim_push_interval(
             )
         })
         .collect();
-    ctx.claim_with(
-        "tmsr_sim_push_interval",
-        "TMSR",
-        "the pushes each configuration survives form an interval [0, f*] (what the bisection \
+    ctx.claim(
+        Claim::new(
+            "tmsr_sim_push_interval",
+            "TMSR",
+            "the pushes each configuration survives form an interval [0, f*] (what the bisection \
          of push_bounds.csv assumes; an assumption of ours, not a claim of the paper)",
-        "-",
-        if broken.is_empty() {
-            format!("an interval on the {} N grid for every configuration", step)
-        } else {
-            broken.join("; ")
-        },
-        Verdict::from_bool(broken.is_empty()),
+            "-",
+            if broken.is_empty() {
+                format!("an interval on the {} N grid for every configuration", step)
+            } else {
+                broken.join("; ")
+            },
+            Verdict::from_bool(broken.is_empty()),
+        )
+        .kind(ClaimKind::Check)
+        .table("push_scan.csv")
+        .figure("push_scan.svg"),
     );
     ctx.summary(
         "push_scan",
@@ -1156,25 +1194,30 @@ fn map_claims(
             .map_or("not on the grid".to_string(), |c| {
                 if holds[c] { "holds" } else { "does not hold" }.to_string()
             });
-        ctx.claim_with(
-            &format!("tmsr_sim_map_{}_{set}", grid.motion),
-            "TMSR",
-            &format!(
-                "{} (somewhere on the {} x {} grid, {set} orders)",
-                grid.pattern.claim, grid.columns[0], grid.columns[1]
-            ),
-            "a region where it holds",
-            format!(
-                "holds on {n} of {ncell} cells ({:.0}%){}; at the study's setting {}",
-                100.0 * n as f64 / ncell.max(1) as f64,
-                if region.is_empty() {
-                    String::new()
-                } else {
-                    format!(": {}", region.join(" "))
-                },
-                marked
-            ),
-            Verdict::from_bool(n > 0),
+        ctx.claim(
+            Claim::new(
+                &format!("tmsr_sim_map_{}_{set}", grid.motion),
+                "TMSR",
+                &format!(
+                    "{} (somewhere on the {} x {} grid, {set} orders)",
+                    grid.pattern.claim, grid.columns[0], grid.columns[1]
+                ),
+                "a region where it holds",
+                format!(
+                    "holds on {n} of {ncell} cells ({:.0}%){}; at the study's setting {}",
+                    100.0 * n as f64 / ncell.max(1) as f64,
+                    if region.is_empty() {
+                        String::new()
+                    } else {
+                        format!(": {}", region.join(" "))
+                    },
+                    marked
+                ),
+                Verdict::from_bool(n > 0),
+            )
+            .kind(ClaimKind::Derived)
+            .table(&format!("success_map_{}.csv", grid.motion))
+            .figure(&format!("success_map_{}.svg", grid.motion)),
         );
     }
     Ok(())
