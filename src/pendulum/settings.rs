@@ -95,7 +95,8 @@ pub struct PoseSettings {
     #[serde(deserialize_with = "crate::serde_checks::count_in::<_, 0, 1000000>")]
     pub effort_iters: u64,
     /// The robust search's global stage evaluates every feasible pose of a `robust_grid^(n-1)`
-    /// grid over the family at one height (`theta2..n` in `[0, pi]`, both branches).
+    /// grid over the family at one height: `u = (x_com, phi_3..phi_n)` over the support and
+    /// the link-angle limits, on both knee branches ([`super::robust::FamilyCell`]).
     #[serde(deserialize_with = "crate::serde_checks::count_in_usize::<_, 2, 10000>")]
     pub robust_grid: usize,
     /// Bisection tolerance (kg m/s) of the global stage (the local stage uses `p_tol`).

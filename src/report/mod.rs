@@ -98,7 +98,8 @@ pub enum ClaimKind {
     /// A claim the paper makes (a number, a figure's pattern, a sentence of its text).
     #[default]
     Paper,
-    /// A check of our own: an assumption we made, or a property the paper does not state.
+    /// A check of our own: an assumption we made, a property the paper does not state, or a
+    /// paper's statement tried beyond the paper's setting (another robot).
     Check,
     /// A row that repeats or summarises paper claims already listed (kept for the reader).
     Derived,
@@ -196,6 +197,52 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+/// The current time as `YYYY-MM-DD hh:mm:ss UTC` (no time-zone database needed).
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    utc_of(secs)
+}
+
+/// [`utc_now`] of a Unix time, by the proleptic Gregorian calendar (Hinnant's days-to-civil).
+pub fn utc_of(unix_seconds: u64) -> String {
+    let days = (unix_seconds / 86_400) as i64;
+    let rem = unix_seconds % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02}:{:02} UTC",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// `git describe --always --dirty` of the working directory's checkout, once per process; None
+/// outside a git checkout or without git (a release tarball).
+pub fn git_describe() -> Option<String> {
+    static DESCRIBE: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    DESCRIBE
+        .get_or_init(|| {
+            let out = std::process::Command::new("git")
+                .args(["describe", "--always", "--dirty", "--tags"])
+                .stderr(std::process::Stdio::null())
+                .output()
+                .ok()?;
+            let s = String::from_utf8(out.stdout).ok()?.trim().to_string();
+            (out.status.success() && !s.is_empty()).then_some(s)
+        })
+        .clone()
+}
+
 /// Renders a CSV table (header row first) to bytes.
 pub fn csv_bytes(header: &[&str], rows: &[Vec<Cell>]) -> anyhow::Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -223,6 +270,14 @@ mod tests {
         let s = Cell::F(x).to_string();
         assert_eq!(s.parse::<f64>().unwrap(), x);
         assert_eq!(Cell::F(f64::INFINITY).to_string(), "inf");
+    }
+
+    #[test]
+    fn utc_dates_match_known_instants() {
+        assert_eq!(utc_of(0), "1970-01-01 00:00:00 UTC");
+        // 2000-02-29 (a leap day of a century year) 12:34:56.
+        assert_eq!(utc_of(951_827_696), "2000-02-29 12:34:56 UTC");
+        assert_eq!(utc_of(1_798_761_599), "2026-12-31 23:59:59 UTC");
     }
 
     #[test]

@@ -933,11 +933,13 @@ fn interval_check(
     let mut rows = Vec::new();
     let mut broken = Vec::new();
     for (&(c, y, st, sign, bound), o) in cases.iter().zip(&outs) {
+        // Signed like the bound (backward impulses negative); the scan works in magnitudes.
+        let first_failure = o.breaks.first_failure.map(|f| sign * f);
         let above: Vec<String> = o
             .breaks
             .succeeded_above
             .iter()
-            .map(|p| format!("{p}"))
+            .map(|p| format!("{}", sign * p))
             .collect();
         if !above.is_empty() {
             broken.push(format!(
@@ -945,7 +947,7 @@ fn interval_check(
                 grid.ys[y],
                 st.name().to_uppercase(),
                 if sign > 0.0 { "p+" } else { "p-" },
-                o.breaks.first_failure.unwrap_or(f64::NAN),
+                first_failure.unwrap_or(f64::NAN),
                 above.join(", ")
             ));
         }
@@ -955,7 +957,7 @@ fn interval_check(
             y_com_m: grid.ys[y],
             direction: if sign > 0.0 { "forward" } else { "backward" },
             bisected_bound_kgm_per_s: bound,
-            first_failed_grid_impulse_kgm_per_s: o.breaks.first_failure,
+            first_failed_grid_impulse_kgm_per_s: first_failure,
             recovered_above_it_kgm_per_s: above.join(" "),
         });
     }

@@ -120,6 +120,7 @@ impl StudyContext {
         R: Serialize + DeserializeOwned + Send,
         F: Fn(&P) -> Result<R> + Sync,
     {
+        let started = Instant::now();
         let cache = cache::Cache::new(
             self.out_dir.join("cache").join(sanitize(label)),
             self.cache_enabled,
@@ -185,10 +186,20 @@ impl StudyContext {
             })
             .collect();
         bar.finish_and_clear();
+        let computed = computed.into_inner();
+        // One line per sweep, terminal or not: a long study run by `make study` into a log
+        // must not be silent for minutes.
+        eprintln!(
+            "{:>28}  {} points ({computed} computed, {} from the cache) in {:.1} s",
+            format!("{}/{label}", self.name()),
+            points.len(),
+            unique.len() - computed,
+            started.elapsed().as_secs_f64()
+        );
         let mut usage = self.cache_use.lock().unwrap_or_else(|e| e.into_inner());
         let entry = usage.entry(label.to_string()).or_default();
         entry.points += points.len();
-        entry.computed += computed.into_inner();
+        entry.computed += computed;
         drop(usage);
         let mut slots: Vec<Option<R>> = (0..points.len()).map(|_| None).collect();
         for (&i, r) in unique.iter().zip(results) {
@@ -295,6 +306,11 @@ impl StudyContext {
         m.insert("file".into(), self.source.path.display().to_string().into());
         m.insert("quick".into(), self.quick.into());
         m.insert("seconds".into(), seconds.into());
+        m.insert("stance_version".into(), env!("CARGO_PKG_VERSION").into());
+        m.insert("generated_utc".into(), crate::report::utc_now().into());
+        if let Some(c) = crate::report::git_describe() {
+            m.insert("commit".into(), c.into());
+        }
         m
     }
 

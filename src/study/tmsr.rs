@@ -688,7 +688,13 @@ fn add_claims(
                 },
             )
             .table("table1.csv")
-            .figure("fig3_hsv_tasks.svg"),
+            .figure("fig3_hsv_tasks.svg")
+            // The paper's statement on its robot; on another robot, a check of ours.
+            .kind(if cfg.paper.is_some() {
+                ClaimKind::Paper
+            } else {
+                ClaimKind::Check
+            }),
         );
     }
     if let Some(paper) = &cfg.paper {
