@@ -7,10 +7,12 @@ OUT ?= output
 
 study: models
 	$(CARGO) run --release --bin stance -- study $(STUDIES) --out $(OUT)
+	@bash tools/screenshot-index.sh $(OUT)
 
 # Every study with its [quick] settings (what the test suite runs too).
 quick: models
 	$(CARGO) run --release --bin stance -- study $(STUDIES) --out $(OUT) --quick
+	@bash tools/screenshot-index.sh $(OUT)
 
 test: models
 	$(CARGO) fmt --check
@@ -34,4 +36,4 @@ models:
 
 clean:
 	$(CARGO) clean
-	rm -rf $(OUT)/*/ $(OUT)/index.html
+	rm -rf $(OUT)/*/ $(OUT)/index.html $(OUT)/index.png
