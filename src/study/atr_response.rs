@@ -416,10 +416,10 @@ fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
     .figure("fig5_response.svg")
     .table("fig5_response.csv");
     let rot = cfg.settings.rot;
-    let (ta, worst_a) = run_of(Strategy::Atr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
-    let (tu, worst_u) = run_of(Strategy::Utr).map_or((None, 0.0), |r| adaptation(&r.2, rot));
+    let edge_error = |st: Strategy| run_of(st).and_then(|r| edge_error_while_adapting(&r.2, rot));
+    let (err_a, err_u) = (edge_error(Strategy::Atr), edge_error(Strategy::Utr));
     // While adapting, the CoP sits on the edge.
-    let worst = worst_a.max(worst_u);
+    let worst = err_a.unwrap_or(0.0).max(err_u.unwrap_or(0.0));
     let edge_tol = cfg.paper.agreement.cop_edge_m;
     let on_edge = claim(
         "atr_fig5_cop_on_edge",
@@ -430,7 +430,7 @@ fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
         ),
         "exactly at the edge",
         format!("max |CoP - edge| = {worst:.1e} m"),
-        verdict(ta.is_some() || tu.is_some(), worst <= edge_tol),
+        verdict(err_a.is_some() || err_u.is_some(), worst <= edge_tol),
     )
     .figure("fig5_response.svg")
     .table("fig5_response.csv");
@@ -439,26 +439,15 @@ fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
     out
 }
 
-/// The last recorded time a run was adapting, and the largest distance of its CoP from the
-/// nearer RoT edge while it was.
-fn adaptation(r: &SimResult, rot: [f64; 2]) -> (Option<f64>, f64) {
-    let Some(tr) = r.trajectory.as_ref() else {
-        return (None, 0.0);
-    };
-    let mut worst: f64 = 0.0;
-    let mut last = None;
-    for i in 0..tr.t.len() {
-        if tr.adapted[i] {
-            let edge = if tr.cop[i] > 0.5 * (rot[0] + rot[1]) {
-                rot[1]
-            } else {
-                rot[0]
-            };
-            worst = worst.max((tr.cop[i] - edge).abs());
-            last = Some(tr.t[i]);
-        }
-    }
-    (last, worst)
+/// The largest distance of a run's CoP from the nearer RoT edge while it adapted (`None`: it
+/// never adapted, or was not recorded). When it adapted is [`Switching`]'s job.
+fn edge_error_while_adapting(r: &SimResult, rot: [f64; 2]) -> Option<f64> {
+    let tr = r.trajectory.as_ref()?;
+    let mid = 0.5 * (rot[0] + rot[1]);
+    (0..tr.t.len())
+        .filter(|&i| tr.adapted[i])
+        .map(|i| (tr.cop[i] - if tr.cop[i] > mid { rot[1] } else { rot[0] }).abs())
+        .reduce(f64::max)
 }
 
 #[cfg(test)]
@@ -539,6 +528,23 @@ mod tests {
             (sw.intervals[0].0 - 0.05).abs() < 1e-12 && (sw.intervals[0].1 - 0.10).abs() < 1e-12
         );
         assert!((sw.hand_back().unwrap() - 0.31).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_edge_error_is_read_only_while_adapting_and_from_the_nearer_edge() {
+        let rot = [-0.1, 0.2];
+        let mut r = run(Strategy::Atr, true, 0.19, 0.2).2;
+        assert!((edge_error_while_adapting(&r, rot).unwrap() - 0.01).abs() < 1e-15);
+        // Far from the edge, but not adapting: ignored.
+        let tr = r.trajectory.as_mut().unwrap();
+        tr.cop[50] = 0.0;
+        assert!((edge_error_while_adapting(&r, rot).unwrap() - 0.01).abs() < 1e-15);
+        // At the back edge while adapting: measured from the back edge.
+        let tr = r.trajectory.as_mut().unwrap();
+        tr.cop[3] = -0.07;
+        assert!((edge_error_while_adapting(&r, rot).unwrap() - 0.03).abs() < 1e-15);
+        let never = run(Strategy::Lqr, true, 0.19, -1.0).2;
+        assert_eq!(edge_error_while_adapting(&never, rot), None);
     }
 
     #[test]
