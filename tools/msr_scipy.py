@@ -2,7 +2,7 @@
 """TMSR Algorithm 3 (minimum stable reduction) in numpy/scipy, timed: the reference that
 `stance reduce` is compared with (issue 8).
 
-Conventions are CONVENTIONS.md's (section TMSR): FBR Riccati
+Conventions are docs/conventions.md's (section TMSR): FBR Riccati
 `A^T N + N A - N B B^T N + C^T C + eps I = 0` (eps = 1e-8), K = -B^T N, square-root balanced
 truncation (Algorithm 1) of {A + B K, B, [C; K]}, Ar = Abar_r - Br Kr, r from the number of
 open-loop poles with Re > pole_tol (1e-9) up, reduced LQR with Qr = Tr Q Tr^T (Q = I), R = I,

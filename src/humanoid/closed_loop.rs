@@ -49,7 +49,7 @@ impl LiftRule {
     }
 }
 
-/// The same rules judge every experiment (CONVENTIONS.md).
+/// The same rules judge every experiment (docs/conventions.md).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct FailureRules {

@@ -1,5 +1,5 @@
 //! Equilibrium torques: the minimum-norm `tau0` with `S^T tau0 + Jc^T fc0 = g(q0)`
-//! (CONVENTIONS.md). The contact wrenches are free; among the torque/wrench pairs that hold the
+//! (docs/conventions.md). The contact wrenches are free; among the torque/wrench pairs that hold the
 //! robot, the one with least joint effort is chosen, which also fixes the internal wrench
 //! between the feet.
 

@@ -1,4 +1,4 @@
-//! Minimal realisation of the welded robot (CONVENTIONS.md): `N` an orthonormal basis of the
+//! Minimal realisation of the welded robot (docs/conventions.md): `N` an orthonormal basis of the
 //! null space of `Jc` (nv x (nv - k)), `Um = blkdiag(N^T, N^T)`, `{Um A Um^T, Um B}`. The
 //! subspace `[N z; N w]` is invariant under `A` because `Jc qdd(q, 0) = 0` for all `q` gives
 //! `Jc A_qq = 0` at equilibrium, so nothing is lost: the other `2k` eigenvalues of `A` are 0.

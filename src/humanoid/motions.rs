@@ -3,7 +3,7 @@
 //! from the standing pose on named joints) and external forces. Rates and accelerations of the
 //! references are the profiles' analytic derivatives. Every profile is built from the quintic
 //! minimum-jerk step `s^3 (10 - 15 s + 6 s^2)`, so references start and end with zero rate and
-//! zero acceleration and their jerk is bounded (CONVENTIONS.md).
+//! zero acceleration and their jerk is bounded (docs/conventions.md).
 
 use super::HumanoidError;
 use super::robot::{Robot, closest};

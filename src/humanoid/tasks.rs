@@ -1,4 +1,4 @@
-//! Task outputs of TMSR (CONVENTIONS.md): `com` (CoM position and velocity), the angle and rate
+//! Task outputs of TMSR (docs/conventions.md): `com` (CoM position and velocity), the angle and rate
 //! of joints chosen by glob patterns, or all states, as an output matrix on the full state
 //! `x = [dq; v]`.
 

@@ -56,7 +56,7 @@ pub struct Pole {
     pub multiplicity: usize,
 }
 
-/// The class of a pole against a tolerance (CONVENTIONS.md).
+/// The class of a pole against a tolerance (docs/conventions.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PoleClass {

@@ -1,5 +1,5 @@
 //! Fractional balanced reduction of a possibly unstable system (TMSR Algorithm 2) with the
-//! Riccati regularisation of CONVENTIONS.md:
+//! Riccati regularisation of docs/conventions.md:
 //! `A^T N + N A - N B B^T N + C^T C + eps I = 0`, `K = -B^T N`, balanced truncation of the
 //! stabilised `{A + B K, B, [C; K]}`, then `Ar = Abar_r - Br Kr`.
 

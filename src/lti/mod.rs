@@ -17,7 +17,7 @@
 //! - `care`: sign function of the Hamiltonian + Newton-Kleinman steps with exact line search;
 //!   the result must make `A - B R^-1 B^T X` Hurwitz or the call fails.
 //! - `place`: Kautsky-Nichols-Van Dooren method 0 on complex eigenvectors.
-//! - `balred`, `fbr`, `msr`: TMSR Algorithms 1-3 with CONVENTIONS.md's regularisation.
+//! - `balred`, `fbr`, `msr`: TMSR Algorithms 1-3 with docs/conventions.md's regularisation.
 //! - `minreal`: orthogonal staircase (controllable part, then observable part).
 
 mod bt;

@@ -18,7 +18,7 @@ use super::util::{check_psd, check_shape, check_spd};
 use crate::linalg::{C64, Mat};
 use faer::MatRef;
 
-/// Settings of [`msr`]; the defaults are CONVENTIONS.md's.
+/// Settings of [`msr`]; the defaults are docs/conventions.md's.
 #[derive(Debug, Clone)]
 pub struct MsrOptions {
     /// State weight on the states of the system handed in (default I, n x n).

@@ -1,6 +1,6 @@
 //! Perturbation bounds `p+` and `p-` by bisection of the largest impulse a strategy recovers from.
 //!
-//! The admissible set is assumed to be an interval around 0 (CONVENTIONS); `p-` is reported as a
+//! The admissible set is assumed to be an interval around 0 (docs/conventions.md); `p-` is reported as a
 //! signed, non-positive number so that `(p+ + p-)^2` measures asymmetry.
 
 use serde::{Deserialize, Serialize};

@@ -59,7 +59,7 @@ pub fn grf(model: &Model, theta: &[f64], thetadot: &[f64], tau: &[f64]) -> Resul
 }
 
 /// CoP from the moment balance of the massless foot about the ankle: `xi = -tau1 / fy`
-/// (CONVENTIONS sign; the paper's Eq. 3 writes `+tau1 / fy` with its own torque sign).
+/// (docs/conventions.md sign; the paper's Eq. 3 writes `+tau1 / fy` with its own torque sign).
 pub fn cop(tau1: f64, fy: f64) -> f64 {
     -tau1 / fy
 }

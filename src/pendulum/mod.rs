@@ -1,7 +1,7 @@
 //! The sagittal n-link inverted pendulum on a flat massless foot: dynamics, the LQR / ATR / UTR
 //! balance strategies, impulse bounds and pose optimisation (ATR/UTR paper).
 //!
-//! Coordinates follow `CONVENTIONS.md` (section ATR/UTR): `theta1` is the absolute shank angle
+//! Coordinates follow `docs/conventions.md` (section ATR/UTR): `theta1` is the absolute shank angle
 //! from vertical (positive leaning forward, +x), `theta2..n` are joint angles and the absolute
 //! link angles are `phi = L theta`. For n links `L[i][j] = s_j` for `j <= i` (else 0) with
 //! alternating signs `s = (+1, -1, +1, -1, ...)`: the chain alternates knee-like joints (positive

@@ -1,4 +1,4 @@
-//! Every numerical choice of the ATR/UTR reproduction, with the `CONVENTIONS.md` defaults.
+//! Every numerical choice of the ATR/UTR reproduction, with the `docs/conventions.md` defaults.
 
 use serde::{Deserialize, Serialize};
 

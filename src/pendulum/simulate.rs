@@ -1,4 +1,4 @@
-//! RK4 simulation of the closed loop after an impulse, with the success rules of CONVENTIONS.
+//! RK4 simulation of the closed loop after an impulse, with the success rules of docs/conventions.md.
 //!
 //! The control law (including the Fig. 3 switch) runs at every RK4 stage, and so do the
 //! GRF / CoP / alpha rules: a stage is where a torque is actually commanded. The link-angle rule

@@ -36,7 +36,7 @@ pub struct Sweep {
 }
 
 /// Runs every impulse `k step` up to `range * |bound|` at the poses of `families`, for every
-/// strategy and both directions: CONVENTIONS.md assumes the recovered impulses form an interval
+/// strategy and both directions: docs/conventions.md assumes the recovered impulses form an interval
 /// around 0, which is what makes a bisection find the bound.
 #[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -972,7 +972,7 @@ fn interval_claim(ic: &IntervalCheck, checked: usize, trials: usize, broken: &[S
     claim(
         "atr_impulse_interval",
         "the impulses a strategy recovers from form an interval around 0, so bisection finds the \
-         bound (CONVENTIONS.md's assumption, not the paper's claim)",
+         bound (docs/conventions.md's assumption, not the paper's claim)",
         "-",
         if broken.is_empty() {
             format!(

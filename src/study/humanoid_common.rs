@@ -77,7 +77,7 @@ pub fn load_model<'a>(
     })
 }
 
-/// MSR settings (CONVENTIONS.md defaults).
+/// MSR settings (docs/conventions.md defaults).
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MsrConfig {
