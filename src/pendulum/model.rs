@@ -13,6 +13,37 @@ use serde::{Deserialize, Serialize};
 
 use super::{PendulumError, Result};
 
+/// Runs `$body` with `$n` bound to a literal for the common link counts (1 to 4) and to the
+/// runtime value otherwise: the `#[inline(always)]` kernels then see a constant and unroll.
+/// Same arithmetic in the same order either way, so results are bit-identical.
+macro_rules! with_const_n {
+    ($value:expr, |$n:ident| $body:expr) => {
+        match $value {
+            1 => {
+                let $n = 1;
+                $body
+            }
+            2 => {
+                let $n = 2;
+                $body
+            }
+            3 => {
+                let $n = 3;
+                $body
+            }
+            4 => {
+                let $n = 4;
+                $body
+            }
+            other => {
+                let $n = other;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_const_n;
+
 /// One rigid link: mass (kg), inertia about its own CoM (kg m^2), length from its lower joint to
 /// the next joint (m), and distance `lc` from its lower joint to its CoM (m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -163,6 +194,7 @@ impl Model {
     }
 
     /// `phi = L theta` (prefix sums with joint signs); also maps rates.
+    #[inline(always)]
     pub fn absolute(&self, theta: &[f64], phi: &mut [f64]) {
         let mut acc = 0.0;
         for j in 0..theta.len() {
@@ -171,6 +203,7 @@ impl Model {
         }
     }
     /// `theta = L^-1 phi`.
+    #[inline(always)]
     pub fn relative(&self, phi: &[f64], theta: &mut [f64]) {
         let mut prev = 0.0;
         for j in 0..phi.len() {
@@ -187,6 +220,7 @@ impl Model {
         }
     }
     /// `L^-T tau`: joint torques to generalised forces on absolute angles.
+    #[inline(always)]
     pub fn l_inv_transpose(&self, tau: &[f64], out: &mut [f64]) {
         let n = tau.len();
         for j in 0..n {
@@ -396,9 +430,15 @@ impl Dynamics {
     /// Evaluates everything that depends on the state only. Returns false if `M_phi` is not
     /// positive definite (cannot happen for valid links, but NaN states can produce it).
     pub fn eval(&mut self, model: &Model, theta: &[f64], thetadot: &[f64]) -> bool {
-        let n = self.n;
-        model.absolute(theta, &mut self.phi);
-        model.absolute(thetadot, &mut self.phid);
+        with_const_n!(self.n, |n| self.eval_n(model, theta, thetadot, n))
+    }
+
+    /// [`Dynamics::eval`] for `n` links; inlined into each constant `n` of [`with_const_n`]
+    /// so the small loops unroll, with the same operations in the same order.
+    #[inline(always)]
+    fn eval_n(&mut self, model: &Model, theta: &[f64], thetadot: &[f64], n: usize) -> bool {
+        model.absolute(&theta[..n], &mut self.phi[..n]);
+        model.absolute(&thetadot[..n], &mut self.phid[..n]);
         for k in 0..n {
             let (s, c) = self.phi[k].sin_cos();
             self.sin[k] = s;
@@ -448,12 +488,17 @@ impl Dynamics {
 
     /// Joint accelerations for torques `tau` at the evaluated state.
     pub fn accel(&mut self, model: &Model, tau: &[f64], thetadd: &mut [f64]) {
-        model.l_inv_transpose(tau, &mut self.tmp2);
-        for k in 0..self.n {
+        with_const_n!(self.n, |n| self.accel_n(model, tau, thetadd, n))
+    }
+
+    #[inline(always)]
+    fn accel_n(&mut self, model: &Model, tau: &[f64], thetadd: &mut [f64], n: usize) {
+        model.l_inv_transpose(&tau[..n], &mut self.tmp2[..n]);
+        for k in 0..n {
             self.tmp2[k] -= self.drift[k];
         }
-        ldlt_solve(&self.ldlt, &self.ldlt_inv_diag, self.n, &mut self.tmp2);
-        model.relative(&self.tmp2, thetadd);
+        ldlt_solve(&self.ldlt, &self.ldlt_inv_diag, n, &mut self.tmp2);
+        model.relative(&self.tmp2[..n], &mut thetadd[..n]);
     }
 
     /// Absolute link accelerations from the last [`Dynamics::accel`] call.
@@ -480,6 +525,7 @@ pub fn solve_mass(m: DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
 /// `M = L D L^T` in place (row-major; unit lower `L` below the diagonal, `D` on it), with
 /// `1 / D` in `inv_diag`. False if `M` is not positive definite. LDL^T rather than Cholesky:
 /// no square roots on the RK4 inner loop's dependent chain.
+#[inline(always)]
 fn ldlt_in_place(a: &mut [f64], inv_diag: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let mut d = a[j * n + j];
@@ -504,6 +550,7 @@ fn ldlt_in_place(a: &mut [f64], inv_diag: &mut [f64], n: usize) -> bool {
 }
 
 /// Solves `L D L^T x = b` in place (factor from [`ldlt_in_place`]).
+#[inline(always)]
 fn ldlt_solve(l: &[f64], inv_diag: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
         let mut s = b[i];
@@ -518,5 +565,40 @@ fn ldlt_solve(l: &[f64], inv_diag: &[f64], n: usize, b: &mut [f64]) {
             s -= l[k * n + i] * b[k];
         }
         b[i] = s;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unrolled kernels of [`with_const_n`] must do exactly what the runtime-`n` path does:
+    /// a bit-for-bit comparison, at a state far from rest.
+    #[test]
+    fn constant_and_runtime_link_counts_give_the_same_bits() {
+        let model = Model::atlas3(9.81).unwrap();
+        let theta = [0.35, 1.25, 1.61];
+        let thetadot = [0.7, -1.3, 2.1];
+        let tau = [-120.0, 80.0, 35.0];
+        let run = |n: usize| {
+            let mut dy = Dynamics::new(3);
+            assert!(dy.eval_n(&model, &theta, &thetadot, n));
+            let mut qdd = [0.0; 3];
+            dy.accel_n(&model, &tau, &mut qdd, n);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (bits(&qdd), bits(&dy.c), dy.f0.to_bits(), bits(&dy.drift))
+        };
+        // black_box hides the 3 from the optimiser: the generic loop.
+        let runtime = run(std::hint::black_box(3));
+        let mut dy = Dynamics::new(3);
+        assert!(dy.eval(&model, &theta, &thetadot));
+        let mut qdd = [0.0; 3];
+        dy.accel(&model, &tau, &mut qdd);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            runtime,
+            (bits(&qdd), bits(&dy.c), dy.f0.to_bits(), bits(&dy.drift))
+        );
+        assert!(qdd.iter().all(|q| q.is_finite() && q.abs() > 1e-6));
     }
 }

@@ -189,7 +189,11 @@ impl Controller {
 
     /// Default LQR torque `Phi(theta*) - K x`.
     pub fn lqr_torque(&self, theta: &[f64], thetadot: &[f64], tau: &mut [f64]) {
-        let n = theta.len();
+        super::model::with_const_n!(theta.len(), |n| self.lqr_torque_n(theta, thetadot, tau, n))
+    }
+
+    #[inline(always)]
+    fn lqr_torque_n(&self, theta: &[f64], thetadot: &[f64], tau: &mut [f64], n: usize) {
         for i in 0..n {
             let row = &self.k[i * 2 * n..(i + 1) * 2 * n];
             let mut u = self.tau_star[i];
