@@ -131,11 +131,80 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         assert_eq!((r_min.as_str(), decided.as_str()), ("14", "true"), "{task}");
     }
     stored_references_hold(&out);
+    figures_render(&out, &outcomes);
     let index = std::fs::read_to_string(out.join("index.html")).unwrap();
     for o in &outcomes {
         assert!(index.contains(&format!("id=\"{}\"", o.name)));
     }
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Every figure renders to a non-blank PNG of its own size (kept under the target directory to
+/// look at), with its text inside the canvas, no font under 12 px and a caption; the run wrote
+/// the contact sheet of them all.
+fn figures_render(out: &Path, outcomes: &[stance::study::Outcome]) {
+    use stance::report::raster;
+    let pngs = Path::new(env!("CARGO_TARGET_TMPDIR")).join("figures-png");
+    let fonts = raster::has_fonts();
+    if !fonts {
+        eprintln!("no sans-serif font found: text placement is not checked");
+    }
+    let mut count = 0;
+    for o in outcomes {
+        let dir = out.join(&o.name);
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+        for f in summary["figures"].as_array().unwrap() {
+            let f = f.as_str().unwrap();
+            let what = format!("{}/{f}", o.name);
+            let caption = summary["captions"][f].as_str().unwrap_or("");
+            assert!(caption.len() > 40, "{what}: no caption");
+            let svg = std::fs::read_to_string(dir.join(f)).unwrap();
+            let attr = |name: &str| -> f32 {
+                let at = svg.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+                svg[at..].split('"').next().unwrap().parse().unwrap()
+            };
+            let (w, h) = (attr("width"), attr("height"));
+            for size in svg.split("font-size=\"").skip(1) {
+                let px: f32 = size.split('"').next().unwrap().parse().unwrap();
+                assert!(px >= 12.0, "{what}: a {px} px font");
+            }
+            let r = raster::render(&svg, 1.0).unwrap_or_else(|e| panic!("{what}: {e:#}"));
+            assert_eq!(
+                (r.pixmap.width() as f32, r.pixmap.height() as f32),
+                (w.ceil(), h.ceil()),
+                "{what}"
+            );
+            let inked = r.inked_pixels() as f32 / (w * h);
+            assert!(inked > 0.02, "{what}: {:.1} % inked", 100.0 * inked);
+            if fonts {
+                assert!(
+                    r.text_boxes.len() > 5,
+                    "{what}: {} texts",
+                    r.text_boxes.len()
+                );
+                for b in &r.text_boxes {
+                    assert!(
+                        b.0 >= -1.0 && b.1 >= -1.0 && b.2 <= w + 1.0 && b.3 <= h + 1.0,
+                        "{what}: text at {b:?} outside {w} x {h}"
+                    );
+                }
+            }
+            let png = pngs.join(&o.name).join(f.replace(".svg", ".png"));
+            std::fs::create_dir_all(png.parent().unwrap()).unwrap();
+            std::fs::write(&png, r.png().unwrap()).unwrap();
+            count += 1;
+        }
+    }
+    assert!(count > 10, "{count} figures");
+    let sheet = std::fs::read(out.join("figures.png")).expect("figures.png written");
+    assert_eq!(&sheet[1..4], b"PNG");
+    let width = u32::from_be_bytes(sheet[16..20].try_into().unwrap());
+    let height = u32::from_be_bytes(sheet[20..24].try_into().unwrap());
+    assert!(
+        width > 1000 && height > 300 * count as u32 / 4,
+        "{width} x {height}"
+    );
 }
 
 /// The cell of `column` in the first row of `out/<file>` whose `keys` columns hold the given

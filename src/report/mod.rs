@@ -1,7 +1,9 @@
-//! Reports: CSV tables, SVG figures, `summary.json` and the HTML index, all written atomically.
+//! Reports: CSV tables, SVG figures (and their PNG contact sheet), `summary.json` and the HTML
+//! index, all written atomically.
 
 pub mod html;
 pub mod plot;
+pub mod raster;
 pub mod table;
 
 use serde::{Deserialize, Serialize};

@@ -11,7 +11,7 @@ use crate::pendulum::bounds::run_impulse;
 use crate::pendulum::pose::{effort_pose, effort_pose_settings};
 use crate::pendulum::{Bounds, Controller, Model, Settings, SimOptions, Strategy, bounds_of};
 use crate::report::Claim;
-use crate::report::plot::{Figure, Panel, Series};
+use crate::report::plot::{Figure, Panel, Series, Style};
 
 pub type Config = SweepConfig<Sweep, Paper>;
 
@@ -128,7 +128,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         })
         .collect();
     ctx.write_table("fig7_locked.csv", &rows)?;
-    write_figure(ctx, &ys, &outs)?;
+    write_figure(ctx, &ys, &outs, &cfg.paper)?;
     let baseline = claims(&outs, &cfg.paper);
     for c in &baseline {
         ctx.claim(c.clone());
@@ -166,7 +166,7 @@ fn compute(
     })
 }
 
-fn write_figure(ctx: &mut StudyContext, ys: &[f64], outs: &[Out]) -> Result<()> {
+fn write_figure(ctx: &mut StudyContext, ys: &[f64], outs: &[Out], paper: &Paper) -> Result<()> {
     let series = |f: &dyn Fn(&Out) -> f64| {
         ys.iter()
             .zip(outs)
@@ -183,7 +183,27 @@ fn write_figure(ctx: &mut StudyContext, ys: &[f64], outs: &[Out]) -> Result<()> 
     .series(Series::line("locked LQR p+", series(&|o| o.locked_lqr.p_plus)).color(1))
     .series(Series::dashed("locked LQR p-", series(&|o| o.locked_lqr.p_minus)).color(1))
     .series(Series::line("locked ATR p+", series(&|o| o.locked_atr.p_plus)).color(2))
-    .series(Series::dashed("locked ATR p-", series(&|o| o.locked_atr.p_minus)).color(2));
+    .series(Series::dashed("locked ATR p-", series(&|o| o.locked_atr.p_minus)).color(2))
+    // Where the paper puts locked ATR at the least: its gain over unlocked LQR, on both sides.
+    .series(
+        Series::new(
+            format!(
+                "paper: unlocked LQR x {:.2}",
+                1.0 + paper.locked_gain_percent / 100.0
+            ),
+            series(&|o| o.unlocked_lqr.p_plus * (1.0 + paper.locked_gain_percent / 100.0)),
+            Style::Dotted,
+        )
+        .color(6),
+    )
+    .series(
+        Series::new(
+            "",
+            series(&|o| o.unlocked_lqr.p_minus * (1.0 + paper.locked_gain_percent / 100.0)),
+            Style::Dotted,
+        )
+        .color(6),
+    );
     let b = Panel::new(
         "Fig. 7b: recovery effort at the unlocked LQR bound p+",
         "y_com (m)",
@@ -191,9 +211,19 @@ fn write_figure(ctx: &mut StudyContext, ys: &[f64], outs: &[Out]) -> Result<()> 
     )
     .series(Series::line_points("unlocked LQR", series(&|o| o.effort_unlocked_lqr)).color(0))
     .series(Series::line_points("locked ATR", series(&|o| o.effort_locked_atr)).color(2));
+    ctx.caption(
+        "fig7_locked.svg",
+        &format!(
+            "Impulse bounds of the unlocked LQR, the joint-locked LQR and the joint-locked ATR \
+         against the CoM height (left), and the effort of recovering from the unlocked LQR's \
+         bound (right). The paper's Fig. 7 shows locked ATR's bounds at least {:.0} % above \
+         unlocked LQR's (black dotted) at lower effort.",
+            paper.locked_gain_percent
+        ),
+    );
     ctx.write_figure(
         "fig7_locked.svg",
-        &Figure::grid("Fig. 7: joint-locked ATR vs unlocked LQR", 2, vec![a, b]),
+        &Figure::grid("Fig. 7: joint-locked ATR vs unlocked LQR", 2, vec![a, b]).size(1400, 460),
     )
 }
 

@@ -17,7 +17,7 @@ use crate::pendulum::robust::{FamilyCell, FamilyGrid, RobustPose, family_grid, r
 use crate::pendulum::{
     Bounds, Controller, Failure, Model, Settings, SimOptions, Strategy, bounds_detail,
 };
-use crate::report::plot::{Figure, Panel, Series};
+use crate::report::plot::{Figure, Marker, Panel, Series, Style};
 use crate::report::{Claim, ClaimKind};
 use crate::search::{IntervalBreaks, interval_breaks};
 
@@ -321,6 +321,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     write_poses(ctx, &grid, &cfg.settings)?;
     write_sticks(ctx, &grid, &m, &cfg.sweep.stick_heights)?;
     write_bounds(ctx, &grid)?;
+    write_gains(ctx, &grid, &cfg.paper)?;
     write_tradeoff(ctx, &grid)?;
     let baseline = claims(&grid, &cfg.paper);
     for c in &baseline {
@@ -679,6 +680,12 @@ fn write_poses(ctx: &mut StudyContext, grid: &Grid, s: &Settings) -> Result<()> 
         panel = panel.series(Series::line_points(label(c), pts).color(c.index()));
     }
     panel = panel.vline(s.rot[0], "RoT").vline(s.rot[1], "RoT");
+    ctx.caption(
+        "fig4a_com.svg",
+        "The CoM location of the optimal pose of each criterion at every CoM height, with the \
+         region of tolerance's edges (RoT). The paper's Fig. 4a shows these locations for its \
+         least-effort and robust poses.",
+    );
     ctx.write_figure("fig4a_com.svg", &Figure::single(panel))
 }
 
@@ -711,7 +718,7 @@ fn write_sticks(
     let mut panels = Vec::new();
     for c in Criterion::ALL {
         let mut panel =
-            Panel::new(format!("Fig. 4b: {} poses", label(c)), "x (m)", "y (m)").no_legend();
+            Panel::new(format!("Fig. 4b: {} poses", label(c)), "x (m)", "y (m)").equal_aspect();
         for (k, &y) in nearest.iter().enumerate() {
             let p = grid.pose(c, y);
             if p.error.is_some() {
@@ -727,18 +734,22 @@ fn write_sticks(
             }));
             let line = joints.iter().map(|q| (q.x, q.y)).collect();
             panel = panel
-                .series(Series::line(format!("y={:.2}", ys[y]), line).color(k))
-                .series(
-                    Series::points(format!("CoM y={:.2}", ys[y]), vec![(p.x_com, p.y_com)])
-                        .color(k),
-                );
+                .series(Series::line(format!("y_com {:.2} m", ys[y]), line).color(k))
+                .series(Series::points("", vec![(p.x_com, p.y_com)]).color(k));
         }
         panels.push(panel.hline(0.0, "ground"));
     }
     ctx.write_table("fig4b_sticks.csv", &rows)?;
+    ctx.caption(
+        "fig4b_sticks.svg",
+        "Stick figures of each criterion's optimal poses at a few CoM heights (dots: the CoM), \
+         on equal axes. The paper's Fig. 4b draws the least-effort and robust poses the same way.",
+    );
+    let rows = panels.len().div_ceil(2) as u32;
     ctx.write_figure(
         "fig4b_sticks.svg",
-        &Figure::grid("Fig. 4b: optimal poses (ankle at the origin)", 2, panels),
+        &Figure::grid("Fig. 4b: optimal poses (ankle at the origin)", 2, panels)
+            .size(1120, 720 * rows + 40),
     )
 }
 
@@ -808,7 +819,7 @@ fn write_bounds(ctx: &mut StudyContext, grid: &Grid) -> Result<()> {
         panel
     };
     let mut panels = vec![strat_series(
-        "Fig. 4c: each strategy at its robust pose (ATR at LQR's, as the paper)",
+        "Fig. 4c: each at its robust pose (ATR at LQR's)",
         &paper_pose,
     )];
     let titles = [
@@ -820,9 +831,80 @@ fn write_bounds(ctx: &mut StudyContext, grid: &Grid) -> Result<()> {
     for (title, c) in titles.into_iter().zip(Criterion::ALL) {
         panels.push(strat_series(title, &move |_| c));
     }
+    ctx.caption(
+        "fig4cf_bounds.svg",
+        "Impulse bounds p+ (solid) and p- (dashed) of LQR, ATR and UTR against the CoM height, \
+         one panel per pose choice. The paper's Figs. 4c-f show the same bounds; its gains over \
+         LQR are in fig4_gains.svg.",
+    );
     ctx.write_figure(
         "fig4cf_bounds.svg",
         &Figure::grid("Fig. 4c-f: perturbation bounds", 2, panels),
+    )
+}
+
+/// The gains over LQR behind the claims of Figs. 4d-f, against the paper's ranges.
+fn write_gains(ctx: &mut StudyContext, grid: &Grid, paper: &Paper) -> Result<()> {
+    let [lo, hi] = paper.gain_over_lqr_percent;
+    let ranges = [
+        ("Fig. 4d", paper.gain_sse_percent),
+        ("Fig. 4e", paper.gain_lqr_pose_percent),
+        ("abstract", [lo, hi]),
+        ("Fig. 4f", [lo, paper.gain_utr_pose_max_percent]),
+    ];
+    let mut panels = Vec::new();
+    for (c, (fig, [plo, phi])) in Criterion::ALL.into_iter().zip(ranges) {
+        let mut panel = Panel::new(
+            format!("{} poses", label(c)),
+            "y_com (m)",
+            "gain over LQR at the same pose (%)",
+        )
+        .paper_hband(plo, phi, format!("paper ({fig}): {plo:.0}-{phi:.0} %"));
+        for (k, st) in [Strategy::Atr, Strategy::Utr].into_iter().enumerate() {
+            let of = |f: fn(&Bounds, &Bounds) -> (f64, f64)| -> Vec<(f64, f64)> {
+                (0..grid.ny())
+                    .filter_map(|y| {
+                        let b = grid.bounds_at(c, y, st)?;
+                        let l = grid.bounds_at(c, y, Strategy::Lqr)?;
+                        let (a, r) = f(&b, &l);
+                        (r > 0.0).then(|| (grid.ys[y], gain_percent(a, r)))
+                    })
+                    .collect()
+            };
+            let name = st.name().to_uppercase();
+            panel = panel
+                .series(
+                    Series::line_points(format!("{name} p+"), of(|b, l| (b.p_plus, l.p_plus)))
+                        .color(k + 1),
+                )
+                .series(
+                    Series::new(
+                        format!("{name} |p-|"),
+                        of(|b, l| (-b.p_minus, -l.p_minus)),
+                        Style::Dashed,
+                    )
+                    .color(k + 1),
+                );
+        }
+        panels.push(panel);
+    }
+    ctx.caption(
+        "fig4_gains.svg",
+        &format!(
+            "How much larger an impulse ATR and UTR take than LQR at the same pose, per pose \
+             family, with the paper's range shaded: {lo:.0}-{hi:.0} % over all poses (abstract), \
+             {:.0}-{:.0} % at least-effort poses (Fig. 4d), {:.0}-{:.0} % at LQR-robust poses \
+             (Fig. 4e), up to {:.0} % at UTR-robust poses (Fig. 4f).",
+            paper.gain_sse_percent[0],
+            paper.gain_sse_percent[1],
+            paper.gain_lqr_pose_percent[0],
+            paper.gain_lqr_pose_percent[1],
+            paper.gain_utr_pose_max_percent
+        ),
+    );
+    ctx.write_figure(
+        "fig4_gains.svg",
+        &Figure::grid("Fig. 4: gains over LQR against the paper's", 2, panels),
     )
 }
 
@@ -868,11 +950,24 @@ fn write_tradeoff(ctx: &mut StudyContext, grid: &Grid) -> Result<()> {
                 .map(|r| (r.effort, r.min_bound_kgm_per_s))
                 .collect();
             let name = format!("{} str., {} pose", st.name().to_uppercase(), label(c));
-            panel = panel.series(Series::line_points(name, pts).color(k));
+            // The heights are not ordered along the effort: markers only, colour by pose,
+            // shape by strategy.
+            let shape = [Marker::Circle, Marker::Triangle, Marker::Square][k / poses.len()];
+            panel = panel.series(
+                Series::points(name, pts)
+                    .color(k % poses.len())
+                    .marker(shape),
+            );
             k += 1;
         }
     }
     ctx.write_table("fig6_effort_bound.csv", &rows)?;
+    ctx.caption(
+        "fig6_tradeoff.svg",
+        "The smaller impulse bound against the steady-state effort, one marker per CoM height, \
+         for each strategy (shape) at each pose family (colour). The paper's Fig. 6 shows the \
+         same trade-off: more robust poses cost more effort.",
+    );
     ctx.write_figure("fig6_tradeoff.svg", &Figure::single(panel))
 }
 

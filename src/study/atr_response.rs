@@ -44,6 +44,9 @@ pub struct Response {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Paper {
+    /// The impulse (kg m/s) of the paper's Fig. 5; other impulses are ours and titled so.
+    #[serde(deserialize_with = "super::config::value::finite")]
+    pub impulse_kgm_per_s: f64,
     /// How much earlier (s) UTR hands back to LQR than ATR.
     #[serde(deserialize_with = "super::config::value::finite")]
     pub switch_back_earlier_s: f64,
@@ -97,8 +100,18 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         .response
         .impulses
         .iter()
-        .flat_map(|&p| panels(&results, p, m.n(), s))
+        .flat_map(|&p| panels(&results, p, m.n(), s, cfg.paper.impulse_kgm_per_s))
         .collect();
+    ctx.caption(
+        "fig5_response.svg",
+        &format!(
+            "Joint torques (left) and CoP and x_com (right) of ATR and UTR after each impulse at \
+             the least-effort pose, a cross where a run fails. The paper's Fig. 5 shows the \
+             {} kg m/s push, in which both adapt with the CoP at the RoT edge and UTR hands back \
+             to LQR {} s earlier than ATR.",
+            cfg.paper.impulse_kgm_per_s, cfg.paper.switch_back_earlier_s
+        ),
+    );
     ctx.write_figure(
         "fig5_response.svg",
         &Figure::grid(
@@ -172,14 +185,25 @@ fn rows(results: &[Run], impulses: &[f64]) -> Vec<ResponseRow> {
 
 /// Fig. 5a and 5b for impulse `p`: the reduction strategies' torques, CoP and CoM (LQR is in
 /// the table only).
-fn panels(results: &[Run], p: f64, n: usize, s: &Settings) -> [Panel; 2] {
+fn panels(results: &[Run], p: f64, n: usize, s: &Settings, paper_p: f64) -> [Panel; 2] {
+    // Only the paper's impulse is the paper's figure.
+    let (fig_a, fig_b) = if p == paper_p {
+        ("Fig. 5a: ", "Fig. 5b: ")
+    } else {
+        ("", "")
+    };
+    let ours = if p == paper_p {
+        ""
+    } else {
+        " (ours, not in the paper)"
+    };
     let mut torques = Panel::new(
-        format!("Fig. 5a: joint torques, p = {p} kg m/s"),
+        format!("{fig_a}joint torques, p = {p} kg m/s{ours}"),
         "t (s)",
         "torque (N m)",
     );
     let mut cop = Panel::new(
-        format!("Fig. 5b: CoP and x_com, p = {p} kg m/s"),
+        format!("{fig_b}CoP and x_com, p = {p} kg m/s{ours}"),
         "t (s)",
         "x (m)",
     );
@@ -198,6 +222,14 @@ fn panels(results: &[Run], p: f64, n: usize, s: &Settings) -> [Panel; 2] {
             let pts = tr.t.iter().zip(&tr.tau).map(|(t, u)| (*t, u[k])).collect();
             let series = Series::new(format!("{name} tau{}", k + 1), pts, style);
             torques = torques.series(series.color(k));
+        }
+        // A failed run's curves stop at its failure: mark it there.
+        if !r.success()
+            && let (Some(&t), Some(&x)) = (tr.t.last(), tr.x_com.last())
+        {
+            let label = format!("{name} fails at {t:.2} s");
+            torques = torques.vline(t, label.clone());
+            cop = cop.mark(t, x, label);
         }
         let over_t = |v: &[f64]| tr.t.iter().copied().zip(v.iter().copied()).collect();
         cop = cop
@@ -465,6 +497,7 @@ mod tests {
         strategies = ["atr", "utr", "lqr"]
         record_every = 5
         [paper]
+        impulse_kgm_per_s = 45.0
         switch_back_earlier_s = 0.05
         [paper.agreement]
         cop_edge_m = 1e-9

@@ -325,13 +325,13 @@ fn write_hsv(
         "HSV / max HSV",
     )
     .y_scale(Scale::Log10)
-    .legend_at(Corner::LowerLeft);
+    .integer_x();
     let mut rmin_panel = Panel::new(
         format!("Minimum stable order (eps = {shown_eps:e})"),
         "required decay rate (stability margin) [1/s]",
         "r_min",
     )
-    .legend_at(Corner::LowerRight);
+    .integer_y();
     let mut hsv_rows = Vec::new();
     for (ti, task) in cfg.sweep.tasks.iter().enumerate() {
         let of_task = || {
@@ -343,7 +343,8 @@ fn write_hsv(
         let pts = of_task()
             .filter_map(|(p, r)| Some((p.stability_margin, r.r_min? as f64)))
             .collect();
-        rmin_panel = rmin_panel.series(Series::line_points(task.clone(), pts).color(ti));
+        // An order between two margins means nothing: markers, no line.
+        rmin_panel = rmin_panel.series(Series::points(task.clone(), pts).color(ti));
         let shown =
             of_task().find(|(p, r)| p.stability_margin == first_margin && r.r_min.is_some());
         if let Some((_, r)) = shown {
@@ -364,6 +365,12 @@ fn write_hsv(
         }
     }
     ctx.write_table("hsv.csv", &hsv_rows)?;
+    ctx.caption(
+        "hsv.svg",
+        "Normalised Hankel singular values of the stabilised mass chain per task (left) and the \
+         minimum stable order against the required decay rate (right). Not a figure of either \
+         paper: a check of MSR on a system small enough to read.",
+    );
     ctx.write_figure(
         "hsv.svg",
         &Figure::grid(

@@ -480,5 +480,12 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
             error: Some(e),
         });
     }
+    if let Err(e) = crate::report::raster::write_contact_sheet(&opts.out) {
+        outcomes.push(Outcome {
+            name: "figures.png".into(),
+            seconds: 0.0,
+            error: Some(e),
+        });
+    }
     Ok(outcomes)
 }

@@ -466,6 +466,12 @@ fn write_pole_outputs(ctx: &mut StudyContext, poles: &[lti::Pole], tol: f64) -> 
         let pts = members.iter().map(|p| (p.value.re, p.value.im)).collect();
         panel = panel.series(Series::points(format!("{c} ({count})"), pts).color(i));
     }
+    ctx.caption(
+        "poles_minimal.svg",
+        "Poles of the minimal realisation in the complex plane, by class (count in the legend). \
+         The paper gives no pole plot; Table I gives 14 unstable, 14 stable and 16 marginal poles \
+         for its robot.",
+    );
     ctx.write_figure("poles_minimal.svg", &Figure::single(panel))
 }
 
@@ -512,7 +518,7 @@ fn write_minimal_hsv(
         "Hankel singular value",
     )
     .y_scale(Scale::Log10)
-    .legend_at(Corner::LowerLeft)
+    .integer_x()
     .series(Series::points(
         format!("infinite: unstable + marginal modes ({n_inf}), drawn at the top"),
         inf_pts,
@@ -521,6 +527,14 @@ fn write_minimal_hsv(
         format!("stable part ({})", finite.len()),
         fin_pts,
     ));
+    ctx.caption(
+        "fig2b_hsv_minimal.svg",
+        &format!(
+            "Hankel singular values of the {n}-state minimal system with all states as outputs; \
+             the {n_inf} infinite ones (unstable and marginal modes) are drawn at the top. The \
+             paper's Fig. 2b shows the same plot for its 44-state system."
+        ),
+    );
     ctx.write_figure("fig2b_hsv_minimal.svg", &Figure::single(panel))
 }
 
@@ -532,7 +546,7 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
         "HSV / max HSV",
     )
     .y_scale(Scale::Log10)
-    .legend_at(Corner::LowerLeft);
+    .integer_x();
     for (i, r) in results.iter().enumerate() {
         let h0 = r.hsv.first().copied().unwrap_or(1.0);
         let pts: Vec<(f64, f64)> = r
@@ -562,7 +576,36 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
     for (k, names) in by_r {
         panel = panel.vline(k as f64, format!("r_min = {k} ({})", names.join(", ")));
     }
+    // The paper's orders (Table I), one line per distinct value as for ours.
+    let mut paper_by_r: BTreeMap<usize, Vec<&str>> = BTreeMap::new();
+    for (task, r) in cfg.paper.iter().flat_map(|p| &p.r_min) {
+        paper_by_r.entry(*r).or_default().push(task);
+    }
+    for (k, names) in &paper_by_r {
+        panel = panel.paper_vline(*k as f64, format!("paper {k} ({})", names.join(", ")));
+    }
     ctx.write_table("hsv_stabilised.csv", &rows)?;
+    ctx.caption(
+        "fig3_hsv_tasks.svg",
+        &if paper_by_r.is_empty() {
+            "Normalised HSVs of each task's stabilised system, with our r_min per task (grey). \
+             The paper's Fig. 3 shows these curves for its robot."
+                .to_string()
+        } else {
+            format!(
+                "Normalised HSVs of each task's stabilised system, with our r_min per task (grey) \
+                 and the paper's (black). The paper's Fig. 3 shows these curves with r_min {}.",
+                cfg.paper
+                    .iter()
+                    .flat_map(|p| p
+                        .order
+                        .iter()
+                        .map(|t| format!("{t} {}", p.r_min.get(t).copied().unwrap_or(0))))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        },
+    );
     ctx.write_figure("fig3_hsv_tasks.svg", &Figure::single(panel))?;
 
     let mut rows = Vec::new();
@@ -571,9 +614,13 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
         "reduced order r",
         "max Re eig (1/s)",
     )
-    .y_scale(Scale::SymLog {
-        linthresh: cfg.msr.pole_tol.max(1e-15),
-    })
+    .integer_x()
+    .y_scale(Scale::symlog_below(
+        results
+            .iter()
+            .flat_map(|r| r.abscissa.iter().map(|(_, a)| *a))
+            .chain([cfg.msr.pole_tol]),
+    ))
     .hline(
         cfg.msr.pole_tol,
         format!("pole_tol = {:e}", cfg.msr.pole_tol),
@@ -602,6 +649,13 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
         panel = panel.series(Series::line_points(r.task.clone(), pts).color(i));
     }
     ctx.write_table("abscissa_vs_r.csv", &rows)?;
+    ctx.caption(
+        "abscissa_vs_r.svg",
+        "The largest real part of the closed-loop poles against the reduced order, per task, on \
+         a symmetric-log axis whose linear band lies below every value, so that abscissae of \
+         +-1e-13 stand apart from 0 and from each other. The paper has no such figure: it reads \
+         r_min as the first order with no pole right of 0.",
+    );
     ctx.write_figure("abscissa_vs_r.svg", &Figure::single(panel))
 }
 

@@ -16,7 +16,7 @@ use crate::humanoid::motions::MotionSpec;
 use crate::humanoid::push::{PushBound, PushTrial};
 use crate::humanoid::{LinearizeOptions, TaskSpec};
 use crate::linalg::to_na;
-use crate::report::plot::{Corner, Figure, Panel, Series};
+use crate::report::plot::{Corner, Figure, Panel, Series, Style};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use crate::search::{self, IntervalBreaks, interval_breaks};
 use anyhow::{Context, Result, bail};
@@ -278,6 +278,22 @@ fn motion_name(m: &MotionSpec) -> String {
         MotionSpec::Push { force, .. } => format!("push {force:.0} N"),
         MotionSpec::ArmSwing { duration, .. } => format!("arm swing {duration:.1} s"),
         MotionSpec::HipRock { duration, .. } => format!("hip rock {duration:.1} s"),
+    }
+}
+
+/// When a motion acts: its start, its end and what to call it on a plot.
+fn motion_window(m: &MotionSpec) -> Option<(f64, f64, &'static str)> {
+    match m {
+        MotionSpec::Stand => None,
+        MotionSpec::Push {
+            start, duration, ..
+        } => Some((*start, start + duration, "push")),
+        MotionSpec::ArmSwing {
+            start, duration, ..
+        } => Some((*start, start + duration, "arm swing")),
+        MotionSpec::HipRock {
+            start, duration, ..
+        } => Some((*start, start + duration, "hip rock")),
     }
 }
 
@@ -869,8 +885,12 @@ fn push_scan(
     controllers.dedup();
     for c in controllers {
         let mut panel = Panel::new(controller_name(c), "push (N)", "highest contact point (mm)")
-            .hline(1e3 * cfg.run.rules.lift_height, "lift limit")
-            .legend_at(Corner::LowerRight);
+            .hline(1e3 * cfg.run.rules.lift_height, "lift limit");
+        // The pushes the paper's Figs. 4-7 survive: R4 direct 138 N, R1 with the QP 143 N.
+        panel = match c {
+            ControllerKind::Direct => panel.paper_vline(138.0, "paper: R4 survives 138 N"),
+            ControllerKind::Qp => panel.paper_vline(143.0, "paper: R1 survives 143 N"),
+        };
         for (i, p) in setups.iter().enumerate().filter(|(_, p)| p.controller == c) {
             let pts = owns[i]
                 .iter()
@@ -882,10 +902,17 @@ fn push_scan(
         }
         panels.push(panel);
     }
+    ctx.caption(
+        "push_scan.svg",
+        "The highest contact point of either foot against the push force on each model, one \
+         panel per controller; a run stops at its first broken rule. The paper gives no scan, \
+         only single runs: R4 under direct control survives 138 N (Figs. 4-5), R1 with the QP \
+         143 N (Figs. 6-7), marked black.",
+    );
     ctx.write_figure(
         "push_scan.svg",
         &Figure::grid(
-            format!("Highest contact point against the push ({step} N grid; a run stops at its first broken rule)"),
+            format!("Highest contact point against the push ({step} N grid)"),
             2,
             panels,
         ),
@@ -1121,10 +1148,18 @@ fn success_maps(
                 .series(
                     Series::points("study's experiment", vec![(grid.marked[1], grid.marked[0])])
                         .color(0),
-                )
-                .legend_at(Corner::UpperRight),
+                ),
             );
         }
+        ctx.caption(
+            &format!("success_map_{}.svg", grid.motion),
+            &format!(
+                "Success (green) or failure (vermillion) of the QP with each model over a grid \
+                 of {} motions, the study's own experiment in blue. The paper reports single \
+                 runs, not maps: which models succeed and fail at the marked motion.",
+                grid.title.to_lowercase()
+            ),
+        );
         ctx.write_figure(
             &format!("success_map_{}.svg", grid.motion),
             &Figure::grid(
@@ -1309,23 +1344,50 @@ fn write_experiment_outputs(
             _ => "succeeds".into(),
         }
     );
-    let mut states = Panel::new("Most relevant reduced states (largest RMS)", "t (s)", "x_r");
+    // Every panel carries the motion's window and the failure, so each reads on its own.
+    let timed = |p: Panel| -> Panel {
+        let p = match motion_window(&e.motion) {
+            Some((t0, t1, what)) => p.vband(t0, t1, what),
+            None => p,
+        };
+        match o.failure_time {
+            Some(t) => p.vline(t, format!("failure {t:.2} s")),
+            None => p,
+        }
+    };
+    // Balanced coordinates mix the units of x (m, rad and their rates), so they have none.
+    let mut states = timed(Panel::new(
+        "Most relevant reduced states (largest RMS)",
+        "t (s)",
+        "x_r (balanced coordinates, no unit)",
+    ));
     for &i in &shown {
         states = states.series(Series::line(
             format!("x_r{}", i + 1),
             tr.t.iter().zip(&tr.xr).map(|(&t, x)| (t, x[i])).collect(),
         ));
     }
-    if let Some(t) = o.failure_time {
-        states = states.vline(t, "failure");
-    }
     ctx.write_figure(
         &format!("states_{}.svg", e.name),
         &Figure::grid(title.clone(), 1, vec![states]).size(1000, 560),
     )?;
+    ctx.caption(
+        &format!("states_{}.svg", e.name),
+        &format!(
+            "The {} reduced states with the largest RMS over the run ({}), with the motion's \
+             window shaded and the failure time marked. {}",
+            shown.len(),
+            motion_name(&e.motion),
+            if e.paper_note.is_empty() {
+                "The paper shows no figure of this run.".to_string()
+            } else {
+                format!("The paper's run: {}.", e.paper_note)
+            }
+        ),
+    );
 
     let c0 = tr.com.first().copied().unwrap_or([0.0; 3]);
-    let mut com = Panel::new("CoM displacement", "t (s)", "m");
+    let mut com = timed(Panel::new("CoM displacement", "t (s)", "m"));
     for (a, name) in ["x", "y", "z"].iter().enumerate() {
         com = com.series(Series::line(
             format!("com {name}"),
@@ -1335,25 +1397,55 @@ fn write_experiment_outputs(
                 .collect(),
         ));
     }
+    // The force limit is far above the forces; drawing it would flatten them.
     let limit = cfg.run.rules.max_foot_force_weights * o.weight;
-    let mut forces = Panel::new("Foot normal force", "t (s)", "N").hline(limit, "limit");
-    let mut lift = Panel::new("Highest contact point per foot", "t (s)", "m")
-        .hline(cfg.run.rules.lift_height, "lift limit");
+    let mut forces = timed(Panel::new(
+        format!("Foot normal force (limit {limit:.0} N)"),
+        "t (s)",
+        "N",
+    ));
+    let mut lift = timed(
+        Panel::new("Highest and lowest contact point per foot", "t (s)", "m")
+            .hline(cfg.run.rules.lift_height, "lift limit"),
+    );
     // One foot's column of a per-foot trace, against time.
     let foot = |trace: &[Vec<f64>], f: usize| -> Vec<(f64, f64)> {
         tr.t.iter().zip(trace).map(|(&t, x)| (t, x[f])).collect()
     };
+    // The feet often carry the same force: the second one dashed keeps both visible.
+    let foot_style = |f: usize| if f == 0 { Style::Line } else { Style::Dashed };
     for (f, name) in cfg.model.feet.iter().enumerate() {
-        forces = forces.series(Series::line(name.clone(), foot(&tr.foot_force, f)));
-        lift = lift.series(Series::line(
-            format!("{name} max"),
-            foot(&tr.foot_max_height, f),
-        ));
-        lift = lift.series(Series::dashed(
-            format!("{name} min"),
-            foot(&tr.foot_min_height, f),
-        ));
+        forces = forces
+            .series(Series::new(name.clone(), foot(&tr.foot_force, f), foot_style(f)).color(f));
+        lift = lift.series(
+            Series::new(
+                format!("{name} max"),
+                foot(&tr.foot_max_height, f),
+                foot_style(f),
+            )
+            .color(f),
+        );
+        lift = lift.series(
+            Series::new(
+                format!("{name} min"),
+                foot(&tr.foot_min_height, f),
+                Style::Dotted,
+            )
+            .color(f),
+        );
     }
+    ctx.caption(
+        &format!("contact_{}.svg", e.name),
+        &format!(
+            "CoM displacement, foot normal forces and the highest and lowest contact point of \
+             each foot during {} ({}); the paper plots only the reduced states of its runs.",
+            motion_name(&e.motion),
+            match o.failure_time {
+                Some(t) => format!("fails at {t:.2} s"),
+                None => "succeeds".into(),
+            }
+        ),
+    );
     ctx.write_figure(
         &format!("contact_{}.svg", e.name),
         &Figure::grid(title, 3, vec![com, forces, lift]),
