@@ -44,9 +44,6 @@ pub struct Response {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Paper {
-    /// The impulse (kg m/s) of the paper's Fig. 5; other impulses are ours and titled so.
-    #[serde(deserialize_with = "super::config::value::finite")]
-    pub impulse_kgm_per_s: f64,
     /// How much earlier (s) UTR hands back to LQR than ATR.
     #[serde(deserialize_with = "super::config::value::finite")]
     pub switch_back_earlier_s: f64,
@@ -96,11 +93,13 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let pose = effort_pose(&m, cfg.response.y_com, s)?;
     let results = responses(&m, &pose.theta, s, cfg)?;
     ctx.write_table("fig5_response.csv", &rows(&results, &cfg.response.impulses))?;
+    // The first impulse is the paper's (as for the claims); the others are ours.
+    let paper_p = cfg.response.impulses.first().copied().unwrap_or(f64::NAN);
     let panels = cfg
         .response
         .impulses
         .iter()
-        .flat_map(|&p| panels(&results, p, m.n(), s, cfg.paper.impulse_kgm_per_s))
+        .flat_map(|&p| panels(&results, p, m.n(), s, paper_p))
         .collect();
     ctx.caption(
         "fig5_response.svg",
@@ -109,7 +108,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
              the least-effort pose, a cross where a run fails. The paper's Fig. 5 shows the \
              {} kg m/s push, in which both adapt with the CoP at the RoT edge and UTR hands back \
              to LQR {} s earlier than ATR.",
-            cfg.paper.impulse_kgm_per_s, cfg.paper.switch_back_earlier_s
+            paper_p, cfg.paper.switch_back_earlier_s
         ),
     );
     ctx.write_figure(
@@ -497,7 +496,6 @@ mod tests {
         strategies = ["atr", "utr", "lqr"]
         record_every = 5
         [paper]
-        impulse_kgm_per_s = 45.0
         switch_back_earlier_s = 0.05
         [paper.agreement]
         cop_edge_m = 1e-9
