@@ -797,11 +797,11 @@ struct Placed {
     paper: bool,
 }
 
-/// Labels of vertical lines and bands stacked in rows under the top of the plot so that none
-/// overlaps another; labels of horizontal ones just above their line, moved right past any
-/// label they would cover.
+/// Labels of vertical lines and bands stacked in rows so that none overlaps another, under the
+/// top of the plot or over its bottom, whichever covers fewer data points; labels of horizontal
+/// ones just above their line, moved right past any label they would cover; labels of point
+/// marks beside their mark, inside the plot and clear of the other labels.
 fn place_labels(panel: &Panel, f: &Frame) -> Vec<Placed> {
-    let mut placed: Vec<Placed> = Vec::new();
     let mut vert: Vec<(f64, &str, bool)> = panel
         .vlines
         .iter()
@@ -814,40 +814,61 @@ fn place_labels(panel: &Panel, f: &Frame) -> Vec<Placed> {
         })
         .chain(panel.vbands.iter().filter_map(|b| {
             let (lo, hi) = (panel.x_scale.forward(b.lo)?, panel.x_scale.forward(b.hi)?);
-            (lo.max(f.x.0) < hi.min(f.x.1)).then(|| {
-                (
-                    f.px((lo.max(f.x.0), f.y.0)).0,
-                    b.label.as_str(),
-                    b.paper,
-                )
-            })
+            (lo.max(f.x.0) < hi.min(f.x.1))
+                .then(|| (f.px((lo.max(f.x.0), f.y.0)).0, b.label.as_str(), b.paper))
         }))
         .filter(|(_, l, _)| !l.is_empty())
         .collect();
     vert.sort_by(|a, b| a.0.total_cmp(&b.0));
-    for (x, text, paper) in vert {
-        let w = text_w(text);
-        let x0 = if x + 3.0 + w <= f.r {
-            x + 3.0
-        } else {
-            (x - 3.0 - w).max(f.l)
-        };
-        let mut row = 0.0;
-        loop {
-            let y0 = f.t + 3.0 + row * (ROW_H - 2.0);
-            let rect = (x0, y0, x0 + w, y0 + ROW_H - 3.0);
-            if !placed.iter().any(|p| overlaps(p.rect, rect)) || row > 20.0 {
-                placed.push(Placed {
-                    text: text.to_string(),
-                    at: (x0, y0),
-                    rect,
-                    paper,
-                });
-                break;
+    let stack = |from_top: bool| -> Vec<Placed> {
+        let mut placed: Vec<Placed> = Vec::new();
+        for &(x, text, paper) in &vert {
+            let w = text_w(text);
+            let x0 = if x + 3.0 + w <= f.r {
+                x + 3.0
+            } else {
+                (x - 3.0 - w).max(f.l)
+            };
+            let mut row = 0.0;
+            loop {
+                let y0 = if from_top {
+                    f.t + 3.0 + row * (ROW_H - 2.0)
+                } else {
+                    f.b - ROW_H - row * (ROW_H - 2.0)
+                };
+                let rect = (x0, y0, x0 + w, y0 + ROW_H - 3.0);
+                if !placed.iter().any(|p| overlaps(p.rect, rect)) || row > 20.0 {
+                    placed.push(Placed {
+                        text: text.to_string(),
+                        at: (x0, y0),
+                        rect,
+                        paper,
+                    });
+                    break;
+                }
+                row += 1.0;
             }
-            row += 1.0;
         }
-    }
+        placed
+    };
+    let points = panel.drawn_points(f);
+    let covered = |placed: &[Placed]| {
+        points
+            .iter()
+            .filter(|p| {
+                placed.iter().any(|l| {
+                    p.0 >= l.rect.0 && p.0 <= l.rect.2 && p.1 >= l.rect.1 && p.1 <= l.rect.3
+                })
+            })
+            .count()
+    };
+    let (top, bottom) = (stack(true), stack(false));
+    // Ties go to the top, where readers look for them.
+    let mut placed = if covered(&bottom) < covered(&top) {
+        bottom
+    } else {
+        top
+    };
     let horiz = panel
         .hlines
         .iter()
@@ -881,6 +902,47 @@ fn place_labels(panel: &Panel, f: &Frame) -> Vec<Placed> {
             at: (x0, y0),
             rect: (x0, y0, x0 + w, y0 + ROW_H - 3.0),
             paper,
+        });
+    }
+    for m in &panel.marks {
+        let (Some(x), Some(y)) = (panel.x_scale.forward(m.x), panel.y_scale.forward(m.y)) else {
+            continue;
+        };
+        if m.label.is_empty() {
+            continue;
+        }
+        let (cx, cy) = f.px((x, y));
+        let (w, h) = (text_w(&m.label), ROW_H - 3.0);
+        // Above right, above left, below right or below left of the cross, or moved a few rows
+        // further away: inside the plot before all, then over no other label, then over the
+        // fewest data points, then nearest.
+        let candidates = (0..8).flat_map(|k| {
+            let d = 9.0 + k as f64 * (ROW_H - 2.0);
+            [
+                (cx + 9.0, cy - d - h),
+                (cx - 9.0 - w, cy - d - h),
+                (cx + 9.0, cy + d),
+                (cx - 9.0 - w, cy + d),
+            ]
+            .map(|(x0, y0)| (k, (x0, y0, x0 + w, y0 + h)))
+        });
+        let cost = |(k, r): &(usize, Rect)| {
+            let outside = !(r.0 >= f.l && r.2 <= f.r && r.1 >= f.t && r.3 <= f.b);
+            let on_label = placed.iter().any(|p| overlaps(p.rect, *r));
+            let on_data = points
+                .iter()
+                .filter(|p| p.0 >= r.0 && p.0 <= r.2 && p.1 >= r.1 && p.1 <= r.3)
+                .count();
+            (outside, on_label, on_data, *k)
+        };
+        let rect = candidates
+            .min_by_key(cost)
+            .map_or((cx + 9.0, cy - 9.0 - h, cx + 9.0 + w, cy - 9.0), |c| c.1);
+        placed.push(Placed {
+            text: m.label.clone(),
+            at: (rect.0, rect.1),
+            rect,
+            paper: true,
         });
     }
     placed
@@ -1339,20 +1401,6 @@ fn draw_ref_lines(
         };
         let c = ipt(f.px((x, y)));
         draw_marker(area, c, Marker::Cross, BLACK, 6)?;
-        if !m.label.is_empty() {
-            let right = c.0 as f64 + 10.0 + text_w(&m.label) <= f.r;
-            let (dx, h) = if right {
-                (10, HPos::Left)
-            } else {
-                (-10, HPos::Right)
-            };
-            area.draw(&Text::new(
-                m.label.clone(),
-                (c.0 + dx, c.1 - 8),
-                font(TICK_FONT, &BLACK).pos(Pos::new(h, VPos::Bottom)),
-            ))
-            .map_err(plot_err)?;
-        }
     }
     Ok(())
 }
@@ -1477,10 +1525,17 @@ mod tests {
             !pts.iter()
                 .any(|p| p.0 >= r.0 && p.0 <= r.2 && p.1 >= r.1 && p.1 <= r.3)
         );
-        // Points in every corner: outside.
+        // Points in every corner and halfway up both edges: outside.
         let q = p.series(Series::points(
             "b",
-            vec![(0.0, 1.0), (1.0, 0.0), (0.05, 0.95), (0.95, 0.05)],
+            vec![
+                (0.0, 1.0),
+                (1.0, 0.0),
+                (0.05, 0.95),
+                (0.95, 0.05),
+                (0.02, 0.5),
+                (0.98, 0.5),
+            ],
         ));
         assert_eq!(
             choose_corner(&q.drawn_points(&f), &[], &f, size),
@@ -1498,9 +1553,20 @@ mod tests {
             .vline(0.51, "r_min = 20 (upper)")
             .paper_vline(0.52, "paper: 22 (upper)")
             .hline(0.5, "pole_tol")
-            .hline(0.51, "0 (the paper's criterion)");
+            .hline(0.51, "0 (the paper's criterion)")
+            .mark(1.0, 1.0, "UTR fails at 0.34 s")
+            .mark(0.98, 1.0, "ATR fails at 0.48 s");
         let placed = place_labels(&p, &f);
-        assert_eq!(placed.len(), 5);
+        assert_eq!(placed.len(), 7);
+        // Marks in the upper right corner get their labels inside the plot.
+        for m in &placed[5..] {
+            let r = m.rect;
+            assert!(
+                r.0 >= f.l && r.2 <= f.r && r.1 >= f.t && r.3 <= f.b,
+                "{}",
+                m.text
+            );
+        }
         for (i, a) in placed.iter().enumerate() {
             for b in &placed[i + 1..] {
                 assert!(!overlaps(a.rect, b.rect), "{} / {}", a.text, b.text);
@@ -1515,6 +1581,53 @@ mod tests {
         let ux = (x.1 - x.0) / (f.r - f.l);
         let uy = (y.1 - y.0) / (f.b - f.t);
         assert!((ux - uy).abs() < 1e-12 && y == (0.0, 4.0));
+    }
+
+    /// Pixel bounding box of the first polyline drawn in `stroke` in an SVG from plotters.
+    fn polyline_box(svg: &str, stroke: &str) -> (f64, f64, f64, f64) {
+        let line = svg
+            .split("<polyline")
+            .skip(1)
+            .find(|l| l.contains(&format!("stroke=\"{stroke}\"")))
+            .expect("the series' polyline");
+        let pts = line
+            .split("points=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        let mut b = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for xy in pts.split_whitespace() {
+            let (x, y) = xy.split_once(',').unwrap();
+            let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+            b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+        }
+        b
+    }
+
+    #[test]
+    fn equal_aspect_draws_a_unit_square_square() {
+        // A wide, flat data range in a wide panel: without equal axes the square would be
+        // drawn about 3 times wider than tall (and taller than wide with the ranges swapped).
+        for (far, size) in [((3.0, 0.5), (800, 560)), ((0.5, 3.0), (560, 900))] {
+            let p = Panel::new("sticks", "x (m)", "y (m)")
+                .equal_aspect()
+                .series(Series::line(
+                    "square",
+                    vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)],
+                ))
+                .series(Series::points("far", vec![far]));
+            let svg = Figure::single(p).size(size.0, size.1).to_svg().unwrap();
+            let b = polyline_box(&svg, "#0072B2");
+            let (w, h) = (b.2 - b.0, b.3 - b.1);
+            assert!(w > 50.0 && (w - h).abs() <= 2.0, "{far:?}: {w} x {h}");
+        }
     }
 
     #[test]
