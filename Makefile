@@ -36,4 +36,4 @@ models:
 
 clean:
 	$(CARGO) clean
-	rm -rf $(OUT)/*/ $(OUT)/index.html $(OUT)/index.png
+	rm -rf $(OUT)/*/ $(OUT)/index.html $(OUT)/index.png $(OUT)/figures.png

@@ -5,7 +5,7 @@
 
 use crate::linalg::Mat;
 use crate::lti::{self, MsrOptions, StateSpace};
-use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
+use crate::report::plot::{Figure, Panel, Scale, Series};
 use crate::report::{Claim, ClaimKind, Verdict};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};

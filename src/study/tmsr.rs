@@ -10,7 +10,7 @@ use super::humanoid_common::{
 use crate::humanoid::{LinearModel, LinearizeOptions, MinimalModel, TaskSpec};
 use crate::linalg::Mat;
 use crate::lti::{self, StateSpace};
-use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
+use crate::report::plot::{Figure, Panel, Scale, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};

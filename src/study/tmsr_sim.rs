@@ -16,7 +16,7 @@ use crate::humanoid::motions::MotionSpec;
 use crate::humanoid::push::{PushBound, PushTrial};
 use crate::humanoid::{LinearizeOptions, TaskSpec};
 use crate::linalg::to_na;
-use crate::report::plot::{Corner, Figure, Panel, Series, Style};
+use crate::report::plot::{Figure, Panel, Series, Style};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use crate::search::{self, IntervalBreaks, interval_breaks};
 use anyhow::{Context, Result, bail};
@@ -1355,11 +1355,11 @@ fn write_experiment_outputs(
             None => p,
         }
     };
-    // Balanced coordinates mix the units of x (m, rad and their rates), so they have none.
+    // A balanced coordinate mixes the units of x (m, rad and their rates): it has no one unit.
     let mut states = timed(Panel::new(
         "Most relevant reduced states (largest RMS)",
         "t (s)",
-        "x_r (balanced coordinates, no unit)",
+        "x_r (balanced coordinates, mixed units)",
     ));
     for &i in &shown {
         states = states.series(Series::line(
