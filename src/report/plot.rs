@@ -914,8 +914,9 @@ fn place_labels(panel: &Panel, f: &Frame) -> Vec<Placed> {
         let (cx, cy) = f.px((x, y));
         let (w, h) = (text_w(&m.label), ROW_H - 3.0);
         // Above right, above left, below right or below left of the cross, or moved a few rows
-        // further away: inside the plot before all, then over no other label, then over the
-        // fewest data points, then nearest.
+        // further away: inside the plot before all, then over no other label, then near and
+        // over few data points (a row further counts as 20 points covered, about 60 px of line:
+        // a label far from its mark no longer reads as its label).
         let candidates = (0..8).flat_map(|k| {
             let d = 9.0 + k as f64 * (ROW_H - 2.0);
             [
@@ -933,7 +934,7 @@ fn place_labels(panel: &Panel, f: &Frame) -> Vec<Placed> {
                 .iter()
                 .filter(|p| p.0 >= r.0 && p.0 <= r.2 && p.1 >= r.1 && p.1 <= r.3)
                 .count();
-            (outside, on_label, on_data, *k)
+            (outside, on_label, on_data + 20 * k)
         };
         let rect = candidates
             .min_by_key(cost)
