@@ -1,6 +1,9 @@
 //! Every study under `studies/` runs with its `[quick]` settings and writes what the report
 //! promises: a summary with computed verdicts, complete CSV tables and SVG figures, an index.
 
+#[path = "common/png.rs"]
+mod png;
+
 use std::path::{Path, PathBuf};
 
 fn study_files() -> Vec<PathBuf> {
@@ -104,6 +107,7 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         );
     }
     assert!(summary["push_scan"]["interval_everywhere"].is_boolean());
+    pictures_and_traces(&out, &summary);
     // Table I's numbers against stored references: the paper's pole split 14 / 14 / 16 with
     // nothing undecided, and every task's r_min decided at pole_tol = 1e-8 (the smallest that
     // decides them all on humanoid34) equal to the 14 unstable poles.
@@ -136,6 +140,65 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         assert!(index.contains(&format!("id=\"{}\"", o.name)));
     }
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Issue 15's outputs of the quick run: the traces share one header with the configuration in
+/// SI units, every experiment has its snapshot strip and player link, Fig. 2a and the Fig. 5
+/// strips exist, and the strips render to pictures with something drawn on them.
+fn pictures_and_traces(out: &Path, summary: &serde_json::Value) {
+    let sim = out.join("tmsr_sim");
+    assert_eq!(summary["pages"], serde_json::json!(["player.html"]));
+    let player = std::fs::read_to_string(sim.join("player.html")).unwrap();
+    let figures: Vec<&str> = summary["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    let mut header: Option<csv::StringRecord> = None;
+    for e in summary["experiments"].as_array().unwrap() {
+        let name = e["name"].as_str().unwrap();
+        assert!(figures.contains(&format!("snapshots_{name}.svg").as_str()), "{name}");
+        assert_eq!(e["player"], format!("player.html#track={name}").as_str());
+        assert!(player.contains(&format!("\"name\":\"{name}\"")), "{name} not in the player");
+        let mut r = csv::Reader::from_path(sim.join(format!("trace_{name}.csv"))).unwrap();
+        let h = r.headers().unwrap().clone();
+        match &header {
+            None => header = Some(h),
+            Some(first) => assert_eq!(first, &h, "trace_{name}.csv has other columns"),
+        }
+    }
+    let h = header.unwrap();
+    for col in [
+        "l_sole_normal_force_N",
+        "root_x_m",
+        "root_yaw_rad",
+        "l_knee_pitch_rad",
+        "xr14",
+    ] {
+        assert!(h.iter().any(|c| c == col), "no column {col} in {h:?}");
+    }
+    assert!(!h.iter().any(|c| c.ends_with("_n")), "{h:?}");
+    // The knee angle of the first sample is the study's pose (0.2 rad), from the configuration.
+    let first = summary["experiments"][0]["name"].as_str().unwrap();
+    let mut r = csv::Reader::from_path(sim.join(format!("trace_{first}.csv"))).unwrap();
+    let knee = h.iter().position(|c| c == "l_knee_pitch_rad").unwrap();
+    let row = r.records().next().unwrap().unwrap();
+    let angle: f64 = row[knee].parse().unwrap();
+    assert!((angle - 0.2).abs() < 0.05, "l_knee_pitch_rad = {angle}");
+    for svg in [
+        sim.join(format!("snapshots_{first}.svg")),
+        out.join("tmsr_table1/fig2a_model.svg"),
+        out.join("atr_response/snapshots_fig5_atr_45.svg"),
+    ] {
+        let pic = png::render(&svg, 1.0).unwrap();
+        let inked = pic
+            .pixels()
+            .iter()
+            .filter(|p| p.demultiply().red() < 100)
+            .count();
+        assert!(inked > 500, "{}: only {inked} dark pixels", svg.display());
+    }
 }
 
 /// The cell of `column` in the first row of `out/<file>` whose `keys` columns hold the given
@@ -214,7 +277,7 @@ fn stored_references_hold(out: &Path) {
         out,
         "tmsr_sim/experiments.csv",
         &[("experiment", "push_direct_r4"), ("rule", "edge")],
-        "peak_foot_force_n",
+        "peak_foot_force_N",
     );
     close(
         &force,
@@ -226,7 +289,7 @@ fn stored_references_hold(out: &Path) {
         out,
         "tmsr_sim/push_bounds.csv",
         &[("controller", "direct"), ("task", "com")],
-        "largest_survived_push_n",
+        "largest_survived_push_N",
     );
     close(&survived, 100.0, 0.0, "tmsr_sim direct R1 push bound");
     // TALOS is installed by `make models`; offline the study reports itself as not run.

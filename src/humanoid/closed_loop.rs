@@ -145,6 +145,11 @@ pub struct Trace {
     pub xr: Vec<Vec<f64>>,
     /// Most joints saturated at their effort limit in one step since the previous sample.
     pub saturated: Vec<usize>,
+    /// Configuration `q` (rbd layout: root position, root quaternion, joint angles), so that
+    /// the report can draw the robot at every sample.
+    pub q: Vec<Vec<f64>>,
+    /// Force (N, world) on every contact point (`Simulator::points` order) at the sample.
+    pub point_force: Vec<Vec<[f64; 3]>>,
 }
 
 /// The first rule a run broke. Written and cached as the sentence [`Display`] gives (tables,
@@ -695,6 +700,9 @@ impl Trace {
         self.xr
             .push(ctl.observer.measure(&ctl.x_err).iter().cloned().collect());
         self.saturated.push(saturated);
+        self.q.push(sim.q.iter().copied().collect());
+        self.point_force
+            .push(sim.points.iter().map(|p| p.force.into()).collect());
     }
 }
 

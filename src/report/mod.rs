@@ -1,7 +1,10 @@
 //! Reports: CSV tables, SVG figures, `summary.json` and the HTML index, all written atomically.
 
 pub mod html;
+pub mod player;
 pub mod plot;
+pub mod sketch;
+pub mod stick_figure;
 pub mod table;
 
 use serde::{Deserialize, Serialize};

@@ -38,7 +38,20 @@ pub struct Response {
     /// Keep every n-th RK4 step in the tables.
     #[serde(deserialize_with = "super::config::value::count_in_usize::<_, 1, 1000000>")]
     pub record_every: usize,
+    /// Time between two snapshots of `snapshots_fig5_<strategy>_<impulse>.svg` (s).
+    #[serde(
+        default = "default_snapshot_interval",
+        deserialize_with = "super::config::value::positive"
+    )]
+    pub snapshot_interval: f64,
 }
+
+fn default_snapshot_interval() -> f64 {
+    0.2
+}
+
+/// More snapshots than this in one strip is a mistyped interval, not a figure.
+const MAX_SNAPSHOTS: f64 = 100.0;
 
 /// The paper's number (Sec. V, Fig. 5) that the claims compare with.
 #[derive(Debug, Deserialize)]
@@ -110,6 +123,29 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             panels,
         ),
     )?;
+    let dt = cfg.response.snapshot_interval;
+    if s.horizon / dt > MAX_SNAPSHOTS {
+        anyhow::bail!(
+            "[response] snapshot_interval = {dt} s gives {:.0} snapshots of a {} s run; at most \
+             {MAX_SNAPSHOTS} make a readable strip",
+            s.horizon / dt,
+            s.horizon
+        );
+    }
+    for (p, st, r) in &results {
+        let outcome = match r.failure {
+            Some(_) => format!("fails at {:.3} s", r.t_end),
+            None => "recovers".to_string(),
+        };
+        let svg = super::pendulum_pictures::response_strip(
+            &m,
+            s,
+            r,
+            &format!("Fig. 5 run: {}, impulse {p} kg m/s - {outcome}", st.name()),
+            dt,
+        )?;
+        ctx.write_svg(&format!("snapshots_fig5_{}_{p}.svg", st.name()), &svg)?;
+    }
     let handbacks = handback_runs(&m, &pose.theta, s, &cfg.response.impulses)?;
     ctx.write_table("fig5_handback.csv", &handback_rows(&handbacks))?;
     let baseline = claims(&results, &handbacks, cfg);

@@ -12,6 +12,8 @@ pub mod cache;
 pub mod config;
 pub mod hsv_demo;
 pub mod humanoid_common;
+pub mod pendulum_pictures;
+pub mod sim_pictures;
 pub mod tmsr;
 pub mod tmsr_sim;
 
@@ -53,6 +55,8 @@ pub struct StudyContext {
     figures: Vec<String>,
     tables: Vec<String>,
     captions: std::collections::BTreeMap<String, String>,
+    /// Extra HTML pages of the study (relative to its folder), `summary.json`'s `pages`.
+    pages: Vec<String>,
     extra: serde_json::Map<String, serde_json::Value>,
     /// Per sweep label: how many points it had and how many were computed.
     cache_use: std::sync::Mutex<BTreeMap<String, CacheUse>>,
@@ -80,6 +84,7 @@ impl StudyContext {
             figures: Vec::new(),
             tables: Vec::new(),
             captions: Default::default(),
+            pages: Vec::new(),
             extra: serde_json::Map::new(),
             cache_use: Default::default(),
         }
@@ -262,6 +267,28 @@ impl StudyContext {
         Ok(())
     }
 
+    /// Writes `output/<study>/<file>`, an SVG drawn without plotters (the stick-figure
+    /// strips), and lists it among the figures.
+    pub fn write_svg(&mut self, file: &str, svg: &str) -> Result<()> {
+        crate::report::write_atomic(&self.out_dir.join(file), svg.as_bytes())
+            .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
+        if !self.figures.iter().any(|t| t == file) {
+            self.figures.push(file.to_string());
+        }
+        Ok(())
+    }
+
+    /// Writes `output/<study>/<file>`, an extra HTML page of the study (the trace player),
+    /// and lists it in `summary.json` under `pages` for the index to link.
+    pub fn write_page(&mut self, file: &str, html: &str) -> Result<()> {
+        crate::report::write_atomic(&self.out_dir.join(file), html.as_bytes())
+            .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
+        if !self.pages.iter().any(|t| t == file) {
+            self.pages.push(file.to_string());
+        }
+        Ok(())
+    }
+
     /// Records a paper claim (or a check of ours, [`Claim::kind`]) beside our value.
     pub fn claim(&mut self, c: Claim) {
         self.claims.push(c);
@@ -337,6 +364,9 @@ impl StudyContext {
         m.insert("figures".into(), serde_json::to_value(&self.figures)?);
         m.insert("tables".into(), serde_json::to_value(&self.tables)?);
         m.insert("captions".into(), serde_json::to_value(&self.captions)?);
+        if !self.pages.is_empty() {
+            m.insert("pages".into(), serde_json::to_value(&self.pages)?);
+        }
         let usage = self.cache_use.lock().unwrap_or_else(|e| e.into_inner());
         m.insert("cache".into(), serde_json::to_value(&*usage)?);
         for (k, v) in &self.extra {

@@ -264,6 +264,15 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let loaded = load_model(&urdf, &cfg.model, &cfg.linearize)?;
     let (robot, lin, min) = (&loaded.robot, &loaded.lin, &loaded.min);
     let build_seconds = build.elapsed().as_secs_f64();
+    // Fig. 2a: the model standing, side and front. The tmsr kind simulates nothing, so the
+    // soles are the simulator's default rectangle (the one tmsr_sim uses for this robot).
+    let sole = super::sim_pictures::sole_of(&crate::humanoid::sim::ContactSettings::default());
+    let fig2a = super::sim_pictures::standing_strip(
+        robot,
+        &sole,
+        &format!("Fig. 2a: {} in its standing pose", robot.model.name),
+    );
+    ctx.write_svg("fig2a_model.svg", &fig2a.svg)?;
 
     let order: Vec<String> = if cfg.report.task_order.is_empty() {
         cfg.tasks.keys().cloned().collect()

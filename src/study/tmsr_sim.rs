@@ -15,7 +15,12 @@ use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
 use crate::humanoid::push::{PushBound, PushTrial};
 use crate::humanoid::{LinearizeOptions, TaskSpec};
+use crate::humanoid::Robot;
 use crate::linalg::to_na;
+use crate::rbd::JointKind;
+use crate::report::player::player_html;
+use super::sim_pictures::{self, RobotDrawing};
+use nalgebra::{Quaternion, UnitQuaternion};
 use crate::report::plot::{Corner, Figure, Panel, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use crate::search::{self, IntervalBreaks, interval_breaks};
@@ -187,13 +192,27 @@ pub struct Limits {
 pub struct ReportConfig {
     /// Reduced states shown per figure (largest RMS).
     pub states_shown: usize,
+    /// Time between two snapshots of `snapshots_<experiment>.svg` (s); the failure instant is
+    /// added to them.
+    #[serde(deserialize_with = "super::config::value::positive")]
+    pub snapshot_interval: f64,
+    /// Time between two frames of `player.html` (s; at most one frame per trace sample).
+    #[serde(deserialize_with = "super::config::value::positive")]
+    pub player_interval: f64,
 }
 
 impl Default for ReportConfig {
     fn default() -> Self {
-        ReportConfig { states_shown: 5 }
+        ReportConfig {
+            states_shown: 5,
+            snapshot_interval: 0.2,
+            player_interval: 0.02,
+        }
     }
 }
+
+/// More snapshots than this in one strip is a mistyped interval, not a figure.
+const MAX_SNAPSHOTS: f64 = 100.0;
 
 #[derive(Serialize)]
 struct Point<'a> {
@@ -294,6 +313,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         bail!("{}: URDF {} not found", ctx.name(), urdf.display());
     }
     check_names(cfg)?;
+    check_snapshots(cfg)?;
     let loaded = load_model(&urdf, &cfg.model, &cfg.linearize)?;
     let models = reduced_models(cfg, &loaded)?;
     let (robot, lin) = (&loaded.robot, &loaded.lin);
@@ -326,7 +346,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             &settings,
         )?)
     })?;
-    write_experiments(ctx, cfg, &models, &outcomes)?;
+    write_experiments(ctx, cfg, &models, &outcomes, robot)?;
     experiment_claims(ctx, cfg, &models, &outcomes);
     comparison_claims(ctx, cfg, &outcomes)?;
     order_claims(ctx, cfg, &models);
@@ -339,6 +359,26 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     }
     if let Some(m) = cfg.success_maps.as_ref().filter(|m| m.enabled) {
         success_maps(ctx, cfg, m, &plant, &models, &loaded.key)?;
+    }
+    Ok(())
+}
+
+/// `[report] snapshot_interval` gives at most [`MAX_SNAPSHOTS`] snapshots per experiment.
+fn check_snapshots(cfg: &Config) -> Result<()> {
+    let dt = cfg.report.snapshot_interval;
+    for e in &cfg.experiments {
+        let mut h = e.horizon.unwrap_or(cfg.run.horizon);
+        if let Some(cap) = cfg.limits.horizon {
+            h = h.min(cap);
+        }
+        if h / dt > MAX_SNAPSHOTS {
+            bail!(
+                "[report] snapshot_interval = {dt} s gives {:.0} snapshots of experiment '{}' \
+                 ({h} s); at most {MAX_SNAPSHOTS} make a readable strip",
+                h / dt,
+                e.name
+            );
+        }
     }
     Ok(())
 }
@@ -431,6 +471,7 @@ fn write_experiments(
     cfg: &Config,
     models: &Models,
     outcomes: &[Outcome],
+    robot: &Robot,
 ) -> Result<()> {
     let outcome = |s: bool| if s { "success" } else { "failure" }.to_string();
     let rows: Vec<ExperimentRow> = cfg
@@ -460,16 +501,38 @@ fn write_experiments(
         })
         .collect();
     ctx.write_table("experiments.csv", &rows)?;
+    // One set of xr columns for every trace of the study, so that the traces stack.
+    let xr_columns = cfg
+        .experiments
+        .iter()
+        .map(|e| models[&e.model_id()].r())
+        .max()
+        .unwrap_or(0);
+    let drawing = RobotDrawing::new(robot, &cfg.run.sim)?;
+    let mut tracks = Vec::new();
     for (e, o) in cfg.experiments.iter().zip(outcomes) {
-        write_experiment_outputs(
-            ctx,
-            cfg,
-            e,
+        let r = models[&e.model_id()].r();
+        write_trace(ctx, cfg, e, o, robot, xr_columns)?;
+        let title = write_experiment_outputs(ctx, cfg, e, o, r, &cfg.label(&e.task))?;
+        let strip = sim_pictures::run_strip(
+            &drawing,
             o,
-            models[&e.model_id()].r(),
-            &cfg.label(&e.task),
-        )?;
+            &title,
+            cfg.report.snapshot_interval,
+            cfg.run.rules.lift_rule.name(),
+            cfg.run.rules.lift_height,
+        );
+        ctx.write_svg(&format!("snapshots_{}.svg", e.name), &strip.svg)?;
+        tracks.push(sim_pictures::run_track(
+            &drawing,
+            o,
+            &e.name,
+            &title,
+            cfg.report.player_interval,
+        ));
     }
+    let page = player_html(ctx.name(), &tracks, drawing.metres_per_newton);
+    ctx.write_page("player.html", &page)?;
     ctx.summary(
         "experiments",
         serde_json::to_value(
@@ -481,7 +544,9 @@ fn write_experiments(
                     "controller": controller_name(e.controller), "success": o.success,
                     "failure": o.failure, "failure_time_s": o.failure_time,
                     "peak_foot_force_n": o.peak_foot_force, "saturated_s": o.saturated_s,
-                    "by_rule": o.by_rule, "wall_seconds": o.seconds})
+                    "by_rule": o.by_rule, "wall_seconds": o.seconds,
+                    "snapshots": format!("snapshots_{}.svg", e.name),
+                    "player": format!("player.html#track={}", e.name)})
                 })
                 .collect::<Vec<_>>(),
         )?,
@@ -621,6 +686,7 @@ struct ScanRow {
     controller: String,
     task: String,
     model: String,
+    #[serde(rename = "push_N")]
     push_n: f64,
     outcome: String,
     failure: String,
@@ -643,6 +709,7 @@ struct ExperimentRow {
     outcome: String,
     failure: String,
     failure_time_s: Option<f64>,
+    #[serde(rename = "peak_foot_force_N")]
     peak_foot_force_n: f64,
     max_lift_m: f64,
     max_edge_lift_m: f64,
@@ -735,12 +802,12 @@ fn push_bounds(
         "task",
         "model",
         "r",
-        "largest_survived_push_n",
-        "smallest_failed_push_n",
+        "largest_survived_push_N",
+        "smallest_failed_push_N",
         "failure",
     ];
     if scans.is_some() {
-        header.extend(["scan_first_failed_push_n", "scan_survived_above_it_n"]);
+        header.extend(["scan_first_failed_push_N", "scan_survived_above_it_N"]);
     }
     ctx.write_csv("push_bounds.csv", &header, &rows)?;
     if let (Some(scans), Some(step)) = (&scans, b.scan_step) {
@@ -1223,30 +1290,20 @@ fn map_claims(
     Ok(())
 }
 
-/// `trace_<experiment>.csv` (its columns depend on the feet and on the states shown, so it is
-/// written from cells); returns the reduced states it shows.
+/// `trace_<experiment>.csv`: the CoM, the feet, the configuration (root pose and joint
+/// angles, SI units) and the reduced state. Its columns depend on the robot and on the largest
+/// reduced order of the study (`xr_columns`), not on the run, so every trace of a study has the
+/// same header and they stack; states beyond a run's own order are empty.
 fn write_trace(
     ctx: &mut StudyContext,
     cfg: &Config,
     e: &Experiment,
     o: &Outcome,
-    r: usize,
-) -> Result<Vec<usize>> {
+    robot: &Robot,
+    xr_columns: usize,
+) -> Result<()> {
     let tr = &o.trace;
     let nfeet = cfg.model.feet.len();
-    // The most relevant reduced states: largest RMS over the run.
-    let mut rms: Vec<(usize, f64)> = (0..r)
-        .map(|i| {
-            let s: f64 = tr.xr.iter().map(|x| x[i] * x[i]).sum();
-            (i, (s / tr.xr.len().max(1) as f64).sqrt())
-        })
-        .collect();
-    rms.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let shown: Vec<usize> = rms
-        .iter()
-        .take(cfg.report.states_shown)
-        .map(|x| x.0)
-        .collect();
     let mut header: Vec<String> = vec![
         "t_s".into(),
         "com_x_m".into(),
@@ -1254,12 +1311,23 @@ fn write_trace(
         "com_z_m".into(),
     ];
     for f in &cfg.model.feet {
-        header.push(format!("{f}_normal_force_n"));
+        header.push(format!("{f}_normal_force_N"));
         header.push(format!("{f}_min_point_height_m"));
         header.push(format!("{f}_max_point_height_m"));
     }
     header.push("saturated_joints".into());
-    for &i in &shown {
+    for c in ["x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad"] {
+        header.push(format!("root_{c}"));
+    }
+    let joints = &robot.model.joints[1..];
+    for j in joints {
+        let unit = match j.kind {
+            JointKind::Prismatic { .. } => "m",
+            _ => "rad",
+        };
+        header.push(format!("{}_{unit}", j.name));
+    }
+    for i in 0..xr_columns {
         header.push(format!("xr{}", i + 1));
     }
     let rows: Vec<Vec<Cell>> = (0..tr.t.len())
@@ -1276,17 +1344,39 @@ fn write_trace(
                 row.push(Cell::from(tr.foot_max_height[k][f]));
             }
             row.push(Cell::from(tr.saturated[k]));
-            for &i in &shown {
-                row.push(Cell::from(tr.xr[k][i]));
+            let q = &tr.q[k];
+            // The free-flyer's quaternion as URDF's roll-pitch-yaw (R = Rz Ry Rx), in rad.
+            let quat = UnitQuaternion::from_quaternion(Quaternion::new(q[6], q[3], q[4], q[5]));
+            let (roll, pitch, yaw) = quat.euler_angles();
+            for v in [q[0], q[1], q[2], roll, pitch, yaw] {
+                row.push(Cell::from(v));
+            }
+            for j in joints {
+                row.push(Cell::from(q[j.idx_q]));
+            }
+            for i in 0..xr_columns {
+                row.push(tr.xr[k].get(i).map_or(Cell::from(""), |&x| Cell::from(x)));
             }
             row
         })
         .collect();
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
-    ctx.write_csv(&format!("trace_{}.csv", e.name), &hdr, &rows)?;
-    Ok(shown)
+    ctx.write_csv(&format!("trace_{}.csv", e.name), &hdr, &rows)
 }
 
+/// The reduced states a run's figure shows: the `shown` of largest RMS over the run.
+fn largest_rms_states(xr: &[Vec<f64>], r: usize, shown: usize) -> Vec<usize> {
+    let mut rms: Vec<(usize, f64)> = (0..r)
+        .map(|i| {
+            let s: f64 = xr.iter().map(|x| x[i] * x[i]).sum();
+            (i, (s / xr.len().max(1) as f64).sqrt())
+        })
+        .collect();
+    rms.sort_by(|a, b| b.1.total_cmp(&a.1));
+    rms.iter().take(shown).map(|x| x.0).collect()
+}
+
+/// The states and contact figures of one run; returns the run's title.
 fn write_experiment_outputs(
     ctx: &mut StudyContext,
     cfg: &Config,
@@ -1294,9 +1384,9 @@ fn write_experiment_outputs(
     o: &Outcome,
     r: usize,
     label: &str,
-) -> Result<()> {
+) -> Result<String> {
     let tr = &o.trace;
-    let shown = write_trace(ctx, cfg, e, o, r)?;
+    let shown = largest_rms_states(&tr.xr, r, cfg.report.states_shown);
 
     let title = format!(
         "{}: {} control, {} (r = {r}), {} - {}",
@@ -1356,9 +1446,9 @@ fn write_experiment_outputs(
     }
     ctx.write_figure(
         &format!("contact_{}.svg", e.name),
-        &Figure::grid(title, 3, vec![com, forces, lift]),
+        &Figure::grid(title.clone(), 3, vec![com, forces, lift]),
     )?;
-    Ok(())
+    Ok(title)
 }
 
 #[cfg(test)]
