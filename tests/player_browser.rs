@@ -25,8 +25,8 @@ const SOLE: Sole = Sole {
 /// 20 ms, with each sole's four corners carrying a quarter of the weight; "fails" at 0.5 s.
 fn track() -> Track {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/models/humanoid34.urdf");
-    let robot = Robot::from_urdf(&path, &["l_sole".into(), "r_sole".into()], &BTreeMap::new())
-        .unwrap();
+    let robot =
+        Robot::from_urdf(&path, &["l_sole".into(), "r_sole".into()], &BTreeMap::new()).unwrap();
     let m = &robot.model;
     let shoulder = m.joints[m.joint_id("r_shoulder_pitch").unwrap()].idx_q;
     let weight = m.mass() * 9.81;
@@ -45,7 +45,10 @@ fn track() -> Track {
             let t = k as f64 * 0.02;
             let mut q = robot.q0.clone();
             q[shoulder] = -2.0 * t;
-            (t, StickFigure::new(m, &mut data, &q, &robot.feet, &SOLE, &loads))
+            (
+                t,
+                StickFigure::new(m, &mut data, &q, &robot.feet, &SOLE, &loads),
+            )
         })
         .collect();
     Track {
@@ -60,7 +63,7 @@ fn page() -> PathBuf {
     let dir = std::env::temp_dir().join(format!("stance-player-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let page = dir.join("player.html");
-    std::fs::write(&page, player_html("test", &[track()], 1e-3)).unwrap();
+    std::fs::write(&page, player_html("test", &[track()], 1e-3, Some(0.005))).unwrap();
     page
 }
 
@@ -71,7 +74,7 @@ fn the_player_runs_without_errors_and_its_slider_moves_the_figure() {
     }
     let page = page();
     let dir = page.parent().unwrap().to_path_buf();
-    let probe = r#"({
+    let probe = r##"({
         frames: DATA.tracks[0].frames.length,
         slider: Number(document.getElementById("slider").value),
         max: Number(document.getElementById("slider").max),
@@ -79,15 +82,23 @@ fn the_player_runs_without_errors_and_its_slider_moves_the_figure() {
         lines: document.querySelectorAll("#side line").length,
         failed: document.getElementById("side").classList.contains("failed"),
         speeds: [...document.querySelectorAll("#speed option")].map((o) => Number(o.value))
-    })"#;
+    })"##;
     let at0 = browser::run_page(&page, None, probe, 300).unwrap();
     assert!(at0.console_errors.is_empty(), "{:?}", at0.console_errors);
     let v: serde_json::Value = serde_json::from_str(&at0.probe).unwrap();
     assert_eq!(v["frames"], 51, "{v}");
-    assert_eq!((v["slider"].as_i64(), v["max"].as_i64()), (Some(0), Some(50)), "{v}");
+    assert_eq!(
+        (v["slider"].as_i64(), v["max"].as_i64()),
+        (Some(0), Some(50)),
+        "{v}"
+    );
     assert_eq!(v["time"], "t = 0.000 s", "{v}");
     assert_eq!(v["failed"], false, "{v}");
-    assert_eq!(v["speeds"], serde_json::json!([0.25, 0.5, 1, 1.5, 2]), "{v}");
+    assert_eq!(
+        v["speeds"],
+        serde_json::json!([0.25, 0.5, 1, 1.5, 2]),
+        "{v}"
+    );
     // Ground + one per link + force arrows.
     assert!(v["lines"].as_i64().unwrap() > 30, "{v}");
 
@@ -96,7 +107,10 @@ fn the_player_runs_without_errors_and_its_slider_moves_the_figure() {
     let v: serde_json::Value = serde_json::from_str(&at08.probe).unwrap();
     assert_eq!(v["slider"], 40, "{v}");
     assert_eq!(v["time"], "t = 0.800 s", "{v}");
-    assert_eq!(v["failed"], true, "past the failure the views turn red: {v}");
+    assert_eq!(
+        v["failed"], true,
+        "past the failure the views turn red: {v}"
+    );
 
     let (a, b) = (dir.join("t0.png"), dir.join("t08.png"));
     browser::screenshot(&page, None, &a, 1200, 760).unwrap();
@@ -104,7 +118,10 @@ fn the_player_runs_without_errors_and_its_slider_moves_the_figure() {
     let (pa, pb) = (png::load(&a).unwrap(), png::load(&b).unwrap());
     let moved = png::differing_pixels(&pa, &pb).unwrap();
     // The raised arm and the red frames: thousands of pixels, not a changed digit.
-    assert!(moved > 2000, "only {moved} pixels differ between t = 0 and t = 0.8 s");
+    assert!(
+        moved > 2000,
+        "only {moved} pixels differ between t = 0 and t = 0.8 s"
+    );
     assert!(png::red_pixels(&pb) > png::red_pixels(&pa) + 500);
     std::fs::remove_dir_all(&dir).unwrap();
 }

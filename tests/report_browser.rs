@@ -76,7 +76,9 @@ fn the_index_loads_cleanly_in_a_browser_and_every_link_resolves() {
             assert!(anchors.contains(a), "link #{a} names no element");
         } else {
             assert!(!r.contains("://"), "{r}: the report must work offline");
-            assert!(out.join(r).is_file(), "link {r} names no file");
+            // A fragment into another page (`player.html#track=...`) is that page's to read.
+            let file = r.split('#').next().unwrap_or(r);
+            assert!(out.join(file).is_file(), "link {r} names no file");
         }
     }
 

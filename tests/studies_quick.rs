@@ -158,9 +158,15 @@ fn pictures_and_traces(out: &Path, summary: &serde_json::Value) {
     let mut header: Option<csv::StringRecord> = None;
     for e in summary["experiments"].as_array().unwrap() {
         let name = e["name"].as_str().unwrap();
-        assert!(figures.contains(&format!("snapshots_{name}.svg").as_str()), "{name}");
+        assert!(
+            figures.contains(&format!("snapshots_{name}.svg").as_str()),
+            "{name}"
+        );
         assert_eq!(e["player"], format!("player.html#track={name}").as_str());
-        assert!(player.contains(&format!("\"name\":\"{name}\"")), "{name} not in the player");
+        assert!(
+            player.contains(&format!("\"name\":\"{name}\"")),
+            "{name} not in the player"
+        );
         let mut r = csv::Reader::from_path(sim.join(format!("trace_{name}.csv"))).unwrap();
         let h = r.headers().unwrap().clone();
         match &header {

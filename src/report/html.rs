@@ -36,6 +36,10 @@ struct Summary {
     /// Extra HTML pages of the study (a trace player), relative to its folder.
     #[serde(default)]
     pages: Vec<String>,
+    /// Figure file -> the page (with fragment) that animates it: a run's snapshot strip to the
+    /// player at that run.
+    #[serde(default)]
+    figure_pages: BTreeMap<String, String>,
     /// Sentences a study states about its own results (not paper claims).
     #[serde(default)]
     findings: Vec<String>,
@@ -610,7 +614,15 @@ fn study_section(out: &Path, s: &Summary) -> String {
     if !s.figures.is_empty() {
         h.push_str("<div class=\"thumbs\">");
         for f in &s.figures {
-            let caption = s.captions.get(f).map_or(String::new(), |c| escape(c));
+            let mut caption = s.captions.get(f).map_or(String::new(), |c| escape(c));
+            if let Some(p) = s.figure_pages.get(f) {
+                let _ = write!(
+                    caption,
+                    " <a href=\"{}/{}\">Play this run</a>.",
+                    escape(&s.study),
+                    escape(p)
+                );
+            }
             let _ = write!(
                 h,
                 "<figure id=\"{0}\"><a href=\"{1}/{2}\"><img src=\"{1}/{2}\" alt=\"{2}\" \

@@ -49,11 +49,18 @@ fn frame_json(t: f64, f: &StickFigure) -> serde_json::Value {
     json!({"t": r4(t), "J": joints, "S": soles, "C": com, "P": contacts})
 }
 
-/// The page. `metres_per_newton` scales the force arrows (the strips use the same).
-pub fn player_html(title: &str, tracks: &[Track], metres_per_newton: f64) -> String {
+/// The page. `metres_per_newton` scales the force arrows (the strips use the same);
+/// `lift_height` (m), the lift rule's threshold, is drawn in the feet views.
+pub fn player_html(
+    title: &str,
+    tracks: &[Track],
+    metres_per_newton: f64,
+    lift_height: Option<f64>,
+) -> String {
     let data = json!({
         "title": title,
         "mpn": metres_per_newton,
+        "lift_height": lift_height,
         "tracks": tracks.iter().map(|tr| json!({
             "name": tr.name,
             "title": tr.title,
@@ -95,7 +102,7 @@ body { font-family: sans-serif; margin: 12px; color: #222; }
 <div class="caption">Stick figures from the traces' configurations: links between joint origins,
 soles green, CoM orange with its ground projection, contact forces purple (<span id="mpn"></span>
 mm of arrow per N), contact points in the air as red rings. Equal axes, one scale per
-experiment; the views turn red from the failure on.</div>
+experiment; the views turn red from the failure on.<span id="lift"></span></div>
 <div id="controls">
 <label>experiment <select id="track"></select></label>
 <button id="play" type="button">play</button>
@@ -111,7 +118,8 @@ experiment; the views turn red from the failure on.</div>
 <div id="views">
 <div><div class="caption">side (x-z)</div><svg id="side" class="view" width="420" height="460"></svg></div>
 <div><div class="caption">front (y-z)</div><svg id="front" class="view" width="300" height="460"></svg></div>
-<div><div class="caption">feet, side (x4)</div><svg id="feet" class="view" width="420" height="220"></svg></div>
+<div><div class="caption">feet, side (x4)</div><svg id="feet_side" class="view" width="420" height="150"></svg>
+<div class="caption">feet, front (x4)</div><svg id="feet_front" class="view" width="420" height="150"></svg></div>
 </div>
 <script>
 "use strict";
@@ -121,7 +129,11 @@ const trackSel = el("track"), slider = el("slider"), playBtn = el("play"),
   speedSel = el("speed"), forcesBox = el("forces");
 let track = null, frame = 0, playing = false, lastStamp = null, clock = 0;
 let box = null;
-el("mpn").textContent = String(DATA.mpn * 1000);
+const VIEWS = ["side", "front", "feet_side", "feet_front"];
+const FEET_ZOOM = 4;
+el("mpn").textContent = (DATA.mpn * 1000).toPrecision(3);
+el("lift").textContent = DATA.lift_height === null ? "" :
+  ` The feet views are ${FEET_ZOOM} times larger; their red dashed line is the lift rule's ${(DATA.lift_height * 1000).toPrecision(2)} mm.`;
 
 DATA.tracks.forEach((t, i) => {
   const o = document.createElement("option");
@@ -129,32 +141,39 @@ DATA.tracks.forEach((t, i) => {
   trackSel.appendChild(o);
 });
 
-// One box per view over every frame of the track: a fixed scale while it plays.
+// One scale for the track over every frame, the figure centred in its view: a fixed frame
+// while it plays. The feet views are FEET_ZOOM times larger, the ground near their bottom.
 function bounds(tr) {
-  const b = { side: [1e9, -1e9, 1e9, -1e9], front: [1e9, -1e9, 1e9, -1e9], feet: [1e9, -1e9] };
+  const lo = [1e9, 1e9, 1e9], hi = [-1e9, -1e9, -1e9];
+  const feetLo = [1e9, 1e9], feetHi = [-1e9, -1e9];
   for (const f of tr.frames) {
     for (const arr of [f.J, f.S]) {
       for (let k = 0; k < arr.length; k += 3) {
-        const x = arr[k], y = arr[k + 1], z = arr[k + 2];
-        b.side[0] = Math.min(b.side[0], x); b.side[1] = Math.max(b.side[1], x);
-        b.side[2] = Math.min(b.side[2], z); b.side[3] = Math.max(b.side[3], z);
-        b.front[0] = Math.min(b.front[0], y); b.front[1] = Math.max(b.front[1], y);
-        b.front[2] = Math.min(b.front[2], z); b.front[3] = Math.max(b.front[3], z);
+        for (let a = 0; a < 3; a++) {
+          lo[a] = Math.min(lo[a], arr[k + a]); hi[a] = Math.max(hi[a], arr[k + a]);
+        }
       }
     }
     for (let k = 0; k < f.S.length; k += 3) {
-      b.feet[0] = Math.min(b.feet[0], f.S[k]); b.feet[1] = Math.max(b.feet[1], f.S[k]);
+      for (let a = 0; a < 2; a++) {
+        feetLo[a] = Math.min(feetLo[a], f.S[k + a]); feetHi[a] = Math.max(feetHi[a], f.S[k + a]);
+      }
     }
   }
-  const pad = 0.1;
-  const sw = b.side[1] - b.side[0] + 2 * pad, fw = b.front[1] - b.front[0] + 2 * pad;
-  const h = Math.max(b.side[3], b.front[3]) - Math.min(0, b.side[2]) + 2 * pad;
-  const scale = Math.min(420 / sw, 300 / fw, 460 / h);
+  const pad = 0.1, W = { side: 420, front: 300 }, H = 460;
+  const top = hi[2] + pad, bottom = Math.min(0, lo[2]) - pad;
+  const scale = Math.min(W.side / (hi[0] - lo[0] + 2 * pad), W.front / (hi[1] - lo[1] + 2 * pad),
+    H / (top - bottom));
+  const centred = (a, w, s) => (lo[a] + hi[a]) / 2 - w / (2 * s);
+  const feet = (a) => (feetLo[a] + feetHi[a]) / 2 - 420 / (2 * scale * FEET_ZOOM);
+  // The feet views show 10 cm above the ground: a lifted edge and the ankles over it.
+  const feetTop = 0.1;
   return {
     scale,
-    side: { u0: b.side[0] - pad, v1: Math.max(b.side[3], b.front[3]) + pad, axes: [0, 2] },
-    front: { u0: b.front[0] - pad, v1: Math.max(b.side[3], b.front[3]) + pad, axes: [1, 2] },
-    feet: { u0: b.feet[0] - 0.04, v1: 0.05, axes: [0, 2], zoom: 4 },
+    side: { u0: centred(0, W.side, scale), v1: top, axes: [0, 2] },
+    front: { u0: centred(1, W.front, scale), v1: top, axes: [1, 2] },
+    feet_side: { u0: feet(0), v1: feetTop, axes: [0, 2], zoom: FEET_ZOOM },
+    feet_front: { u0: feet(1), v1: feetTop, axes: [1, 2], zoom: FEET_ZOOM },
   };
 }
 
@@ -164,6 +183,10 @@ function draw(id, view, f) {
   const Y = (p) => ((view.v1 - p[a[1]]) * s).toFixed(1);
   const pt = (arr, k) => [arr[k], arr[k + 1], arr[k + 2]];
   let out = `<line x1="0" x2="2000" y1="${Y([0, 0, 0])}" y2="${Y([0, 0, 0])}" stroke="#777" stroke-width="1.5"/>`;
+  if (view.zoom && DATA.lift_height !== null) {
+    const y = Y([0, 0, DATA.lift_height]);
+    out += `<line x1="0" x2="2000" y1="${y}" y2="${y}" stroke="#d62728" stroke-dasharray="2 2"/>`;
+  }
   for (let k = 0; k < f.S.length; k += 12) {
     const pts = [0, 3, 6, 9].map((o) => X(pt(f.S, k + o)) + "," + Y(pt(f.S, k + o))).join(" ");
     out += `<polygon points="${pts}" fill="#2a7f2a" fill-opacity="0.25" stroke="#2a7f2a" stroke-width="2"/>`;
@@ -198,14 +221,14 @@ function draw(id, view, f) {
 function show(k) {
   frame = Math.max(0, Math.min(track.frames.length - 1, k));
   const f = track.frames[frame];
-  for (const id of ["side", "front", "feet"]) {
-    draw(id, box[id], f);
-  }
   const failed = track.failure_t !== null && f.t >= track.failure_t;
-  for (const id of ["side", "front", "feet"]) el(id).classList.toggle("failed", failed);
+  for (const id of VIEWS) {
+    draw(id, box[id], f);
+    el(id).classList.toggle("failed", failed);
+  }
   el("time").textContent = `t = ${f.t.toFixed(3)} s`;
   const st = el("status");
-  st.textContent = track.title + (track.failure ? ` | fails at ${track.failure_t.toFixed(3)} s: ${track.failure}` : " | succeeds");
+  st.textContent = track.title + (track.failure ? ` (first broken rule: ${track.failure})` : "");
   st.classList.toggle("failed", failed);
 }
 
@@ -294,11 +317,17 @@ mod tests {
             failure: Some((0.5, "heel".into())),
             frames: vec![(0.0, figure(0.0)), (0.01, figure(0.123456789))],
         }];
-        let html = player_html("study", &tracks, 1e-3);
+        let html = player_html("study", &tracks, 1e-3, Some(0.005));
         assert!(!html.contains("http://") && !html.contains("https://") && !html.contains(" src="));
         // The name cannot close the script early.
         assert_eq!(html.matches("</script>").count(), 1);
-        let json = html.split("const DATA = ").nth(1).unwrap().split(";\nconst el").next().unwrap();
+        let json = html
+            .split("const DATA = ")
+            .nth(1)
+            .unwrap()
+            .split(";\nconst el")
+            .next()
+            .unwrap();
         let v: serde_json::Value = serde_json::from_str(&json.replace("<\\/", "</")).unwrap();
         let frames = v["tracks"][0]["frames"].as_array().unwrap();
         assert_eq!(frames.len(), 2);

@@ -30,6 +30,8 @@ pub enum Ink {
     Cop,
     /// The pendulum's Region-of-Trust edges.
     Edge,
+    /// A failure rule's threshold (the lift height): a lifted point beyond it broke the rule.
+    Threshold,
 }
 
 impl Ink {
@@ -46,6 +48,7 @@ impl Ink {
             Ink::Force => ("#9467bd", 1.5),
             Ink::Cop => ("#d62728", 1.5),
             Ink::Edge => ("#17becf", 1.5),
+            Ink::Threshold => ("#d62728", 1.0),
         }
     }
 }
@@ -85,10 +88,10 @@ impl Bounds {
         }
     }
     fn add(&mut self, p: P2) {
-        for k in 0..2 {
-            if p[k].is_finite() {
-                self.min[k] = self.min[k].min(p[k]);
-                self.max[k] = self.max[k].max(p[k]);
+        for (k, v) in p.into_iter().enumerate() {
+            if v.is_finite() {
+                self.min[k] = self.min[k].min(v);
+                self.max[k] = self.max[k].max(v);
             }
         }
     }
@@ -261,8 +264,31 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
         .zip(&magnify)
         .map(|(b, m)| b.size()[1] * scale * m)
         .collect();
-    let notes = snaps.iter().map(|s| s.notes.len()).max().unwrap_or(0);
-    let band_h = CAPTION_PX + row_h.iter().map(|h| h + GAP_PX).sum::<f64>() + notes as f64 * NOTE_PX;
+    // Notes wrapped to the cell (about 6.2 px per character at 11 px), so that a long one
+    // never runs into the next snapshot.
+    let note_chars = ((cell_w - 8.0) / 6.2) as usize;
+    let wrapped: Vec<Vec<String>> = snaps
+        .iter()
+        .map(|s| s.notes.iter().flat_map(|n| wrap(n, note_chars)).collect())
+        .collect();
+    let notes = wrapped.iter().map(Vec::len).max().unwrap_or(0);
+    let alerts: Vec<Vec<String>> = snaps
+        .iter()
+        .map(|s| {
+            s.alert
+                .as_deref()
+                .map_or(Vec::new(), |a| wrap(a, note_chars))
+        })
+        .collect();
+    let caption_h = CAPTION_PX
+        + NOTE_PX
+            * alerts
+                .iter()
+                .map(Vec::len)
+                .max()
+                .unwrap_or(0)
+                .saturating_sub(1) as f64;
+    let band_h = caption_h + row_h.iter().map(|h| h + GAP_PX).sum::<f64>() + notes as f64 * NOTE_PX;
     let columns = style.columns.max(1);
     let bands = snaps.len().div_ceil(columns).max(1);
     // Wide enough for the title too (about 8.5 px per character at 16 px bold).
@@ -281,7 +307,10 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
         r##"<rect width="100%" height="100%" fill="white"/><text x="10" y="20" font-size="16" font-weight="bold">{}</text>"##,
         esc(title)
     );
-    for (i, line) in wrap(subtitle, ((width - 20.0) / 6.5) as usize).iter().enumerate() {
+    for (i, line) in wrap(subtitle, ((width - 20.0) / 6.5) as usize)
+        .iter()
+        .enumerate()
+    {
         let _ = write!(
             svg,
             r##"<text x="10" y="{}" font-size="12" fill="#444">{}</text>"##,
@@ -310,16 +339,16 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
             if red { "#d62728" } else { "black" },
             esc(&snap.caption)
         );
-        if let Some(a) = &snap.alert {
+        for (l, line) in alerts[i].iter().enumerate() {
             let _ = write!(
                 svg,
                 r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#d62728">{}</text>"##,
                 x0 + 4.0,
-                y0 + 28.0,
-                esc(a)
+                y0 + 28.0 + NOTE_PX * l as f64,
+                esc(line)
             );
         }
-        let mut y = y0 + CAPTION_PX;
+        let mut y = y0 + caption_h;
         let mut snap_maps = Vec::with_capacity(nviews);
         for (r, view) in snap.views.iter().enumerate().take(nviews) {
             let b = rows[r];
@@ -351,7 +380,7 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
             snap_maps.push(map);
             y += row_h[r] + GAP_PX;
         }
-        for note in &snap.notes {
+        for note in &wrapped[i] {
             y += NOTE_PX;
             let _ = write!(
                 svg,
@@ -364,10 +393,15 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
         }
         maps.push(snap_maps);
     }
-    // A scale bar: what 0.5 m (or 5 cm in a close-up) is on the page.
+    // A scale bar: what 0.5 m is on the page at true scale.
+    let bar = if magnify.iter().any(|&m| m != 1.0) {
+        "0.5 m (close-ups magnified as their titles say)"
+    } else {
+        "0.5 m"
+    };
     let _ = write!(
         svg,
-        r#"<line x1="{LEFT_PX:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="11">0.5 m (close-ups magnified as their titles say)</text>"#,
+        r#"<line x1="{LEFT_PX:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="11">{bar}</text>"#,
         height - 8.0,
         LEFT_PX + 0.5 * scale,
         height - 8.0,
@@ -383,10 +417,10 @@ fn draw(svg: &mut String, shape: &Shape, map: &PageMap) {
         Shape::Segment { a, b, ink } => {
             let (c, w) = ink.stroke();
             let (a, b) = (map.px(*a), map.px(*b));
-            let dash = if *ink == Ink::ComProjection {
-                r#" stroke-dasharray="4 3""#
-            } else {
-                ""
+            let dash = match ink {
+                Ink::ComProjection => r#" stroke-dasharray="4 3""#,
+                Ink::Threshold => r#" stroke-dasharray="2 2""#,
+                _ => "",
             };
             let _ = write!(
                 svg,
@@ -521,7 +555,10 @@ mod tests {
         svg.split("<polygon points=\"")
             .skip(1)
             .map(|rest| {
-                rest.split('"').next().unwrap().split(' ')
+                rest.split('"')
+                    .next()
+                    .unwrap()
+                    .split(' ')
                     .map(|xy| {
                         let (x, y) = xy.split_once(',').unwrap();
                         [x.parse().unwrap(), y.parse().unwrap()]

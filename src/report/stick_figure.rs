@@ -252,8 +252,8 @@ mod tests {
     use std::collections::BTreeMap;
 
     fn robot() -> Robot {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("studies/models/humanoid34.urdf");
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/models/humanoid34.urdf");
         let pose: BTreeMap<String, f64> = [
             ("l_hip_pitch", -0.3),
             ("l_knee_pitch", 0.6),
@@ -283,12 +283,7 @@ mod tests {
         // and the corner offsets written out by hand.
         let mut d2 = Data::new(&r.model);
         rbd::forward_kinematics(&r.model, &mut d2, &r.q0);
-        let offsets = [
-            (-0.06, -0.05),
-            (0.16, -0.05),
-            (0.16, 0.05),
-            (-0.06, 0.05),
-        ];
+        let offsets = [(-0.06, -0.05), (0.16, -0.05), (0.16, 0.05), (-0.06, 0.05)];
         let polys = |v: &View| -> Vec<Vec<P2>> {
             v.shapes
                 .iter()
@@ -316,14 +311,10 @@ mod tests {
 
     #[test]
     fn a_standing_robots_com_projection_lies_between_its_feet() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("studies/models/humanoid34.urdf");
-        let r = Robot::from_urdf(
-            &path,
-            &["l_sole".into(), "r_sole".into()],
-            &BTreeMap::new(),
-        )
-        .unwrap();
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/models/humanoid34.urdf");
+        let r =
+            Robot::from_urdf(&path, &["l_sole".into(), "r_sole".into()], &BTreeMap::new()).unwrap();
         let mut data = Data::new(&r.model);
         let fig = StickFigure::new(&r.model, &mut data, &r.q0, &r.feet, &SOLE, &[]);
         let (l, rr) = (&fig.soles[0], &fig.soles[1]);
@@ -340,7 +331,11 @@ mod tests {
             xs.iter().copied().fold(f64::INFINITY, f64::min),
             xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         );
-        assert!(c.x > lo && c.x < hi, "CoM x {} outside the soles {lo}..{hi}", c.x);
+        assert!(
+            c.x > lo && c.x < hi,
+            "CoM x {} outside the soles {lo}..{hi}",
+            c.x
+        );
         // And the drawn projection is that point on the ground.
         let side = fig.side(1e-3);
         assert!(side.shapes.iter().any(|s| matches!(s,
@@ -355,12 +350,20 @@ mod tests {
         assert_eq!(fig.joints, r.model.joints.len());
         for (i, j) in r.model.joints.iter().enumerate().skip(1) {
             let p = j.parent.unwrap();
-            assert!(fig.links.contains(&[p, i]), "joint {} not hung from its parent", j.name);
+            assert!(
+                fig.links.contains(&[p, i]),
+                "joint {} not hung from its parent",
+                j.name
+            );
         }
         // The sole frame is the end of a segment from the joint that carries it.
         let sole = rbd::frame_placement(&r.model, &data, r.feet[0]).translation;
         let carrier = r.model.frames[r.feet[0]].parent_joint.unwrap();
-        assert!(fig.links.iter().any(|l| l[0] == carrier && (fig.points[l[1]] - sole).norm() < 1e-12));
+        assert!(
+            fig.links
+                .iter()
+                .any(|l| l[0] == carrier && (fig.points[l[1]] - sole).norm() < 1e-12)
+        );
     }
 
     #[test]
@@ -391,6 +394,12 @@ mod tests {
             .collect();
         assert_eq!(arrows.len(), 1);
         assert!((arrows[0].1[1] - arrows[0].0[1] - 0.2).abs() < 1e-12);
-        assert!(side.shapes.iter().any(|s| matches!(s, Shape::Dot { ink: Ink::Lifted, .. })));
+        assert!(side.shapes.iter().any(|s| matches!(
+            s,
+            Shape::Dot {
+                ink: Ink::Lifted,
+                ..
+            }
+        )));
     }
 }

@@ -144,7 +144,17 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             &format!("Fig. 5 run: {}, impulse {p} kg m/s - {outcome}", st.name()),
             dt,
         )?;
-        ctx.write_svg(&format!("snapshots_fig5_{}_{p}.svg", st.name()), &svg)?;
+        let file = format!("snapshots_fig5_{}_{p}.svg", st.name());
+        ctx.write_svg(&file, &svg)?;
+        ctx.caption(
+            &file,
+            &format!(
+                "The three-link pendulum every {dt} s after a {p} kg m/s impulse under {} \
+                 ({outcome}): links, foot, CoP and the Region-of-Trust edges, the failure framed \
+                 red; the paper's Fig. 5 plots these runs as curves.",
+                st.name().to_uppercase()
+            ),
+        );
     }
     let handbacks = handback_runs(&m, &pose.theta, s, &cfg.response.impulses)?;
     ctx.write_table("fig5_handback.csv", &handback_rows(&handbacks))?;

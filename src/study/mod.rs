@@ -55,6 +55,8 @@ pub struct StudyContext {
     figures: Vec<String>,
     tables: Vec<String>,
     captions: std::collections::BTreeMap<String, String>,
+    /// Figure -> a page (with its fragment) that animates what the figure shows.
+    figure_pages: std::collections::BTreeMap<String, String>,
     /// Extra HTML pages of the study (relative to its folder), `summary.json`'s `pages`.
     pages: Vec<String>,
     extra: serde_json::Map<String, serde_json::Value>,
@@ -84,6 +86,7 @@ impl StudyContext {
             figures: Vec::new(),
             tables: Vec::new(),
             captions: Default::default(),
+            figure_pages: Default::default(),
             pages: Vec::new(),
             extra: serde_json::Map::new(),
             cache_use: Default::default(),
@@ -313,6 +316,13 @@ impl StudyContext {
         self.captions.insert(figure.to_string(), text.to_string());
     }
 
+    /// Links `figure` in the report to `page` (a page of this study, e.g.
+    /// `player.html#track=push_qp_r1`): the same run, animated.
+    pub fn figure_page(&mut self, figure: &str, page: &str) {
+        self.figure_pages
+            .insert(figure.to_string(), page.to_string());
+    }
+
     /// An extra entry in `summary.json`.
     pub fn summary(&mut self, key: &str, value: serde_json::Value) {
         self.extra.insert(key.to_string(), value);
@@ -364,6 +374,12 @@ impl StudyContext {
         m.insert("figures".into(), serde_json::to_value(&self.figures)?);
         m.insert("tables".into(), serde_json::to_value(&self.tables)?);
         m.insert("captions".into(), serde_json::to_value(&self.captions)?);
+        if !self.figure_pages.is_empty() {
+            m.insert(
+                "figure_pages".into(),
+                serde_json::to_value(&self.figure_pages)?,
+            );
+        }
         if !self.pages.is_empty() {
             m.insert("pages".into(), serde_json::to_value(&self.pages)?);
         }

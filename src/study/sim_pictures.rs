@@ -6,14 +6,19 @@
 use crate::humanoid::Robot;
 use crate::humanoid::closed_loop::Outcome;
 use crate::humanoid::sim::{ContactSettings, Simulator};
-use crate::report::player::Track;
-use crate::report::sketch::{self, Snapshot, StripStyle};
-use crate::report::stick_figure::{ContactLoad, Sole, StickFigure};
 use crate::rbd::Data;
+use crate::report::player::Track;
+use crate::report::sketch::{self, Ink, Shape, Snapshot, StripStyle};
+use crate::report::stick_figure::{ContactLoad, Sole, StickFigure};
 use nalgebra::{DVector, Vector3};
 
-/// Magnification of the feet close-ups: a 5 mm lift (the failure threshold) is about 4 px.
-const FEET_MAGNIFIED: f64 = 5.0;
+/// Magnification of the feet close-ups: at the strip's scale (a 1.8 m robot in 240 px) a 5 mm
+/// lift, the default threshold, is about 5 px, next to the threshold's dashed line.
+const FEET_MAGNIFIED: f64 = 8.0;
+/// The close-ups' window: this far around the soles, and up to this height (m). Lifts past a
+/// few centimetres are a fall, which the full views show.
+const FEET_MARGIN_M: f64 = 0.02;
+const FEET_UP_M: f64 = 0.04;
 
 /// What one run's pictures need besides the trace: the robot, its sole rectangle and the
 /// simulator's contact points (foot, offset), in the simulator's order.
@@ -88,18 +93,35 @@ pub fn run_strip(
         .iter()
         .map(|&(k, _)| d.figure(&mut data, o, k))
         .collect();
+    // The close-ups look where the feet stand at the first snapshot, in every snapshot: a
+    // foot that slides away after a failure leaves the window instead of widening every cell.
+    let windows = figures.first().map_or(
+        [sketch::Bounds {
+            min: [0.0; 2],
+            max: [1.0; 2],
+        }; 2],
+        |f| [false, true].map(|front| f.feet_window(front, FEET_MARGIN_M, FEET_UP_M)),
+    );
     let snaps: Vec<Snapshot> = picks
         .iter()
         .zip(&figures)
         .map(|(&(k, failed), fig)| {
-            let (side_window, front_window) =
-                (fig.feet_window(false, 0.03, 0.08), fig.feet_window(true, 0.03, 0.08));
+            let close_up = |front: bool| {
+                let w = windows[usize::from(front)];
+                let mut v = fig.feet_close_up(front, w, FEET_MAGNIFIED, d.metres_per_newton);
+                v.shapes.push(Shape::Segment {
+                    a: [w.min[0], lift_height],
+                    b: [w.max[0], lift_height],
+                    ink: Ink::Threshold,
+                });
+                v
+            };
             let lift: Vec<String> = d
                 .robot
                 .foot_names
                 .iter()
                 .zip(&tr.foot_max_height[k])
-                .map(|(n, h)| format!("{n} {:.1}", h * 1e3))
+                .map(|(n, h)| format!("{n} {:.1} mm", h * 1e3))
                 .collect();
             let after = !failed && o.failure_time.is_some_and(|tf| tr.t[k] > tf + 1e-9);
             let lifted = tr.foot_max_height[k].iter().any(|&h| h > lift_height);
@@ -115,23 +137,27 @@ pub fn run_strip(
                         o.failure.as_ref().map_or(String::new(), |f| f.to_string())
                     )
                 }),
-                notes: vec![format!("highest contact point, mm: {}", lift.join(", "))],
+                notes: vec![format!("highest sole point: {}", lift.join(", "))],
                 warn: lifted,
                 views: vec![
                     fig.side(d.metres_per_newton),
                     fig.front(d.metres_per_newton),
-                    fig.feet_close_up(false, side_window, FEET_MAGNIFIED, d.metres_per_newton),
-                    fig.feet_close_up(true, front_window, FEET_MAGNIFIED, d.metres_per_newton),
+                    close_up(false),
+                    close_up(true),
                 ],
             }
         })
         .collect();
+    let subtitle = format!(
+        "side and front at one scale, equal axes; the feet magnified x{FEET_MAGNIFIED} below \
+         them (a heel, toe or side that lifts tilts its sole; the red dashed line is the \
+         {lift_rule} rule's {:.1} mm); soles green, CoM orange with its ground point, contact \
+         forces purple (1 m per body weight), contact points in the air as red rings",
+        lift_height * 1e3
+    );
     sketch::strip(
         title,
-        "side and front at one scale, equal axes; feet magnified x5 below them (a heel, toe or \
-         side that lifts tilts its sole); soles green, CoM orange \
-         with its ground point, contact forces purple (1 m per body weight), contact points \
-         in the air as red rings",
+        &subtitle,
         &snaps,
         &StripStyle {
             row_height_px: 240.0,
@@ -167,31 +193,29 @@ pub fn run_track(d: &RobotDrawing, o: &Outcome, name: &str, title: &str, interva
 pub fn standing_strip(robot: &Robot, sole: &Sole, title: &str) -> sketch::Strip {
     let mut data = Data::new(&robot.model);
     let fig = StickFigure::new(&robot.model, &mut data, &robot.q0, &robot.feet, sole, &[]);
-    let caption = |view: &str| {
-        format!(
-            "{view}: {}, {} actuated joints, {:.1} kg, CoM {:.3} m high",
-            robot.model.name,
-            robot.na(),
-            robot.model.mass(),
-            fig.com.z
-        )
-    };
     // Side and front next to each other: two snapshots of one view each, at one scale.
     let mut side = fig.side(0.0);
     side.title = String::new();
     let mut front = fig.front(0.0);
     front.title = String::new();
     let snaps = [("side (x-z)", side), ("front (y-z)", front)].map(|(name, view)| Snapshot {
-        caption: caption(name),
+        caption: name.to_string(),
         alert: None,
         notes: vec![],
         warn: false,
         views: vec![view],
     });
+    let subtitle = format!(
+        "{}: {} actuated joints, {:.1} kg, CoM {:.3} m high; links between joint origins, soles \
+         (the simulator's sole rectangle) green, CoM orange with its ground point; equal axes",
+        robot.model.name,
+        robot.na(),
+        robot.model.mass(),
+        fig.com.z
+    );
     sketch::strip(
         title,
-        "standing pose; links between joint origins, soles (the simulator's sole rectangle) \
-         green, CoM orange with its ground point; equal axes",
+        &subtitle,
         &snaps,
         &StripStyle {
             row_height_px: 480.0,

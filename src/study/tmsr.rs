@@ -273,6 +273,11 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         &format!("Fig. 2a: {} in its standing pose", robot.model.name),
     );
     ctx.write_svg("fig2a_model.svg", &fig2a.svg)?;
+    ctx.caption(
+        "fig2a_model.svg",
+        "The robot in the study's standing pose, side and front, with its CoM and ground point \
+         between the feet; the paper's Fig. 2a draws its 34-DOF model.",
+    );
 
     let order: Vec<String> = if cfg.report.task_order.is_empty() {
         cfg.tasks.keys().cloned().collect()

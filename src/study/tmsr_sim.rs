@@ -8,6 +8,8 @@ use super::StudyContext;
 use super::humanoid_common::{
     LoadedModel, ModelConfig, ModelKey, MsrConfig, load_model, reduced_model,
 };
+use super::sim_pictures::{self, RobotDrawing};
+use crate::humanoid::Robot;
 use crate::humanoid::closed_loop::{
     ControllerKind, Failure, Outcome, Plant, RuleOutcome, RunSettings, run_experiment,
 };
@@ -15,16 +17,14 @@ use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
 use crate::humanoid::push::{PushBound, PushTrial};
 use crate::humanoid::{LinearizeOptions, TaskSpec};
-use crate::humanoid::Robot;
 use crate::linalg::to_na;
 use crate::rbd::JointKind;
 use crate::report::player::player_html;
-use super::sim_pictures::{self, RobotDrawing};
-use nalgebra::{Quaternion, UnitQuaternion};
 use crate::report::plot::{Corner, Figure, Panel, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use crate::search::{self, IntervalBreaks, interval_breaks};
 use anyhow::{Context, Result, bail};
+use nalgebra::{Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -509,6 +509,18 @@ fn write_experiments(
         .max()
         .unwrap_or(0);
     let drawing = RobotDrawing::new(robot, &cfg.run.sim)?;
+    // Fig. 2a: the simulated robot standing, on the simulator's soles.
+    let fig2a = sim_pictures::standing_strip(
+        robot,
+        &drawing.sole,
+        &format!("Fig. 2a: {} in its standing pose", robot.model.name),
+    );
+    ctx.write_svg("fig2a_model.svg", &fig2a.svg)?;
+    ctx.caption(
+        "fig2a_model.svg",
+        "The simulated robot in the study's standing pose, side and front, on the simulator's \
+         sole rectangles, with its CoM and ground point; the paper's Fig. 2a draws its model.",
+    );
     let mut tracks = Vec::new();
     for (e, o) in cfg.experiments.iter().zip(outcomes) {
         let r = models[&e.model_id()].r();
@@ -522,7 +534,28 @@ fn write_experiments(
             cfg.run.rules.lift_rule.name(),
             cfg.run.rules.lift_height,
         );
-        ctx.write_svg(&format!("snapshots_{}.svg", e.name), &strip.svg)?;
+        let file = format!("snapshots_{}.svg", e.name);
+        ctx.write_svg(&file, &strip.svg)?;
+        let (paper_fig, shown) = match e.motion {
+            MotionSpec::Push { .. } => ("Figs. 4 and 6 show", "the push"),
+            MotionSpec::ArmSwing { .. } => ("Figs. 8 and 9 show", "the arm swing"),
+            MotionSpec::HipRock { .. } => ("Figs. 11 and 13 show", "the hip rock-and-roll"),
+            MotionSpec::Stand => ("no figure shows", "standing"),
+        };
+        ctx.caption(
+            &file,
+            &format!(
+                "The robot every {} s of {shown} (side, front, the feet magnified), {}; the \
+                 paper's {paper_fig} such snapshots.",
+                cfg.report.snapshot_interval,
+                match o.failure_time {
+                    Some(t) =>
+                        format!("the failure at {t:.2} s framed red with the rule that fired"),
+                    None => "no rule broken".to_string(),
+                }
+            ),
+        );
+        ctx.figure_page(&file, &format!("player.html#track={}", e.name));
         tracks.push(sim_pictures::run_track(
             &drawing,
             o,
@@ -531,7 +564,12 @@ fn write_experiments(
             cfg.report.player_interval,
         ));
     }
-    let page = player_html(ctx.name(), &tracks, drawing.metres_per_newton);
+    let page = player_html(
+        ctx.name(),
+        &tracks,
+        drawing.metres_per_newton,
+        Some(cfg.run.rules.lift_height),
+    );
     ctx.write_page("player.html", &page)?;
     ctx.summary(
         "experiments",
@@ -543,7 +581,7 @@ fn write_experiments(
                     serde_json::json!({"name": e.name, "task": e.task, "r": models[&e.model_id()].r(),
                     "controller": controller_name(e.controller), "success": o.success,
                     "failure": o.failure, "failure_time_s": o.failure_time,
-                    "peak_foot_force_n": o.peak_foot_force, "saturated_s": o.saturated_s,
+                    "peak_foot_force_N": o.peak_foot_force, "saturated_s": o.saturated_s,
                     "by_rule": o.by_rule, "wall_seconds": o.seconds,
                     "snapshots": format!("snapshots_{}.svg", e.name),
                     "player": format!("player.html#track={}", e.name)})

@@ -15,16 +15,22 @@ pub fn render(svg: &Path, zoom: f32) -> Result<tiny_skia::Pixmap, String> {
     db.load_system_fonts();
     // fontdb maps the generic `sans-serif` to Arial, which Debian does not ship: without this
     // every label of a figure silently disappears from the picture.
-    let installed = |name: &str| db.faces().any(|f| f.families.iter().any(|(n, _)| n == name));
+    let installed = |name: &str| {
+        db.faces()
+            .any(|f| f.families.iter().any(|(n, _)| n == name))
+    };
     if let Some(name) = ["Arial", "Liberation Sans", "DejaVu Sans"]
         .into_iter()
         .find(|n| installed(n))
     {
         db.set_sans_serif_family(name);
     }
-    let tree =
-        usvg::Tree::from_data(&data, &opt).map_err(|e| format!("{}: {e}", svg.display()))?;
-    let size = tree.size().to_int_size().scale_by(zoom).ok_or("empty SVG")?;
+    let tree = usvg::Tree::from_data(&data, &opt).map_err(|e| format!("{}: {e}", svg.display()))?;
+    let size = tree
+        .size()
+        .to_int_size()
+        .scale_by(zoom)
+        .ok_or("empty SVG")?;
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("empty SVG")?;
     pixmap.fill(tiny_skia::Color::WHITE);
     resvg::render(
