@@ -163,6 +163,11 @@ fn pictures_and_traces(out: &Path, summary: &serde_json::Value) {
             "{name}"
         );
         assert_eq!(e["player"], format!("player.html#track={name}").as_str());
+        assert_eq!(
+            summary["figure_pages"][format!("snapshots_{name}.svg")],
+            format!("player.html#track={name}").as_str(),
+            "the report links {name}'s strip to the player at that run"
+        );
         assert!(
             player.contains(&format!("\"name\":\"{name}\"")),
             "{name} not in the player"
@@ -195,6 +200,7 @@ fn pictures_and_traces(out: &Path, summary: &serde_json::Value) {
     for svg in [
         sim.join(format!("snapshots_{first}.svg")),
         out.join("tmsr_table1/fig2a_model.svg"),
+        sim.join("fig2a_model.svg"),
         out.join("atr_response/snapshots_fig5_atr_45.svg"),
     ] {
         let pic = png::render(&svg, 1.0).unwrap();
