@@ -2,8 +2,11 @@
 //! index, all written atomically.
 
 pub mod html;
+pub mod player;
 pub mod plot;
 pub mod raster;
+pub mod sketch;
+pub mod stick_figure;
 pub mod table;
 
 use serde::{Deserialize, Serialize};
