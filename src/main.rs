@@ -14,6 +14,7 @@ use std::process::ExitCode;
     after_help = "Examples:\n  \
         stance study studies/*.toml                 run every study into output/\n  \
         stance study studies/tmsr_table1.toml --quick --out /tmp/o\n  \
+        stance slurm studies/atr_poses.toml --array 8 --time 1:00:00\n  \
         stance reduce --a A.csv --b B.csv --c C.csv --out reduced/\n  \
         stance pendulum bounds --pose 0.1,0.2,0.3 --strategies lqr,atr,utr\n  \
         stance pendulum pose --y-com 0.76 --criterion sse"
@@ -42,6 +43,55 @@ enum Command {
         /// Recompute every point instead of reusing cached results.
         #[arg(long)]
         fresh: bool,
+        /// Print the stages each study runs in (one sweep each, in order) and exit.
+        #[arg(long, conflicts_with_all = ["shard", "stage", "fresh"])]
+        list_stages: bool,
+        /// Run one stage (see --list-stages): earlier stages must be in the cache under --out;
+        /// writes cache entries only, no report.
+        #[arg(long, value_name = "STAGE")]
+        stage: Option<String>,
+        /// Compute only share K of N (0 <= K < N, e.g. $SLURM_ARRAY_TASK_ID/4) of the stage's
+        /// points, chosen by each point's cache key; writes cache entries only, no report.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<stance::study::Shard>,
+    },
+    /// Submit studies to a Slurm cluster: one job array per stage, chained, then a job that
+    /// runs the ordinary `stance study` and writes the report.
+    #[command(
+        after_help = "Writes plain sbatch scripts under <out>/<study>/slurm/, submits them with\n\
+        sbatch --dependency=afterok:<id>, and prints the job ids and the squeue / sacct commands\n\
+        that watch them. Rerunning the same command resubmits everything; cached points are\n\
+        skipped, so only what failed is computed again.\n\nExample:\n  \
+        stance slurm studies/atr_poses.toml --array 8 --partition short --time 1:00:00"
+    )]
+    Slurm {
+        /// Study files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output folder; it must be on a filesystem every compute node mounts.
+        #[arg(long, default_value = "output")]
+        out: PathBuf,
+        /// Use each study's [quick] settings.
+        #[arg(long)]
+        quick: bool,
+        /// Array tasks per stage.
+        #[arg(long, default_value_t = 4)]
+        array: u32,
+        /// Slurm partition (default: the cluster's default partition).
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit of every job, as sbatch --time takes it (e.g. 30:00, 2:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// Cores per array task; also the --jobs of each task's stance.
+        #[arg(long, default_value_t = 1)]
+        cpus: u32,
+        /// Write the scripts but submit nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Accept an --out under /tmp (only one machine can see it: a one-node cluster).
+        #[arg(long)]
+        allow_local: bool,
     },
     /// Minimum stable reduction (MSR) of a system given as CSV matrices (no header).
     #[command(
@@ -130,6 +180,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             jobs,
             quick,
             fresh,
+            list_stages,
+            stage,
+            shard,
         } => {
             let opts = stance::study::RunOptions {
                 out: out.clone(),
@@ -138,6 +191,33 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 fresh,
                 progress: std::io::stderr().is_terminal(),
             };
+            if list_stages {
+                for f in &files {
+                    let (src, stages) = stance::study::list_stages(f, quick)?;
+                    println!("{}: {} stages", src.name, stages.len());
+                    for (i, s) in stages.iter().enumerate() {
+                        println!("  {:>2}  {:<36} sweep `{}`", i + 1, s.name, s.label);
+                    }
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
+            if stage.is_some() || shard.is_some() {
+                let [file] = files.as_slice() else {
+                    anyhow::bail!(
+                        "--stage and --shard run one study file, got {}",
+                        files.len()
+                    );
+                };
+                let shard = shard.unwrap_or(stance::study::Shard::ALL);
+                let o = stance::study::run_stage(file, &opts, stage.as_deref(), shard)?;
+                if let Some(s) = &o.stage {
+                    eprintln!(
+                        "{:>28}  stage `{s}` shard {} done in {:.1} s",
+                        o.study, o.shard, o.seconds
+                    );
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
             let outcomes = stance::study::run_files(&files, &opts)?;
             let mut failed = 0;
             for o in &outcomes {
@@ -155,6 +235,59 @@ fn run(cli: Cli) -> Result<ExitCode> {
             } else {
                 ExitCode::FAILURE
             })
+        }
+        Command::Slurm {
+            files,
+            out,
+            quick,
+            array,
+            partition,
+            time,
+            cpus,
+            dry_run,
+            allow_local,
+        } => {
+            let args = stance::cli::slurm::SlurmArgs {
+                files,
+                out: out.clone(),
+                quick,
+                array,
+                partition,
+                time,
+                cpus,
+                dry_run,
+                allow_local,
+            };
+            let exe = std::env::current_exe()
+                .and_then(|p| p.canonicalize())
+                .map_err(|e| anyhow::anyhow!("finding the stance executable: {e}"))?;
+            let jobs = stance::cli::slurm::slurm(&args, &exe)?;
+            for j in &jobs {
+                let what = match &j.stage {
+                    Some(s) => format!("{} stage {s}", j.study),
+                    None => format!("{} report", j.study),
+                };
+                match &j.id {
+                    Some(id) => println!("submitted {id} {what}: {}", j.script.display()),
+                    None => println!("wrote {what}: {}", j.script.display()),
+                }
+            }
+            let ids: Vec<&str> = jobs.iter().filter_map(|j| j.id.as_deref()).collect();
+            if ids.is_empty() {
+                println!(
+                    "--dry-run: nothing submitted. Submit each study's scripts in order, each \
+                     with --dependency=afterok:<id of the one before>, or rerun without --dry-run."
+                );
+            } else {
+                let ids = ids.join(",");
+                println!("watch:  squeue -j {ids}");
+                println!("        sacct -j {ids} --format=JobID,JobName%40,State,Elapsed,ExitCode");
+                println!(
+                    "report: {} (when the report jobs are done)",
+                    out.join("index.html").display()
+                );
+            }
+            Ok(ExitCode::SUCCESS)
         }
         Command::Reduce {
             a,

@@ -35,6 +35,8 @@ fn every_study_runs_quick_and_writes_its_outputs() {
             o.name,
             o.error.as_ref().unwrap()
         );
+        // A staged run (`--stage`, `stance slurm`) relies on the kind's declared stages.
+        assert_eq!(o.stage_mismatch, None, "{}", o.name);
         let dir = out.join(&o.name);
         let summary: serde_json::Value =
             serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();

@@ -106,6 +106,16 @@ struct LockedRow {
     effort_locked_atr: f64,
 }
 
+/// The baseline's sweep, then each variant's (see [`super::stage`]): `run`'s order.
+pub fn stages(cfg: &Config) -> Result<Vec<super::Stage>> {
+    let variants = cfg.variants.settings(&cfg.settings)?;
+    let mut stages = vec![super::Stage::first("locked")];
+    for (i, (name, _)) in variants.iter().enumerate() {
+        stages.push(super::Stage::repeat(name, "locked", i + 1));
+    }
+    Ok(stages)
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let m = model(&cfg.model.links, &cfg.settings)?;
     let variants = cfg.variants.settings(&cfg.settings)?;

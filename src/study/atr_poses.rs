@@ -304,6 +304,30 @@ fn check_scan_size(ic: &IntervalCheck, s: &Settings) -> Result<()> {
     Ok(())
 }
 
+/// `compute`'s five sweeps for the baseline, the interval check, then `compute`'s sweeps for
+/// each variant: the order `run` makes them in (see [`super::stage`]).
+pub fn stages(cfg: &Config) -> Result<Vec<super::Stage>> {
+    const COMPUTE: [&str; 5] = [
+        "poses",
+        "family_grid",
+        "robust_poses",
+        "robust_poses_continued",
+        "bounds",
+    ];
+    let mut stages: Vec<super::Stage> = COMPUTE.into_iter().map(super::Stage::first).collect();
+    if cfg.sweep.interval_check.is_some() {
+        stages.push(super::Stage::first("interval_check"));
+    }
+    for (i, (name, _)) in cfg.variants.settings(&cfg.settings)?.iter().enumerate() {
+        stages.extend(
+            COMPUTE
+                .into_iter()
+                .map(|label| super::Stage::repeat(name, label, i + 1)),
+        );
+    }
+    Ok(stages)
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let m = model(&cfg.model.links, &cfg.settings)?;
     let variants = cfg.variants.settings(&cfg.settings)?;

@@ -86,6 +86,11 @@ fn responses(
     Ok(results)
 }
 
+/// No sweeps: nothing to shard, the report run computes everything (see [`super::stage`]).
+pub fn stages(_: &Config) -> Result<Vec<super::Stage>> {
+    Ok(Vec::new())
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let s = &cfg.settings;
     let m = model(&cfg.model.links, s)?;

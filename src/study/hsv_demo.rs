@@ -211,6 +211,11 @@ fn reduce(p: &Point) -> Result<PointResult> {
     })
 }
 
+/// One sweep, so one stage (see [`super::stage`]).
+pub fn stages(_: &Config) -> Result<Vec<super::Stage>> {
+    Ok(vec![super::Stage::first("msr")])
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let points = points(cfg)?;
     let results = ctx.sweep("msr", &points, reduce)?;

@@ -12,6 +12,7 @@ pub mod cache;
 pub mod config;
 pub mod hsv_demo;
 pub mod humanoid_common;
+pub mod stage;
 pub mod tmsr;
 pub mod tmsr_sim;
 
@@ -27,6 +28,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use config::Source;
+pub use stage::{Shard, Stage};
 
 /// How a run is asked for on the command line.
 #[derive(Clone, Debug)]
@@ -56,6 +58,35 @@ pub struct StudyContext {
     extra: serde_json::Map<String, serde_json::Value>,
     /// Per sweep label: how many points it had and how many were computed.
     cache_use: std::sync::Mutex<BTreeMap<String, CacheUse>>,
+    /// A whole run, or one stage's share.
+    mode: Mode,
+    /// Every sweep call so far, as (label, occurrence): what the kind's stage list must match.
+    reached: std::sync::Mutex<Vec<(String, usize)>>,
+    /// Set once the stage of a staged run has computed its share.
+    stage_done: std::sync::atomic::AtomicBool,
+}
+
+/// What a run computes.
+enum Mode {
+    /// Every point, then the report.
+    Report,
+    /// Only shard `shard` of stage `stages[index]`; earlier stages must be in the cache, and
+    /// nothing of the report is written.
+    Stage {
+        stages: Vec<Stage>,
+        index: usize,
+        shard: Shard,
+    },
+}
+
+/// What one sweep call does with its points.
+enum Role<'a> {
+    /// Computes whatever is not cached (a whole run).
+    Compute,
+    /// An earlier stage's sweep: read from the cache, never computed.
+    Input(&'a str),
+    /// The stage being run: computes this shard's points, then stops the study.
+    Share(&'a str, Shard),
 }
 
 /// How a sweep's points were obtained, in `summary.json` under `cache`: a re-run after an edit
@@ -82,7 +113,57 @@ impl StudyContext {
             captions: Default::default(),
             extra: serde_json::Map::new(),
             cache_use: Default::default(),
+            mode: Mode::Report,
+            reached: Default::default(),
+            stage_done: Default::default(),
         }
+    }
+
+    fn staged(&self) -> bool {
+        matches!(self.mode, Mode::Stage { .. })
+    }
+
+    /// Records a sweep call and says what it does in this run.
+    fn role(&self, label: &str) -> Result<Role<'_>> {
+        let mut reached = self.reached.lock().unwrap_or_else(|e| e.into_inner());
+        let occurrence = reached.iter().filter(|(l, _)| l == label).count();
+        reached.push((label.to_string(), occurrence));
+        drop(reached);
+        let Mode::Stage {
+            stages,
+            index,
+            shard,
+        } = &self.mode
+        else {
+            return Ok(Role::Compute);
+        };
+        let Some(at) = stages
+            .iter()
+            .position(|s| s.label == label && s.occurrence == occurrence)
+        else {
+            bail!(
+                "{}: sweep `{label}` (call {} of that label) is not one of the stages kind `{}` \
+                 declares ({}); the stage list in src/study/{}.rs is out of date",
+                self.name(),
+                occurrence + 1,
+                self.kind(),
+                stage_names(stages),
+                self.kind()
+            );
+        };
+        let stage = &stages[*index];
+        Ok(match at.cmp(index) {
+            std::cmp::Ordering::Less => Role::Input(&stages[at].name),
+            std::cmp::Ordering::Equal => Role::Share(&stage.name, *shard),
+            std::cmp::Ordering::Greater => bail!(
+                "{}: the study went on to stage `{}` without reaching stage `{}`; the stage \
+                 list in src/study/{}.rs is out of date",
+                self.name(),
+                stages[at].name,
+                stage.name,
+                self.kind()
+            ),
+        })
     }
 
     /// The study's name (its file stem and output folder).
@@ -160,12 +241,22 @@ impl StudyContext {
         for &o in &owner {
             copies[o] += 1;
         }
+        let role = self.role(label)?;
         let computed = std::sync::atomic::AtomicUsize::new(0);
-        let results: Vec<Result<R>> = unique
+        // `None`: not available in this run (another shard's point, or an input missing).
+        let results: Vec<Result<Option<R>>> = unique
             .par_iter()
             .map(|&i| {
+                if let Role::Share(_, shard) = role
+                    && !shard.owns(&keys[i])
+                {
+                    return Ok(None);
+                }
                 let r = match cache.get::<R>(&keys[i])? {
                     Some(r) => r,
+                    // An earlier stage's point is never computed here: that would run on one
+                    // node what the stage was meant to spread over many.
+                    None if matches!(role, Role::Input(_)) => return Ok(None),
                     None => {
                         computed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                         let r = f(&points[i]).with_context(|| {
@@ -182,19 +273,47 @@ impl StudyContext {
                     }
                 };
                 bar.inc(copies[i]);
-                Ok(r)
+                Ok(Some(r))
             })
             .collect();
         bar.finish_and_clear();
         let computed = computed.into_inner();
+        let results: Vec<Option<R>> = results.into_iter().collect::<Result<_>>()?;
+        let available = results.iter().filter(|r| r.is_some()).count();
         // One line per sweep, terminal or not: a long study run by `make study` into a log
         // must not be silent for minutes.
+        let name = format!("{}/{label}", self.name());
+        let secs = started.elapsed().as_secs_f64();
+        if let Role::Share(stage, shard) = role {
+            eprintln!(
+                "{name:>28}  stage `{stage}` shard {shard}: {} of {} distinct points are this \
+                 shard's ({computed} computed, {} from the cache) in {secs:.1} s",
+                available,
+                unique.len(),
+                available - computed,
+            );
+            self.stage_done
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+            return Err(anyhow::Error::new(stage::StageDone));
+        }
+        if let Role::Input(stage) = role
+            && available < unique.len()
+        {
+            bail!(
+                "{}: stage `{stage}` is not complete: {} of the {} distinct points of sweep \
+                 `{label}` are missing from the cache {}; run `stance study {} --stage {stage}` \
+                 with every shard first",
+                self.name(),
+                unique.len() - available,
+                unique.len(),
+                cache.dir().display(),
+                self.source.path.display()
+            );
+        }
         eprintln!(
-            "{:>28}  {} points ({computed} computed, {} from the cache) in {:.1} s",
-            format!("{}/{label}", self.name()),
+            "{name:>28}  {} points ({computed} computed, {} from the cache) in {secs:.1} s",
             points.len(),
             unique.len() - computed,
-            started.elapsed().as_secs_f64()
         );
         let mut usage = self.cache_use.lock().unwrap_or_else(|e| e.into_inner());
         let entry = usage.entry(label.to_string()).or_default();
@@ -203,7 +322,7 @@ impl StudyContext {
         drop(usage);
         let mut slots: Vec<Option<R>> = (0..points.len()).map(|_| None).collect();
         for (&i, r) in unique.iter().zip(results) {
-            slots[i] = Some(r?);
+            slots[i] = r;
         }
         for i in 0..points.len() {
             if owner[i] != i {
@@ -243,6 +362,11 @@ impl StudyContext {
     }
 
     fn put_table(&mut self, file: &str, bytes: &[u8]) -> Result<()> {
+        // A stage writes only cache entries: its array tasks would race on the tables, and the
+        // report job rewrites them all.
+        if self.staged() {
+            return Ok(());
+        }
         crate::report::write_atomic(&self.out_dir.join(file), bytes)
             .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
         if !self.tables.iter().any(|t| t == file) {
@@ -253,6 +377,9 @@ impl StudyContext {
 
     /// Writes `output/<study>/<file>` as SVG.
     pub fn write_figure(&mut self, file: &str, fig: &Figure) -> Result<()> {
+        if self.staged() {
+            return Ok(());
+        }
         let svg = fig.to_svg().with_context(|| format!("figure {file}"))?;
         crate::report::write_atomic(&self.out_dir.join(file), svg.as_bytes())
             .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
@@ -373,16 +500,20 @@ fn runner<C: DeserializeOwned>(
 /// Checks a study's settings without running it (so a typo fails before any output).
 type Checker = fn(&Source, bool) -> Result<()>;
 
+/// The stages a study runs in (see [`stage`]), from its settings.
+type Stager = fn(&Source, bool) -> Result<Vec<Stage>>;
+
 macro_rules! kinds {
     ($($name:literal => $module:ident),* $(,)?) => {
         /// Every study kind: its name in `[study] kind = ...`.
         pub const KINDS: &[&str] = &[$($name),*];
 
-        fn dispatch(kind: &str) -> Option<(Checker, Runner)> {
+        fn dispatch(kind: &str) -> Option<(Checker, Runner, Stager)> {
             match kind {
                 $($name => Some((
                     (|src: &Source, quick: bool| src.settings::<$module::Config>(quick).map(|_| ())) as Checker,
                     (|ctx: &mut StudyContext, src: &Source, quick: bool| runner::<$module::Config>($module::run)(ctx, src, quick)) as Runner,
+                    (|src: &Source, quick: bool| $module::stages(&src.settings::<$module::Config>(quick)?)) as Stager,
                 )),)*
                 _ => None,
             }
@@ -402,7 +533,7 @@ kinds! {
 /// Reads and checks a study file: its header, its kind and its settings (full and quick).
 pub fn load(path: &Path) -> Result<Source> {
     let src = Source::read(path)?;
-    let (check, _) = dispatch(&src.header.kind).ok_or_else(|| {
+    let (check, _, _) = dispatch(&src.header.kind).ok_or_else(|| {
         anyhow!(
             "{}: unknown study kind `{}` in [study]; known kinds: {}",
             path.display(),
@@ -421,6 +552,9 @@ pub struct Outcome {
     pub name: String,
     pub seconds: f64,
     pub error: Option<anyhow::Error>,
+    /// Set when the sweeps the study made are not the stages its kind declares: a staged run
+    /// of it would fail (a test asserts this stays `None` for every shipped study).
+    pub stage_mismatch: Option<String>,
 }
 
 /// Runs study files: every file is read and checked first, so a bad file stops the run before
@@ -440,20 +574,10 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
             );
         }
     }
-    // Parallelism lives at the level of sweep points. faer's own threads on the 44..100-state
-    // matrices of these studies cost more than they gain (MSR of the humanoid: 14 ms with
-    // them, 6 ms without) and would nest inside the sweep's workers.
-    faer::set_global_parallelism(faer::Par::Seq);
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(j) = opts.jobs {
-            b = b.num_threads(j.max(1));
-        }
-        b.build().context("starting the worker threads")?
-    };
+    let pool = worker_pool(opts)?;
     let mut outcomes = Vec::new();
     for src in sources {
-        let (_, run) = dispatch(&src.header.kind).expect("checked by load");
+        let (_, run, stager) = dispatch(&src.header.kind).expect("checked by load");
         let name = src.name.clone();
         let start = Instant::now();
         let mut ctx = StudyContext::new(src.clone(), opts);
@@ -466,10 +590,18 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
         {
             eprintln!("{name}: could not record the failure in summary.json: {w:#}");
         }
+        let stage_mismatch = result
+            .is_ok()
+            .then(|| stage_mismatch(&ctx, stager(&src, opts.quick)))
+            .flatten();
+        if let Some(m) = &stage_mismatch {
+            eprintln!("warning: {m}");
+        }
         outcomes.push(Outcome {
             name,
             seconds,
             error: result.err(),
+            stage_mismatch,
         });
     }
     // A failed index is one more failed outcome, so the studies' own lines are still reported.
@@ -478,7 +610,163 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
             name: "index.html".into(),
             seconds: 0.0,
             error: Some(e),
+            stage_mismatch: None,
         });
     }
     Ok(outcomes)
+}
+
+/// Parallelism lives at the level of sweep points. faer's own threads on the 44..100-state
+/// matrices of these studies cost more than they gain (MSR of the humanoid: 14 ms with them,
+/// 6 ms without) and would nest inside the sweep's workers.
+fn worker_pool(opts: &RunOptions) -> Result<rayon::ThreadPool> {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = opts.jobs {
+        b = b.num_threads(j.max(1));
+    }
+    b.build().context("starting the worker threads")
+}
+
+fn stage_names(stages: &[Stage]) -> String {
+    if stages.is_empty() {
+        return "none".into();
+    }
+    stages
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Compares the sweeps a finished run made with the stages its kind declares.
+fn stage_mismatch(ctx: &StudyContext, declared: Result<Vec<Stage>>) -> Option<String> {
+    let reached = ctx.reached.lock().unwrap_or_else(|e| e.into_inner());
+    let declared = match declared {
+        Ok(d) => d,
+        Err(e) => {
+            return Some(format!(
+                "{}: its stages cannot be listed: {e:#}",
+                ctx.name()
+            ));
+        }
+    };
+    let same = declared.len() == reached.len()
+        && declared
+            .iter()
+            .zip(reached.iter())
+            .all(|(d, (l, o))| d.label == *l && d.occurrence == *o);
+    (!same).then(|| {
+        let made: Vec<String> = reached.iter().map(|(l, o)| format!("{l}#{o}")).collect();
+        let listed: Vec<String> = declared
+            .iter()
+            .map(|d| format!("{}#{}", d.label, d.occurrence))
+            .collect();
+        format!(
+            "{}: the study made the sweeps [{}] but kind `{}` declares the stages [{}]; a staged \
+             (--stage, stance slurm) run of it would fail",
+            ctx.name(),
+            made.join(", "),
+            ctx.kind(),
+            listed.join(", ")
+        )
+    })
+}
+
+/// A study file and the stages it runs in, in order (`stance study --list-stages`).
+pub fn list_stages(path: &Path, quick: bool) -> Result<(Source, Vec<Stage>)> {
+    let src = load(path)?;
+    let (_, _, stager) = dispatch(&src.header.kind).expect("checked by load");
+    let stages =
+        stager(&src, quick).with_context(|| format!("{}: listing its stages", path.display()))?;
+    Ok((src, stages))
+}
+
+/// What [`run_stage`] did.
+#[derive(Debug)]
+pub struct StageOutcome {
+    pub study: String,
+    /// `None` for a study without sweeps: nothing to shard, the report run computes it.
+    pub stage: Option<String>,
+    pub shard: Shard,
+    pub seconds: f64,
+}
+
+/// Runs shard `shard` of one stage of a study: every earlier stage is read from the cache
+/// under `opts.out` (a missing point is an error naming its stage, never computed here), this
+/// stage's share of points is computed and cached, and nothing else is written. `stage` may be
+/// left out for a study with one stage.
+pub fn run_stage(
+    path: &Path,
+    opts: &RunOptions,
+    stage: Option<&str>,
+    shard: Shard,
+) -> Result<StageOutcome> {
+    if opts.fresh {
+        bail!(
+            "--fresh cannot be combined with --stage or --shard: a stage reads the earlier \
+             stages from the cache that --fresh ignores"
+        );
+    }
+    let (src, stages) = list_stages(path, opts.quick)?;
+    let index = match stage {
+        Some(s) => stages.iter().position(|x| x.name == s).ok_or_else(|| {
+            anyhow!(
+                "{}: no stage `{s}`; its stages are: {} (`stance study {} --list-stages`)",
+                path.display(),
+                stage_names(&stages),
+                path.display()
+            )
+        })?,
+        None if stages.len() == 1 => 0,
+        None if stages.is_empty() => {
+            eprintln!(
+                "{}: no sweeps, so nothing to shard; the report run computes it",
+                src.name
+            );
+            return Ok(StageOutcome {
+                study: src.name,
+                stage: None,
+                shard,
+                seconds: 0.0,
+            });
+        }
+        None => bail!(
+            "{} runs in {} stages ({}); name one with --stage",
+            path.display(),
+            stages.len(),
+            stage_names(&stages)
+        ),
+    };
+    let name = stages[index].name.clone();
+    let (_, run, _) = dispatch(&src.header.kind).expect("checked by load");
+    let pool = worker_pool(opts)?;
+    let start = Instant::now();
+    let mut ctx = StudyContext::new(src.clone(), opts);
+    ctx.mode = Mode::Stage {
+        stages,
+        index,
+        shard,
+    };
+    // No `cache::remove_orphans` here: the other shards' temporary files are in flight.
+    let result = pool.install(|| run(&mut ctx, &src, opts.quick));
+    let done = ctx.stage_done.load(std::sync::atomic::Ordering::Relaxed);
+    match result {
+        // The stage's share is computed: whatever the study did after (it stops at once) does
+        // not matter.
+        _ if done => {}
+        Err(e) => return Err(e.context(format!("{}: stage `{name}` shard {shard}", src.name))),
+        Ok(()) => bail!(
+            "{}: the study finished without reaching stage `{name}`; the stage list in \
+             src/study/{}.rs is out of date",
+            src.name,
+            src.header.kind
+        ),
+    }
+    Ok(StageOutcome {
+        study: src.name,
+        stage: Some(name),
+        shard,
+        seconds: start.elapsed().as_secs_f64(),
+    })
 }

@@ -236,6 +236,11 @@ pub fn run_task(
     Ok(res)
 }
 
+/// One sweep, so one stage (see [`super::stage`]).
+pub fn stages(_: &Config) -> Result<Vec<super::Stage>> {
+    Ok(vec![super::Stage::first("tasks")])
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let urdf = ctx.resolve(&cfg.model.urdf);
     if !urdf.exists() {

@@ -288,6 +288,24 @@ fn controller_name(c: ControllerKind) -> &'static str {
     }
 }
 
+/// The experiments, the push bounds and their scan, then one success map per motion: the order
+/// `run` makes its sweeps in (see [`super::stage`]).
+pub fn stages(cfg: &Config) -> Result<Vec<super::Stage>> {
+    let mut stages = vec![super::Stage::first("experiments")];
+    if let Some(b) = cfg.push_bounds.as_ref().filter(|b| b.enabled) {
+        stages.push(super::Stage::first("push_bounds"));
+        if b.scan_step.is_some() {
+            stages.push(super::Stage::first("push_scan"));
+        }
+    }
+    if let Some(m) = cfg.success_maps.as_ref().filter(|m| m.enabled) {
+        for grid in map_grids(m) {
+            stages.push(super::Stage::first(&format!("success_map_{}", grid.motion)));
+        }
+    }
+    Ok(stages)
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let urdf = ctx.resolve(&cfg.model.urdf);
     if !urdf.exists() {
