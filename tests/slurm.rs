@@ -2,9 +2,11 @@
 //! run here one after another or as Slurm job arrays (`stance slurm`) on a real cluster.
 //!
 //! What may differ between two runs, and is left out of the comparison of `summary.json`
-//! (README, "On a cluster"): `seconds` and `generated_utc` (when and how long), and `cache`
-//! (how many points this run computed rather than read; a report job reads them all). Every
-//! other key, every CSV table and every SVG figure must be identical.
+//! (README, "On a cluster"): wall times (every key `seconds` or `*_seconds`, at any depth, such
+//! as `tmsr_table1`'s per-task `seconds` measured where the point was computed), the top-level
+//! `generated_utc`, and the top-level `cache` (how many points this run computed rather than
+//! read; a report job reads them all). Every other key, every CSV table and every SVG figure
+//! must be identical.
 //!
 //! The Slurm test needs `sbatch` (tools/slurm-local.sh starts a one-node cluster; `.ci/run`
 //! calls it) and reports itself SKIPPED, loudly, where there is none.
@@ -14,8 +16,21 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 const QUICK: [&str; 2] = ["studies/atr_poses.toml", "studies/tmsr_table1.toml"];
-/// Keys of summary.json that legitimately differ between two runs of the same study.
-const RUN_DEPENDENT: [&str; 3] = ["seconds", "generated_utc", "cache"];
+/// Top-level keys of summary.json that legitimately differ between two runs of the same study
+/// (besides the wall times, see [`drop_wall_times`]).
+const RUN_DEPENDENT: [&str; 2] = ["generated_utc", "cache"];
+
+/// Removes every wall time: a key `seconds` or ending in `_seconds`, at any depth.
+fn drop_wall_times(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(m) => {
+            m.retain(|k, _| k != "seconds" && !k.ends_with("_seconds"));
+            m.values_mut().for_each(drop_wall_times);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(drop_wall_times),
+        _ => {}
+    }
+}
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -60,6 +75,7 @@ fn comparable_summary(path: &Path) -> String {
     for k in RUN_DEPENDENT {
         m.remove(k);
     }
+    drop_wall_times(&mut v);
     serde_json::to_string_pretty(&v).unwrap()
 }
 
