@@ -81,7 +81,9 @@ MinJobAge=600
 # Array tasks whose dependency failed are cancelled instead of pending forever.
 DependencyParameters=kill_invalid_depend
 NodeName=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
-PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
+# Array tasks may share a core (up to 4 per core): on a real cluster a stage's tasks run on
+# several nodes at once; on this one node they would otherwise queue in waves of nproc.
+PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP OverSubscribe=FORCE:4
 EOF
 
 pgrep -x slurmctld >/dev/null || slurmctld
