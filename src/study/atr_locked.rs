@@ -107,7 +107,7 @@ struct LockedRow {
 }
 
 /// The baseline's sweep, then each variant's (see [`super::stage`]): `run`'s order.
-pub fn stages(cfg: &Config) -> Result<Vec<super::Stage>> {
+pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     let variants = cfg.variants.settings(&cfg.settings)?;
     let mut stages = vec![super::Stage::first("locked")];
     for (i, (name, _)) in variants.iter().enumerate() {

@@ -306,7 +306,7 @@ fn check_scan_size(ic: &IntervalCheck, s: &Settings) -> Result<()> {
 
 /// `compute`'s five sweeps for the baseline, the interval check, then `compute`'s sweeps for
 /// each variant: the order `run` makes them in (see [`super::stage`]).
-pub fn stages(cfg: &Config) -> Result<Vec<super::Stage>> {
+pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     const COMPUTE: [&str; 5] = [
         "poses",
         "family_grid",

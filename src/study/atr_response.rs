@@ -87,7 +87,7 @@ fn responses(
 }
 
 /// No sweeps: nothing to shard, the report run computes everything (see [`super::stage`]).
-pub fn stages(_: &Config) -> Result<Vec<super::Stage>> {
+pub fn stages(_: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     Ok(Vec::new())
 }
 

@@ -212,7 +212,7 @@ fn reduce(p: &Point) -> Result<PointResult> {
 }
 
 /// One sweep, so one stage (see [`super::stage`]).
-pub fn stages(_: &Config) -> Result<Vec<super::Stage>> {
+pub fn stages(_: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     Ok(vec![super::Stage::first("msr")])
 }
 

@@ -513,7 +513,7 @@ macro_rules! kinds {
                 $($name => Some((
                     (|src: &Source, quick: bool| src.settings::<$module::Config>(quick).map(|_| ())) as Checker,
                     (|ctx: &mut StudyContext, src: &Source, quick: bool| runner::<$module::Config>($module::run)(ctx, src, quick)) as Runner,
-                    (|src: &Source, quick: bool| $module::stages(&src.settings::<$module::Config>(quick)?)) as Stager,
+                    (|src: &Source, quick: bool| $module::stages(&src.settings::<$module::Config>(quick)?, src)) as Stager,
                 )),)*
                 _ => None,
             }

@@ -236,8 +236,12 @@ pub fn run_task(
     Ok(res)
 }
 
-/// One sweep, so one stage (see [`super::stage`]).
-pub fn stages(_: &Config) -> Result<Vec<super::Stage>> {
+/// One sweep, so one stage (see [`super::stage`]); none when the robot is not installed, since
+/// `run` then sweeps nothing.
+pub fn stages(cfg: &Config, study: &super::Source) -> Result<Vec<super::Stage>> {
+    if !study.resolve(&cfg.model.urdf).exists() {
+        return Ok(Vec::new());
+    }
     Ok(vec![super::Stage::first("tasks")])
 }
 

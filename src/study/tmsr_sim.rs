@@ -290,7 +290,7 @@ fn controller_name(c: ControllerKind) -> &'static str {
 
 /// The experiments, the push bounds and their scan, then one success map per motion: the order
 /// `run` makes its sweeps in (see [`super::stage`]).
-pub fn stages(cfg: &Config) -> Result<Vec<super::Stage>> {
+pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     let mut stages = vec![super::Stage::first("experiments")];
     if let Some(b) = cfg.push_bounds.as_ref().filter(|b| b.enabled) {
         stages.push(super::Stage::first("push_bounds"));
