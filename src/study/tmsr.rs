@@ -236,6 +236,15 @@ pub fn run_task(
     Ok(res)
 }
 
+/// One sweep, so one stage (see [`super::stage`]); none when the robot is not installed, since
+/// `run` then sweeps nothing.
+pub fn stages(cfg: &Config, study: &super::Source) -> Result<Vec<super::Stage>> {
+    if !study.resolve(&cfg.model.urdf).exists() {
+        return Ok(Vec::new());
+    }
+    Ok(vec![super::Stage::first("tasks")])
+}
+
 pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let urdf = ctx.resolve(&cfg.model.urdf);
     if !urdf.exists() {
