@@ -264,9 +264,9 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
         .zip(&magnify)
         .map(|(b, m)| b.size()[1] * scale * m)
         .collect();
-    // Notes wrapped to the cell (about 6.2 px per character at 11 px), so that a long one
+    // Notes wrapped to the cell (about 6.8 px per character at 12 px), so that a long one
     // never runs into the next snapshot.
-    let note_chars = ((cell_w - 8.0) / 6.2) as usize;
+    let note_chars = ((cell_w - 8.0) / 6.8) as usize;
     let wrapped: Vec<Vec<String>> = snaps
         .iter()
         .map(|s| s.notes.iter().flat_map(|n| wrap(n, note_chars)).collect())
@@ -291,9 +291,17 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
     let band_h = caption_h + row_h.iter().map(|h| h + GAP_PX).sum::<f64>() + notes as f64 * NOTE_PX;
     let columns = style.columns.max(1);
     let bands = snaps.len().div_ceil(columns).max(1);
-    // Wide enough for the title too (about 8.5 px per character at 16 px bold).
+    // A scale bar: what 0.5 m is on the page at true scale.
+    let bar = if magnify.iter().any(|&m| m != 1.0) {
+        "0.5 m (close-ups magnified as their titles say)"
+    } else {
+        "0.5 m"
+    };
+    // Wide enough for the title and the scale bar's label too (about 8.5 px per character at
+    // 16 px bold, 6.8 at 12 px).
     let width = (LEFT_PX + columns.min(snaps.len().max(1)) as f64 * (cell_w + GAP_PX) + GAP_PX)
-        .max(20.0 + 8.5 * title.chars().count() as f64);
+        .max(20.0 + 8.5 * title.chars().count() as f64)
+        .max(LEFT_PX + 0.5 * scale + 16.0 + 6.8 * bar.chars().count() as f64);
     let sub_lines = wrap(subtitle, ((width - 20.0) / 6.5) as usize).len().max(1);
     let top = TITLE_PX + 15.0 * (sub_lines - 1) as f64;
     let height = top + bands as f64 * (band_h + GAP_PX) + 20.0;
@@ -342,7 +350,7 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
         for (l, line) in alerts[i].iter().enumerate() {
             let _ = write!(
                 svg,
-                r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#d62728">{}</text>"##,
+                r##"<text x="{:.1}" y="{:.1}" font-size="12" fill="#d62728">{}</text>"##,
                 x0 + 4.0,
                 y0 + 28.0 + NOTE_PX * l as f64,
                 esc(line)
@@ -384,7 +392,7 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
             y += NOTE_PX;
             let _ = write!(
                 svg,
-                r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="{}">{}</text>"##,
+                r##"<text x="{:.1}" y="{:.1}" font-size="12" fill="{}">{}</text>"##,
                 x0 + 4.0,
                 y - 4.0,
                 if snap.warn { "#d62728" } else { "#333" },
@@ -393,15 +401,9 @@ pub fn strip(title: &str, subtitle: &str, snaps: &[Snapshot], style: &StripStyle
         }
         maps.push(snap_maps);
     }
-    // A scale bar: what 0.5 m is on the page at true scale.
-    let bar = if magnify.iter().any(|&m| m != 1.0) {
-        "0.5 m (close-ups magnified as their titles say)"
-    } else {
-        "0.5 m"
-    };
     let _ = write!(
         svg,
-        r#"<line x1="{LEFT_PX:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="11">{bar}</text>"#,
+        r#"<line x1="{LEFT_PX:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="12">{bar}</text>"#,
         height - 8.0,
         LEFT_PX + 0.5 * scale,
         height - 8.0,
