@@ -137,71 +137,14 @@ impl Cache {
         let mut bytes = serde_json::to_vec(&head)?;
         bytes.push(b'\n');
         bytes.extend_from_slice(&payload);
-        write_entry(&self.path(key), &bytes)
+        // Atomic and cluster-safe: see `report::write_atomic`.
+        crate::report::write_atomic(&self.path(key), &bytes)
             .map_err(|e| anyhow::anyhow!("writing cache entry {}: {e}", self.path(key).display()))
     }
 
     pub fn dir(&self) -> &Path {
         &self.dir
     }
-}
-
-/// Writes an entry atomically: a temporary file in the entry's own folder (so on the same
-/// filesystem), flushed to disk, then renamed over the entry. A reader sees the old entry or the
-/// new one, never part of one. The temporary name carries the host, the process and a counter,
-/// and is created exclusively: two nodes of a cluster computing the same point (a requeued
-/// array task) each write their own file, and whichever rename comes last leaves the same bytes,
-/// since a point's result does not depend on where it ran.
-fn write_entry(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let dir = path
-        .parent()
-        .ok_or_else(|| std::io::Error::other("a cache entry has a folder"))?;
-    std::fs::create_dir_all(dir)?;
-    let tmp = dir.join(format!(
-        ".{}.{}.{}.{}.tmp",
-        path.file_name().unwrap_or_default().to_string_lossy(),
-        host(),
-        std::process::id(),
-        WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-    ));
-    let result = (|| {
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-/// This machine's name, made safe for a file name (`host` when it cannot be read).
-fn host() -> &'static str {
-    static HOST: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    HOST.get_or_init(|| {
-        let name = std::fs::read_to_string("/proc/sys/kernel/hostname")
-            .ok()
-            .or_else(|| std::env::var("HOSTNAME").ok())
-            .unwrap_or_default();
-        let safe: String = name
-            .trim()
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        if safe.is_empty() { "host".into() } else { safe }
-    })
 }
 
 /// Removes the temporary files (`.<name>.<...>.tmp`) that killed runs left below `dir`.
