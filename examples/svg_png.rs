@@ -1,8 +1,16 @@
 //! Renders SVG figures to PNG with resvg, to look at them: `cargo run --release --example
 //! svg_png -- [--zoom Z] FILE.svg...` writes `FILE.png` beside each.
 
-#[path = "../tests/common/png.rs"]
-mod png;
+use stance::report::raster;
+
+/// `svg` rendered at `zoom` into `png`.
+fn svg_to_png(svg: &std::path::Path, png: &std::path::Path, zoom: f32) -> Result<(), String> {
+    let text = std::fs::read_to_string(svg).map_err(|e| format!("{}: {e}", svg.display()))?;
+    let bytes = raster::render(&text, zoom)
+        .and_then(|r| r.png())
+        .map_err(|e| format!("{}: {e:#}", svg.display()))?;
+    std::fs::write(png, bytes).map_err(|e| format!("{}: {e}", png.display()))
+}
 
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
@@ -26,7 +34,7 @@ fn main() {
     for a in &args {
         let svg = std::path::Path::new(a);
         let out = svg.with_extension("png");
-        match png::svg_to_png(svg, &out, zoom) {
+        match svg_to_png(svg, &out, zoom) {
             Ok(()) => println!("{}", out.display()),
             Err(e) => {
                 eprintln!("{e}");

@@ -246,6 +246,9 @@ fn slurm_dry_run_writes_readable_scripts_and_refuses_tmp() {
             "--time",
             "10:00",
             "--dry-run",
+            // The build tree may itself be under /tmp (a CI clone), which stance slurm refuses
+            // without this; the refusal has its own case below.
+            "--allow-local",
             "--out",
             s(&out),
         ]),
@@ -308,7 +311,16 @@ fn slurm_arrays_give_the_local_report_byte_for_byte() {
     let printed = ok(
         &stance(
             &[
-                &["slurm", "--quick", "--array", "4", "--out", s(&cluster)],
+                // One node: its /tmp is every node's (the build tree may be under /tmp).
+                &[
+                    "slurm",
+                    "--quick",
+                    "--array",
+                    "4",
+                    "--allow-local",
+                    "--out",
+                    s(&cluster),
+                ],
                 &QUICK[..],
             ]
             .concat(),

@@ -1,9 +1,6 @@
 //! Every study under `studies/` runs with its `[quick]` settings and writes what the report
 //! promises: a summary with computed verdicts, complete CSV tables and SVG figures, an index.
 
-#[path = "common/png.rs"]
-mod png;
-
 use std::path::{Path, PathBuf};
 
 fn study_files() -> Vec<PathBuf> {
@@ -274,7 +271,8 @@ fn pictures_and_traces(out: &Path, summary: &serde_json::Value) {
         sim.join("fig2a_model.svg"),
         out.join("atr_response/snapshots_fig5_atr_45.svg"),
     ] {
-        let pic = png::render(&svg, 1.0).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        let pic = stance::report::raster::render(&text, 1.0).unwrap().pixmap;
         let inked = pic
             .pixels()
             .iter()

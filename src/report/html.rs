@@ -81,7 +81,7 @@ pub fn escape(s: &str) -> String {
 
 /// Where a study kind's results come in the papers: TMSR Table I and Figs. 2-3, TMSR Figs.
 /// 4-13, then ATR/UTR Figs. 4 and 6, 5, 7; the engine demo last.
-fn paper_rank(kind: &str) -> u8 {
+pub(crate) fn paper_rank(kind: &str) -> u8 {
     match kind {
         "tmsr" => 0,
         "tmsr_sim" => 1,

@@ -128,27 +128,24 @@ fn escape(s: &str) -> String {
 /// Every figure of every study under `out` (in the order of each `summary.json`), as
 /// `(study/file, path)`.
 fn figures(out: &Path) -> Vec<(String, std::path::PathBuf)> {
-    let mut dirs: Vec<_> = std::fs::read_dir(out)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.join("summary.json").is_file())
-        .collect();
-    dirs.sort();
+    let mut studies: Vec<(u8, String, std::path::PathBuf, serde_json::Value)> =
+        std::fs::read_dir(out)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter_map(|d| {
+                let bytes = std::fs::read(d.join("summary.json")).ok()?;
+                let summary = serde_json::from_slice::<serde_json::Value>(&bytes).ok()?;
+                let study = d.file_name()?.to_string_lossy().to_string();
+                let rank = super::html::paper_rank(summary["kind"].as_str().unwrap_or(""));
+                Some((rank, study, d, summary))
+            })
+            .collect();
+    // The index's order: the papers' own, then the demo.
+    studies.sort_by(|a, b| (a.0, &a.1).cmp(&(b.0, &b.1)));
     let mut v = Vec::new();
-    for d in dirs {
-        let Ok(bytes) = std::fs::read(d.join("summary.json")) else {
-            continue;
-        };
-        let Ok(summary) = serde_json::from_slice::<serde_json::Value>(&bytes) else {
-            continue;
-        };
-        let study = d
-            .file_name()
-            .unwrap_or_default()
-            .to_string_lossy()
-            .to_string();
+    for (_, study, d, summary) in studies {
         for f in summary["figures"].as_array().into_iter().flatten() {
             if let Some(f) = f.as_str()
                 && d.join(f).is_file()
