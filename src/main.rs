@@ -64,35 +64,7 @@ enum Command {
         skipped, so only what failed is computed again.\n\nExample:\n  \
         stance slurm studies/atr_poses.toml --array 8 --partition short --time 1:00:00"
     )]
-    Slurm {
-        /// Study files.
-        #[arg(required = true)]
-        files: Vec<PathBuf>,
-        /// Output folder; it must be on a filesystem every compute node mounts.
-        #[arg(long, default_value = "output")]
-        out: PathBuf,
-        /// Use each study's [quick] settings.
-        #[arg(long)]
-        quick: bool,
-        /// Array tasks per stage.
-        #[arg(long, default_value_t = 4)]
-        array: u32,
-        /// Slurm partition (default: the cluster's default partition).
-        #[arg(long)]
-        partition: Option<String>,
-        /// Time limit of every job, as sbatch --time takes it (e.g. 30:00, 2:00:00).
-        #[arg(long)]
-        time: Option<String>,
-        /// Cores per array task; also the --jobs of each task's stance.
-        #[arg(long, default_value_t = 1)]
-        cpus: u32,
-        /// Write the scripts but submit nothing.
-        #[arg(long)]
-        dry_run: bool,
-        /// Accept an --out under /tmp (only one machine can see it: a one-node cluster).
-        #[arg(long)]
-        allow_local: bool,
-    },
+    Slurm(stance::cli::slurm::SlurmArgs),
     /// Minimum stable reduction (MSR) of a system given as CSV matrices (no header).
     #[command(
         after_help = "Prints one JSON line {\"r_min\",\"decided\",\"n\",\"unstable\",\"stable\",\"marginal\",\"unobservable_unstable\",\"warnings\",...}\n(warnings also go to stderr) and writes Ar.csv Br.csv Cr.csv Tr.csv hsv.csv into --out.\n\nExample:\n  stance reduce --a A.csv --b B.csv --c C.csv --out reduced/"
@@ -236,28 +208,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 ExitCode::FAILURE
             })
         }
-        Command::Slurm {
-            files,
-            out,
-            quick,
-            array,
-            partition,
-            time,
-            cpus,
-            dry_run,
-            allow_local,
-        } => {
-            let args = stance::cli::slurm::SlurmArgs {
-                files,
-                out: out.clone(),
-                quick,
-                array,
-                partition,
-                time,
-                cpus,
-                dry_run,
-                allow_local,
-            };
+        Command::Slurm(args) => {
+            let out = args.out.clone();
             let exe = std::env::current_exe()
                 .and_then(|p| p.canonicalize())
                 .map_err(|e| anyhow::anyhow!("finding the stance executable: {e}"))?;

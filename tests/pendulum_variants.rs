@@ -109,6 +109,60 @@ fn a_bound_set_by_the_horizon_is_flagged_and_a_fall_is_not() {
     assert!(!horizon_limited(&m, &lqr, &s, &d).unwrap());
 }
 
+/// The flag re-bisects only the convergence-limited directions; the definition re-bisects both
+/// with twice the horizon and compares each convergence-limited bound. They must agree, here on
+/// a family grid's cells (some limited by a fall, some by the horizon) of every strategy.
+#[test]
+fn the_one_sided_horizon_check_agrees_with_both_bounds_rebisected() {
+    let m = atlas();
+    let nc = Some(Failure::NotConverged);
+    let (mut flagged, mut limited, mut checked) = (0, 0, 0);
+    // Short horizons, so that slow recoveries meet the convergence rule; at 3.5 s some of those
+    // bounds no longer move with twice the horizon.
+    for horizon in [2.5, 3.5] {
+        let s = Settings {
+            horizon,
+            p_tol: 0.25,
+            ..Settings::default()
+        };
+        let long = Settings {
+            horizon: 2.0 * horizon,
+            ..s.clone()
+        };
+        for y in [0.62, 0.76] {
+            let grid = family_grid(&m, y, &Strategy::ALL, &s, 4, s.p_tol).unwrap();
+            for cell in grid.cells.iter().step_by(2) {
+                let theta = stance::pendulum::robust::family_pose(&m, y, cell).unwrap();
+                for st in Strategy::ALL {
+                    let Ok(ctrl) = Controller::design(&m, &theta, st, &s) else {
+                        continue;
+                    };
+                    let d = bounds_detail(&m, &ctrl, &s, None).unwrap();
+                    let again = bounds_detail(&m, &ctrl, &long, Some(d.bounds)).unwrap();
+                    let moved = |a: f64, b: f64| (a - b).abs() > 2.0 * s.p_tol;
+                    let definition = (d.limit_plus == nc
+                        && moved(d.bounds.p_plus, again.bounds.p_plus))
+                        || (d.limit_minus == nc && moved(d.bounds.p_minus, again.bounds.p_minus));
+                    let flag = horizon_limited(&m, &ctrl, &s, &d).unwrap();
+                    assert_eq!(
+                        flag, definition,
+                        "{horizon} s, {y} m, {st} {theta:?}: {d:?} {again:?}"
+                    );
+                    checked += 1;
+                    limited += usize::from(d.convergence_limited());
+                    flagged += usize::from(flag);
+                }
+            }
+        }
+    }
+    // The cases must include both answers of the flag, or the comparison proves little.
+    eprintln!("{checked} checked, {limited} convergence-limited, {flagged} flagged");
+    assert!(
+        flagged > 0 && limited > flagged,
+        "{checked} {limited} {flagged}"
+    );
+}
+
 /// The search's answer against a dense grid over the whole family, judged by the same rule.
 /// Quick settings (2.5 s horizon, 0.5 kg m/s tolerance) keep it to a minute; the search uses a
 /// 6 x 6 grid, the reference 30 x 30.

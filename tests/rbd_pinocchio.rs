@@ -5,6 +5,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::Deserialize;
 use stance::rbd::{self, Data, RootJoint};
+use std::io::Write;
 use std::path::Path;
 
 #[derive(Deserialize)]
@@ -56,7 +57,11 @@ fn humanoid34_matches_pinocchio() {
 fn talos_matches_pinocchio() {
     let urdf = ".models/talos/talos_reduced.urdf";
     if !Path::new(env!("CARGO_MANIFEST_DIR")).join(urdf).exists() {
-        eprintln!("skipped: {urdf} not installed (make models)");
+        // The raw stderr handle: libtest would swallow an `eprintln!` of a passing test.
+        let _ = writeln!(
+            std::io::stderr(),
+            "\n*** SKIPPED talos_matches_pinocchio: {urdf} not installed (make models) ***"
+        );
         return;
     }
     check("talos_pinocchio.json", urdf);

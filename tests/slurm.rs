@@ -11,6 +11,7 @@
 //! The Slurm test needs `sbatch` (tools/slurm-local.sh starts a one-node cluster; `.ci/run`
 //! calls it) and reports itself SKIPPED, loudly, where there is none.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -293,7 +294,9 @@ fn sbatch_present() -> bool {
 #[test]
 fn slurm_arrays_give_the_local_report_byte_for_byte() {
     if !sbatch_present() {
-        eprintln!(
+        // Straight to the stderr handle, which libtest does not capture: a skip must show.
+        let _ = writeln!(
+            std::io::stderr(),
             "\n\n*** SKIPPED slurm_arrays_give_the_local_report_byte_for_byte: no `sbatch` on \
              PATH. Start a one-node cluster with `sudo bash tools/slurm-local.sh` (CI does). ***\n"
         );

@@ -10,21 +10,35 @@ use anyhow::{Context, Result, anyhow, bail};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The command line of `stance slurm`.
-#[derive(Clone, Debug)]
+/// The command line of `stance slurm` (parsed by clap in main.rs, built directly by tests).
+#[derive(Clone, Debug, clap::Args)]
 pub struct SlurmArgs {
+    /// Study files.
+    #[arg(required = true)]
     pub files: Vec<PathBuf>,
+    /// Output folder; it must be on a filesystem every compute node mounts.
+    #[arg(long, default_value = "output")]
     pub out: PathBuf,
+    /// Use each study's [quick] settings.
+    #[arg(long)]
     pub quick: bool,
     /// Array tasks per stage.
+    #[arg(long, default_value_t = 4)]
     pub array: u32,
+    /// Slurm partition (default: the cluster's default partition).
+    #[arg(long)]
     pub partition: Option<String>,
-    /// Time limit of every job, in any format sbatch's `--time` accepts.
+    /// Time limit of every job, as sbatch --time takes it (e.g. 30:00, 2:00:00).
+    #[arg(long)]
     pub time: Option<String>,
-    /// Cores per array task (and `--jobs` of the stance it runs).
+    /// Cores per array task; also the --jobs of each task's stance.
+    #[arg(long, default_value_t = 1)]
     pub cpus: u32,
+    /// Write the scripts but submit nothing.
+    #[arg(long)]
     pub dry_run: bool,
-    /// Accept an `--out` that only this machine can see (a one-node cluster).
+    /// Accept an --out under /tmp (only one machine can see it: a one-node cluster).
+    #[arg(long)]
     pub allow_local: bool,
 }
 

@@ -237,9 +237,10 @@ pub fn bounds_detail(
     })
 }
 
-/// Whether a bound set by the convergence rule depends on the horizon: the bounds are bisected
-/// again with twice the horizon (from the first ones as guesses), and a convergence-limited
-/// bound that moves by more than `2 p_tol` is horizon-limited. A bound set by a fall is never.
+/// Whether a bound set by the convergence rule depends on the horizon: each
+/// convergence-limited bound is bisected again with twice the horizon (from the first as its
+/// guess), and one that moves by more than `2 p_tol` is horizon-limited. A bound set by a fall
+/// is never, so its direction is not run again, and the first bound that moves decides.
 pub fn horizon_limited(
     model: &Model,
     ctrl: &Controller,
@@ -253,13 +254,29 @@ pub fn horizon_limited(
         horizon: 2.0 * settings.horizon,
         ..settings.clone()
     };
-    let again = bounds_detail(model, ctrl, &long, Some(detail.bounds))?;
     let moved = |a: f64, b: f64| (a - b).abs() > 2.0 * settings.p_tol;
     let nc = Some(Failure::NotConverged);
-    Ok(
-        (detail.limit_plus == nc && moved(detail.bounds.p_plus, again.bounds.p_plus))
-            || (detail.limit_minus == nc && moved(detail.bounds.p_minus, again.bounds.p_minus)),
-    )
+    let sides = [
+        (detail.limit_plus, detail.bounds.p_plus, 1.0),
+        (detail.limit_minus, -detail.bounds.p_minus, -1.0),
+    ];
+    let mut trials = Trials::new(model, ctrl, &long)?;
+    // Without a recovery from rest over the long horizon both bounds would be 0.
+    let recovers_at_rest = trials.recovers(0.0);
+    for (limit, b, sign) in sides {
+        if limit != nc {
+            continue;
+        }
+        let again = if recovers_at_rest {
+            bisect(&mut trials, sign, Some(b)).0
+        } else {
+            0.0
+        };
+        if moved(b, again) {
+            return Ok(true);
+        }
+    }
+    Ok(false)
 }
 
 /// Designs the LQR about `theta_star` and bisects both bounds of `strategy`.

@@ -387,6 +387,27 @@ impl Model {
     }
 }
 
+/// `(sin x, cos x)` in one libm call where the C library has `sincos` (glibc computes both
+/// with the same routines as its `sin` and `cos`, so the bits are theirs: a unit test checks);
+/// `f64::sin_cos` (two calls) elsewhere. A quarter of a bisection's time was these two calls.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        unsafe extern "C" {
+            fn sincos(x: f64, s: *mut f64, c: *mut f64);
+        }
+        let (mut s, mut c) = (0.0, 0.0);
+        // SAFETY: glibc's sincos writes one f64 through each valid, exclusive pointer.
+        unsafe { sincos(x, &mut s, &mut c) };
+        (s, c)
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        x.sin_cos()
+    }
+}
+
 /// Allocation-free evaluation of the dynamics at one state, for the RK4 inner loop.
 ///
 /// After [`Dynamics::eval`]: `phi`, `phid`, the `L D L^T` factors of `M_phi`, the drift
@@ -440,7 +461,7 @@ impl Dynamics {
         model.absolute(&theta[..n], &mut self.phi[..n]);
         model.absolute(&thetadot[..n], &mut self.phid[..n]);
         for k in 0..n {
-            let (s, c) = self.phi[k].sin_cos();
+            let (s, c) = sin_cos(self.phi[k]);
             self.sin[k] = s;
             self.cos[k] = c;
         }
@@ -600,5 +621,24 @@ mod tests {
             (bits(&qdd), bits(&dy.c), dy.f0.to_bits(), bits(&dy.drift))
         );
         assert!(qdd.iter().all(|q| q.is_finite() && q.abs() > 1e-6));
+    }
+
+    #[test]
+    fn one_call_sin_cos_has_the_bits_of_two() {
+        let mut x: f64 = -40.0;
+        let mut seen = 0;
+        while x < 40.0 {
+            for v in [x, x.next_up(), 1e-300 * x, 1e6 * x] {
+                let (s, c) = sin_cos(v);
+                assert_eq!(
+                    (s.to_bits(), c.to_bits()),
+                    (v.sin().to_bits(), v.cos().to_bits()),
+                    "x = {v:e}"
+                );
+                seen += 1;
+            }
+            x += 0.001_234_567;
+        }
+        assert!(seen > 100_000);
     }
 }

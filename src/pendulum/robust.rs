@@ -298,6 +298,43 @@ pub fn family_grid(
     })
 }
 
+/// The continuation starts worth a local search at one height: each neighbouring height's
+/// optimum in turn, unless its posture (`u[1..]`, in family-grid cells of
+/// [`family_box`]) is within `pose.continuation_radius` of the height's own first-pass
+/// optimum `own` or of a start already kept, on the same knee branch. The search along
+/// `x_com` finds the symmetric pose of a posture from any `x_com`, so `x_com` is not compared.
+/// With one link there is no posture and every distinct neighbour is kept.
+pub fn continuation_starts(
+    model: &Model,
+    settings: &Settings,
+    own: Option<&FamilyCell>,
+    neighbours: &[FamilyCell],
+) -> Vec<FamilyCell> {
+    let (lo, hi) = family_box(model, settings);
+    let cells = (settings.pose.robust_grid.max(2) - 1) as f64;
+    let radius = settings.pose.continuation_radius;
+    let near = |a: &FamilyCell, b: &FamilyCell| {
+        if a.branch != b.branch || a.u.len() != b.u.len() {
+            return false;
+        }
+        if a.u.len() <= 1 {
+            return a.key() == b.key();
+        }
+        (1..a.u.len()).all(|j| {
+            let width = (hi[j] - lo[j]) / cells;
+            (a.u[j] - b.u[j]).abs() <= radius * width
+        }) && (radius > 0.0 || a.key() == b.key())
+    };
+    let mut kept: Vec<FamilyCell> = Vec::new();
+    for c in neighbours {
+        if own.is_some_and(|o| near(o, c)) || kept.iter().any(|k| near(k, c)) {
+            continue;
+        }
+        kept.push(c.clone());
+    }
+    kept
+}
+
 /// A robust pose with its bounds and cost.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobustPose {
@@ -845,5 +882,41 @@ mod tests {
         // Asymmetry +2 at 0.0 and -10 at 0.02: the crossing is a sixth of the way along.
         assert!((start.cell.u[0] - 0.02 / 6.0).abs() < 1e-12);
         assert!((start.slope - (-600.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn continuation_skips_neighbours_in_a_searched_basin_only() {
+        let model = Model::atlas3(9.81).unwrap();
+        let mut settings = Settings::default();
+        settings.pose.robust_grid = 8;
+        let (lo, hi) = family_box(&model, &settings);
+        let cell_width = (hi[1] - lo[1]) / 7.0;
+        let at = |branch: f64, x: f64, phi3: f64| FamilyCell {
+            branch,
+            u: vec![x, phi3],
+        };
+        let own = at(1.0, 0.05, 0.3);
+        let neighbours = [
+            // Same posture, another x_com: the root search along x_com lands on own.
+            at(1.0, 0.12, 0.3 + 0.4 * cell_width),
+            // Beyond half a cell: a basin not yet searched.
+            at(1.0, 0.05, 0.3 + 0.6 * cell_width),
+            // The other knee branch is always another basin.
+            at(-1.0, 0.05, 0.3),
+        ];
+        let kept = continuation_starts(&model, &settings, Some(&own), &neighbours);
+        assert_eq!(kept, neighbours[1..].to_vec());
+        // Without a first-pass optimum, the second start is within half a cell of the first.
+        let kept = continuation_starts(&model, &settings, None, &neighbours);
+        assert_eq!(kept, vec![neighbours[0].clone(), neighbours[2].clone()]);
+        // Radius 0: every distinct neighbour is a start; an identical one is not.
+        settings.pose.continuation_radius = 0.0;
+        let twice = [neighbours[0].clone(), neighbours[0].clone()];
+        assert_eq!(
+            continuation_starts(&model, &settings, Some(&own), &twice).len(),
+            1
+        );
+        let kept = continuation_starts(&model, &settings, Some(&own), &neighbours);
+        assert_eq!(kept, neighbours.to_vec());
     }
 }

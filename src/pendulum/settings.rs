@@ -119,6 +119,13 @@ pub struct PoseSettings {
     /// Weight of the steady-state effort (N^2 m^2) added to `(p+ + p-)^2` to break ties.
     #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub tie_weight: f64,
+    /// A neighbouring height's optimum is a continuation start only if its posture lies more
+    /// than this many family-grid cells (in every posture coordinate's largest difference) from
+    /// the height's own first-pass optimum or from an earlier start, or on the other knee
+    /// branch: closer, the local search walks into the basin it has already searched. `0`
+    /// restarts from every distinct neighbour.
+    #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
+    pub continuation_radius: f64,
 }
 
 impl Default for PoseSettings {
@@ -133,6 +140,7 @@ impl Default for PoseSettings {
             weak_fraction: 0.6,
             link_margin: 0.05,
             tie_weight: 1e-8,
+            continuation_radius: 0.5,
         }
     }
 }

@@ -13,7 +13,9 @@ use super::atr_common::{
 };
 use crate::pendulum::bounds::{horizon_limited, run_impulse, scan_impulses};
 use crate::pendulum::pose::{Criterion, Pose, check_reachable, effort_pose, effort_pose_settings};
-use crate::pendulum::robust::{FamilyCell, FamilyGrid, RobustPose, family_grid, robust_pose};
+use crate::pendulum::robust::{
+    FamilyCell, FamilyGrid, RobustPose, continuation_starts, family_grid, robust_pose,
+};
 use crate::pendulum::{
     Bounds, Controller, Failure, Model, Settings, SimOptions, Strategy, bounds_detail,
 };
@@ -212,6 +214,7 @@ struct Grid {
     ys: Vec<f64>,
     /// Horizon-limited cells of the family grids (all heights and strategies).
     grid_limited: usize,
+    continuation: Continuation,
     /// In [`Grid::cells`] order.
     poses: Vec<PoseOut>,
     /// Per cell, per strategy in [`Strategy::ALL`] order; `None` where the pose does not exist.
@@ -224,6 +227,7 @@ impl Grid {
         Grid {
             ys,
             grid_limited: 0,
+            continuation: Continuation::default(),
             poses,
             bounds: vec![None; n],
         }
@@ -369,6 +373,13 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         .sum();
     ctx.summary("robust_cost_evaluations", evals.into());
     ctx.summary(
+        "continuation_starts",
+        serde_json::json!({
+            "offered": grid.continuation.offered,
+            "searched": grid.continuation.started,
+        }),
+    );
+    ctx.summary(
         "horizon_limited",
         serde_json::json!({
             "robust_search_evaluations": limited,
@@ -452,10 +463,11 @@ fn compute(ctx: &mut StudyContext, links: &str, s: &Settings, ys: &[f64]) -> Res
         )
         .ok())
     })?;
-    let robust = robust_poses(ctx, links, &m, s, ys, &grids)?;
+    let (robust, continuation) = robust_poses(ctx, links, &m, s, ys, &grids)?;
     let mut poses = sse;
     poses.extend(robust);
     let mut grid = Grid::new(ys.to_vec(), poses);
+    grid.continuation = continuation;
     grid.grid_limited = grids
         .iter()
         .map(|g| {
@@ -511,7 +523,7 @@ fn robust_poses(
     s: &Settings,
     ys: &[f64],
     grids: &[Option<FamilyGrid>],
-) -> Result<Vec<PoseOut>> {
+) -> Result<(Vec<PoseOut>, Continuation)> {
     let cells: Vec<(usize, Strategy)> = Strategy::ALL
         .into_iter()
         .flat_map(|st| (0..ys.len()).map(move |y| (y, st)))
@@ -554,15 +566,19 @@ fn robust_poses(
         let i = cells.iter().position(|&c| c == (y, st))?;
         first[i].as_ref()
     };
+    let mut offered = 0;
     let second_points: Vec<RobustPoint> = cells
         .iter()
         .map(|&(y, st)| {
-            let mut from = Vec::new();
+            let mut neighbours = Vec::new();
             for ny in [y.wrapping_sub(1), y + 1] {
                 if let Some(r) = (ny < ys.len()).then(|| at(ny, st)).flatten() {
-                    from.push(FamilyCell::of(m, &r.pose.theta));
+                    neighbours.push(FamilyCell::of(m, &r.pose.theta));
                 }
             }
+            offered += neighbours.len();
+            let own = at(y, st).map(|r| FamilyCell::of(m, &r.pose.theta));
+            let from = continuation_starts(m, &strategy_settings(s, st), own.as_ref(), &neighbours);
             RobustPoint {
                 links,
                 y_com: ys[y],
@@ -579,7 +595,11 @@ fn robust_poses(
             }
             search(p, &p.settings)
         })?;
-    Ok(first
+    let continuation = Continuation {
+        offered,
+        started: second_points.iter().map(|p| p.continuation.len()).sum(),
+    };
+    let poses = first
         .into_iter()
         .zip(second)
         .zip(&cells)
@@ -597,7 +617,16 @@ fn robust_poses(
                 None => PoseOut::failed(ys[y], "no admissible pose with a controller".into()),
             }
         })
-        .collect())
+        .collect();
+    Ok((poses, continuation))
+}
+
+/// Neighbouring heights' optima offered as continuation starts, and those searched from
+/// (the others lay within `continuation_radius` of a basin already searched).
+#[derive(Debug, Clone, Copy, Default)]
+struct Continuation {
+    offered: usize,
+    started: usize,
 }
 
 /// The bounds of every strategy at every pose, each with its limiting rules, the horizon

@@ -11,6 +11,7 @@
 // Each includer uses its own subset.
 #![allow(dead_code)]
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -36,9 +37,12 @@ pub fn chromium() -> Option<PathBuf> {
             }
         }
     }
-    eprintln!(
-        "SKIPPED: chromium not found on PATH (run tools/install-chromium.sh, or set \
-         STANCE_CHROMIUM); the browser checks of this test did not run"
+    // Straight to the stderr handle: libtest captures `eprintln!` of a passing test, and a
+    // skip must show without --nocapture.
+    let _ = writeln!(
+        std::io::stderr(),
+        "\n*** SKIPPED: chromium not found on PATH (run tools/install-chromium.sh, or set \
+         STANCE_CHROMIUM); the browser checks of this test did not run ***"
     );
     None
 }
