@@ -3,7 +3,7 @@ CARGO ?= cargo
 STUDIES := $(wildcard studies/*.toml)
 OUT ?= output
 
-.PHONY: study test bench clean quick models fuzz
+.PHONY: study test bench clean quick models fuzz optimality
 
 study: models
 	$(CARGO) run --release --bin stance -- study $(STUDIES) --out $(OUT)
@@ -29,6 +29,11 @@ MINUTES ?= 10
 RUN ?= full
 fuzz: models
 	STANCE_FUZZ_MINUTES=$(MINUTES) STANCE_FUZZ_RUN=$(RUN) $(CARGO) test --release --test fuzz_studies fuzz_for_minutes -- --ignored --nocapture
+
+# Issue 13's global-optimality check of the robust-pose search against a 100 x 100 grid over
+# the pose family at three heights (quick bisection settings; several minutes on 2 cores).
+optimality:
+	$(CARGO) test --release --test pendulum_variants -- --ignored --nocapture
 
 # Third-party robot descriptions used by the example studies (never committed).
 models:

@@ -163,20 +163,20 @@ fn the_one_sided_horizon_check_agrees_with_both_bounds_rebisected() {
     );
 }
 
-/// The search's answer against a dense grid over the whole family, judged by the same rule.
-/// Quick settings (2.5 s horizon, 0.5 kg m/s tolerance) keep it to a minute; the search uses a
-/// 6 x 6 grid, the reference 30 x 30.
-#[test]
-fn the_robust_search_is_no_worse_than_a_dense_grid_over_the_family() {
+/// The search's answer against a dense `dense x dense` grid over the whole family at three
+/// heights, judged by the same rule. A coarse bisection tolerance (0.5 kg m/s) and the given
+/// horizon; the search uses a 6 x 6 grid.
+fn robust_search_against_a_dense_grid(dense: usize, horizon: f64) {
     let m = atlas();
     let mut s = Settings {
-        horizon: 2.5,
+        horizon,
         p_tol: 0.5,
         ..Settings::default()
     };
     s.pose.robust_grid = 6;
     s.pose.grid_p_tol = 1.0;
     s.pose.robust_iters = 6;
+    let mut worse = Vec::new();
     for (y, st) in [
         (0.66, Strategy::Lqr),
         (0.76, Strategy::Atr),
@@ -184,18 +184,46 @@ fn the_robust_search_is_no_worse_than_a_dense_grid_over_the_family() {
     ] {
         let grid = family_grid(&m, y, &[st], &s, 6, 1.0).unwrap();
         let found = robust_pose(&m, y, st, &s, &grid, &[]).unwrap();
-        let dense = family_grid(&m, y, &[st], &s, 30, s.p_tol).unwrap();
-        let (_, best_e, best) = grid_optimum(&m, &dense, st, &s).unwrap();
+        let reference = family_grid(&m, y, &[st], &s, dense, s.p_tol).unwrap();
+        let (_, best_e, best) = grid_optimum(&m, &reference, st, &s).unwrap();
         assert!(!found.evaluation.horizon_limited, "{y} {st}: {found:?}");
         // Scores are excess^2 + tie_weight * effort: allow 1% of the effort term.
         let slack = 0.01 * s.pose.tie_weight * found.pose.effort;
-        assert!(
-            found.score <= best + slack,
-            "{y} m, {st}: search {} ({:?}, effort {}) vs dense grid {best} ({:?})",
+        eprintln!(
+            "{y} m, {st}: search {:.6e} ({:?}) vs {dense} x {dense} grid {best:.6e} ({:?}, {} cells)",
             found.score,
             found.bounds(),
-            found.pose.effort,
-            best_e.bounds()
+            best_e.bounds(),
+            reference.cells.len()
         );
+        if found.score > best + slack {
+            worse.push(format!(
+                "{y} m, {st}: search {} ({:?}, effort {}) vs dense grid {best} ({:?})",
+                found.score,
+                found.bounds(),
+                found.pose.effort,
+                best_e.bounds()
+            ));
+        }
     }
+    // Every height is checked before failing, so one run shows them all.
+    assert!(worse.is_empty(), "{}", worse.join("\n"));
+}
+
+/// 30 x 30 with a 2.5 s horizon: about a minute, in every `make test`.
+#[test]
+fn the_robust_search_is_no_worse_than_a_dense_grid_over_the_family() {
+    robust_search_against_a_dense_grid(30, 2.5);
+}
+
+/// Issue 13's 100 x 100 grid with the study's 5 s horizon: about 10 minutes on 2 cores even
+/// in release, so `make optimality` runs it (`cargo test --release --test pendulum_variants
+/// -- --ignored`). With a 2.5 s horizon the same grid beats the search at 0.76 m for ATR
+/// (asymmetry 1.73 against 2.74 kg m/s: with that horizon no admissible pose there is
+/// symmetric within the 1 kg m/s resolution, and the search stops short of the least
+/// asymmetric one); see the README.
+#[test]
+#[ignore]
+fn the_robust_search_is_no_worse_than_a_100_by_100_grid_over_the_family() {
+    robust_search_against_a_dense_grid(100, 5.0);
 }

@@ -295,6 +295,17 @@ pub fn gain_percent(a: f64, b: f64) -> f64 {
 }
 
 /// A percent range compared with the paper's: each end within `tol` percentage points.
+/// How far each end of a range is from the paper's (percentage points, rounded as printed):
+/// the agreement tolerance at which the claim would be reproduced, since ours is a choice.
+pub fn range_offsets(ours: (f64, f64), paper: (f64, f64)) -> String {
+    let off = |a: f64, b: f64| (a.round() - b.round()).abs();
+    format!(
+        "ends {:.0} and {:.0} points off",
+        off(ours.0, paper.0),
+        off(ours.1, paper.1)
+    )
+}
+
 pub fn range_matches(ours: (f64, f64), paper: (f64, f64), tol: f64) -> bool {
     (ours.0 - paper.0).abs() <= tol && (ours.1 - paper.1).abs() <= tol
 }

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::StudyContext;
 use super::atr_common::{
     Heights, SweepConfig, bound_settings, claim, gain_percent, model, range, range_matches,
-    strategy_settings, verdict, write_variant_claims,
+    range_offsets, strategy_settings, verdict, write_variant_claims,
 };
 use crate::pendulum::bounds::{horizon_limited, run_impulse, scan_impulses};
 use crate::pendulum::pose::{Criterion, Pose, check_reachable, effort_pose, effort_pose_settings};
@@ -1206,7 +1206,12 @@ fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
                 label(family)
             ),
             format!("{lo:.0}% .. {hi:.0}%"),
-            format!("{:.0}% .. {:.0}%", r.0, r.1),
+            format!(
+                "{:.0}% .. {:.0}% ({})",
+                r.0,
+                r.1,
+                range_offsets(r, (lo, hi))
+            ),
             verdict(!g.is_empty(), range_matches(r, (lo, hi), tol)),
         )
         .figure("fig4cf_bounds.svg")
@@ -1223,7 +1228,10 @@ fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
              points)"
             ),
             format!("{want:.0}%"),
-            format!("{top:.0}%"),
+            format!(
+                "{top:.0}% ({:.0} points off)",
+                (top.round() - want.round()).abs()
+            ),
             verdict(!g.is_empty(), (top - want).abs() <= tol),
         )
         .figure("fig4cf_bounds.svg")
@@ -1257,7 +1265,12 @@ fn pooled_gain_claim(grid: &Grid, paper: &Paper) -> Claim {
              {lo:.0}% to {hi:.0}% (ends within {tol} points)"
         ),
         format!("{lo:.0}% .. {hi:.0}%"),
-        format!("{:.0}% .. {:.0}%", r.0, r.1),
+        format!(
+            "{:.0}% .. {:.0}% ({})",
+            r.0,
+            r.1,
+            range_offsets(r, (lo, hi))
+        ),
         verdict(!g.is_empty(), range_matches(r, (lo, hi), tol)),
     )
     .kind(ClaimKind::Check)
@@ -1265,13 +1278,38 @@ fn pooled_gain_claim(grid: &Grid, paper: &Paper) -> Claim {
     .table("fig4_bounds.csv")
 }
 
+/// Neighbouring-height pose steps needed before their median explains a bound's step.
+const MIN_STEPS_FOR_MEDIAN: usize = 5;
+
 /// Our check of the robust search: at each strategy's paper pose, neighbouring heights' bounds
-/// differ by less than `smooth_fraction`, unless the rule that limits the bound changes.
+/// differ by less than `smooth_fraction`, unless the rule that limits the bound changes or the
+/// pose moved no more than twice its median step.
 fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
     let frac = paper.agreement.smooth_fraction;
-    let (mut jumps, mut explained, mut pairs) = (Vec::new(), 0usize, 0usize);
+    let (mut jumps, mut by_rule, mut by_slope, mut pairs) = (Vec::new(), 0usize, Vec::new(), 0);
     for st in Strategy::ALL {
         let c = paper_pose(st);
+        // How far the chosen pose moves between neighbouring heights (largest joint-angle
+        // change, rad), and its median over the sweep: a bound that steps while its pose moves
+        // no more than usual is the bound's own slope, not the search jumping between basins.
+        let step = |y: usize| -> Option<f64> {
+            let (a, b) = (grid.pose(c, y - 1), grid.pose(c, y));
+            (a.error.is_none() && b.error.is_none() && a.theta.len() == b.theta.len()).then(|| {
+                a.theta
+                    .iter()
+                    .zip(&b.theta)
+                    .map(|(p, q)| (p - q).abs())
+                    .fold(0.0, f64::max)
+            })
+        };
+        let mut steps: Vec<f64> = (1..grid.ny()).filter_map(step).collect();
+        steps.sort_by(f64::total_cmp);
+        // Too few heights make the median the step itself: no slope explanation then.
+        let median = if steps.len() >= MIN_STEPS_FOR_MEDIAN {
+            steps[steps.len() / 2]
+        } else {
+            f64::NAN
+        };
         for y in 1..grid.ny() {
             let (Some(a), Some(b)) = (grid.bound(c, y - 1, st), grid.bound(c, y, st)) else {
                 continue;
@@ -1297,36 +1335,60 @@ fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
                 if rel <= frac {
                     continue;
                 }
+                let what = format!(
+                    "{} {dir} at the {} poses {:.2}->{:.2} m: {pa:.1} -> {pb:.1}",
+                    st.name().to_uppercase(),
+                    label(c),
+                    grid.ys[y - 1],
+                    grid.ys[y]
+                );
                 if la != lb {
-                    explained += 1;
+                    by_rule += 1;
+                } else if let Some(d) = step(y).filter(|d| *d <= 2.0 * median) {
+                    by_slope.push(format!(
+                        "{what} (the pose moved {d:.3} rad, median step {median:.3} rad)"
+                    ));
                 } else {
                     jumps.push(format!(
-                        "{} {dir} {:.2}->{:.2} m: {pa:.1} -> {pb:.1}",
-                        st.name().to_uppercase(),
-                        grid.ys[y - 1],
-                        grid.ys[y]
+                        "{what} (the pose moved {:.3} rad, median step {median:.3} rad)",
+                        step(y).unwrap_or(f64::NAN)
                     ));
                 }
             }
         }
     }
+    let mut ours = if jumps.is_empty() {
+        format!(
+            "{pairs} neighbour pairs; no step larger than {:.0}% without a reason",
+            100.0 * frac
+        )
+    } else {
+        format!(
+            "{} unexplained steps of {pairs}: {}",
+            jumps.len(),
+            jumps.join("; ")
+        )
+    };
+    ours.push_str(&format!(
+        "; {by_rule} larger steps at a change of limiting rule"
+    ));
+    if !by_slope.is_empty() {
+        ours.push_str(&format!(
+            "; {} where the pose moved no more than twice its median step: {}",
+            by_slope.len(),
+            by_slope.join("; ")
+        ));
+    }
     claim(
         "atr_robust_bounds_smooth",
         &format!(
             "Our check of the pose search: neighbouring heights' bounds at the robust poses \
-             differ by < {:.0}% unless the limiting rule changes",
+             differ by < {:.0}% unless the limiting rule changes or the pose moved no more than \
+             twice its median step (the bound's own slope, not a jump between basins)",
             100.0 * frac
         ),
         "-",
-        if jumps.is_empty() {
-            format!("{pairs} neighbour pairs; {explained} larger steps, each at a change of rule")
-        } else {
-            format!(
-                "{} unexplained steps of {pairs} ({explained} at a change of rule): {}",
-                jumps.len(),
-                jumps.join("; ")
-            )
-        },
+        ours,
         verdict(pairs > 0, jumps.is_empty()),
     )
     .kind(ClaimKind::Check)
@@ -1383,7 +1445,12 @@ fn own_pose_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
                 st.name().to_uppercase()
             ),
             format!("+{lo:.0}% .. +{hi:.0}%"),
-            format!("{:+.0}% .. {:+.0}%", r.0, r.1),
+            format!(
+                "{:+.0}% .. {:+.0}% ({})",
+                r.0,
+                r.1,
+                range_offsets(r, (lo, hi))
+            ),
             verdict(!v.is_empty(), range_matches(r, (lo, hi), tol)),
         )
         // ATR's own robust poses are a family of ours, not the paper's.
@@ -1671,6 +1738,47 @@ mod tests {
         let get = |id: &str| g.iter().find(|(i, _)| i == id).unwrap().1;
         assert_eq!(get("atr_gain_sse"), Verdict::Reproduced);
         assert_eq!(get("atr_gain_lqr_pose"), Verdict::Reproduced);
+    }
+
+    /// Eight heights, every pose moving 0.01 rad per height and every bound 1% per height,
+    /// except one 15% step of LQR's p+: explained when its pose moved as usual, not when the
+    /// pose jumped 0.1 rad (another basin).
+    fn stepped(jump_rad: f64) -> Grid {
+        let ny = 8;
+        let poses = Grid::cells(ny)
+            .map(|(_, y)| {
+                let d = 0.01 * y as f64 + if y >= 4 { jump_rad } else { 0.0 };
+                PoseOut {
+                    theta: vec![0.1 + d, 0.2, 0.3],
+                    ..pose(0.05, 1.0)
+                }
+            })
+            .collect();
+        let mut grid = Grid::new((0..ny).map(|y| 0.6 + 0.01 * y as f64).collect(), poses);
+        for (c, y) in Grid::cells(ny) {
+            let f = 1.0 + 0.01 * y as f64;
+            let plus = if y >= 4 { 20.0 * f * 0.85 } else { 20.0 * f };
+            for st in Strategy::ALL {
+                grid.set_bound(c, y, st, bound(plus, -20.0 * f));
+            }
+        }
+        grid
+    }
+
+    #[test]
+    fn a_step_where_the_pose_moved_as_usual_is_the_bounds_slope() {
+        let smooth = |g: &Grid| {
+            claims(g, &paper())
+                .into_iter()
+                .find(|c| c.id == "atr_robust_bounds_smooth")
+                .unwrap()
+        };
+        let c = smooth(&stepped(0.0));
+        assert_eq!(c.verdict, Verdict::Reproduced, "{}", c.ours);
+        assert!(c.ours.contains("moved no more than twice"), "{}", c.ours);
+        let c = smooth(&stepped(0.1));
+        assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
+        assert!(c.ours.contains("unexplained"), "{}", c.ours);
     }
 
     #[test]
