@@ -1278,37 +1278,41 @@ fn pooled_gain_claim(grid: &Grid, paper: &Paper) -> Claim {
     .table("fig4_bounds.csv")
 }
 
-/// Neighbouring-height pose steps needed before their median explains a bound's step.
-const MIN_STEPS_FOR_MEDIAN: usize = 5;
-
 /// Our check of the robust search: at each strategy's paper pose, neighbouring heights' bounds
 /// differ by less than `smooth_fraction`, unless the rule that limits the bound changes or the
-/// pose moved no more than twice its median step.
+/// pose moved on along its path (same direction, no more than twice the adjacent steps).
 fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
     let frac = paper.agreement.smooth_fraction;
     let (mut jumps, mut by_rule, mut by_slope, mut pairs) = (Vec::new(), 0usize, Vec::new(), 0);
     for st in Strategy::ALL {
         let c = paper_pose(st);
-        // How far the chosen pose moves between neighbouring heights (largest joint-angle
-        // change, rad), and its median over the sweep: a bound that steps while its pose moves
-        // no more than usual is the bound's own slope, not the search jumping between basins.
-        let step = |y: usize| -> Option<f64> {
+        // How the chosen pose moves between neighbouring heights. A bound that steps while
+        // its pose moves no more than twice the larger adjacent step, in the same direction as
+        // the adjacent steps, follows a continuous path of poses (its own slope, which may
+        // steepen, as near full knee extension); a spike or a zigzag reverses direction and is
+        // the search jumping between basins.
+        let delta = |y: usize| -> Option<Vec<f64>> {
+            if y == 0 || y >= grid.ny() {
+                return None;
+            }
             let (a, b) = (grid.pose(c, y - 1), grid.pose(c, y));
-            (a.error.is_none() && b.error.is_none() && a.theta.len() == b.theta.len()).then(|| {
-                a.theta
-                    .iter()
-                    .zip(&b.theta)
-                    .map(|(p, q)| (p - q).abs())
-                    .fold(0.0, f64::max)
-            })
+            (a.error.is_none() && b.error.is_none() && a.theta.len() == b.theta.len())
+                .then(|| a.theta.iter().zip(&b.theta).map(|(p, q)| q - p).collect())
         };
-        let mut steps: Vec<f64> = (1..grid.ny()).filter_map(step).collect();
-        steps.sort_by(f64::total_cmp);
-        // Too few heights make the median the step itself: no slope explanation then.
-        let median = if steps.len() >= MIN_STEPS_FOR_MEDIAN {
-            steps[steps.len() / 2]
-        } else {
-            f64::NAN
+        let size = |d: &[f64]| d.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+        // (this step, the larger adjacent step) when the pose keeps its direction, else None.
+        let continuous = |y: usize| -> Option<(f64, f64)> {
+            let d = delta(y)?;
+            let adjacent: Vec<Vec<f64>> =
+                [delta(y - 1), delta(y + 1)].into_iter().flatten().collect();
+            if adjacent.is_empty() || adjacent.iter().any(|a| dot(&d, a) <= 0.0) {
+                return None;
+            }
+            Some((
+                size(&d),
+                adjacent.iter().map(|a| size(a)).fold(0.0, f64::max),
+            ))
         };
         for y in 1..grid.ny() {
             let (Some(a), Some(b)) = (grid.bound(c, y - 1, st), grid.bound(c, y, st)) else {
@@ -1342,17 +1346,22 @@ fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
                     grid.ys[y - 1],
                     grid.ys[y]
                 );
+                let moved = match continuous(y) {
+                    Some((d, near)) => format!(
+                        "(the pose moved {d:.3} rad, the adjacent steps up to {near:.3} rad, \
+                         same direction)"
+                    ),
+                    None => format!(
+                        "(the pose moved {:.3} rad, reversing or without neighbours)",
+                        delta(y).map_or(f64::NAN, |d| size(&d))
+                    ),
+                };
                 if la != lb {
                     by_rule += 1;
-                } else if let Some(d) = step(y).filter(|d| *d <= 2.0 * median) {
-                    by_slope.push(format!(
-                        "{what} (the pose moved {d:.3} rad, median step {median:.3} rad)"
-                    ));
+                } else if continuous(y).is_some_and(|(d, near)| d <= 2.0 * near) {
+                    by_slope.push(format!("{what} {moved}"));
                 } else {
-                    jumps.push(format!(
-                        "{what} (the pose moved {:.3} rad, median step {median:.3} rad)",
-                        step(y).unwrap_or(f64::NAN)
-                    ));
+                    jumps.push(format!("{what} {moved}"));
                 }
             }
         }
@@ -1374,7 +1383,8 @@ fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
     ));
     if !by_slope.is_empty() {
         ours.push_str(&format!(
-            "; {} where the pose moved no more than twice its median step: {}",
+            "; {} where the pose moved on, in the direction and no more than twice the size of \
+             its adjacent steps: {}",
             by_slope.len(),
             by_slope.join("; ")
         ));
@@ -1383,8 +1393,9 @@ fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
         "atr_robust_bounds_smooth",
         &format!(
             "Our check of the pose search: neighbouring heights' bounds at the robust poses \
-             differ by < {:.0}% unless the limiting rule changes or the pose moved no more than \
-             twice its median step (the bound's own slope, not a jump between basins)",
+             differ by < {:.0}% unless the limiting rule changes or the pose moved on, in the \
+             direction and no more than twice the size of its adjacent steps (a continuous path \
+             of poses, not a jump between basins)",
             100.0 * frac
         ),
         "-",
@@ -1741,13 +1752,19 @@ mod tests {
     }
 
     /// Eight heights, every pose moving 0.01 rad per height and every bound 1% per height,
-    /// except one 15% step of LQR's p+: explained when its pose moved as usual, not when the
-    /// pose jumped 0.1 rad (another basin).
+    /// except one 15% step of p+: explained when its pose moved as the adjacent steps did, not
+    /// when the pose jumped 0.1 rad (another basin).
     fn stepped(jump_rad: f64) -> Grid {
+        zigzag(jump_rad, false)
+    }
+
+    /// [`stepped`], the jump at height 4 only (`spike`: back on the path at 5).
+    fn zigzag(jump_rad: f64, spike: bool) -> Grid {
         let ny = 8;
         let poses = Grid::cells(ny)
             .map(|(_, y)| {
-                let d = 0.01 * y as f64 + if y >= 4 { jump_rad } else { 0.0 };
+                let jumped = if spike { y == 4 } else { y >= 4 };
+                let d = 0.01 * y as f64 + if jumped { jump_rad } else { 0.0 };
                 PoseOut {
                     theta: vec![0.1 + d, 0.2, 0.3],
                     ..pose(0.05, 1.0)
@@ -1775,10 +1792,15 @@ mod tests {
         };
         let c = smooth(&stepped(0.0));
         assert_eq!(c.verdict, Verdict::Reproduced, "{}", c.ours);
-        assert!(c.ours.contains("moved no more than twice"), "{}", c.ours);
+        assert!(c.ours.contains("moved on"), "{}", c.ours);
         let c = smooth(&stepped(0.1));
         assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
         assert!(c.ours.contains("unexplained"), "{}", c.ours);
+        // A pose that jumps off its path and back: the steps are as large as each other, but
+        // they reverse, so the bound's step is not explained.
+        let c = smooth(&zigzag(0.015, true));
+        assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
+        assert!(c.ours.contains("reversing"), "{}", c.ours);
     }
 
     #[test]
