@@ -295,14 +295,18 @@ pub fn gain_percent(a: f64, b: f64) -> f64 {
 }
 
 /// A percent range compared with the paper's: each end within `tol` percentage points.
-/// How far each end of a range is from the paper's (percentage points, rounded as printed):
-/// the agreement tolerance at which the claim would be reproduced, since ours is a choice.
+/// How many percentage points `ours` is from the paper's value, both rounded as printed: the
+/// agreement tolerance at which the claim would be reproduced, since ours is a choice.
+pub fn points_off(ours: f64, paper: f64) -> f64 {
+    (ours.round() - paper.round()).abs()
+}
+
+/// [`points_off`] for each end of a range.
 pub fn range_offsets(ours: (f64, f64), paper: (f64, f64)) -> String {
-    let off = |a: f64, b: f64| (a.round() - b.round()).abs();
     format!(
         "ends {:.0} and {:.0} points off",
-        off(ours.0, paper.0),
-        off(ours.1, paper.1)
+        points_off(ours.0, paper.0),
+        points_off(ours.1, paper.1)
     )
 }
 

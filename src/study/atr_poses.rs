@@ -8,8 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use super::StudyContext;
 use super::atr_common::{
-    Heights, SweepConfig, bound_settings, claim, gain_percent, model, range, range_matches,
-    range_offsets, strategy_settings, verdict, write_variant_claims,
+    Heights, SweepConfig, bound_settings, claim, gain_percent, model, points_off, range,
+    range_matches, range_offsets, strategy_settings, verdict, write_variant_claims,
 };
 use crate::pendulum::bounds::{horizon_limited, run_impulse, scan_impulses};
 use crate::pendulum::pose::{Criterion, Pose, check_reachable, effort_pose, effort_pose_settings};
@@ -1228,10 +1228,7 @@ fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
              points)"
             ),
             format!("{want:.0}%"),
-            format!(
-                "{top:.0}% ({:.0} points off)",
-                (top.round() - want.round()).abs()
-            ),
+            format!("{top:.0}% ({:.0} points off)", points_off(top, want)),
             verdict(!g.is_empty(), (top - want).abs() <= tol),
         )
         .figure("fig4cf_bounds.svg")
@@ -1346,7 +1343,8 @@ fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
                     grid.ys[y - 1],
                     grid.ys[y]
                 );
-                let moved = match continuous(y) {
+                let path = continuous(y);
+                let moved = match path {
                     Some((d, near)) => format!(
                         "(the pose moved {d:.3} rad, the adjacent steps up to {near:.3} rad, \
                          same direction)"
@@ -1358,7 +1356,7 @@ fn smoothness_claim(grid: &Grid, paper: &Paper) -> Claim {
                 };
                 if la != lb {
                     by_rule += 1;
-                } else if continuous(y).is_some_and(|(d, near)| d <= 2.0 * near) {
+                } else if path.is_some_and(|(d, near)| d <= 2.0 * near) {
                     by_slope.push(format!("{what} {moved}"));
                 } else {
                     jumps.push(format!("{what} {moved}"));

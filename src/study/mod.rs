@@ -45,6 +45,14 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
+/// Which list of `summary.json` an output file belongs to.
+#[derive(Clone, Copy)]
+enum Listed {
+    Table,
+    Figure,
+    Page,
+}
+
 /// Everything a study kind needs while it runs: its settings' origin, the sweep engine and the
 /// writers for tables, figures, claims and summary entries.
 pub struct StudyContext {
@@ -353,7 +361,7 @@ impl StudyContext {
     pub fn write_csv(&mut self, file: &str, header: &[&str], rows: &[Vec<Cell>]) -> Result<()> {
         let bytes =
             crate::report::csv_bytes(header, rows).with_context(|| format!("table {file}"))?;
-        self.put_table(file, &bytes)
+        self.put_output(file, &bytes, Listed::Table)
     }
 
     /// Writes `output/<study>/<file>` as CSV from typed rows: the header is the field names of
@@ -366,55 +374,47 @@ impl StudyContext {
     ) -> Result<()> {
         let bytes =
             crate::report::table::table_bytes(rows).with_context(|| format!("table {file}"))?;
-        self.put_table(file, &bytes)
-    }
-
-    fn put_table(&mut self, file: &str, bytes: &[u8]) -> Result<()> {
-        // A stage writes only cache entries: its array tasks would race on the tables, and the
-        // report job rewrites them all.
-        if self.staged() {
-            return Ok(());
-        }
-        crate::report::write_atomic(&self.out_dir.join(file), bytes)
-            .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
-        if !self.tables.iter().any(|t| t == file) {
-            self.tables.push(file.to_string());
-        }
-        Ok(())
+        self.put_output(file, &bytes, Listed::Table)
     }
 
     /// Writes `output/<study>/<file>` as SVG.
     pub fn write_figure(&mut self, file: &str, fig: &Figure) -> Result<()> {
+        // Checked here too so that a stage does not render what it will not write.
         if self.staged() {
             return Ok(());
         }
         let svg = fig.to_svg().with_context(|| format!("figure {file}"))?;
-        crate::report::write_atomic(&self.out_dir.join(file), svg.as_bytes())
-            .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
-        if !self.figures.iter().any(|t| t == file) {
-            self.figures.push(file.to_string());
-        }
-        Ok(())
+        self.put_output(file, svg.as_bytes(), Listed::Figure)
     }
 
     /// Writes `output/<study>/<file>`, an SVG drawn without plotters (the stick-figure
     /// strips), and lists it among the figures.
     pub fn write_svg(&mut self, file: &str, svg: &str) -> Result<()> {
-        crate::report::write_atomic(&self.out_dir.join(file), svg.as_bytes())
-            .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
-        if !self.figures.iter().any(|t| t == file) {
-            self.figures.push(file.to_string());
-        }
-        Ok(())
+        self.put_output(file, svg.as_bytes(), Listed::Figure)
     }
 
     /// Writes `output/<study>/<file>`, an extra HTML page of the study (the trace player),
     /// and lists it in `summary.json` under `pages` for the index to link.
     pub fn write_page(&mut self, file: &str, html: &str) -> Result<()> {
-        crate::report::write_atomic(&self.out_dir.join(file), html.as_bytes())
+        self.put_output(file, html.as_bytes(), Listed::Page)
+    }
+
+    /// Every output file goes through here: written atomically and listed once in
+    /// `summary.json`. A stage writes only cache entries: its array tasks would race on the
+    /// outputs, and the report job rewrites them all.
+    fn put_output(&mut self, file: &str, bytes: &[u8], listed: Listed) -> Result<()> {
+        if self.staged() {
+            return Ok(());
+        }
+        crate::report::write_atomic(&self.out_dir.join(file), bytes)
             .with_context(|| format!("writing {}", self.out_dir.join(file).display()))?;
-        if !self.pages.iter().any(|t| t == file) {
-            self.pages.push(file.to_string());
+        let list = match listed {
+            Listed::Table => &mut self.tables,
+            Listed::Figure => &mut self.figures,
+            Listed::Page => &mut self.pages,
+        };
+        if !list.iter().any(|t| t == file) {
+            list.push(file.to_string());
         }
         Ok(())
     }
