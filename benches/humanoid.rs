@@ -18,7 +18,7 @@ use nalgebra::DVector;
 use stance::humanoid::closed_loop::{ControllerKind, Plant, RunSettings, run_experiment};
 use stance::humanoid::control::ReducedModel;
 use stance::humanoid::motions::MotionSpec;
-use stance::humanoid::sim::Simulator;
+use stance::humanoid::sim::{Integrator, Simulator};
 use stance::humanoid::{
     LinearizeMethod, LinearizeOptions, linearize, minimal_realization, task_output,
 };
@@ -103,31 +103,38 @@ fn bench(c: &mut Criterion) {
     run.log_dt = 5e-3;
     let mut g = c.benchmark_group("humanoid34_sim");
     g.measurement_time(Duration::from_secs(10)).sample_size(10);
-    let mut sim = Simulator::new(&robot, &run.sim).expect("simulator");
-    let tau0: DVector<f64> = lin.tau0.clone();
-    let (q0, v0) = (sim.q.clone(), sim.v.clone());
-    // 100 steps from the same state each time: on tau0 alone the robot would fall over the
-    // thousands of steps criterion takes.
-    g.bench_function("bare_100_steps", |b| {
-        b.iter(|| {
-            sim.set_state(q0.clone(), v0.clone()).expect("state");
-            for _ in 0..100 {
-                sim.step(black_box(&tau0), &[]).expect("step");
-            }
-        })
-    });
-    for (name, model, controller) in [
-        ("one_second_direct_r4", &whole, ControllerKind::Direct),
-        ("one_second_qp_r1", &com, ControllerKind::Qp),
-    ] {
-        g.bench_function(name, |b| {
+    // The study file's integrator (implicit, 1 ms) and the explicit 0.1 ms reference that it
+    // is checked against (`[integrator_check]`).
+    let mut reference = run.clone();
+    reference.sim.integrator = Integrator::Explicit;
+    reference.sim.dt = 1e-4;
+    for (label, run) in [("", &run), ("_explicit_0.1ms", &reference)] {
+        let mut sim = Simulator::new(&robot, &run.sim).expect("simulator");
+        let tau0: DVector<f64> = lin.tau0.clone();
+        let (q0, v0) = (sim.q.clone(), sim.v.clone());
+        // 100 steps from the same state each time: on tau0 alone the robot would fall over the
+        // thousands of steps criterion takes.
+        g.bench_function(format!("bare_100_steps{label}"), |b| {
             b.iter(|| {
-                let o = run_experiment(&plant, model, controller, &MotionSpec::Stand, &run)
-                    .expect("run");
-                assert!(o.success, "{name}: the robot should stand");
-                o
+                sim.set_state(q0.clone(), v0.clone()).expect("state");
+                for _ in 0..100 {
+                    sim.step(black_box(&tau0), &[]).expect("step");
+                }
             })
         });
+        for (name, model, controller) in [
+            ("one_second_direct_r4", &whole, ControllerKind::Direct),
+            ("one_second_qp_r1", &com, ControllerKind::Qp),
+        ] {
+            g.bench_function(format!("{name}{label}"), |b| {
+                b.iter(|| {
+                    let o = run_experiment(&plant, model, controller, &MotionSpec::Stand, run)
+                        .expect("run");
+                    assert!(o.success, "{name}{label}: the robot should stand");
+                    o
+                })
+            });
+        }
     }
     g.finish();
 }

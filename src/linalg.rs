@@ -45,6 +45,61 @@ pub fn lu_inverse(lu: &faer::linalg::solvers::PartialPivLu<f64>) -> Mat {
     lu.solve(Mat::identity(n, n))
 }
 
+/// Solves `A x = b` in place for a small dense square `A` (column-major, `n x n`, overwritten
+/// by its LU factors) by Gaussian elimination with partial pivoting. For the simulator's
+/// 40 x 40 implicit step, where faer's recursive blocked LU spends more time in its set-up
+/// than in the 21 000 multiply-adds: here the inner loop is one contiguous axpy. Returns
+/// `false` when a pivot is exactly zero or the result is not finite.
+pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+    assert_eq!(a.len(), n * n, "lu_solve_in_place: a is not n x n");
+    assert_eq!(b.len(), n, "lu_solve_in_place: b has not n entries");
+    for k in 0..n {
+        let col = &a[k * n..(k + 1) * n];
+        let mut p = k;
+        for i in k + 1..n {
+            if col[i].abs() > col[p].abs() {
+                p = i;
+            }
+        }
+        if col[p] == 0.0 {
+            return false;
+        }
+        if p != k {
+            for j in 0..n {
+                a.swap(j * n + k, j * n + p);
+            }
+            b.swap(k, p);
+        }
+        let pivot = a[k * n + k];
+        for i in k + 1..n {
+            a[k * n + i] /= pivot;
+        }
+        let (left, right) = a.split_at_mut((k + 1) * n);
+        let l = &left[k * n + k + 1..k * n + n];
+        for j in 0..n - k - 1 {
+            let cj = &mut right[j * n..(j + 1) * n];
+            let u = cj[k];
+            if u != 0.0 {
+                for (x, &li) in cj[k + 1..].iter_mut().zip(l) {
+                    *x -= li * u;
+                }
+            }
+        }
+        let bk = b[k];
+        for (x, &li) in b[k + 1..].iter_mut().zip(l) {
+            *x -= li * bk;
+        }
+    }
+    for k in (0..n).rev() {
+        b[k] /= a[k * n + k];
+        let bk = b[k];
+        for i in 0..k {
+            b[i] -= a[k * n + i] * bk;
+        }
+    }
+    b.iter().all(|x| x.is_finite())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -64,5 +119,37 @@ mod tests {
         let inv = lu_inverse(&a.partial_piv_lu());
         let e = max_abs((&a * &inv - Mat::identity(3, 3)).as_ref());
         assert!(e < 1e-15, "{e:e}");
+    }
+
+    #[test]
+    fn small_lu_solve_matches_faer_and_pivots() {
+        // A random 40 x 40 system with a zero leading entry (needs the pivot search).
+        let n = 40;
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let mut a = Mat::from_fn(n, n, |_, _| rnd());
+        a[(0, 0)] = 0.0;
+        let b = Mat::from_fn(n, 1, |_, _| rnd());
+        let mut buf: Vec<f64> = (0..n * n).map(|k| a[(k % n, k / n)]).collect();
+        let mut x: Vec<f64> = (0..n).map(|i| b[(i, 0)]).collect();
+        assert!(lu_solve_in_place(&mut buf, n, &mut x));
+        use faer::linalg::solvers::Solve;
+        let reference = a.partial_piv_lu().solve(&b);
+        let err = (0..n)
+            .map(|i| (x[i] - reference[(i, 0)]).abs())
+            .fold(0.0, f64::max);
+        let residual = (0..n)
+            .map(|i| ((0..n).map(|j| a[(i, j)] * x[j]).sum::<f64>() - b[(i, 0)]).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-11 && residual < 1e-12, "{err:e} {residual:e}");
+        // A singular matrix is reported, not solved.
+        let mut zero = vec![0.0; 4];
+        let mut y = vec![1.0, 1.0];
+        assert!(!lu_solve_in_place(&mut zero, 2, &mut y));
     }
 }

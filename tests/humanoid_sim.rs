@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use stance::humanoid::control::{ObserverSettings, ReducedModel, ReducedObserver};
-use stance::humanoid::sim::{SimSettings, Simulator, tangent_difference};
+use stance::humanoid::sim::{Integrator, SimSettings, Simulator, tangent_difference};
 use stance::humanoid::{Robot, equilibrium};
 use stance::linalg::from_na;
 use stance::rbd::Data;
@@ -337,4 +337,152 @@ fn a_large_contact_force_weight_holds_the_qp_wrenches_at_the_equilibrium() {
         large < 1e-2 * small && large < 1.0,
         "|fc - fc0| = {large} N with W_f = 1e6, {small} N with 1e-6"
     );
+}
+
+fn with_integrator(integrator: Integrator, dt: f64) -> SimSettings {
+    SimSettings {
+        dt,
+        integrator,
+        ..SimSettings::default()
+    }
+}
+
+/// The hold PD's Jacobian with respect to the step's new velocity: `-(Kp dt + Kd)` on each
+/// actuated joint (the stable-PD form of [`hold`]).
+fn hold_jacobian(robot: &Robot, dt: f64) -> DMatrix<f64> {
+    let mut x = DMatrix::zeros(robot.na(), robot.nv());
+    for (i, &iv) in robot.actuated.iter().enumerate() {
+        x[(i, iv)] = -(3000.0 * dt + 20.0);
+    }
+    x
+}
+
+#[test]
+fn without_contacts_damping_or_feedback_the_implicit_step_is_the_explicit_one() {
+    let robot = robot();
+    let nv = robot.nv();
+    let v = DVector::from_fn(nv, |i, _| 0.5 * ((i as f64) * 0.7).sin());
+    let tau = DVector::from_fn(robot.na(), |i, _| 10.0 * (i as f64).cos());
+    let mut states = Vec::new();
+    for integrator in [Integrator::Explicit, Integrator::Implicit] {
+        let mut sim = Simulator::new(&robot, &with_integrator(integrator, 1e-3)).unwrap();
+        sim.clear_contacts();
+        let q = sim.q.clone();
+        sim.set_state(q, v.clone()).unwrap();
+        for _ in 0..50 {
+            sim.step(&tau, &[]).unwrap();
+        }
+        states.push((sim.q.clone(), sim.v.clone()));
+    }
+    let dq = (&states[0].0 - &states[1].0).amax();
+    let dv = (&states[0].1 - &states[1].1).amax() / states[0].1.amax();
+    // Cholesky against LU of the same mass matrix: rounding only.
+    assert!(dq < 1e-12 && dv < 1e-10, "dq {dq:e}, relative dv {dv:e}");
+}
+
+#[test]
+fn at_1_ms_the_implicit_step_holds_the_robot_where_the_explicit_step_does_not() {
+    let robot = robot();
+    let tau_eq = tau0(&robot);
+    let dt = 1e-3;
+    let x = hold_jacobian(&robot, dt);
+    let run = |integrator: Integrator| -> Result<(f64, f64), String> {
+        let mut sim = Simulator::new(&robot, &with_integrator(integrator, dt)).unwrap();
+        let com0 = sim.com();
+        let mut max_pen: f64 = 0.0;
+        for _ in 0..1000 {
+            let tau = hold(&robot, &tau_eq, &sim);
+            sim.prepare().map_err(|e| e.to_string())?;
+            sim.advance(&tau, Some(&x), &[])
+                .map_err(|e| e.to_string())?;
+            for p in &sim.points {
+                max_pen = max_pen.max(-p.position.z);
+            }
+        }
+        Ok(((sim.com() - com0).norm(), max_pen))
+    };
+    let (drift, pen) = run(Integrator::Implicit).expect("the implicit step stays finite");
+    assert!(drift < 2e-3, "implicit: CoM drifted {drift} m in 1 s");
+    assert!(pen < 2.5e-3, "implicit: penetration {pen} m");
+    // The same PD and contacts explicitly at 1 ms: the feet's dampers and the PD's gains are
+    // beyond the explicit step's stability limit.
+    match run(Integrator::Explicit) {
+        Err(e) => assert!(e.contains("diverged"), "{e}"),
+        Ok((drift, pen)) => assert!(
+            drift > 0.05 || pen > 0.01,
+            "explicit at 1 ms unexpectedly stable: drift {drift} m, penetration {pen} m"
+        ),
+    }
+}
+
+#[test]
+fn the_implicit_step_holds_a_saturating_joint_at_its_limit() {
+    let robot = robot();
+    let dt = 1e-3;
+    let mut sim = Simulator::new(&robot, &with_integrator(Integrator::Implicit, dt)).unwrap();
+    // Positive feedback that drives every joint's torque past its 300 N m limit.
+    let mut x = DMatrix::zeros(robot.na(), robot.nv());
+    for (i, &iv) in robot.actuated.iter().enumerate() {
+        x[(i, iv)] = 2000.0;
+    }
+    let tau = DVector::from_fn(robot.na(), |i, _| if i % 2 == 0 { 290.0 } else { -290.0 });
+    let mut saturated = 0;
+    for _ in 0..20 {
+        sim.prepare().unwrap();
+        sim.advance(&tau, Some(&x), &[]).unwrap();
+        saturated = saturated.max(sim.saturated);
+        for (a, l) in sim.applied.iter().zip(&robot.effort_limits) {
+            assert!(a.abs() <= *l, "applied {a} N m beyond the limit {l}");
+        }
+    }
+    assert!(saturated > 0, "no joint reached its limit");
+}
+
+#[test]
+fn the_qp_feedback_is_the_derivative_of_its_torques() {
+    use stance::humanoid::control::{QpDynamics, QpSensitivity, QpTargets, QpWeights, qp_solve};
+    let robot = robot();
+    let mut data = Data::new(&robot.model);
+    let eq = equilibrium(&robot, &mut data).unwrap();
+    let (nv, na) = (robot.nv(), robot.na());
+    let q = robot.model.integrate(
+        &robot.q0,
+        &DVector::from_fn(nv, |i, _| 0.01 * (i as f64).sin()),
+    );
+    let v = DVector::from_fn(nv, |i, _| 0.1 * (i as f64).cos());
+    let mut sim = Simulator::new(&robot, &SimSettings::default()).unwrap();
+    sim.set_state(q, v).unwrap();
+    sim.prepare().unwrap();
+    let start = sim.start().unwrap();
+    let dynamics = QpDynamics {
+        bias: &start.bias,
+        mass: sim.mass_matrix(),
+        jc: &start.jc,
+        drift: &start.drift,
+    };
+    let w = QpWeights::default();
+    let du_cmd = DMatrix::from_fn(na, nv, |i, j| 50.0 * ((i * 7 + j * 3) as f64).sin());
+    let g = w.kp * 1e-3 + w.kd;
+    let sens = QpSensitivity {
+        du_cmd: &du_cmd,
+        dqdd_d: g,
+    };
+    let u0 = &eq.tau0 + DVector::from_fn(na, |i, _| (i as f64 * 0.3).sin());
+    let qdd0 = DVector::from_fn(nv, |i, _| (i as f64 * 0.2).cos());
+    let solve = |u: &DVector<f64>, qdd: &DVector<f64>| {
+        let targets = QpTargets {
+            qdd_d: qdd,
+            u_cmd: u,
+            fc0: &eq.fc0,
+        };
+        qp_solve(&robot, &dynamics, &targets, &w, Some(&sens)).unwrap()
+    };
+    let base = solve(&u0, &qdd0);
+    let x = base.feedback.clone().expect("feedback with a sensitivity");
+    let dv = DVector::from_fn(nv, |i, _| 1e-2 * (i as f64 * 1.3).sin());
+    let moved = solve(&(&u0 + &du_cmd * &dv), &(&qdd0 - &dv * g));
+    // The QP is linear in its targets: the Jacobian is exact, not a finite-difference slope.
+    let predicted = &base.tau + &x * &dv;
+    let err = (&moved.tau - &predicted).amax() / (&moved.tau - &base.tau).amax();
+    assert!(err < 1e-8, "relative error of the QP's feedback {err:e}");
 }

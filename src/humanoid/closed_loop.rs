@@ -3,12 +3,12 @@
 
 use super::HumanoidError;
 use super::control::{
-    ObserverSettings, QpTargets, QpWeights, ReducedModel, ReducedObserver, qp_torques,
+    ObserverSettings, QpDynamics, QpSensitivity, QpTargets, QpWeights, ReducedModel,
+    ReducedObserver, qp_solve,
 };
 use super::motions::{Motion, MotionSpec};
 use super::robot::Robot;
-use super::sim::{Edge, SimSettings, Simulator, tangent_difference};
-use crate::rbd::Data;
+use super::sim::{Edge, Integrator, SimSettings, Simulator, tangent_difference};
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -89,11 +89,14 @@ pub struct RunSettings {
     /// Simulated time (s).
     #[serde(deserialize_with = "seconds")]
     pub horizon: f64,
-    /// Controller period (s, a multiple of the simulator step; torques held in between).
+    /// Controller period (s, a multiple of the simulator step; torques held in between), for
+    /// the explicit integrator. The implicit one runs the controller at every step, its
+    /// feedback taken at the step's end, and does not use this or `qp_control_dt`.
     #[serde(deserialize_with = "positive")]
     pub control_dt: f64,
-    /// The QP's controller period (s; default `control_dt`). The QP tracks with gentler gains
-    /// than the reduced LQR alone, so it may run slower than direct control (README).
+    /// The QP's controller period (s; default `control_dt`; explicit integrator only). The QP
+    /// tracks with gentler gains than the reduced LQR alone, so it may run slower than direct
+    /// control (README).
     #[serde(deserialize_with = "duration_opt")]
     pub qp_control_dt: Option<f64>,
     /// Trace sampling period (s).
@@ -360,7 +363,12 @@ pub fn run_experiment(
             settings.log_dt
         )));
     }
-    let steps_per_control = (control_dt / dt).round().max(1.0) as usize;
+    let implicit = settings.sim.integrator == Integrator::Implicit;
+    let steps_per_control = if implicit {
+        1
+    } else {
+        (control_dt / dt).round().max(1.0) as usize
+    };
     let steps_per_log = (settings.log_dt / dt).round().max(1.0) as usize;
     let steps = (settings.horizon / dt).round() as usize;
     let motion = Motion::new(robot, motion)?;
@@ -373,7 +381,7 @@ pub fn run_experiment(
     let weight = robot.model.mass() * robot.model.gravity.norm();
     settle(&mut sim, plant.tau0, settings)?;
     let mut judge = Judge::new(robot, &mut sim, &settings.rules, weight);
-    let mut ctl = Feedback::new(plant, observer, controller);
+    let mut ctl = Feedback::new(plant, observer, controller, implicit.then_some(dt));
     let mut trace = Trace::default();
     let mut out = Outcome {
         success: true,
@@ -406,10 +414,36 @@ pub fn run_experiment(
     let extra = (settings.rules.after_failure / dt).round() as usize;
     while k < stop_at {
         let t = sim.t;
-        if k % steps_per_control == 0 {
-            ctl.update(&motion, &sim, t, &settings.qp)?;
-        }
-        if let Err(e) = sim.step(&ctl.tau, &motion.external(t)) {
+        let stepped = if implicit {
+            // The controller at the step's start, its feedback linearised to the step's end.
+            match sim.prepare() {
+                Ok(()) => {
+                    ctl.update_implicit(&motion, &sim, t + dt, dt, &settings.qp)?;
+                    let stepped = sim.advance(&ctl.tau, ctl.jacobian(), &motion.external(t));
+                    if stepped.is_ok() {
+                        ctl.commit(&motion, &sim, sim.t);
+                    }
+                    stepped
+                }
+                Err(e) => Err(e),
+            }
+        } else {
+            let prepared = if k % steps_per_control == 0 {
+                sim.prepare()
+            } else {
+                Ok(())
+            };
+            match prepared {
+                Ok(()) => {
+                    if k % steps_per_control == 0 {
+                        ctl.update(&motion, &sim, t, &settings.qp)?;
+                    }
+                    sim.advance(&ctl.tau, None, &motion.external(t))
+                }
+                Err(e) => Err(e),
+            }
+        };
+        if let Err(e) = stepped {
             for r in &mut out.by_rule {
                 if r.success {
                     r.success = false;
@@ -480,29 +514,72 @@ struct Feedback<'p, 'r> {
     plant: &'p Plant<'r>,
     observer: ReducedObserver,
     controller: ControllerKind,
-    data: Data,
     /// `x - x_d` at the last control update.
     x_err: DVector<f64>,
     /// Torques applied until the next control update.
     tau: DVector<f64>,
+    /// The QP's `d tau / d v+` (na x nv) at the last implicit update.
+    feedback: Option<DMatrix<f64>>,
+    /// `d u / d v+ = -Kr Gamma Tr Um [dt I; I]` (na x nv) of the implicit integrator, whose
+    /// step `dt` moves the error by `[dt dv; dv]` (the tangent map taken as the identity).
+    du: Option<DMatrix<f64>>,
     started: bool,
 }
 
 impl<'p, 'r> Feedback<'p, 'r> {
-    fn new(plant: &'p Plant<'r>, observer: ReducedObserver, controller: ControllerKind) -> Self {
+    fn new(
+        plant: &'p Plant<'r>,
+        observer: ReducedObserver,
+        controller: ControllerKind,
+        implicit_dt: Option<f64>,
+    ) -> Self {
         let robot = plant.robot;
+        let nv = robot.nv();
+        let du = implicit_dt.map(|dt| {
+            let d = observer.input_jacobian();
+            d.columns(0, nv) * dt + d.columns(nv, nv)
+        });
         Feedback {
             plant,
             observer,
             controller,
-            data: Data::new(&robot.model),
-            x_err: DVector::zeros(2 * robot.nv()),
+            x_err: DVector::zeros(2 * nv),
             tau: plant.tau0.clone(),
+            feedback: None,
+            du,
             started: false,
         }
     }
 
-    /// One control update at time `t`.
+    /// The dynamics the simulator prepared for its step at the current state.
+    fn dynamics(sim: &Simulator) -> Result<QpDynamics<'_>, HumanoidError> {
+        let start = sim.start().ok_or_else(|| {
+            HumanoidError::Numerics("the QP needs the step prepared at the current state".into())
+        })?;
+        Ok(QpDynamics {
+            bias: &start.bias,
+            mass: sim.mass_matrix(),
+            jc: &start.jc,
+            drift: &start.drift,
+        })
+    }
+
+    /// Eq. 13's desired accelerations from the state error: PD on it plus the reference's own.
+    fn desired_accelerations(&self, qddr: &DVector<f64>, w: &QpWeights) -> DVector<f64> {
+        let robot = self.plant.robot;
+        let nv = robot.nv();
+        let x_err = &self.x_err;
+        let mut qdd_d = DVector::zeros(nv);
+        for i in 0..nv {
+            qdd_d[i] = -w.kp * x_err[i] - w.kd * x_err[nv + i];
+        }
+        for (i, &iv) in robot.actuated.iter().enumerate() {
+            qdd_d[iv] += qddr[i];
+        }
+        qdd_d
+    }
+
+    /// One control update at time `t` (explicit integrator), after `sim.prepare()`.
     fn update(
         &mut self,
         motion: &Motion,
@@ -510,8 +587,6 @@ impl<'p, 'r> Feedback<'p, 'r> {
         t: f64,
         w: &QpWeights,
     ) -> Result<(), HumanoidError> {
-        let robot = self.plant.robot;
-        let (nv, na) = (robot.nv(), robot.na());
         let qddr = self.state_error(motion, sim, t);
         // The observer starts at the first measured reduced state.
         if !self.started {
@@ -523,25 +598,83 @@ impl<'p, 'r> Feedback<'p, 'r> {
         self.tau = match self.controller {
             ControllerKind::Direct => u_cmd,
             ControllerKind::Qp => {
-                // Desired accelerations: PD on the state error plus the reference's own.
-                let x_err = &self.x_err;
-                let mut qdd_d = DVector::zeros(nv);
-                for i in 0..nv {
-                    qdd_d[i] = -w.kp * x_err[i] - w.kd * x_err[nv + i];
-                }
-                for (i, &iv) in robot.actuated.iter().enumerate() {
-                    qdd_d[iv] += qddr[i];
-                }
+                let qdd_d = self.desired_accelerations(&qddr, w);
                 let targets = QpTargets {
                     qdd_d: &qdd_d,
                     u_cmd: &u_cmd,
                     fc0: self.plant.fc0,
                 };
-                qp_torques(robot, &mut self.data, &sim.q, &sim.v, &targets, w)?.tau
+                qp_solve(self.plant.robot, &Self::dynamics(sim)?, &targets, w, None)?.tau
             }
         };
-        debug_assert_eq!(self.tau.len(), na);
+        debug_assert_eq!(self.tau.len(), self.plant.robot.na());
         Ok(())
+    }
+
+    /// The implicit integrator's update for the step from the current state to `t_next`: the
+    /// law at the error predicted for `v+ = v` (`q+ = q (+) dt v`, the reference at `t_next`)
+    /// and its Jacobian with respect to `v+`. The estimate advances in [`Feedback::commit`].
+    fn update_implicit(
+        &mut self,
+        motion: &Motion,
+        sim: &Simulator,
+        t_next: f64,
+        dt: f64,
+        w: &QpWeights,
+    ) -> Result<(), HumanoidError> {
+        let nv = self.plant.robot.nv();
+        let qddr = self.state_error(motion, sim, t_next);
+        for i in 0..nv {
+            self.x_err[i] += dt * sim.v[i];
+        }
+        if !self.started {
+            self.observer.xhat = self.observer.measure(&self.x_err);
+            self.started = true;
+        }
+        let du = self
+            .du
+            .as_ref()
+            .expect("the implicit integrator's feedback");
+        let u_cmd = self.plant.tau0 + self.observer.peek(&self.x_err);
+        match self.controller {
+            ControllerKind::Direct => self.tau = u_cmd,
+            ControllerKind::Qp => {
+                let qdd_d = self.desired_accelerations(&qddr, w);
+                let targets = QpTargets {
+                    qdd_d: &qdd_d,
+                    u_cmd: &u_cmd,
+                    fc0: self.plant.fc0,
+                };
+                let sensitivity = QpSensitivity {
+                    du_cmd: du,
+                    dqdd_d: w.kp * dt + w.kd,
+                };
+                let sol = qp_solve(
+                    self.plant.robot,
+                    &Self::dynamics(sim)?,
+                    &targets,
+                    w,
+                    Some(&sensitivity),
+                )?;
+                self.tau = sol.tau;
+                self.feedback = sol.feedback;
+            }
+        }
+        Ok(())
+    }
+
+    /// The implicit integrator's `d tau / d v+` of the last update.
+    fn jacobian(&self) -> Option<&DMatrix<f64>> {
+        match self.controller {
+            ControllerKind::Direct => self.du.as_ref(),
+            ControllerKind::Qp => self.feedback.as_ref(),
+        }
+    }
+
+    /// After an implicit step: the estimate advances with the measurement at the new state.
+    fn commit(&mut self, motion: &Motion, sim: &Simulator, t: f64) {
+        self.state_error(motion, sim, t);
+        self.observer.update(&self.x_err);
     }
 
     /// Sets `x - x_d` with `x_d = [0 (+) q_ref offsets; q_ref rates]` on the actuated joints

@@ -15,6 +15,9 @@ use super::robot::Robot;
 use crate::linalg::{C64, Mat, from_na, to_na};
 use crate::lti::{self, MsrResult};
 use crate::rbd::{self, Data};
+use faer::linalg::matmul::matmul;
+use faer::linalg::solvers::Solve;
+use faer::{Accum, Par};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -171,6 +174,18 @@ impl ReducedObserver {
         self.xhat = &self.phi * &self.xhat + &self.gamma * y;
         -(&self.model.kr * &self.xhat)
     }
+
+    /// The `u` that [`ReducedObserver::update`] would give for `x_err`, without advancing the
+    /// estimate.
+    pub fn peek(&self, x_err: &DVector<f64>) -> DVector<f64> {
+        let y = self.measure(x_err);
+        -(&self.model.kr * (&self.phi * &self.xhat + &self.gamma * y))
+    }
+
+    /// `d u / d x_err = -Kr Gamma Tr Um` (na x 2nv) of [`ReducedObserver::update`].
+    pub fn input_jacobian(&self) -> DMatrix<f64> {
+        -(&self.model.kr * &self.gamma * &self.model.tr_um)
+    }
 }
 
 /// A real matrix with exactly the eigenvalues `poles` (conjugate pairs as 2 x 2 rotation-scaling
@@ -256,6 +271,9 @@ impl Default for QpWeights {
 /// The analytic QP of Eqs. 20-24 at one state.
 pub struct QpSolution {
     pub tau: DVector<f64>,
+    /// `d tau / d v+` (na x nv) when a [`QpSensitivity`] was given: how the torques move with
+    /// the targets' dependence on the step's new velocity (implicit integration).
+    pub feedback: Option<DMatrix<f64>>,
     /// Foot wrenches (LOCAL frames) the QP expects.
     pub fc: DVector<f64>,
     /// Accelerations the QP expects.
@@ -272,8 +290,28 @@ pub struct QpTargets<'a> {
     pub fc0: &'a DVector<f64>,
 }
 
+/// The dynamics at one state that the QP needs. A simulator step computes all of them at the
+/// state it starts from (`sim::StepStart`), so the QP can share its factorisation.
+pub struct QpDynamics<'a> {
+    /// `h(q, v)`.
+    pub bias: &'a DVector<f64>,
+    /// `M(q)`.
+    pub mass: &'a DMatrix<f64>,
+    /// Stacked LOCAL foot Jacobians (6k x nv) and their drift `Jc_dot v` (6k).
+    pub jc: &'a DMatrix<f64>,
+    pub drift: &'a DVector<f64>,
+}
+
+/// How the QP's targets move with a step's new velocity `v+` (the implicit integrator):
+/// `d u_cmd / d v+` (na x nv) and `g` in `d qdd_d / d v+ = -g I`.
+pub struct QpSensitivity<'a> {
+    pub du_cmd: &'a DMatrix<f64>,
+    pub dqdd_d: f64,
+}
+
 /// Minimises `Z = Z_u + Z_q + Z_c + Z_tau + Z_f` over `[tau; fc]`: `A z = b`, with
-/// `Z_f = (fc - fc0)^T W_f (fc - fc0) / 2`.
+/// `Z_f = (fc - fc0)^T W_f (fc - fc0) / 2`. Computes the dynamics at `(q, v)` itself; see
+/// [`qp_solve`] to pass them in.
 pub fn qp_torques(
     robot: &Robot,
     data: &mut Data,
@@ -282,57 +320,163 @@ pub fn qp_torques(
     targets: &QpTargets,
     w: &QpWeights,
 ) -> Result<QpSolution, HumanoidError> {
-    let QpTargets { qdd_d, u_cmd, fc0 } = *targets;
     let model = &robot.model;
-    let (nv, na) = (model.nv, robot.na());
     let h = rbd::bias(model, data, q, v);
     let drift = contact_drift(robot, data, q, v);
     let jc = contact_jacobian(robot, data, q);
+    let m = rbd::crba(model, data, q).clone();
+    let dynamics = QpDynamics {
+        bias: &h,
+        mass: &m,
+        jc: &jc,
+        drift: &drift,
+    };
+    qp_solve(robot, &dynamics, targets, w, None)
+}
+
+/// [`qp_torques`] on given dynamics, and with `sensitivity` the torques' Jacobian
+/// `d tau / d v+`: the solution is linear in the targets, `z = A^-1 b(u_cmd, qdd_d)`.
+pub fn qp_solve(
+    robot: &Robot,
+    dynamics: &QpDynamics,
+    targets: &QpTargets,
+    w: &QpWeights,
+    sensitivity: Option<&QpSensitivity>,
+) -> Result<QpSolution, HumanoidError> {
+    let QpTargets { qdd_d, u_cmd, fc0 } = *targets;
+    let QpDynamics {
+        bias: h,
+        mass,
+        jc,
+        drift,
+    } = *dynamics;
+    let model = &robot.model;
+    let (nv, na) = (model.nv, robot.na());
     let nc = jc.nrows();
     let nz = na + nc;
-    let m = rbd::crba(model, data, q).clone();
-    let chol = m
-        .cholesky()
-        .ok_or_else(|| HumanoidError::Numerics("mass matrix is not positive definite".into()))?;
-    let mut g = DMatrix::zeros(nv, nz);
-    for (i, &iv) in robot.actuated.iter().enumerate() {
-        g[(iv, i)] = 1.0;
-    }
-    g.view_mut((0, na), (nv, nc)).copy_from(&jc.transpose());
-    let aq = chol.solve(&g);
-    let bq = chol.solve(&h);
-    let mut wq = DVector::from_element(nv, w.w_q_joint);
-    for i in 0..nv {
-        if !robot.actuated.contains(&i) {
-            wq[i] = w.w_q_root;
-        }
-    }
-    let wq_aq = DMatrix::from_fn(nv, nz, |i, j| wq[i] * aq[(i, j)]);
-    let jaq = &jc * &aq;
-    let mut a = aq.transpose() * &wq_aq + jaq.transpose() * &jaq * w.w_c;
-    let target_q = &bq + qdd_d;
-    let mut b = wq_aq.transpose() * target_q + jaq.transpose() * ((&jc * &bq - &drift) * w.w_c);
-    for i in 0..na {
-        a[(i, i)] += w.w_u + w.w_tau;
-        b[i] += w.w_u * u_cmd[i];
-    }
     if fc0.len() != nc {
         return Err(HumanoidError::Numerics(format!(
             "QP: {} equilibrium wrench entries for {nc} contact rows",
             fc0.len()
         )));
     }
+    // faer's blocked triangular solves and products: at these sizes (nv = 40, nz = 46)
+    // nalgebra's unblocked solves took half the time of a QP step.
+    let chol = Mat::from_fn(nv, nv, |i, j| mass[(i, j)])
+        .llt(faer::Side::Lower)
+        .map_err(|_| HumanoidError::Numerics("mass matrix is not positive definite".into()))?;
+    // aq = M^-1 [S^T Jc^T], bq = M^-1 h.
+    let mut aq = Mat::zeros(nv, nz + 1);
+    for (i, &iv) in robot.actuated.iter().enumerate() {
+        aq[(iv, i)] = 1.0;
+    }
+    for k in 0..nc {
+        for i in 0..nv {
+            aq[(i, na + k)] = jc[(k, i)];
+        }
+    }
+    for i in 0..nv {
+        aq[(i, nz)] = h[i];
+    }
+    chol.solve_in_place(aq.as_mut());
+    let wq: Vec<f64> = (0..nv)
+        .map(|i| {
+            if robot.actuated.contains(&i) {
+                w.w_q_joint
+            } else {
+                w.w_q_root
+            }
+        })
+        .collect();
+    let wq_aq = Mat::from_fn(nv, nz, |i, j| wq[i] * aq[(i, j)]);
+    let aqz = aq.as_ref().subcols(0, nz);
+    let jcf = Mat::from_fn(nc, nv, |i, j| jc[(i, j)]);
+    // jaq = Jc [aq bq]: the contact accelerations per unit of z, and Jc bq.
+    let mut jaq = Mat::zeros(nc, nz + 1);
+    matmul(
+        jaq.as_mut(),
+        Accum::Replace,
+        jcf.as_ref(),
+        aq.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    let jaqz = jaq.as_ref().subcols(0, nz);
+    let mut a = Mat::zeros(nz, nz);
+    matmul(
+        a.as_mut(),
+        Accum::Replace,
+        aqz.transpose(),
+        wq_aq.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    matmul(
+        a.as_mut(),
+        Accum::Add,
+        jaqz.transpose(),
+        jaqz,
+        w.w_c,
+        Par::Seq,
+    );
+    // b = wq_aq^T (bq + qdd_d) + w_c jaq^T (Jc bq - drift), then the torque and wrench pulls.
+    let target_q = Mat::from_fn(nv, 1, |i, _| aq[(i, nz)] + qdd_d[i]);
+    let contact = Mat::from_fn(nc, 1, |i, _| jaq[(i, nz)] - drift[i]);
+    let mut b = Mat::zeros(nz, 1);
+    matmul(
+        b.as_mut(),
+        Accum::Replace,
+        wq_aq.transpose(),
+        target_q.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    matmul(
+        b.as_mut(),
+        Accum::Add,
+        jaqz.transpose(),
+        contact.as_ref(),
+        w.w_c,
+        Par::Seq,
+    );
+    for i in 0..na {
+        a[(i, i)] += w.w_u + w.w_tau;
+        b[(i, 0)] += w.w_u * u_cmd[i];
+    }
     for i in na..nz {
         a[(i, i)] += w.w_f;
-        b[i] += w.w_f * fc0[i - na];
+        b[(i, 0)] += w.w_f * fc0[i - na];
     }
-    let z = a.clone().cholesky().map(|c| c.solve(&b)).ok_or_else(|| {
+    let hessian = a.llt(faer::Side::Lower).map_err(|_| {
         HumanoidError::Numerics("QP Hessian is not positive definite (all weights zero?)".into())
     })?;
-    let qdd = &aq * &z - &bq;
+    hessian.solve_in_place(b.as_mut());
+    let z = b;
+    let feedback = sensitivity.map(|s| {
+        // d b / d v+ = [w_u du_cmd; 0] - g wq_aq^T.
+        let mut db = Mat::from_fn(nz, nv, |i, j| -s.dqdd_d * wq_aq[(j, i)]);
+        for i in 0..na {
+            for j in 0..nv {
+                db[(i, j)] += w.w_u * s.du_cmd[(i, j)];
+            }
+        }
+        hessian.solve_in_place(db.as_mut());
+        DMatrix::from_fn(na, nv, |i, j| db[(i, j)])
+    });
+    let mut qdd_m = Mat::zeros(nv, 1);
+    matmul(
+        qdd_m.as_mut(),
+        Accum::Replace,
+        aqz,
+        z.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    let qdd = DVector::from_fn(nv, |i, _| qdd_m[(i, 0)] - aq[(i, nz)]);
     Ok(QpSolution {
-        tau: z.rows(0, na).into_owned(),
-        fc: z.rows(na, nc).into_owned(),
+        tau: DVector::from_fn(na, |i, _| z[(i, 0)]),
+        fc: DVector::from_fn(nc, |i, _| z[(na + i, 0)]),
         qdd,
+        feedback,
     })
 }

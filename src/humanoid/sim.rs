@@ -7,13 +7,20 @@
 //! for penetration `d = -z > 0` (never pulls), and a tangential spring-damper anchored where the
 //! point touched down, `ft = -kt (p - p_anchor) - ct pdot`, capped at `mu fn`; while capped the
 //! anchor follows the point (the point slides), so static friction holds exactly until the
-//! Coulomb cone is reached. The step is semi-implicit (symplectic) Euler on the configuration
-//! manifold: `v+ = v + dt vdot(q, v)`, `q+ = q (+) dt v+`.
+//! Coulomb cone is reached. Two integrators on the configuration manifold, `q+ = q (+) dt v+`:
+//! - `explicit`: semi-implicit (symplectic) Euler, `v+ = v + dt vdot(q, v)`, every force taken
+//!   at the step's start; stable only for steps well below the period of the stiffest mode
+//!   (the 1 kg feet on their contact springs against the LQR's ankle gains: 0.1 ms).
+//! - `implicit`: linearly implicit Euler for the stiff forces. The contact spring-dampers, the
+//!   joint damping and a controller's feedback (given as its Jacobian `dtau/dv+`) are taken at
+//!   the step's end through their first-order expansion, `(M - dt dF/dv+) (v+ - v) = dt F(q, v)`,
+//!   as MuJoCo's implicit damping and Tan, Liu and Turk's stable PD do. The rigid-body terms stay
+//!   explicit. Stable for millisecond steps; first order, like the explicit step.
 
 use super::HumanoidError;
 use super::robot::Robot;
 use crate::rbd::{self, Data, JointKind, Motion, SE3};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3x6, Matrix6, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Ground contact settings. The default sole suits `studies/models/humanoid34.urdf`, whose
@@ -64,6 +71,28 @@ impl Default for ContactSettings {
     }
 }
 
+/// How a step treats the stiff forces (module docs).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Semi-implicit Euler, every force at the step's start; a controller holds its torque
+    /// over its period.
+    #[default]
+    Explicit,
+    /// Contact spring-dampers, joint damping and the controller's feedback at the step's end
+    /// (linearly implicit); the controller runs at every step.
+    Implicit,
+}
+
+impl Integrator {
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Explicit => "explicit",
+            Integrator::Implicit => "implicit",
+        }
+    }
+}
+
 /// Solver settings: one step size and one contact model for every experiment.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -71,6 +100,7 @@ pub struct SimSettings {
     /// Integration step (s).
     #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub dt: f64,
+    pub integrator: Integrator,
     /// Viscous friction in every actuated joint (N m s/rad); 0 = ideal joints.
     #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub joint_damping: f64,
@@ -81,6 +111,7 @@ impl Default for SimSettings {
     fn default() -> Self {
         SimSettings {
             dt: 1e-4,
+            integrator: Integrator::Explicit,
             joint_damping: 0.0,
             contact: ContactSettings::default(),
         }
@@ -158,9 +189,30 @@ pub struct Simulator {
     pub edges: Vec<SoleEdge>,
     /// Actuated joints whose commanded torque the last step clipped at the effort limit.
     pub saturated: usize,
+    /// The torques the actuators delivered in the last step (na).
+    pub applied: DVector<f64>,
     data: Data,
     jac: DMatrix<f64>,
     generalized: DVector<f64>,
+    start: StepStart,
+    /// Per contact point, from the last force evaluation: whether the normal spring pushes
+    /// (its force is not clipped at zero) and whether the point sticks (inside the cone).
+    pressing: Vec<bool>,
+    sticking: Vec<bool>,
+}
+
+/// What a step computes at the state it starts from, `(q, v)`: the quantities a controller
+/// evaluated at the same state needs too (the QP), so that one mass-matrix factorisation
+/// serves both.
+pub struct StepStart {
+    /// Whether the fields below are those of the current state.
+    fresh: bool,
+    /// `h(q, v)`.
+    pub bias: DVector<f64>,
+    /// Stacked LOCAL Jacobians of the feet (6 per foot x nv), as `constraints::contact_jacobian`.
+    pub jc: DMatrix<f64>,
+    /// The feet's spatial accelerations at zero joint acceleration, `Jc_dot v`.
+    pub drift: DVector<f64>,
 }
 
 fn check(cond: bool, what: &str) -> Result<(), HumanoidError> {
@@ -231,9 +283,18 @@ impl Simulator {
             points,
             edges,
             saturated: 0,
+            applied: DVector::zeros(robot.na()),
             data: Data::new(model),
             jac: DMatrix::zeros(6, nv),
             generalized: DVector::zeros(nv),
+            start: StepStart {
+                fresh: false,
+                bias: DVector::zeros(nv),
+                jc: DMatrix::zeros(6 * robot.feet.len(), nv),
+                drift: DVector::zeros(6 * robot.feet.len()),
+            },
+            pressing: Vec::new(),
+            sticking: Vec::new(),
         };
         sim.update_contacts_kinematics();
         Ok(sim)
@@ -247,6 +308,7 @@ impl Simulator {
         for p in &mut self.points {
             p.anchor = None;
         }
+        self.start.fresh = false;
         self.update_contacts_kinematics();
         Ok(())
     }
@@ -279,14 +341,20 @@ impl Simulator {
     /// Contact forces from the current point kinematics (updates the friction anchors).
     fn contact_forces(&mut self) {
         let c = &self.settings.contact;
+        self.pressing.clear();
+        self.sticking.clear();
         for p in &mut self.points {
             let depth = -p.position.z;
             if depth <= 0.0 {
                 p.anchor = None;
                 p.force = Vector3::zeros();
+                self.pressing.push(false);
+                self.sticking.push(false);
                 continue;
             }
-            let fz = (c.normal_stiffness * depth - c.normal_damping * p.velocity.z).max(0.0);
+            let push = c.normal_stiffness * depth - c.normal_damping * p.velocity.z;
+            self.pressing.push(push > 0.0);
+            let fz = push.max(0.0);
             let anchor = *p.anchor.get_or_insert(p.position);
             let mut ft = Vector3::new(
                 -c.tangential_stiffness * (p.position.x - anchor.x)
@@ -297,6 +365,7 @@ impl Simulator {
             );
             let cap = c.friction * fz;
             let norm = ft.norm();
+            self.sticking.push(norm <= cap && push > 0.0);
             if norm > cap {
                 ft *= if norm > 0.0 { cap / norm } else { 0.0 };
                 // Sliding: move the anchor so that the spring alone would give the capped force.
@@ -310,27 +379,80 @@ impl Simulator {
         }
     }
 
-    /// Adds `J^T f` of a wrench at a frame's origin (LOCAL Jacobian).
-    /// `f` carries a LOCAL force (linear) and LOCAL moment about the frame origin (angular).
-    fn add_frame_force(&mut self, frame: usize, f: &Motion) {
-        let model = &self.robot.model;
-        rbd::frame_jacobian(model, &self.data, frame, &mut self.jac);
-        for col in 0..model.nv {
+    /// Adds `J^T f` of a wrench at a frame's origin to `generalized`, `J` the frame's LOCAL
+    /// Jacobian (6 x nv, in `jac`). `f` carries a LOCAL force (linear) and LOCAL moment about
+    /// the frame origin (angular).
+    fn add_wrench(generalized: &mut DVector<f64>, jac: nalgebra::DMatrixView<'_, f64>, f: &Motion) {
+        for col in 0..jac.ncols() {
             let mut s = 0.0;
             for r in 0..3 {
-                s += self.jac[(r, col)] * f.linear[r] + self.jac[(r + 3, col)] * f.angular[r];
+                s += jac[(r, col)] * f.linear[r] + jac[(r + 3, col)] * f.angular[r];
             }
-            self.generalized[col] += s;
+            generalized[col] += s;
         }
     }
 
-    /// One semi-implicit Euler step with commanded actuator torques `tau` (na) and external
-    /// forces. The actuators deliver `tau` clipped to the robot's effort limits (the paper's
-    /// QP leaves torque limits out; a real motor does not), and `saturated` counts the clipped
-    /// joints.
+    /// Computes everything the step needs at the current state: the bias, the contact forces
+    /// (moving the friction anchors), the feet's Jacobians and drifts, and the mass matrix
+    /// ([`Simulator::mass_matrix`]). Idempotent until the state changes; [`Simulator::step`] calls it,
+    /// and a controller that wants the shared factorisation calls it first (see
+    /// [`Simulator::start`]).
+    pub fn prepare(&mut self) -> Result<(), HumanoidError> {
+        if self.start.fresh {
+            return Ok(());
+        }
+        let model = &self.robot.model;
+        // The bias pass leaves placements, twists and the accelerations at zero joint
+        // acceleration of (q, v) in `data`.
+        self.start.bias = rbd::bias(model, &mut self.data, &self.q, &self.v);
+        self.point_kinematics();
+        self.contact_forces();
+        let model = &self.robot.model;
+        for (k, &frame) in self.robot.feet.iter().enumerate() {
+            rbd::frame_jacobian(model, &self.data, frame, &mut self.jac);
+            self.start.jc.rows_mut(6 * k, 6).copy_from(&self.jac);
+            let a = rbd::kinematics::frame_acceleration(model, &self.data, frame).to_vector();
+            self.start.drift.rows_mut(6 * k, 6).copy_from(&a);
+        }
+        rbd::crba_at_placements(model, &mut self.data);
+        self.start.fresh = true;
+        Ok(())
+    }
+
+    /// The quantities of the current state's step, after [`Simulator::prepare`].
+    pub fn start(&self) -> Option<&StepStart> {
+        self.start.fresh.then_some(&self.start)
+    }
+
+    /// The mass matrix `M(q)` of the current state, after [`Simulator::prepare`].
+    pub fn mass_matrix(&self) -> &DMatrix<f64> {
+        &self.data.m
+    }
+
+    /// One step with commanded actuator torques `tau` (na) and external forces, by the
+    /// settings' integrator (for the implicit one without controller feedback: see
+    /// [`Simulator::advance`]).
     pub fn step(
         &mut self,
         tau: &DVector<f64>,
+        external: &[ExternalForce],
+    ) -> Result<(), HumanoidError> {
+        self.prepare()?;
+        self.advance(tau, None, external)
+    }
+
+    /// Finishes the step that [`Simulator::prepare`] began. The actuators deliver the
+    /// commanded torque clipped to the robot's effort limits (the paper's QP leaves torque
+    /// limits out; a real motor does not), and `saturated` counts the clipped joints.
+    ///
+    /// With the implicit integrator the commanded torque is `tau + feedback (v+ - v)`:
+    /// `feedback` (na x nv) is the controller's Jacobian with respect to the step's new
+    /// velocity (through `q+ = q (+) dt v+` as well), so that its stiff gains are taken at the
+    /// step's end. The explicit integrator holds `tau` and ignores `feedback`.
+    pub fn advance(
+        &mut self,
+        tau: &DVector<f64>,
+        feedback: Option<&DMatrix<f64>>,
         external: &[ExternalForce],
     ) -> Result<(), HumanoidError> {
         let na = self.robot.na();
@@ -341,11 +463,18 @@ impl Simulator {
             )));
         }
         let nv = self.robot.model.nv;
+        if let Some(x) = feedback
+            && (x.nrows() != na || x.ncols() != nv)
+        {
+            return Err(HumanoidError::Robot(format!(
+                "feedback Jacobian is {} x {}, the robot needs {na} x {nv}",
+                x.nrows(),
+                x.ncols()
+            )));
+        }
+        self.prepare()?;
+        let implicit = self.settings.integrator == Integrator::Implicit;
         let dt = self.settings.dt;
-        // The bias pass leaves placements and twists at (q, v) in `data`.
-        let h = rbd::bias(&self.robot.model, &mut self.data, &self.q, &self.v);
-        self.point_kinematics();
-        self.contact_forces();
         self.generalized.fill(0.0);
         self.saturated = 0;
         for (i, &iv) in self.robot.actuated.iter().enumerate() {
@@ -354,44 +483,87 @@ impl Simulator {
             if applied != tau[i] {
                 self.saturated += 1;
             }
+            self.applied[i] = applied;
             self.generalized[iv] = applied - self.settings.joint_damping * self.v[iv];
         }
-        for foot in 0..self.robot.feet.len() {
+        let c = &self.settings.contact;
+        // Per foot, the implicit contact terms' 6 x 6 LOCAL stiffness-damping matrix.
+        let mut foot_w = vec![Matrix6::<f64>::zeros(); self.robot.feet.len()];
+        for (foot, w_foot) in foot_w.iter_mut().enumerate() {
             let frame = self.robot.feet[foot];
             let rot = rbd::frame_placement(&self.robot.model, &self.data, frame).rotation;
             let mut wrench = Motion::ZERO;
             let mut any = false;
-            for p in self.points.iter().filter(|p| p.foot == foot) {
-                if p.force == Vector3::zeros() {
+            for (k, p) in self.points.iter().enumerate() {
+                if p.foot != foot || p.force == Vector3::zeros() {
                     continue;
                 }
                 any = true;
-                let fl = rot.transpose() * p.force;
+                let mut f = p.force;
+                if implicit && self.pressing[k] {
+                    // The springs at the step's end position p + dt pdot+: the part of it that
+                    // the current velocity gives goes to the right-hand side, the rest into
+                    // the matrix with the dampers.
+                    let (kt, kn) = if self.sticking[k] {
+                        (c.tangential_stiffness, c.normal_stiffness)
+                    } else {
+                        (0.0, c.normal_stiffness)
+                    };
+                    let ct = if self.sticking[k] {
+                        c.tangential_damping
+                    } else {
+                        0.0
+                    };
+                    f -= dt * Vector3::new(kt * p.velocity.x, kt * p.velocity.y, kn * p.velocity.z);
+                    let cw = Matrix3::from_diagonal(&Vector3::new(
+                        dt * kt + ct,
+                        dt * kt + ct,
+                        dt * kn + c.normal_damping,
+                    ));
+                    let cl = rot.transpose() * cw * rot;
+                    let o = p.offset;
+                    let e = Matrix3x6::new(
+                        1.0, 0.0, 0.0, 0.0, o.z, -o.y, //
+                        0.0, 1.0, 0.0, -o.z, 0.0, o.x, //
+                        0.0, 0.0, 1.0, o.y, -o.x, 0.0,
+                    );
+                    *w_foot += e.transpose() * cl * e;
+                }
+                let fl = rot.transpose() * f;
                 wrench.linear += fl;
                 wrench.angular += p.offset.cross(&fl);
             }
             if any {
-                self.add_frame_force(frame, &wrench);
+                Self::add_wrench(
+                    &mut self.generalized,
+                    self.start.jc.rows(6 * foot, 6),
+                    &wrench,
+                );
             }
         }
         for e in external {
             let rot = rbd::frame_placement(&self.robot.model, &self.data, e.frame).rotation;
             let w = Motion::new(rot.transpose() * e.force, Vector3::zeros());
-            self.add_frame_force(e.frame, &w);
+            rbd::frame_jacobian(&self.robot.model, &self.data, e.frame, &mut self.jac);
+            Self::add_wrench(&mut self.generalized, self.jac.as_view(), &w);
         }
-        // The bias pass above left the placements at q in `data`.
-        let m = rbd::crba_at_placements(&self.robot.model, &mut self.data);
-        let chol = m.clone().cholesky().ok_or_else(|| {
-            HumanoidError::Numerics("mass matrix is not positive definite".to_string())
-        })?;
-        let mut rhs = &self.generalized - h;
-        chol.solve_mut(&mut rhs);
-        for i in 0..nv {
-            self.v[i] += dt * rhs[i];
+        let mut rhs = &self.generalized - &self.start.bias;
+        if implicit {
+            self.solve_implicit(tau, feedback, &foot_w, &mut rhs)?;
+            self.v += rhs;
+        } else {
+            let chol = self.data.m.clone().cholesky().ok_or_else(|| {
+                HumanoidError::Numerics("mass matrix is not positive definite".to_string())
+            })?;
+            chol.solve_mut(&mut rhs);
+            for i in 0..nv {
+                self.v[i] += dt * rhs[i];
+            }
         }
         let step = &self.v * dt;
         self.q = self.robot.model.integrate(&self.q, &step);
         self.t += dt;
+        self.start.fresh = false;
         if !self.q.iter().chain(self.v.iter()).all(|x| x.is_finite()) {
             return Err(HumanoidError::Numerics(format!(
                 "simulation diverged at t = {:.4} s (non-finite state)",
@@ -399,6 +571,105 @@ impl Simulator {
             )));
         }
         Ok(())
+    }
+
+    /// Solves the implicit step for `dv = v+ - v` in place of `force` (the explicit forces
+    /// `F`, with the springs' `dt`-ahead part): `(M + dt Dj + dt sum Jf^T Wf Jf - dt S^T X) dv
+    /// = dt F`. A joint whose torque `tau + X dv` passes its limit is held at the limit (its
+    /// row of `X` dropped) and the step solved again, at most once per joint.
+    fn solve_implicit(
+        &mut self,
+        tau: &DVector<f64>,
+        feedback: Option<&DMatrix<f64>>,
+        foot_w: &[Matrix6<f64>],
+        force: &mut DVector<f64>,
+    ) -> Result<(), HumanoidError> {
+        let nv = self.robot.model.nv;
+        let dt = self.settings.dt;
+        // Column-major, as nalgebra stores `M`.
+        let mut base: Vec<f64> = self.data.m.as_slice().to_vec();
+        for &iv in &self.robot.actuated {
+            base[iv * nv + iv] += dt * self.settings.joint_damping;
+        }
+        for (foot, w) in foot_w.iter().enumerate() {
+            if w.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            let jf = self.start.jc.rows(6 * foot, 6);
+            // A foot's Jacobian is zero outside its chain (root and leg): 12 of 40 columns.
+            let cols: Vec<usize> = (0..nv)
+                .filter(|&j| (0..6).any(|r| jf[(r, j)] != 0.0))
+                .collect();
+            let wj: Vec<nalgebra::Vector6<f64>> = cols
+                .iter()
+                .map(|&j| w * nalgebra::Vector6::from_fn(|r, _| jf[(r, j)]))
+                .collect();
+            for &ja in &cols {
+                for (b, &jb) in cols.iter().enumerate() {
+                    let mut s = 0.0;
+                    for r in 0..6 {
+                        s += jf[(r, ja)] * wj[b][r];
+                    }
+                    base[jb * nv + ja] += dt * s;
+                }
+            }
+        }
+        let solve =
+            |mut m: Vec<f64>, force: &DVector<f64>| -> Result<DVector<f64>, HumanoidError> {
+                let mut x: Vec<f64> = force.iter().map(|f| dt * f).collect();
+                if crate::linalg::lu_solve_in_place(&mut m, nv, &mut x) {
+                    Ok(DVector::from_vec(x))
+                } else {
+                    Err(HumanoidError::Numerics(
+                        "implicit step matrix is singular".into(),
+                    ))
+                }
+            };
+        let Some(x) = feedback else {
+            let dv = solve(base, force)?;
+            force.copy_from(&dv);
+            return Ok(());
+        };
+        let na = self.robot.na();
+        let limits = &self.robot.effort_limits;
+        // Joints already beyond their limits at dv = 0 are held there from the start; each
+        // pass holds at least one more joint or ends.
+        let mut held: Vec<bool> = (0..na).map(|i| tau[i].abs() > limits[i]).collect();
+        let xs = x.as_slice();
+        loop {
+            let mut lhs = base.clone();
+            for j in 0..nv {
+                let (col, xcol) = (&mut lhs[j * nv..(j + 1) * nv], &xs[j * na..(j + 1) * na]);
+                for (i, &iv) in self.robot.actuated.iter().enumerate() {
+                    if !held[i] {
+                        col[iv] -= dt * xcol[i];
+                    }
+                }
+            }
+            let dv = solve(lhs, force)?;
+            let torque = tau + x * &dv;
+            let mut changed = false;
+            for (i, &iv) in self.robot.actuated.iter().enumerate() {
+                if !held[i] && torque[i].abs() > limits[i] {
+                    // Held at its limit from now on: the explicit part carries it.
+                    held[i] = true;
+                    changed = true;
+                    let t = torque[i].clamp(-limits[i], limits[i]);
+                    force[iv] += t - self.applied[i];
+                    self.applied[i] = t;
+                }
+            }
+            if !changed {
+                for i in 0..na {
+                    if !held[i] {
+                        self.applied[i] = torque[i];
+                    }
+                }
+                self.saturated = held.iter().filter(|&&h| h).count();
+                force.copy_from(&dv);
+                return Ok(());
+            }
+        }
     }
 
     /// Refreshes the contact points' positions, velocities and forces at the current state

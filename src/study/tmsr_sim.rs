@@ -16,6 +16,7 @@ use crate::humanoid::closed_loop::{
 use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
 use crate::humanoid::push::{PushBound, PushTrial};
+use crate::humanoid::sim::Integrator;
 use crate::humanoid::{LinearizeOptions, TaskSpec};
 use crate::linalg::to_na;
 use crate::rbd::JointKind;
@@ -147,6 +148,22 @@ pub struct ArmSwingMap {
     pub pattern: MapPattern,
 }
 
+/// `[integrator_check]`: every experiment, and every push bound, again under a reference
+/// integrator and step (the explicit 0.1 ms step the implicit one replaced), so that the
+/// report shows whether the study's step changes an outcome.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorCheck {
+    pub enabled: bool,
+    pub integrator: Integrator,
+    /// The reference's step (s).
+    #[serde(deserialize_with = "super::config::value::positive")]
+    pub dt: f64,
+    /// Also bisect every `[push_bounds]` bound under the reference (no scan).
+    #[serde(default)]
+    pub push_bounds: bool,
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
@@ -171,6 +188,8 @@ pub struct Config {
     pub push_bounds: Option<PushBounds>,
     #[serde(default)]
     pub success_maps: Option<SuccessMaps>,
+    #[serde(default)]
+    pub integrator_check: Option<IntegratorCheck>,
     #[serde(default)]
     pub limits: Limits,
     #[serde(default)]
@@ -338,6 +357,12 @@ pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
             stages.push(super::Stage::first(&format!("success_map_{}", grid.motion)));
         }
     }
+    if let Some(c) = cfg.integrator_check.as_ref().filter(|c| c.enabled) {
+        stages.push(super::Stage::first("integrator_check_experiments"));
+        if c.push_bounds && cfg.push_bounds.as_ref().is_some_and(|b| b.enabled) {
+            stages.push(super::Stage::first("integrator_check_push_bounds"));
+        }
+    }
     Ok(stages)
 }
 
@@ -364,22 +389,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             horizon_cap: cfg.limits.horizon,
         })
         .collect();
-    let outcomes: Vec<Outcome> = ctx.sweep("experiments", &points, |p| {
-        let mut settings = p.run.clone();
-        if let Some(h) = p.experiment.horizon {
-            settings.horizon = h;
-        }
-        if let Some(cap) = p.horizon_cap {
-            settings.horizon = settings.horizon.min(cap);
-        }
-        Ok(run_experiment(
-            &plant,
-            &models[&p.experiment.model_id()],
-            p.experiment.controller,
-            &p.experiment.motion,
-            &settings,
-        )?)
-    })?;
+    let outcomes = run_experiments(ctx, "experiments", &points, &plant, &models)?;
     write_experiments(ctx, cfg, &models, &outcomes, robot)?;
     experiment_claims(ctx, cfg, &models, &outcomes);
     comparison_claims(ctx, cfg, &outcomes)?;
@@ -388,13 +398,266 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         "settings",
         serde_json::json!({"run": cfg.run, "mass_kg": robot.model.mass()}),
     );
-    if let Some(b) = cfg.push_bounds.as_ref().filter(|b| b.enabled) {
-        push_bounds(ctx, cfg, b, &plant, &models, &loaded.key)?;
-    }
+    let bounds = match cfg.push_bounds.as_ref().filter(|b| b.enabled) {
+        Some(b) => Some(push_bounds(ctx, cfg, b, &plant, &models, &loaded.key)?),
+        None => None,
+    };
     if let Some(m) = cfg.success_maps.as_ref().filter(|m| m.enabled) {
         success_maps(ctx, cfg, m, &plant, &models, &loaded.key)?;
     }
+    if let Some(c) = cfg.integrator_check.as_ref().filter(|c| c.enabled) {
+        let study = Studied {
+            points: &points,
+            outcomes: &outcomes,
+            bounds: bounds.as_deref(),
+        };
+        integrator_check(ctx, cfg, c, (&plant, &models), study)?;
+    }
     Ok(())
+}
+
+/// Runs the experiments of `points` (each at its own horizon, under the quick cap).
+fn run_experiments(
+    ctx: &StudyContext,
+    label: &str,
+    points: &[Point],
+    plant: &Plant,
+    models: &Models,
+) -> Result<Vec<Outcome>> {
+    ctx.sweep(label, points, |p| {
+        let mut settings = p.run.clone();
+        if let Some(h) = p.experiment.horizon {
+            settings.horizon = h;
+        }
+        if let Some(cap) = p.horizon_cap {
+            settings.horizon = settings.horizon.min(cap);
+        }
+        Ok(run_experiment(
+            plant,
+            &models[&p.experiment.model_id()],
+            p.experiment.controller,
+            &p.experiment.motion,
+            &settings,
+        )?)
+    })
+}
+
+/// What the study computed under its own integrator, for [`integrator_check`].
+struct Studied<'a> {
+    points: &'a [Point<'a>],
+    outcomes: &'a [Outcome],
+    /// `[push_bounds]`'s setups and bounds, when enabled.
+    bounds: Option<&'a [(PushSetup<'a>, PushBound)]>,
+}
+
+/// A run's integrator and step, as the tables print it.
+fn integrator_text(run: &RunSettings) -> String {
+    format!("{} {} ms", run.sim.integrator.name(), run.sim.dt * 1e3)
+}
+
+/// `[integrator_check]`: the experiments and push bounds again under the reference integrator;
+/// `integrator_check_experiments.csv`, `integrator_check_push_bounds.csv` and a claim each.
+fn integrator_check(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    check: &IntegratorCheck,
+    (plant, models): (&Plant, &Models),
+    study: Studied,
+) -> Result<()> {
+    let mut reference = cfg.run.clone();
+    reference.sim.integrator = check.integrator;
+    reference.sim.dt = check.dt;
+    let (ours, theirs) = (integrator_text(&cfg.run), integrator_text(&reference));
+    let points: Vec<Point> = study
+        .points
+        .iter()
+        .map(|p| Point {
+            run: &reference,
+            ..*p
+        })
+        .collect();
+    let again = run_experiments(ctx, "integrator_check_experiments", &points, plant, models)?;
+    let rule = cfg.run.rules.lift_rule;
+    let mut rows = Vec::new();
+    let mut differ = Vec::new();
+    let (mut dt_max, mut force_max): (f64, f64) = (0.0, 0.0);
+    for ((p, a), b) in study.points.iter().zip(study.outcomes).zip(&again) {
+        let e = p.experiment;
+        let same = a.success == b.success;
+        if !same {
+            differ.push(format!(
+                "{}: {} with {ours}, {} with {theirs}",
+                e.name,
+                outcome_word(a.success),
+                outcome_word(b.success)
+            ));
+        }
+        if let (Some(ta), Some(tb)) = (a.failure_time, b.failure_time) {
+            dt_max = dt_max.max((ta - tb).abs());
+        }
+        force_max =
+            force_max.max((a.peak_foot_force - b.peak_foot_force).abs() / b.peak_foot_force);
+        rows.push(vec![
+            Cell::from(e.name.as_str()),
+            Cell::from(rule.name()),
+            Cell::from(outcome_word(a.success)),
+            Cell::from(outcome_word(b.success)),
+            a.failure_time.map_or(Cell::from(""), Cell::from),
+            b.failure_time.map_or(Cell::from(""), Cell::from),
+            Cell::from(failure_text(a.failure.as_ref())),
+            Cell::from(failure_text(b.failure.as_ref())),
+            Cell::from(a.peak_foot_force),
+            Cell::from(b.peak_foot_force),
+            Cell::from(same),
+        ]);
+    }
+    ctx.write_csv(
+        "integrator_check_experiments.csv",
+        &[
+            "experiment",
+            "rule",
+            "outcome",
+            "reference_outcome",
+            "failure_time_s",
+            "reference_failure_time_s",
+            "failure",
+            "reference_failure",
+            "peak_foot_force_N",
+            "reference_peak_foot_force_N",
+            "same_outcome",
+        ],
+        &rows,
+    )?;
+    let n = rows.len();
+    ctx.claim(
+        Claim::new(
+            "tmsr_sim_integrator_experiments",
+            "TMSR",
+            &format!(
+                "every experiment ends the same with the study's step ({ours}) as with the \
+                 reference ({theirs}) (our check of the simulator, not a claim of the paper)"
+            ),
+            "-",
+            if differ.is_empty() {
+                format!(
+                    "{n} of {n} agree; failure times within {:.1} ms, peak foot forces within \
+                     {:.1} %",
+                    dt_max * 1e3,
+                    force_max * 1e2
+                )
+            } else {
+                format!("{} of {n} differ: {}", differ.len(), differ.join("; "))
+            },
+            Verdict::from_bool(differ.is_empty()),
+        )
+        .kind(ClaimKind::Check)
+        .table("integrator_check_experiments.csv"),
+    );
+    let mut summary = serde_json::json!({
+        "integrator": ours,
+        "reference": theirs,
+        "experiments_differing": differ,
+        "max_failure_time_difference_s": dt_max,
+        "max_peak_foot_force_difference": force_max,
+    });
+    if let (true, Some(bounds), Some(b)) =
+        (check.push_bounds, study.bounds, cfg.push_bounds.as_ref())
+    {
+        let setups: Vec<PushSetup> = bounds
+            .iter()
+            .map(|(s, _)| PushSetup {
+                run: &reference,
+                ..*s
+            })
+            .collect();
+        let points: Vec<BoundPoint> = setups
+            .iter()
+            .map(|setup| BoundPoint {
+                setup,
+                max_force: b.max_force,
+                tolerance: b.tolerance,
+            })
+            .collect();
+        let again: Vec<PushBound> = ctx.sweep("integrator_check_push_bounds", &points, |p| {
+            Ok(p.setup
+                .trial(plant, models)
+                .largest_survived(p.max_force, p.tolerance)?)
+        })?;
+        let mut rows = Vec::new();
+        let mut apart = Vec::new();
+        let mut worst: f64 = 0.0;
+        for ((s, ours_b), theirs_b) in bounds.iter().zip(&again) {
+            let (x, y) = (ours_b.survived(), theirs_b.survived());
+            let d = (x - y).abs();
+            // Both NaN (fails without a push under both) agree.
+            let agree = d <= b.tolerance || (x.is_nan() && y.is_nan());
+            if d.is_finite() {
+                worst = worst.max(d);
+            }
+            let name = format!("{} {}", controller_name(s.controller), cfg.label(s.task));
+            if !agree {
+                apart.push(format!(
+                    "{name}: {x:.1} N with {ours}, {y:.1} N with {theirs}"
+                ));
+            }
+            rows.push(vec![
+                Cell::from(controller_name(s.controller)),
+                Cell::from(s.task),
+                Cell::from(cfg.label(s.task)),
+                Cell::from(x),
+                Cell::from(y),
+                ours_b.failed().map_or(Cell::from(""), Cell::from),
+                theirs_b.failed().map_or(Cell::from(""), Cell::from),
+                Cell::from(agree),
+            ]);
+        }
+        ctx.write_csv(
+            "integrator_check_push_bounds.csv",
+            &[
+                "controller",
+                "task",
+                "model",
+                "largest_survived_push_N",
+                "reference_largest_survived_push_N",
+                "smallest_failed_push_N",
+                "reference_smallest_failed_push_N",
+                "within_tolerance",
+            ],
+            &rows,
+        )?;
+        let n = rows.len();
+        ctx.claim(
+            Claim::new(
+                "tmsr_sim_integrator_push_bounds",
+                "TMSR",
+                &format!(
+                    "the largest survived pushes with the study's step ({ours}) agree with the \
+                     reference's ({theirs}) within the bisection tolerance of {} N (our check)",
+                    b.tolerance
+                ),
+                "-",
+                if apart.is_empty() {
+                    format!(
+                        "{n} of {n} within {} N (largest difference {worst:.1} N)",
+                        b.tolerance
+                    )
+                } else {
+                    format!("{} of {n} apart: {}", apart.len(), apart.join("; "))
+                },
+                Verdict::from_bool(apart.is_empty()),
+            )
+            .kind(ClaimKind::Check)
+            .table("integrator_check_push_bounds.csv"),
+        );
+        summary["push_bounds_apart"] = serde_json::json!(apart);
+        summary["max_push_bound_difference_n"] = serde_json::json!(worst);
+    }
+    ctx.summary("integrator_check", summary);
+    Ok(())
+}
+
+fn outcome_word(success: bool) -> &'static str {
+    if success { "success" } else { "failure" }
 }
 
 /// `[report] snapshot_interval` gives at most [`MAX_SNAPSHOTS`] snapshots per experiment.
@@ -797,15 +1060,15 @@ fn failure_text(f: Option<&Failure>) -> String {
     f.map_or(String::new(), Failure::to_string)
 }
 
-fn push_bounds(
+fn push_bounds<'a>(
     ctx: &mut StudyContext,
-    cfg: &Config,
-    b: &PushBounds,
+    cfg: &'a Config,
+    b: &'a PushBounds,
     plant: &Plant,
     models: &Models,
-    model_key: &ModelKey,
-) -> Result<()> {
-    let mut setups = Vec::new();
+    model_key: &'a ModelKey<'a>,
+) -> Result<Vec<(PushSetup<'a>, PushBound)>> {
+    let mut setups: Vec<PushSetup<'a>> = Vec::new();
     for &c in &b.controllers {
         for t in &b.tasks {
             let spec = cfg
@@ -885,7 +1148,7 @@ fn push_bounds(
     if let (Some(scans), Some(step)) = (&scans, b.scan_step) {
         claim_push_interval(ctx, cfg, &setups, scans, step);
     }
-    Ok(())
+    Ok(setups.into_iter().zip(results).collect())
 }
 
 /// The claim (ours) that the survived pushes form an interval on the scan's grid, as the

@@ -1,0 +1,96 @@
+//! The implicit integrator against the explicit 0.1 ms step it replaced in `tmsr_sim`, in
+//! closed loop: the reduced LQR (direct) and the QP through a push. The study's
+//! `[integrator_check]` does the same on every experiment and push bound at full length.
+
+use stance::humanoid::closed_loop::{ControllerKind, Outcome, Plant, RunSettings, run_experiment};
+use stance::humanoid::control::ReducedModel;
+use stance::humanoid::motions::MotionSpec;
+use stance::humanoid::sim::Integrator;
+use stance::humanoid::{LinearizeOptions, linearize, minimal_realization, task_output};
+use stance::linalg::to_na;
+use stance::lti::{MsrOptions, StateSpace, msr};
+
+#[path = "../benches/common/humanoid34.rs"]
+mod humanoid34;
+
+fn run(
+    plant: &Plant,
+    model: &ReducedModel,
+    controller: ControllerKind,
+    integrator: Integrator,
+    dt: f64,
+) -> Outcome {
+    let mut settings = RunSettings::default();
+    settings.sim.integrator = integrator;
+    settings.sim.dt = dt;
+    settings.qp_control_dt = Some(2e-4);
+    settings.horizon = 0.4;
+    settings.log_dt = 5e-3;
+    // The study's observer cap (studies/tmsr_sim.toml).
+    settings.observer.max_rate = 150.0;
+    run_experiment(
+        plant,
+        model,
+        controller,
+        &MotionSpec::push(120.0),
+        &settings,
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_implicit_1_ms_step_follows_the_explicit_0_1_ms_step_through_a_push() {
+    let robot = humanoid34::robot();
+    let lin = linearize(&robot, &LinearizeOptions::default()).unwrap();
+    let min = minimal_realization(&lin).unwrap();
+    let opts = MsrOptions {
+        pole_tol: 1e-8,
+        ..MsrOptions::default()
+    };
+    let tasks = humanoid34::tasks();
+    let reduced = |name: &str| {
+        let (_, spec) = tasks.iter().find(|(n, _)| *n == name).unwrap();
+        let out = task_output(&lin, name, spec).unwrap();
+        let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).unwrap();
+        ReducedModel::from_msr(&msr(&sys, &opts).unwrap(), &min.um)
+    };
+    let plant = Plant::new(&robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref())).unwrap();
+    for (task, controller) in [
+        ("whole", ControllerKind::Direct),
+        ("com", ControllerKind::Qp),
+    ] {
+        let model = reduced(task);
+        let explicit = run(&plant, &model, controller, Integrator::Explicit, 1e-4);
+        let implicit = run(&plant, &model, controller, Integrator::Implicit, 1e-3);
+        assert!(
+            explicit.success && implicit.success,
+            "{task}: a 120 N push is survived"
+        );
+        let (a, b) = (&explicit.trace, &implicit.trace);
+        assert_eq!(a.t.len(), b.t.len(), "{task}: the same samples");
+        // The push moves the CoM by centimetres; the two steps agree to a few percent of it.
+        let mut moved: f64 = 0.0;
+        let mut apart: f64 = 0.0;
+        for (ca, cb) in a.com.iter().zip(&b.com) {
+            moved = moved.max((ca[0] - a.com[0][0]).abs());
+            apart = apart.max((ca[0] - cb[0]).abs());
+        }
+        assert!(moved > 5e-3, "{task}: the push moves the CoM ({moved} m)");
+        assert!(
+            apart < 0.05 * moved,
+            "{task}: CoM x apart by {apart} m of {moved} m moved"
+        );
+        let force = (explicit.peak_foot_force - implicit.peak_foot_force).abs();
+        assert!(
+            force < 0.05 * explicit.peak_foot_force,
+            "{task}: peak foot forces {} and {} N",
+            explicit.peak_foot_force,
+            implicit.peak_foot_force
+        );
+        eprintln!(
+            "{task} {controller:?}: CoM x moved {moved:.4} m, apart {apart:.2e} m; peak foot \
+             forces {:.1} / {:.1} N",
+            explicit.peak_foot_force, implicit.peak_foot_force
+        );
+    }
+}
