@@ -550,7 +550,7 @@ pub fn stability(a: MatRef<'_, f64>, threshold: f64) -> Result<Stability, LtiErr
 }
 
 /// [`stability`], with the bounded poles when they were computed (always when the verdict is
-/// not `Unstable`), so that a caller who needs them does not solve the eigenproblem again.
+/// `Stable`), so that a caller who needs them does not solve the eigenproblem again.
 pub(crate) fn stability_with_poles(
     a: MatRef<'_, f64>,
     threshold: f64,
@@ -570,8 +570,47 @@ pub(crate) fn stability_with_poles(
             return Ok((s, None));
         }
     }
+    if let Some(s) = undecided_near(a, &raw, unit, threshold) {
+        return Ok((s, None));
+    }
     let poles = eig_bounded(a)?;
     Ok((stability_of(&poles, threshold), Some(poles)))
+}
+
+/// An `Undecided` verdict settled by the poles near the threshold alone, or `None` when they
+/// do not settle it. Only a pole with `Re > threshold` can be unstable, and a pole with
+/// `cond <= DEFECTIVE_COND` is never merged into a ring and can reach the threshold only from
+/// within `DEFECTIVE_COND` bounds of it. So when every pole with `Re > threshold -
+/// DEFECTIVE_COND u` is that well conditioned (inverse iteration, one complex LU each), none
+/// of them is unstable and one straddles, [`eig_bounded`] would find the same: no pole
+/// unstable (a ring of poles left of the threshold has its mean there too) and one undecided,
+/// so the full eigendecomposition with every left and right vector is skipped. Undecided loops
+/// are what a tolerance below rounding makes MSR scan through (humanoid34 at 1e-9).
+fn undecided_near(a: MatRef<'_, f64>, raw: &[C64], unit: f64, threshold: f64) -> Option<Stability> {
+    let top = *raw.last()?;
+    let window = threshold - DEFECTIVE_COND * unit;
+    let mut straddles = false;
+    let mut top_bound = f64::NAN;
+    // `raw` is sorted by real part: the near poles are its tail, conjugates side by side.
+    for &z in raw.iter().rev().take_while(|z| z.re > window) {
+        let cond = condition_of(a, z);
+        if cond.is_nan() || cond > DEFECTIVE_COND {
+            return None;
+        }
+        let b = cond * unit;
+        if z.re - b > threshold {
+            return None;
+        }
+        straddles |= z.re + b > threshold;
+        if z == top {
+            top_bound = b;
+        }
+    }
+    (straddles && top_bound.is_finite()).then_some(Stability {
+        verdict: StabilityVerdict::Undecided,
+        abscissa: top.re,
+        abscissa_bound: top_bound,
+    })
 }
 
 /// [`stability`] of poles already computed by [`eig_bounded`].
@@ -642,6 +681,94 @@ mod tests {
             let one = condition_of(a.as_ref(), p.value);
             assert!((one - want).abs() < 1e-8 * want, "{one} {want}");
         }
+    }
+
+    /// `S D S^-1` for a mildly non-normal `S = I + 0.2 R`, `D` real and 2 x 2 rotation-scaling
+    /// blocks for `(re, im)` pairs.
+    fn similar(diag: &[(f64, f64)], seed: u64) -> Mat {
+        let mut v = Vec::new();
+        for &(re, im) in diag {
+            v.push((re, im));
+            if im != 0.0 {
+                v.push((re, -im));
+            }
+        }
+        let n = v.len();
+        let mut d = Mat::zeros(n, n);
+        let mut k = 0;
+        while k < n {
+            let (re, im) = v[k];
+            d[(k, k)] = re;
+            if im != 0.0 {
+                d[(k + 1, k + 1)] = re;
+                d[(k, k + 1)] = im;
+                d[(k + 1, k)] = -im;
+                k += 2;
+            } else {
+                k += 1;
+            }
+        }
+        let mut state = seed;
+        let s = Mat::from_fn(n, n, |i, j| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let r = ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
+            let one = if i == j { 1.0 } else { 0.0 };
+            one + 0.2 * r
+        });
+        let inv = crate::linalg::lu_inverse(&s.partial_piv_lu());
+        &s * &d * &inv
+    }
+
+    #[test]
+    fn the_near_threshold_path_decides_undecided_loops_as_the_full_one_does() {
+        let tol = 1e-9;
+        // Fast modes make |A| ~ 1e6, so the bounds (~u |A|) are ~1e-9: a pole on the tolerance
+        // straddles it, one well left or right of it does not.
+        let mut far: Vec<(f64, f64)> = (1..20).map(|k| (-1e5 * k as f64, 0.0)).collect();
+        far.push((-3.0, 40.0));
+        let case = |near: (f64, f64)| {
+            let mut d = far.clone();
+            d.push(near);
+            let a = similar(&d, 11);
+            let raw = eigvals_unrefined(a.as_ref()).unwrap();
+            let unit = backward_error(a.as_ref());
+            let fast = undecided_near(a.as_ref(), &raw, unit, tol);
+            let full = stability_of(&eig_bounded(a.as_ref()).unwrap(), tol);
+            (fast, full, stability(a.as_ref(), tol).unwrap())
+        };
+        for near in [(tol, 0.0), (tol, 5.0), (0.0, 5.0)] {
+            let (fast, full, s) = case(near);
+            let fast = fast.unwrap_or_else(|| panic!("{near:?}: the near poles settle it"));
+            assert_eq!(full.verdict, StabilityVerdict::Undecided, "{near:?}");
+            assert_eq!(fast.verdict, StabilityVerdict::Undecided);
+            assert_eq!(s.verdict, StabilityVerdict::Undecided);
+            assert_eq!(fast.abscissa, full.abscissa, "{near:?}");
+            let rel = (fast.abscissa_bound - full.abscissa_bound).abs() / full.abscissa_bound;
+            assert!(rel < 1e-6, "{near:?}: bounds {fast:?} {full:?}");
+        }
+        // Decided loops are left to the full path: stable well left, unstable well right.
+        for (near, want) in [
+            ((-1e-3, 0.0), StabilityVerdict::Stable),
+            ((1e-3, 2.0), StabilityVerdict::Unstable),
+        ] {
+            let (fast, full, s) = case(near);
+            assert!(fast.is_none(), "{near:?}");
+            assert_eq!(full.verdict, want);
+            assert_eq!(s.verdict, want);
+        }
+        // A Jordan block on the tolerance is ill-conditioned: the full path merges its ring.
+        let mut j = similar(&far, 5).to_owned();
+        let n = j.nrows();
+        let mut big = Mat::zeros(n + 2, n + 2);
+        big.as_mut().submatrix_mut(0, 0, n, n).copy_from(&j);
+        big[(n, n)] = tol;
+        big[(n + 1, n + 1)] = tol;
+        big[(n, n + 1)] = 1e3;
+        j = big;
+        let raw = eigvals_unrefined(j.as_ref()).unwrap();
+        assert!(undecided_near(j.as_ref(), &raw, backward_error(j.as_ref()), tol).is_none());
     }
 
     #[test]
