@@ -55,6 +55,18 @@ fn the_implicit_1_ms_step_follows_the_explicit_0_1_ms_step_through_a_push() {
         ReducedModel::from_msr(&msr(&sys, &opts).unwrap(), &min.um)
     };
     let plant = Plant::new(&robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref())).unwrap();
+    // A mistyped step fails at once, naming the key, instead of running for hours.
+    let mut tiny = RunSettings::default();
+    tiny.sim.dt = 1e-9;
+    let err = run_experiment(
+        &plant,
+        &reduced("com"),
+        ControllerKind::Direct,
+        &MotionSpec::Stand,
+        &tiny,
+    )
+    .expect_err("3e9 steps are refused");
+    assert!(err.to_string().contains("[run.sim] dt"), "{err}");
     for (task, controller) in [
         ("whole", ControllerKind::Direct),
         ("com", ControllerKind::Qp),

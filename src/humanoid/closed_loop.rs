@@ -130,6 +130,10 @@ impl Default for RunSettings {
 }
 
 pub use crate::serde_checks::MAX_SIMULATED_S;
+
+/// Most simulator steps one run may take (about 3 minutes of one core at the explicit step's
+/// 14 us): a mistyped step fails at once instead of running for hours.
+pub const MAX_STEPS: usize = 10_000_000;
 use crate::serde_checks::{duration_opt, positive, seconds};
 
 /// Sampled signals of a run.
@@ -370,7 +374,16 @@ pub fn run_experiment(
         (control_dt / dt).round().max(1.0) as usize
     };
     let steps_per_log = (settings.log_dt / dt).round().max(1.0) as usize;
-    let steps = (settings.horizon / dt).round() as usize;
+    let steps = (settings.horizon / dt).round();
+    if steps + (settings.settle / dt).round() > MAX_STEPS as f64 {
+        return Err(HumanoidError::Numerics(format!(
+            "run settings: {} s (and {} s of settling) at a step of {dt:e} s ([run.sim] dt, or \
+             [integrator_check] dt for its reference) is {:.1e} steps, above {MAX_STEPS:e}: \
+             raise dt or shorten the horizon",
+            settings.horizon, settings.settle, steps
+        )));
+    }
+    let steps = steps as usize;
     let motion = Motion::new(robot, motion)?;
     let mut sim = Simulator::new(robot, &settings.sim)?;
     let observer = ReducedObserver::new(
