@@ -578,13 +578,15 @@ pub(crate) fn stability_with_poles(
 }
 
 /// An `Undecided` verdict settled by the poles near the threshold alone, or `None` when they
-/// do not settle it. Only a pole with `Re > threshold` can be unstable, and a pole with
-/// `cond <= DEFECTIVE_COND` is never merged into a ring and can reach the threshold only from
-/// within `DEFECTIVE_COND` bounds of it. So when every pole with `Re > threshold -
-/// DEFECTIVE_COND u` is that well conditioned (inverse iteration, one complex LU each), none
-/// of them is unstable and one straddles, [`eig_bounded`] would find the same: no pole
-/// unstable (a ring of poles left of the threshold has its mean there too) and one undecided,
-/// so the full eigendecomposition with every left and right vector is skipped. Undecided loops
+/// do not settle it. Only a pole (or ring mean) with `Re > threshold` can be unstable, and a
+/// pole with `cond <= DEFECTIVE_COND` is never merged into a ring and can reach the threshold
+/// only from within `DEFECTIVE_COND` bounds of it. So when every pole right of the threshold,
+/// and the rightmost pole, is that well conditioned (inverse iteration, one complex LU each),
+/// none of them is unstable, and one pole within `DEFECTIVE_COND` bounds straddles the
+/// threshold, [`eig_bounded`] would find the same: no pole or ring unstable (ill-conditioned
+/// poles all lie left of the threshold, and so do their rings' means), one undecided, and the
+/// same rightmost pole. The full eigendecomposition with every left and right vector is
+/// skipped. Undecided loops
 /// are what a tolerance below rounding makes MSR scan through (humanoid34 at 1e-9).
 fn undecided_near(a: MatRef<'_, f64>, raw: &[C64], unit: f64, threshold: f64) -> Option<Stability> {
     let top = *raw.last()?;
@@ -595,7 +597,13 @@ fn undecided_near(a: MatRef<'_, f64>, raw: &[C64], unit: f64, threshold: f64) ->
     for &z in raw.iter().rev().take_while(|z| z.re > window) {
         let cond = condition_of(a, z);
         if cond.is_nan() || cond > DEFECTIVE_COND {
-            return None;
+            // A possible ring member. Left of the threshold it cannot make the loop unstable:
+            // every member of its ring is as ill conditioned, so none lies right of the
+            // threshold (that would have ended the search), and the ring's mean lies left too.
+            if z.re > threshold || z == top {
+                return None;
+            }
+            continue;
         }
         let b = cond * unit;
         if z.re - b > threshold {
@@ -769,6 +777,32 @@ mod tests {
         j = big;
         let raw = eigvals_unrefined(j.as_ref()).unwrap();
         assert!(undecided_near(j.as_ref(), &raw, backward_error(j.as_ref()), tol).is_none());
+        // A Jordan block just left of the tolerance beside a straddling pair on it (humanoid34's
+        // closed loops at 1e-9: a double zero and an undamped pair): the pair settles it.
+        let mut d = far.clone();
+        d.push((tol, 5.0));
+        let base = similar(&d, 5);
+        let n = base.nrows();
+        let mut k = Mat::zeros(n + 2, n + 2);
+        k.as_mut().submatrix_mut(0, 0, n, n).copy_from(&base);
+        k[(n, n)] = -1e-8;
+        k[(n + 1, n + 1)] = -1e-8;
+        k[(n, n + 1)] = 1.0;
+        let raw = eigvals_unrefined(k.as_ref()).unwrap();
+        let window = tol - DEFECTIVE_COND * backward_error(k.as_ref());
+        let near_block = raw
+            .iter()
+            .filter(|z| z.re > window && z.im.abs() < 1.0)
+            .count();
+        assert_eq!(
+            near_block, 2,
+            "the block's two eigenvalues lie in the window: {raw:?}"
+        );
+        let fast = undecided_near(k.as_ref(), &raw, backward_error(k.as_ref()), tol)
+            .expect("the pair settles it");
+        let full = stability_of(&eig_bounded(k.as_ref()).unwrap(), tol);
+        assert_eq!(full.verdict, StabilityVerdict::Undecided);
+        assert_eq!((fast.verdict, fast.abscissa), (full.verdict, full.abscissa));
     }
 
     #[test]
