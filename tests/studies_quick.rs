@@ -360,11 +360,25 @@ fn stored_references_hold(out: &Path) {
         &[("experiment", "push_direct_r4"), ("rule", "edge")],
         "peak_foot_force_N",
     );
+    // The implicit 1 ms step since 2026-12-17; the explicit 0.1 ms step's value, stored on
+    // 2026-12-13, still holds for the integrator check's reference run.
     close(
         &force,
+        401.97365618989795,
+        1e-6,
+        "tmsr_sim push_direct_r4 peak foot force (implicit 1 ms)",
+    );
+    let reference = cell(
+        out,
+        "tmsr_sim/integrator_check_experiments.csv",
+        &[("experiment", "push_direct_r4"), ("rule", "edge")],
+        "reference_peak_foot_force_N",
+    );
+    close(
+        &reference,
         403.3688622212111,
         1e-6,
-        "tmsr_sim push_direct_r4 peak foot force",
+        "tmsr_sim push_direct_r4 peak foot force (explicit 0.1 ms reference)",
     );
     let survived = cell(
         out,
