@@ -118,14 +118,21 @@ fn ticks(
     integer: bool,
 ) -> Vec<(f64, String)> {
     let max_ticks = max_ticks.max(2);
+    // A non-finite axis (a zero on a log axis, an absurd setting such as pole_tol = 1e300)
+    // gets no ticks rather than a tick loop over billions of decades.
+    if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+        return Vec::new();
+    }
+    // f64 spans about 10^-324 .. 10^308.
+    let decade = |x: f64| x.clamp(-330.0, 310.0) as i32;
     match scale {
         Scale::Linear => linear_ticks(lo, hi, max_ticks, integer),
         Scale::Log10 => {
-            let decades: Vec<i32> = (lo.ceil() as i32..=hi.floor() as i32).collect();
+            let decades: Vec<i32> = (decade(lo.ceil())..=decade(hi.floor())).collect();
             if decades.len() < 3 {
                 // Less than two decades: 1-2-5 steps.
                 let mut v = Vec::new();
-                for d in lo.floor() as i32..=hi.ceil() as i32 {
+                for d in decade(lo.floor())..=decade(hi.ceil()) {
                     for m in [1.0, 2.0, 5.0] {
                         let x: f64 = m * 10f64.powi(d);
                         let t = x.log10();
@@ -145,9 +152,9 @@ fn ticks(
         }
         Scale::SymLog { linthresh } => {
             let top = scale.inverse(lo).abs().max(scale.inverse(hi).abs());
-            let m0 = linthresh.log10().ceil() as i32;
+            let m0 = decade(linthresh.log10().ceil());
             let m1 = if top > linthresh {
-                top.log10().floor() as i32
+                decade(top.log10().floor()).max(m0)
             } else {
                 m0
             };
@@ -1446,6 +1453,27 @@ mod tests {
         let m = label.trim_start_matches('-').split('e').next().unwrap();
         let d: String = m.chars().filter(char::is_ascii_digit).collect();
         d.trim_start_matches('0').trim_end_matches('0').len()
+    }
+
+    #[test]
+    fn absurd_axis_ranges_give_few_or_no_ticks_not_billions() {
+        for scale in [
+            Scale::Linear,
+            Scale::Log10,
+            Scale::SymLog { linthresh: 1e-300 },
+        ] {
+            for range in [
+                (f64::NEG_INFINITY, 1.0),
+                (0.0, f64::NAN),
+                (-1e300, 1e300),
+                (-320.0, 300.0),
+            ] {
+                let t = ticks(scale, range, 10, false);
+                assert!(t.len() <= 700, "{scale:?} {range:?}: {} ticks", t.len());
+            }
+        }
+        let t = ticks(Scale::SymLog { linthresh: 0.0 }, (-1.0, 1.0), 10, false);
+        assert!(t.len() <= 700, "{} ticks", t.len());
     }
 
     #[test]
