@@ -3,7 +3,7 @@
 
 use super::HumanoidError;
 use super::control::{
-    ObserverSettings, QpDynamics, QpSensitivity, QpTargets, QpWeights, ReducedModel,
+    ObserverSettings, QpDynamics, QpSensitivity, QpSolution, QpTargets, QpWeights, ReducedModel,
     ReducedObserver, qp_solve,
 };
 use super::motions::{Motion, MotionSpec};
@@ -427,35 +427,21 @@ pub fn run_experiment(
     let extra = (settings.rules.after_failure / dt).round() as usize;
     while k < stop_at {
         let t = sim.t;
-        let stepped = if implicit {
-            // The controller at the step's start, its feedback linearised to the step's end.
-            match sim.prepare() {
-                Ok(()) => {
-                    ctl.update_implicit(&motion, &sim, t + dt, dt, &settings.qp)?;
-                    let stepped = sim.advance(&ctl.tau, ctl.jacobian(), &motion.external(t));
-                    if stepped.is_ok() {
-                        ctl.commit(&motion, &sim, sim.t);
-                    }
-                    stepped
-                }
-                Err(e) => Err(e),
+        // The implicit step runs the controller at every step, at the step's start, with its
+        // feedback linearised to the step's end (`ctl.jacobian()`, None when explicit).
+        let control_now = implicit || k % steps_per_control == 0;
+        let mut stepped = if control_now { sim.prepare() } else { Ok(()) };
+        if stepped.is_ok() {
+            if implicit {
+                ctl.update_implicit(&motion, &sim, t + dt, dt, &settings.qp)?;
+            } else if control_now {
+                ctl.update(&motion, &sim, t, &settings.qp)?;
             }
-        } else {
-            let prepared = if k % steps_per_control == 0 {
-                sim.prepare()
-            } else {
-                Ok(())
-            };
-            match prepared {
-                Ok(()) => {
-                    if k % steps_per_control == 0 {
-                        ctl.update(&motion, &sim, t, &settings.qp)?;
-                    }
-                    sim.advance(&ctl.tau, None, &motion.external(t))
-                }
-                Err(e) => Err(e),
+            stepped = sim.advance(&ctl.tau, ctl.jacobian(), &motion.external(t));
+            if implicit && stepped.is_ok() {
+                ctl.commit(&motion, &sim, sim.t);
             }
-        };
+        }
         if let Err(e) = stepped {
             for r in &mut out.by_rule {
                 if r.success {
@@ -601,24 +587,12 @@ impl<'p, 'r> Feedback<'p, 'r> {
         w: &QpWeights,
     ) -> Result<(), HumanoidError> {
         let qddr = self.state_error(motion, sim, t);
-        // The observer starts at the first measured reduced state.
-        if !self.started {
-            self.observer.xhat = self.observer.measure(&self.x_err);
-            self.started = true;
-        }
+        self.start_observer();
         let u = self.observer.update(&self.x_err);
         let u_cmd = self.plant.tau0 + &u;
         self.tau = match self.controller {
             ControllerKind::Direct => u_cmd,
-            ControllerKind::Qp => {
-                let qdd_d = self.desired_accelerations(&qddr, w);
-                let targets = QpTargets {
-                    qdd_d: &qdd_d,
-                    u_cmd: &u_cmd,
-                    fc0: self.plant.fc0,
-                };
-                qp_solve(self.plant.robot, &Self::dynamics(sim)?, &targets, w, None)?.tau
-            }
+            ControllerKind::Qp => self.qp(sim, &qddr, &u_cmd, w, None)?.tau,
         };
         debug_assert_eq!(self.tau.len(), self.plant.robot.na());
         Ok(())
@@ -640,10 +614,7 @@ impl<'p, 'r> Feedback<'p, 'r> {
         for i in 0..nv {
             self.x_err[i] += dt * sim.v[i];
         }
-        if !self.started {
-            self.observer.xhat = self.observer.measure(&self.x_err);
-            self.started = true;
-        }
+        self.start_observer();
         let du = self
             .du
             .as_ref()
@@ -652,23 +623,11 @@ impl<'p, 'r> Feedback<'p, 'r> {
         match self.controller {
             ControllerKind::Direct => self.tau = u_cmd,
             ControllerKind::Qp => {
-                let qdd_d = self.desired_accelerations(&qddr, w);
-                let targets = QpTargets {
-                    qdd_d: &qdd_d,
-                    u_cmd: &u_cmd,
-                    fc0: self.plant.fc0,
-                };
                 let sensitivity = QpSensitivity {
                     du_cmd: du,
                     dqdd_d: w.kp * dt + w.kd,
                 };
-                let sol = qp_solve(
-                    self.plant.robot,
-                    &Self::dynamics(sim)?,
-                    &targets,
-                    w,
-                    Some(&sensitivity),
-                )?;
+                let sol = self.qp(sim, &qddr, &u_cmd, w, Some(&sensitivity))?;
                 self.tau = sol.tau;
                 self.feedback = sol.feedback;
             }
@@ -676,7 +635,40 @@ impl<'p, 'r> Feedback<'p, 'r> {
         Ok(())
     }
 
-    /// The implicit integrator's `d tau / d v+` of the last update.
+    /// The observer starts at the first measured reduced state.
+    fn start_observer(&mut self) {
+        if !self.started {
+            self.observer.xhat = self.observer.measure(&self.x_err);
+            self.started = true;
+        }
+    }
+
+    /// The QP around `u_cmd`, tracking Eq. 13's accelerations of the current state error, on
+    /// the dynamics the simulator prepared.
+    fn qp(
+        &self,
+        sim: &Simulator,
+        qddr: &DVector<f64>,
+        u_cmd: &DVector<f64>,
+        w: &QpWeights,
+        sensitivity: Option<&QpSensitivity>,
+    ) -> Result<QpSolution, HumanoidError> {
+        let qdd_d = self.desired_accelerations(qddr, w);
+        let targets = QpTargets {
+            qdd_d: &qdd_d,
+            u_cmd,
+            fc0: self.plant.fc0,
+        };
+        qp_solve(
+            self.plant.robot,
+            &Self::dynamics(sim)?,
+            &targets,
+            w,
+            sensitivity,
+        )
+    }
+
+    /// The implicit integrator's `d tau / d v+` of the last update (None when explicit).
     fn jacobian(&self) -> Option<&DMatrix<f64>> {
         match self.controller {
             ControllerKind::Direct => self.du.as_ref(),

@@ -504,16 +504,13 @@ impl Simulator {
                     // The springs at the step's end position p + dt pdot+: the part of it that
                     // the current velocity gives goes to the right-hand side, the rest into
                     // the matrix with the dampers.
-                    let (kt, kn) = if self.sticking[k] {
-                        (c.tangential_stiffness, c.normal_stiffness)
+                    // A sliding point's tangential force is the capped one, not a spring's.
+                    let (kt, ct) = if self.sticking[k] {
+                        (c.tangential_stiffness, c.tangential_damping)
                     } else {
-                        (0.0, c.normal_stiffness)
+                        (0.0, 0.0)
                     };
-                    let ct = if self.sticking[k] {
-                        c.tangential_damping
-                    } else {
-                        0.0
-                    };
+                    let kn = c.normal_stiffness;
                     f -= dt * Vector3::new(kt * p.velocity.x, kt * p.velocity.y, kn * p.velocity.z);
                     let cw = Matrix3::from_diagonal(&Vector3::new(
                         dt * kt + ct,

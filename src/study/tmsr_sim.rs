@@ -570,19 +570,13 @@ fn integrator_check(
                 ..*s
             })
             .collect();
-        let points: Vec<BoundPoint> = setups
-            .iter()
-            .map(|setup| BoundPoint {
-                setup,
-                max_force: b.max_force,
-                tolerance: b.tolerance,
-            })
-            .collect();
-        let again: Vec<PushBound> = ctx.sweep("integrator_check_push_bounds", &points, |p| {
-            Ok(p.setup
-                .trial(plant, models)
-                .largest_survived(p.max_force, p.tolerance)?)
-        })?;
+        let again = bisect_pushes(
+            ctx,
+            "integrator_check_push_bounds",
+            &setups,
+            b,
+            (plant, models),
+        )?;
         let mut rows = Vec::new();
         let mut apart = Vec::new();
         let mut worst: f64 = 0.0;
@@ -1086,18 +1080,7 @@ fn push_bounds<'a>(
             });
         }
     }
-    let points: Vec<BoundPoint> = setups
-        .iter()
-        .map(|setup| BoundPoint {
-            setup,
-            max_force: b.max_force,
-            tolerance: b.tolerance,
-        })
-        .collect();
-    let results: Vec<PushBound> = ctx.sweep("push_bounds", &points, |p| {
-        let trial = p.setup.trial(plant, models);
-        Ok(trial.largest_survived(p.max_force, p.tolerance)?)
-    })?;
+    let results = bisect_pushes(ctx, "push_bounds", &setups, b, (plant, models))?;
     let scans = match b.scan_step {
         Some(step) => Some(push_scan(ctx, cfg, b, &setups, step, (plant, models))?),
         None => None,
@@ -1149,6 +1132,29 @@ fn push_bounds<'a>(
         claim_push_interval(ctx, cfg, &setups, scans, step);
     }
     Ok(setups.into_iter().zip(results).collect())
+}
+
+/// The largest push each setup survives, bisected on `[0, max_force]` to `tolerance` in sweep
+/// `label`.
+fn bisect_pushes(
+    ctx: &StudyContext,
+    label: &str,
+    setups: &[PushSetup],
+    b: &PushBounds,
+    (plant, models): (&Plant, &Models),
+) -> Result<Vec<PushBound>> {
+    let points: Vec<BoundPoint> = setups
+        .iter()
+        .map(|setup| BoundPoint {
+            setup,
+            max_force: b.max_force,
+            tolerance: b.tolerance,
+        })
+        .collect();
+    ctx.sweep(label, &points, |p| {
+        let trial = p.setup.trial(plant, models);
+        Ok(trial.largest_survived(p.max_force, p.tolerance)?)
+    })
 }
 
 /// The claim (ours) that the survived pushes form an interval on the scan's grid, as the
