@@ -291,7 +291,7 @@ pub struct QpTargets<'a> {
 }
 
 /// The dynamics at one state that the QP needs. A simulator step computes all of them at the
-/// state it starts from (`sim::StepStart`), so the QP can share its factorisation.
+/// state it starts from (`sim::StepStart`), so the QP shares that pass instead of repeating it.
 pub struct QpDynamics<'a> {
     /// `h(q, v)`.
     pub bias: &'a DVector<f64>,

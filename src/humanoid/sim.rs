@@ -202,8 +202,8 @@ pub struct Simulator {
 }
 
 /// What a step computes at the state it starts from, `(q, v)`: the quantities a controller
-/// evaluated at the same state needs too (the QP), so that one mass-matrix factorisation
-/// serves both.
+/// evaluated at the same state needs too (the QP), so that one dynamics pass (bias, contact
+/// Jacobians and drifts, the mass matrix) serves both.
 pub struct StepStart {
     /// Whether the fields below are those of the current state.
     fresh: bool,
@@ -395,7 +395,7 @@ impl Simulator {
     /// Computes everything the step needs at the current state: the bias, the contact forces
     /// (moving the friction anchors), the feet's Jacobians and drifts, and the mass matrix
     /// ([`Simulator::mass_matrix`]). Idempotent until the state changes; [`Simulator::step`] calls it,
-    /// and a controller that wants the shared factorisation calls it first (see
+    /// and a controller that wants the shared dynamics pass calls it first (see
     /// [`Simulator::start`]).
     pub fn prepare(&mut self) -> Result<(), HumanoidError> {
         if self.start.fresh {

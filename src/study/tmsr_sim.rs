@@ -650,6 +650,7 @@ fn integrator_check(
     Ok(())
 }
 
+/// A run's outcome as every table of this study writes it.
 fn outcome_word(success: bool) -> &'static str {
     if success { "success" } else { "failure" }
 }
@@ -764,7 +765,7 @@ fn write_experiments(
     outcomes: &[Outcome],
     robot: &Robot,
 ) -> Result<()> {
-    let outcome = |s: bool| if s { "success" } else { "failure" }.to_string();
+    let outcome = |s: bool| outcome_word(s).to_string();
     let rows: Vec<ExperimentRow> = cfg
         .experiments
         .iter()
@@ -1248,7 +1249,7 @@ fn push_scan(
             task: sp.setup.task.to_string(),
             model: cfg.label(sp.setup.task),
             push_n: sp.force,
-            outcome: if r.success { "success" } else { "failure" }.to_string(),
+            outcome: outcome_word(r.success).to_string(),
             failure: failure_text(r.failure.as_ref()),
             failure_time_s: r.failure_time,
             max_lift_m: r.max_lift,
@@ -1502,7 +1503,7 @@ fn success_maps(
                         Cell::from(params[0]),
                         Cell::from(params[1]),
                         Cell::from(r.rule.name()),
-                        Cell::from(if r.success { "success" } else { "failure" }),
+                        Cell::from(outcome_word(r.success)),
                         Cell::from(failure_text(r.failure.as_ref())),
                         r.failure_time.map_or(Cell::from(""), Cell::from),
                     ]);
