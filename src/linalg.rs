@@ -125,13 +125,7 @@ mod tests {
     fn small_lu_solve_matches_faer_and_pivots() {
         // A random 40 x 40 system with a zero leading entry (needs the pivot search).
         let n = 40;
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut rnd = crate::lti::util::uniform_stream(7);
         let mut a = Mat::from_fn(n, n, |_, _| rnd());
         a[(0, 0)] = 0.0;
         let b = Mat::from_fn(n, 1, |_, _| rnd());

@@ -716,14 +716,10 @@ mod tests {
                 k += 1;
             }
         }
-        let mut state = seed;
+        let mut rnd = crate::lti::util::uniform_stream(seed);
         let s = Mat::from_fn(n, n, |i, j| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let r = ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
             let one = if i == j { 1.0 } else { 0.0 };
-            one + 0.2 * r
+            one + 0.2 * rnd()
         });
         let inv = crate::linalg::lu_inverse(&s.partial_piv_lu());
         &s * &d * &inv
