@@ -199,6 +199,9 @@ pub struct Simulator {
     /// (its force is not clipped at zero) and whether the point sticks (inside the cone).
     pressing: Vec<bool>,
     sticking: Vec<bool>,
+    /// Per foot, the velocity columns its Jacobian can have nonzero: the joints that support
+    /// its frame (root and leg, 12 of 40 on humanoid34).
+    foot_cols: Vec<Vec<usize>>,
 }
 
 /// What a step computes at the state it starts from, `(q, v)`: the quantities a controller
@@ -295,6 +298,24 @@ impl Simulator {
             },
             pressing: Vec::new(),
             sticking: Vec::new(),
+            foot_cols: robot
+                .feet
+                .iter()
+                .map(|&f| {
+                    let mut cols: Vec<usize> = model.frames[f]
+                        .parent_joint
+                        .map(|j| model.support(j))
+                        .unwrap_or_default()
+                        .into_iter()
+                        .flat_map(|j| {
+                            let joint = &model.joints[j];
+                            joint.idx_v..joint.idx_v + joint.nv()
+                        })
+                        .collect();
+                    cols.sort_unstable();
+                    cols
+                })
+                .collect(),
         };
         sim.update_contacts_kinematics();
         Ok(sim)
@@ -593,15 +614,12 @@ impl Simulator {
                 continue;
             }
             let jf = self.start.jc.rows(6 * foot, 6);
-            // A foot's Jacobian is zero outside its chain (root and leg): 12 of 40 columns.
-            let cols: Vec<usize> = (0..nv)
-                .filter(|&j| (0..6).any(|r| jf[(r, j)] != 0.0))
-                .collect();
+            let cols = &self.foot_cols[foot];
             let wj: Vec<nalgebra::Vector6<f64>> = cols
                 .iter()
                 .map(|&j| w * nalgebra::Vector6::from_fn(|r, _| jf[(r, j)]))
                 .collect();
-            for &ja in &cols {
+            for &ja in cols {
                 for (b, &jb) in cols.iter().enumerate() {
                     let mut s = 0.0;
                     for r in 0..6 {
