@@ -1,7 +1,9 @@
 //! Runs MSR repeatedly on the humanoid34 Table I tasks (pole_tol 1e-8) and on TALOS `whole`,
 //! single-threaded, for a profiler (`perf record -g`) or plain wall-clock figures.
 //!
-//! `cargo run --release --example msr_profile -- [humanoid|talos] [reps]`
+//! `cargo run --release --example msr_profile -- [humanoid|humanoid9|talos] [reps]`
+//! (`humanoid9`: the Table I tasks at the shipped pole_tol 1e-9, where MSR scans undecided
+//! orders).
 
 use stance::humanoid::{LinearizeOptions, Robot, linearize, minimal_realization, task_output};
 use stance::lti::{MsrOptions, StateSpace, msr};
@@ -41,6 +43,7 @@ fn main() {
     let reps: usize = args.next().map(|s| s.parse().unwrap()).unwrap_or(50);
     let (systems, opts) = match which.as_str() {
         "talos" => (talos(), MsrOptions::default()),
+        "humanoid9" => (humanoid34(), MsrOptions::default()),
         _ => (
             humanoid34(),
             MsrOptions {

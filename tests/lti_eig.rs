@@ -33,10 +33,12 @@ fn a_well_conditioned_slow_pole_in_a_huge_matrix_is_unstable() {
     let counts = pole_counts(&poles, 1e-9);
     assert_eq!(counts.unstable, 1, "{counts:?}");
     assert_eq!(counts.undecided, 0, "{counts:?}");
-    // Close well-conditioned neighbours are never moved: every pole equals faer's eigenvalue.
+    // Close well-conditioned neighbours are never moved: every pole is faer's eigenvalue (a
+    // second QR implementation) within the two computations' bounds.
     let raw = eigvals_unrefined(a.as_ref()).unwrap();
     for (p, r) in poles.iter().zip(&raw) {
-        assert_eq!(p.value, *r);
+        assert_eq!(p.multiplicity, 1);
+        assert!((p.value - r).norm() <= 2.0 * p.bound, "{p:?} vs {r}");
     }
     let s = stability(a.as_ref(), 1e-9).unwrap();
     assert_eq!(s.verdict, StabilityVerdict::Unstable);

@@ -20,11 +20,10 @@
 //! the norm of the ring's spectral projector. A well-conditioned eigenvalue is never moved.
 
 use super::error::LtiError;
+use super::schur::{Triangular, real_schur};
 use super::util::{check_square, fro};
-use crate::linalg::{C64, Mat};
+use crate::linalg::C64;
 use faer::MatRef;
-use faer::linalg::evd::{ComputeEigenvectors, evd_real, evd_scratch};
-use faer::linalg::solvers::Solve;
 
 /// Only eigenvalues at least this ill-conditioned can belong to a defective eigenvalue's ring.
 /// A computed member of a k x k Jordan block split to radius `rho` by rounding has
@@ -89,53 +88,92 @@ impl Pole {
 /// eigenvalues come in exactly conjugate pairs. Sorted by real part, then imaginary part.
 pub fn eig_bounded(a: MatRef<'_, f64>) -> Result<Vec<Pole>, LtiError> {
     check_square("eigvals: A", a)?;
-    let n = a.nrows();
-    if n == 0 {
+    if a.nrows() == 0 {
         return Ok(Vec::new());
     }
-    let unit = backward_error(a);
-    let (values, right, left) = evd_with_vectors(a)?;
-    let cond: Vec<f64> = (0..n)
-        .map(|j| condition(right.col(j), left.col(j)))
-        .collect();
-    let rings = defective_rings(a, &values, &cond);
-    let mut poles = Vec::with_capacity(n);
-    for ring in rings {
-        if ring.len() == 1 {
-            let j = ring[0];
-            poles.push(Pole {
-                value: values[j],
-                bound: cond[j] * unit,
-                cond: cond[j],
-                multiplicity: 1,
-            });
-        } else {
-            let k = ring.len();
-            let mut mean = ring.iter().map(|&j| values[j]).sum::<C64>() / k as f64;
-            // A ring that straddles the real axis has a real mean up to rounding; make it
-            // exact so that conjugate symmetry survives.
-            if ring
-                .iter()
-                .any(|&j| values[j].im * values[ring[0]].im < 0.0)
-                || ring.iter().all(|&j| values[j].im == 0.0)
-            {
-                mean.im = 0.0;
-            }
-            let sep = (0..n)
-                .filter(|j| !ring.contains(j))
-                .map(|j| (values[j] - mean).norm())
-                .fold(f64::INFINITY, f64::min);
-            let pnorm = cluster_projector_norm(a, mean, k, sep);
-            poles.push(Pole {
-                value: mean,
-                bound: pnorm * unit,
-                cond: pnorm,
-                multiplicity: k,
-            });
-        }
+    Ok(Spectrum::new(a)?.bounded())
+}
+
+/// One QR iteration's worth of spectral information about `A`: its complex triangular Schur
+/// form (eigenvalues on the diagonal) and the scales of its error bounds.
+struct Spectrum {
+    tri: Triangular,
+    /// The bounds' backward error `sqrt(n) u |A|_F`.
+    unit: f64,
+    /// Pivot floor of the triangular solves: `u |A|_F`.
+    floor: f64,
+    /// `|A|_F`.
+    scale: f64,
+}
+
+impl Spectrum {
+    fn new(a: MatRef<'_, f64>) -> Result<Spectrum, LtiError> {
+        let schur = real_schur(a, false)?;
+        let scale = fro(a);
+        Ok(Spectrum {
+            tri: Triangular::from_real_schur(&schur),
+            unit: backward_error(a),
+            floor: (f64::EPSILON * scale).max(f64::MIN_POSITIVE),
+            scale,
+        })
     }
-    sort_poles(&mut poles);
-    Ok(poles)
+
+    fn n(&self) -> usize {
+        self.tri.n
+    }
+
+    fn value(&self, k: usize) -> C64 {
+        self.tri.eigenvalue(k)
+    }
+
+    fn condition(&self, k: usize) -> f64 {
+        self.tri.condition(k, self.floor)
+    }
+
+    /// Every eigenvalue with its bound, defective rings merged, sorted.
+    fn bounded(&self) -> Vec<Pole> {
+        let n = self.n();
+        let values: Vec<C64> = (0..n).map(|k| self.value(k)).collect();
+        let cond: Vec<f64> = (0..n).map(|k| self.condition(k)).collect();
+        let rings = self.defective_rings(&values, &cond);
+        let mut poles = Vec::with_capacity(n);
+        for ring in rings {
+            if ring.len() == 1 {
+                let j = ring[0];
+                poles.push(Pole {
+                    value: values[j],
+                    bound: cond[j] * self.unit,
+                    cond: cond[j],
+                    multiplicity: 1,
+                });
+            } else {
+                let k = ring.len();
+                let mut mean = ring.iter().map(|&j| values[j]).sum::<C64>() / k as f64;
+                // A ring that straddles the real axis has a real mean up to rounding; make it
+                // exact so that conjugate symmetry survives.
+                if ring
+                    .iter()
+                    .any(|&j| values[j].im * values[ring[0]].im < 0.0)
+                    || ring.iter().all(|&j| values[j].im == 0.0)
+                {
+                    mean.im = 0.0;
+                }
+                let sep = (0..n)
+                    .filter(|j| !ring.contains(j))
+                    .map(|j| (values[j] - mean).norm())
+                    .fold(f64::INFINITY, f64::min);
+                let pnorm = self.cluster_projector_norm(mean, k, sep);
+                poles.push(Pole {
+                    value: mean,
+                    bound: pnorm * self.unit,
+                    cond: pnorm,
+                    multiplicity: k,
+                });
+            }
+        }
+        sort_poles(&mut poles);
+        poles
+    }
 }
 
 /// The eigenvalues of [`eig_bounded`], one per computed eigenvalue (a merged ring's mean
@@ -178,310 +216,189 @@ fn sort_poles(p: &mut [Pole]) {
     });
 }
 
-/// Eigenvalues and complex right and left eigenvectors (columns; `A x = l x`, `y^H A = l y^H`)
-/// from faer's real Schur form.
-fn evd_with_vectors(a: MatRef<'_, f64>) -> Result<(Vec<C64>, Mat64c, Mat64c), LtiError> {
-    let n = a.nrows();
-    let par = faer::get_global_parallelism();
-    let mut ur = Mat::zeros(n, n);
-    let mut ul = Mat::zeros(n, n);
-    let mut s_re = faer::diag::Diag::<f64>::zeros(n);
-    let mut s_im = faer::diag::Diag::<f64>::zeros(n);
-    let mut mem = faer::dyn_stack::MemBuffer::new(evd_scratch::<f64>(
-        n,
-        ComputeEigenvectors::Yes,
-        ComputeEigenvectors::Yes,
-        par,
-        Default::default(),
-    ));
-    evd_real(
-        a,
-        s_re.as_mut(),
-        s_im.as_mut(),
-        Some(ul.as_mut()),
-        Some(ur.as_mut()),
-        par,
-        faer::dyn_stack::MemStack::new(&mut mem),
-        Default::default(),
-    )
-    .map_err(|_| no_convergence())?;
-    let mut values = vec![C64::new(0.0, 0.0); n];
-    let mut right = Mat64c::zeros(n, n);
-    let mut left = Mat64c::zeros(n, n);
-    let mut j = 0;
-    while j < n {
-        let (re, im) = (s_re[j], s_im[j]);
-        if im == 0.0 || j + 1 == n {
-            values[j] = C64::new(re, 0.0);
-            for i in 0..n {
-                right[(i, j)] = C64::new(ur[(i, j)], 0.0);
-                left[(i, j)] = C64::new(ul[(i, j)], 0.0);
-            }
-            j += 1;
-        } else {
-            // LAPACK's packing: columns j, j+1 hold the real and imaginary parts of the
-            // vectors of `re + i im`; its conjugate's vectors are their conjugates.
-            values[j] = C64::new(re, im);
-            values[j + 1] = C64::new(re, -im);
-            for i in 0..n {
-                let r = C64::new(ur[(i, j)], ur[(i, j + 1)]);
-                let l = C64::new(ul[(i, j)], ul[(i, j + 1)]);
-                right[(i, j)] = r;
-                right[(i, j + 1)] = r.conj();
-                left[(i, j)] = l;
-                left[(i, j + 1)] = l.conj();
-            }
-            j += 2;
-        }
-    }
-    fix_left_convention(a, &values, &mut left);
-    Ok((values, right, left))
-}
-
 type Mat64c = faer::Mat<C64>;
 
-/// Makes every left vector satisfy `y^H A = l y^H` (rather than `y^T A = l y^T`) whichever of
-/// the two packings the solver used: the condition number needs the adjoint one.
-fn fix_left_convention(a: MatRef<'_, f64>, values: &[C64], left: &mut Mat64c) {
-    let n = a.nrows();
-    if values.iter().all(|l| l.im == 0.0) {
-        return;
-    }
-    // Row j of Y^H A is y_j^H A, of Y^T A is y_j^T A: two products instead of 2 n^3 scalar
-    // steps with checked indexing.
-    let ac = Mat64c::from_fn(n, n, |i, k| C64::new(a[(i, k)], 0.0));
-    let yh_a = left.adjoint() * &ac;
-    let yt_a = left.transpose() * &ac;
-    for j in 0..n {
-        if values[j].im == 0.0 {
-            continue;
+impl Spectrum {
+    /// Connected groups of ill-conditioned eigenvalues that one pseudospectral component
+    /// holds (each other eigenvalue is its own group), indices into the Schur order. Linking
+    /// a pair links its conjugate pair too, so the merged means keep conjugate symmetry.
+    fn defective_rings(&self, values: &[C64], cond: &[f64]) -> Vec<Vec<usize>> {
+        let n = values.len();
+        let scale = self.scale;
+        let eps = merge_backward_error(n) * f64::EPSILON * scale;
+        // A k x k block under a perturbation eps spreads to (eps |N|^(k-1))^(1/k) <= this for
+        // k <= 3 (|N| <= |A|).
+        let reach = (eps / scale.max(f64::MIN_POSITIVE)).cbrt() * scale;
+        let partner = |j: usize| -> usize {
+            if values[j].im == 0.0 {
+                return j;
+            }
+            let k = if values[j].im > 0.0 { j + 1 } else { j - 1 };
+            if k < n && values[k] == values[j].conj() {
+                k
+            } else {
+                j
+            }
+        };
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn root(p: &mut [usize], mut i: usize) -> usize {
+            while p[i] != i {
+                p[i] = p[p[i]];
+                i = p[i];
+            }
+            i
         }
-        // r = A^T conj(y) - conj(l) conj(y) is small when y^H A = l y^H.
-        let (mut res, mut res_t) = (0.0f64, 0.0f64);
-        for k in 0..n {
-            let y = left[(k, j)];
-            res += (yh_a[(j, k)] - values[j] * y.conj()).norm();
-            res_t += (yt_a[(j, k)] - values[j] * y).norm();
-        }
-        if res_t < res {
-            for i in 0..n {
-                left[(i, j)] = left[(i, j)].conj();
+        let link = |p: &mut Vec<usize>, i: usize, j: usize| {
+            let (ri, rj) = (root(p, i), root(p, j));
+            if ri != rj {
+                p[rj] = ri;
+            }
+        };
+        let weak: Vec<usize> = (0..n).filter(|&j| cond[j] > DEFECTIVE_COND).collect();
+        for (x, &i) in weak.iter().enumerate() {
+            for &j in &weak[x + 1..] {
+                // Each conjugate pair of pairs is tested once, from its upper member.
+                if values[i].im < 0.0 && values[j].im < 0.0 {
+                    continue;
+                }
+                if root(&mut parent, i) == root(&mut parent, j) {
+                    continue;
+                }
+                // First-order discs of radius cond * eps reach about half-way across a Jordan
+                // ring split by eps (a third for k = 3): a factor 4 keeps every ring and
+                // spares the pseudospectral test for pairs that cannot be one.
+                let d = (values[i] - values[j]).norm();
+                if d <= reach
+                    && d <= 4.0 * (cond[i] + cond[j]) * eps
+                    && self.ring_connected(values[i], values[j], eps)
+                {
+                    link(&mut parent, i, j);
+                    link(&mut parent, partner(i), partner(j));
+                }
             }
         }
+        let mut groups: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for j in 0..n {
+            let r = root(&mut parent, j);
+            groups[r].push(j);
+        }
+        groups.into_iter().filter(|g| !g.is_empty()).collect()
     }
-}
 
-fn condition(x: faer::ColRef<'_, C64>, y: faer::ColRef<'_, C64>) -> f64 {
-    let (mut nx, mut ny, mut dot) = (0.0, 0.0, C64::new(0.0, 0.0));
-    for i in 0..x.nrows() {
-        nx += x[i].norm_sqr();
-        ny += y[i].norm_sqr();
-        dot += y[i].conj() * x[i];
+    /// Whether the segment between two eigenvalues lies in the eps-pseudospectrum, tested at
+    /// its quarter points: then a perturbation of size eps can join them.
+    fn ring_connected(&self, x: C64, y: C64, eps: f64) -> bool {
+        [0.25, 0.5, 0.75]
+            .iter()
+            .all(|&t| self.sigma_min_estimate(x + (y - x) * t) <= eps)
     }
-    let d = dot.norm();
-    if d == 0.0 {
-        f64::INFINITY
-    } else {
-        (nx * ny).sqrt() / d
-    }
-}
 
-/// Connected groups of ill-conditioned eigenvalues that one pseudospectral component holds
-/// (each other eigenvalue is its own group). Linking a pair links its conjugate pair too, so
-/// the merged means keep conjugate symmetry.
-fn defective_rings(a: MatRef<'_, f64>, values: &[C64], cond: &[f64]) -> Vec<Vec<usize>> {
-    let n = values.len();
-    let scale = fro(a);
-    let eps = merge_backward_error(n) * f64::EPSILON * scale;
-    // A k x k block under a perturbation eps spreads to (eps |N|^(k-1))^(1/k) <= this for
-    // k <= 3 (|N| <= |A|).
-    let reach = (eps / scale.max(f64::MIN_POSITIVE)).cbrt() * scale;
-    let partner = |j: usize| -> usize {
-        if values[j].im == 0.0 {
-            return j;
-        }
-        let k = if values[j].im > 0.0 { j + 1 } else { j - 1 };
-        if k < n && values[k] == values[j].conj() {
-            k
-        } else {
-            j
-        }
-    };
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
-    let link = |p: &mut Vec<usize>, i: usize, j: usize| {
-        let (ri, rj) = (root(p, i), root(p, j));
-        if ri != rj {
-            p[rj] = ri;
-        }
-    };
-    let weak: Vec<usize> = (0..n).filter(|&j| cond[j] > DEFECTIVE_COND).collect();
-    for (x, &i) in weak.iter().enumerate() {
-        for &j in &weak[x + 1..] {
-            // Each conjugate pair of pairs is tested once, from its upper member.
-            if values[i].im < 0.0 && values[j].im < 0.0 {
-                continue;
-            }
-            if root(&mut parent, i) == root(&mut parent, j) {
-                continue;
-            }
-            // First-order discs of radius cond * eps reach about half-way across a Jordan ring
-            // split by eps (a third for k = 3): a factor 4 keeps every ring and spares the
-            // pseudospectral test (three LU factorisations) for pairs that cannot be one.
-            let d = (values[i] - values[j]).norm();
-            if d <= reach
-                && d <= 4.0 * (cond[i] + cond[j]) * eps
-                && ring_connected(a, values[i], values[j], eps)
-            {
-                link(&mut parent, i, j);
-                link(&mut parent, partner(i), partner(j));
-            }
-        }
-    }
-    let mut groups: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for j in 0..n {
-        let r = root(&mut parent, j);
-        groups[r].push(j);
-    }
-    groups.into_iter().filter(|g| !g.is_empty()).collect()
-}
-
-/// Whether the segment between two eigenvalues lies in the eps-pseudospectrum, tested at its
-/// quarter points: then a perturbation of size eps can join them.
-fn ring_connected(a: MatRef<'_, f64>, x: C64, y: C64, eps: f64) -> bool {
-    [0.25, 0.5, 0.75]
-        .iter()
-        .all(|&t| sigma_min_estimate(a, x + (y - x) * t) <= eps)
-}
-
-/// `sigma_min(A - z I)` by inverse iteration on `(A - z I)^H (A - z I)` (one complex LU, a
-/// few solves): within a small factor, which is all a threshold test needs.
-fn sigma_min_estimate(a: MatRef<'_, f64>, z: C64) -> f64 {
-    let n = a.nrows();
-    let lu = shifted_lu(a, z);
-    let mut v = Mat64c::from_fn(n, 1, |i, _| C64::new(1.0 + 0.37 * (i as f64).sin(), 0.1));
-    let mut est = f64::INFINITY;
-    for _ in 0..4 {
-        let nv = v.norm_l2();
-        v *= faer::Scale(C64::new(1.0 / nv, 0.0));
-        let w = lu.solve_adjoint(lu.solve(&v));
-        let nw = w.norm_l2();
-        if !(nw.is_finite() && nw > 0.0) {
-            return 0.0;
-        }
-        // |(M^H M)^-1 v| -> 1 / sigma_min^2 for the dominant direction.
-        est = (1.0 / nw).sqrt();
-        v = w;
-    }
-    est
-}
-
-/// `|P|_2 = 1 / sigma_min(Yq^H Xq)` of the spectral projector onto the invariant subspace of
-/// the `k` eigenvalues nearest `mu`: the condition number of their mean (the perturbation of
-/// a trace over a subspace is bounded by `|P| |E|`). Xq and Yq are orthonormal bases of the
-/// right and left subspaces from subspace inverse iteration, because the members' own
-/// eigenvectors are nearly parallel and span the subspace only badly. The shift stands
-/// `sep / 100` off the ring (sep: distance to the nearest other eigenvalue): on the ring's
-/// centre one solve would amplify a Jordan block's eigenvector `1/u` times more than its
-/// generalised vectors and lose them; off it, each solve damps the other eigenvalues' part by
-/// 1/100 and scales the block's parts by at most 100 against each other.
-fn cluster_projector_norm(a: MatRef<'_, f64>, mu: C64, k: usize, sep: f64) -> f64 {
-    let n = a.nrows();
-    let offset = if sep.is_finite() { sep / 100.0 } else { 1.0 };
-    let lu = shifted_lu(a, mu + C64::new(offset, 0.0));
-    let start = Mat64c::from_fn(n, k, |i, j| {
-        C64::new(
-            (1.0 + (i * 7 + j * 13) as f64).sin(),
-            (0.5 + (i * 3 + j * 5) as f64).cos(),
-        )
-    });
-    let subspace = |adjoint: bool| {
-        let mut v = start.clone();
+    /// `sigma_min(A - z I) = sigma_min(T - z I)` by inverse iteration on `(T - z I)^H (T - z
+    /// I)` (two triangular solves a step): within a small factor, which is all a threshold
+    /// test needs.
+    fn sigma_min_estimate(&self, z: C64) -> f64 {
+        let n = self.n();
+        let mut v: Vec<C64> = (0..n)
+            .map(|i| C64::new(1.0 + 0.37 * (i as f64).sin(), 0.1))
+            .collect();
+        let mut est = f64::INFINITY;
         for _ in 0..4 {
-            v = if adjoint {
-                lu.solve_adjoint(&v)
-            } else {
-                lu.solve(&v)
-            };
-            if !v.as_ref().is_all_finite() {
-                return None;
+            let nv = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+            for x in v.iter_mut() {
+                *x /= nv;
             }
-            v = v.qr().compute_thin_Q();
+            if !(self.tri.solve_shifted(z, &mut v, false, self.floor)
+                && self.tri.solve_shifted(z, &mut v, true, self.floor))
+            {
+                return 0.0;
+            }
+            let nw = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+            if !(nw.is_finite() && nw > 0.0) {
+                return 0.0;
+            }
+            // |(M^H M)^-1 v| -> 1 / sigma_min^2 for the dominant direction.
+            est = (1.0 / nw).sqrt();
         }
-        Some(v)
-    };
-    let (Some(xq), Some(yq)) = (subspace(false), subspace(true)) else {
-        return f64::INFINITY;
-    };
-    let m = yq.adjoint() * &xq;
-    match m.singular_values() {
-        Ok(s) => {
-            let smin = s.iter().cloned().fold(f64::INFINITY, f64::min);
-            if smin > 0.0 {
-                1.0 / smin
-            } else {
-                f64::INFINITY
+        est
+    }
+
+    /// `|P|_2 = 1 / sigma_min(Yq^H Xq)` of the spectral projector onto the invariant subspace
+    /// of the `k` eigenvalues nearest `mu`: the condition number of their mean (the
+    /// perturbation of a trace over a subspace is bounded by `|P| |E|`). Xq and Yq are
+    /// orthonormal bases of the right and left subspaces from subspace inverse iteration,
+    /// because the members' own eigenvectors are nearly parallel and span the subspace only
+    /// badly. The shift stands `sep / 100` off the ring (sep: distance to the nearest other
+    /// eigenvalue): on the ring's centre one solve would amplify a Jordan block's eigenvector
+    /// `1/u` times more than its generalised vectors and lose them; off it, each solve damps
+    /// the other eigenvalues' part by 1/100 and scales the block's parts by at most 100
+    /// against each other.
+    fn cluster_projector_norm(&self, mu: C64, k: usize, sep: f64) -> f64 {
+        let n = self.n();
+        let offset = if sep.is_finite() { sep / 100.0 } else { 1.0 };
+        let shift = mu + C64::new(offset, 0.0);
+        let start = Mat64c::from_fn(n, k, |i, j| {
+            C64::new(
+                (1.0 + (i * 7 + j * 13) as f64).sin(),
+                (0.5 + (i * 3 + j * 5) as f64).cos(),
+            )
+        });
+        // One step of subspace inverse iteration (`adjoint`: the left subspace).
+        let step = |v: &mut Mat64c, adjoint: bool| -> bool {
+            let mut col = vec![C64::new(0.0, 0.0); n];
+            for j in 0..k {
+                for (i, c) in col.iter_mut().enumerate() {
+                    *c = v[(i, j)];
+                }
+                if !self.tri.solve_shifted(shift, &mut col, adjoint, self.floor) {
+                    return false;
+                }
+                for (i, c) in col.iter().enumerate() {
+                    v[(i, j)] = *c;
+                }
+            }
+            *v = v.qr().compute_thin_Q();
+            true
+        };
+        let norm_of = |xq: &Mat64c, yq: &Mat64c| {
+            let m = yq.adjoint() * xq;
+            match m.singular_values() {
+                Ok(s) => {
+                    let smin = s.iter().cloned().fold(f64::INFINITY, f64::min);
+                    if smin > 0.0 {
+                        1.0 / smin
+                    } else {
+                        f64::INFINITY
+                    }
+                }
+                Err(_) => f64::INFINITY,
+            }
+        };
+        // Iterated until the norm settles: within a Jordan ring the solves scale the block's
+        // directions by up to 100 against each other, so how fast the subspaces converge
+        // depends on the start (four steps left a 44-state test's two conjugate rings 2 %
+        // apart, and a derogatory five-fold zero at 1e5 instead of 1.13).
+        let (mut xq, mut yq) = (start.clone(), start);
+        let mut last = f64::NAN;
+        for it in 0..PROJECTOR_MAX_STEPS {
+            if !(step(&mut xq, false) && step(&mut yq, true)) {
+                return f64::INFINITY;
+            }
+            if it >= 2 {
+                let p = norm_of(&xq, &yq);
+                if (p - last).abs() <= PROJECTOR_SETTLED * p {
+                    return p;
+                }
+                last = p;
             }
         }
-        Err(_) => f64::INFINITY,
+        last
     }
 }
 
-/// LU of `A - mu I`; a shift exactly on an eigenvalue can make it singular, and a further
-/// shift of `u |A|` keeps the solves finite while changing converged directions by O(u).
-fn shifted_lu(a: MatRef<'_, f64>, mu: C64) -> faer::linalg::solvers::PartialPivLu<C64> {
-    let n = a.nrows();
-    let shifted = |z: C64| {
-        Mat64c::from_fn(n, n, |i, j| {
-            C64::new(a[(i, j)], 0.0) - if i == j { z } else { C64::new(0.0, 0.0) }
-        })
-    };
-    let lu = shifted(mu).partial_piv_lu();
-    let singular = (0..n).any(|i| {
-        let d = lu.U()[(i, i)];
-        d.norm() == 0.0 || !d.is_finite()
-    });
-    if singular {
-        shifted(mu + C64::new(f64::EPSILON * fro(a).max(f64::MIN_POSITIVE), 0.0)).partial_piv_lu()
-    } else {
-        lu
-    }
-}
-
-/// Condition number of the single eigenvalue `l` of `a` by two steps of inverse iteration on
-/// `A - l I` for its right and left eigenvectors: one complex LU instead of a full
-/// eigendecomposition, for deciding one pole.
-fn condition_of(a: MatRef<'_, f64>, l: C64) -> f64 {
-    let n = a.nrows();
-    let lu = shifted_lu(a, l);
-    let start = Mat64c::from_fn(n, 1, |i, _| C64::new(1.0 + 0.37 * (i as f64).sin(), 0.0));
-    let iterate = |adjoint: bool| {
-        let mut v = start.clone();
-        for _ in 0..3 {
-            v = if adjoint {
-                lu.solve_adjoint(&v)
-            } else {
-                lu.solve(&v)
-            };
-            let nrm = v.norm_l2();
-            if !(nrm > 0.0 && nrm.is_finite()) {
-                return None;
-            }
-            v *= faer::Scale(C64::new(1.0 / nrm, 0.0));
-        }
-        Some(v)
-    };
-    match (iterate(false), iterate(true)) {
-        (Some(x), Some(y)) => condition(x.col(0), y.col(0)),
-        _ => f64::INFINITY,
-    }
-}
+/// Steps of subspace inverse iteration at most for a ring's spectral projector.
+const PROJECTOR_MAX_STEPS: usize = 30;
+/// The projector norm counts as settled when a step changes it by less than this, relative.
+const PROJECTOR_SETTLED: f64 = 1e-6;
 
 /// Largest real part of a set of poles (-inf when empty).
 pub fn abscissa_of(poles: &[C64]) -> f64 {
@@ -542,9 +459,10 @@ pub struct Stability {
 /// Is every pole of `a` at or left of `threshold` (`Re <= threshold` for each disc)? Unstable
 /// when some pole's disc lies wholly right of it, undecided when neither holds.
 ///
-/// Speed: a loop with a pole far right of the threshold is decided by the condition number of
-/// that one pole (inverse iteration); the full eigendecomposition with left and right vectors
-/// is computed only when that does not settle it.
+/// Speed: one Schur form serves the whole test. A loop with a pole far right of the threshold
+/// is decided by the condition number of that one pole, a loop whose near-threshold poles
+/// settle it by theirs (triangular solves, `O(n^2)` each); every condition number and the
+/// defective rings are computed only when those do not settle it.
 pub fn stability(a: MatRef<'_, f64>, threshold: f64) -> Result<Stability, LtiError> {
     Ok(stability_with_poles(a, threshold)?.0)
 }
@@ -555,68 +473,89 @@ pub(crate) fn stability_with_poles(
     a: MatRef<'_, f64>,
     threshold: f64,
 ) -> Result<(Stability, Option<Vec<Pole>>), LtiError> {
-    let raw = eigvals_unrefined(a)?;
-    let unit = backward_error(a);
-    if let Some(&top) = raw.last()
-        && top.re > threshold
+    check_square("eigvals: A", a)?;
+    if a.nrows() == 0 {
+        return Ok((stability_of(&[], threshold), Some(Vec::new())));
+    }
+    let spec = Spectrum::new(a)?;
+    let order = spec.sorted();
+    if let Some(&top) = order.last()
+        && spec.value(top).re > threshold
     {
-        let b = condition_of(a, top) * unit;
-        if top.re - b > threshold && b.is_finite() {
+        let z = spec.value(top);
+        let b = spec.condition(top) * spec.unit;
+        if z.re - b > threshold && b.is_finite() {
             let s = Stability {
                 verdict: StabilityVerdict::Unstable,
-                abscissa: top.re,
+                abscissa: z.re,
                 abscissa_bound: b,
             };
             return Ok((s, None));
         }
     }
-    if let Some(s) = undecided_near(a, &raw, unit, threshold) {
+    if let Some(s) = undecided_near(&spec, &order, threshold) {
         return Ok((s, None));
     }
-    let poles = eig_bounded(a)?;
+    let poles = spec.bounded();
     Ok((stability_of(&poles, threshold), Some(poles)))
+}
+
+impl Spectrum {
+    /// Schur positions sorted by real part, then imaginary part.
+    fn sorted(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.n()).collect();
+        order.sort_by(|&x, &y| {
+            let (x, y) = (self.value(x), self.value(y));
+            x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im))
+        });
+        order
+    }
 }
 
 /// An `Undecided` verdict settled by the poles near the threshold alone, or `None` when they
 /// do not settle it. Only a pole (or ring mean) with `Re > threshold` can be unstable, and a
 /// pole with `cond <= DEFECTIVE_COND` is never merged into a ring and can reach the threshold
 /// only from within `DEFECTIVE_COND` bounds of it. So when every pole right of the threshold,
-/// and the rightmost pole, is that well conditioned (inverse iteration, one complex LU each),
-/// none of them is unstable, and one pole within `DEFECTIVE_COND` bounds straddles the
-/// threshold, [`eig_bounded`] would find the same: no pole or ring unstable (ill-conditioned
-/// poles all lie left of the threshold, and so do their rings' means), one undecided, and the
-/// same rightmost pole. The full eigendecomposition with every left and right vector is
-/// skipped. Undecided loops
-/// are what a tolerance below rounding makes MSR scan through (humanoid34 at 1e-9).
-fn undecided_near(a: MatRef<'_, f64>, raw: &[C64], unit: f64, threshold: f64) -> Option<Stability> {
-    let top = *raw.last()?;
-    let window = threshold - DEFECTIVE_COND * unit;
+/// and the rightmost pole, is that well conditioned, none of them is unstable, and one pole
+/// within `DEFECTIVE_COND` bounds straddles the threshold, [`eig_bounded`] would find the same:
+/// no pole or ring unstable (ill-conditioned poles all lie left of the threshold, and so do
+/// their rings' means), one undecided, and the same rightmost pole. The other condition
+/// numbers and the ring tests are skipped. Undecided loops are what a tolerance below rounding
+/// makes MSR scan through (humanoid34 at 1e-9).
+fn undecided_near(spec: &Spectrum, order: &[usize], threshold: f64) -> Option<Stability> {
+    let top = *order.last()?;
+    let window = threshold - DEFECTIVE_COND * spec.unit;
     let mut straddles = false;
     let mut top_bound = f64::NAN;
-    // `raw` is sorted by real part: the near poles are its tail, conjugates side by side.
-    for &z in raw.iter().rev().take_while(|z| z.re > window) {
-        let cond = condition_of(a, z);
+    // `order` is sorted by real part: the near poles are its tail.
+    for &k in order
+        .iter()
+        .rev()
+        .take_while(|&&k| spec.value(k).re > window)
+    {
+        let z = spec.value(k);
+        let cond = spec.condition(k);
         if cond.is_nan() || cond > DEFECTIVE_COND {
             // A possible ring member. Left of the threshold it cannot make the loop unstable:
             // every member of its ring is as ill conditioned, so none lies right of the
             // threshold (that would have ended the search), and the ring's mean lies left too.
-            if z.re > threshold || z == top {
+            if z.re > threshold || k == top {
                 return None;
             }
             continue;
         }
-        let b = cond * unit;
+        let b = cond * spec.unit;
         if z.re - b > threshold {
             return None;
         }
         straddles |= z.re + b > threshold;
-        if z == top {
+        if k == top {
             top_bound = b;
         }
     }
     (straddles && top_bound.is_finite()).then_some(Stability {
         verdict: StabilityVerdict::Undecided,
-        abscissa: top.re,
+        abscissa: spec.value(top).re,
         abscissa_bound: top_bound,
     })
 }
@@ -686,9 +625,41 @@ mod tests {
         let want = (1.0f64 + t * t).sqrt();
         for p in &poles {
             assert!((p.cond - want).abs() < 1e-10 * want, "{p:?}");
-            let one = condition_of(a.as_ref(), p.value);
-            assert!((one - want).abs() < 1e-8 * want, "{one} {want}");
         }
+    }
+
+    /// The condition numbers from the triangular Schur form equal `|x_k| |y_k|` computed from
+    /// faer's right eigenvectors `X` and the rows of `X^-1` (the left ones with `y_k^H x_k =
+    /// 1`): a second algorithm, on a non-normal matrix with real and complex eigenvalues.
+    #[test]
+    fn condition_numbers_match_faers_eigenvectors() {
+        let n = 40;
+        let mut rnd = crate::lti::util::uniform_stream(21);
+        let a = Mat::from_fn(n, n, |i, j| rnd() * if j > i { 3.0 } else { 1.0 });
+        let spec = Spectrum::new(a.as_ref()).unwrap();
+        let evd = a.eigen().unwrap();
+        let x = evd.U();
+        let xinv = faer::linalg::solvers::Solve::solve(&x.partial_piv_lu(), Mat64c::identity(n, n));
+        let values = evd.S();
+        let mut complex = 0;
+        for k in 0..n {
+            let l = values[k];
+            complex += usize::from(l.im != 0.0);
+            let nx = (0..n).map(|i| x[(i, k)].norm_sqr()).sum::<f64>().sqrt();
+            let ny = (0..n).map(|j| xinv[(k, j)].norm_sqr()).sum::<f64>().sqrt();
+            let want = nx * ny;
+            let j = (0..n)
+                .min_by(|&p, &q| {
+                    (spec.value(p) - l)
+                        .norm()
+                        .total_cmp(&(spec.value(q) - l).norm())
+                })
+                .unwrap();
+            assert!((spec.value(j) - l).norm() < 1e-10);
+            let got = spec.condition(j);
+            assert!((got - want).abs() < 1e-7 * want, "{l}: {got} vs {want}");
+        }
+        assert!(complex >= 4, "{complex} complex eigenvalues");
     }
 
     /// `S D S^-1` for a mildly non-normal `S = I + 0.2 R`, `D` real and 2 x 2 rotation-scaling
@@ -725,6 +696,11 @@ mod tests {
         &s * &d * &inv
     }
 
+    fn near_path(a: MatRef<'_, f64>, tol: f64) -> Option<Stability> {
+        let spec = Spectrum::new(a).unwrap();
+        undecided_near(&spec, &spec.sorted(), tol)
+    }
+
     #[test]
     fn the_near_threshold_path_decides_undecided_loops_as_the_full_one_does() {
         let tol = 1e-9;
@@ -736,9 +712,7 @@ mod tests {
             let mut d = far.clone();
             d.push(near);
             let a = similar(&d, 11);
-            let raw = eigvals_unrefined(a.as_ref()).unwrap();
-            let unit = backward_error(a.as_ref());
-            let fast = undecided_near(a.as_ref(), &raw, unit, tol);
+            let fast = near_path(a.as_ref(), tol);
             let full = stability_of(&eig_bounded(a.as_ref()).unwrap(), tol);
             (fast, full, stability(a.as_ref(), tol).unwrap())
         };
@@ -771,8 +745,7 @@ mod tests {
         big[(n + 1, n + 1)] = tol;
         big[(n, n + 1)] = 1e3;
         j = big;
-        let raw = eigvals_unrefined(j.as_ref()).unwrap();
-        assert!(undecided_near(j.as_ref(), &raw, backward_error(j.as_ref()), tol).is_none());
+        assert!(near_path(j.as_ref(), tol).is_none());
         // A Jordan block just left of the tolerance beside a straddling pair on it (humanoid34's
         // closed loops at 1e-9: a double zero and an undamped pair): the pair settles it.
         let mut d = far.clone();
@@ -794,8 +767,7 @@ mod tests {
             near_block, 2,
             "the block's two eigenvalues lie in the window: {raw:?}"
         );
-        let fast = undecided_near(k.as_ref(), &raw, backward_error(k.as_ref()), tol)
-            .expect("the pair settles it");
+        let fast = near_path(k.as_ref(), tol).expect("the pair settles it");
         let full = stability_of(&eig_bounded(k.as_ref()).unwrap(), tol);
         assert_eq!(full.verdict, StabilityVerdict::Undecided);
         assert_eq!((fast.verdict, fast.abscissa), (full.verdict, full.abscissa));

@@ -30,6 +30,7 @@ mod lyap;
 mod minreal;
 mod msr;
 mod place;
+mod schur;
 mod sign;
 mod statefbk;
 mod statespace;
