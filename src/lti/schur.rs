@@ -407,54 +407,29 @@ fn lahqr(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>, values: &mut [C64])
                 if nr == 3 {
                     let v3 = v[2];
                     let t3 = t1 * v3;
-                    for j in k..n {
-                        let sum = h[idx(k, j)] + v2 * h[idx(k + 1, j)] + v3 * h[idx(k + 2, j)];
-                        h[idx(k, j)] -= sum * t1;
-                        h[idx(k + 1, j)] -= sum * t2;
-                        h[idx(k + 2, j)] -= sum * t3;
+                    // Rows k..k+3 of columns k..n (one bounds check per column).
+                    for col in h[k * n..].chunks_exact_mut(n) {
+                        let c = &mut col[k..k + 3];
+                        let sum = c[0] + v2 * c[1] + v3 * c[2];
+                        c[0] -= sum * t1;
+                        c[1] -= sum * t2;
+                        c[2] -= sum * t3;
                     }
-                    let top = (k + 3).min(iu);
-                    let (c0, rest) = h.split_at_mut((k + 1) * n);
-                    let (c1, c2) = rest.split_at_mut(n);
-                    let c0 = &mut c0[k * n..];
-                    for j in 0..=top {
-                        let sum = c0[j] + v2 * c1[j] + v3 * c2[j];
-                        c0[j] -= sum * t1;
-                        c1[j] -= sum * t2;
-                        c2[j] -= sum * t3;
-                    }
+                    let rows = (k + 3).min(iu) + 1;
+                    reflect_columns3(h, n, k, rows, (v2, v3), (t1, t2, t3));
                     if let Some(z) = z.as_deref_mut() {
-                        let (c0, rest) = z.split_at_mut((k + 1) * n);
-                        let (c1, c2) = rest.split_at_mut(n);
-                        let c0 = &mut c0[k * n..];
-                        for j in 0..n {
-                            let sum = c0[j] + v2 * c1[j] + v3 * c2[j];
-                            c0[j] -= sum * t1;
-                            c1[j] -= sum * t2;
-                            c2[j] -= sum * t3;
-                        }
+                        reflect_columns3(z, n, k, n, (v2, v3), (t1, t2, t3));
                     }
                 } else {
-                    for j in k..n {
-                        let sum = h[idx(k, j)] + v2 * h[idx(k + 1, j)];
-                        h[idx(k, j)] -= sum * t1;
-                        h[idx(k + 1, j)] -= sum * t2;
+                    for col in h[k * n..].chunks_exact_mut(n) {
+                        let c = &mut col[k..k + 2];
+                        let sum = c[0] + v2 * c[1];
+                        c[0] -= sum * t1;
+                        c[1] -= sum * t2;
                     }
-                    let (c0, c1) = h.split_at_mut((k + 1) * n);
-                    let c0 = &mut c0[k * n..];
-                    for j in 0..=iu {
-                        let sum = c0[j] + v2 * c1[j];
-                        c0[j] -= sum * t1;
-                        c1[j] -= sum * t2;
-                    }
+                    reflect_columns2(h, n, k, iu + 1, v2, (t1, t2));
                     if let Some(z) = z.as_deref_mut() {
-                        let (c0, c1) = z.split_at_mut((k + 1) * n);
-                        let c0 = &mut c0[k * n..];
-                        for j in 0..n {
-                            let sum = c0[j] + v2 * c1[j];
-                            c0[j] -= sum * t1;
-                            c1[j] -= sum * t2;
-                        }
+                        reflect_columns2(z, n, k, n, v2, (t1, t2));
                     }
                 }
             }
@@ -500,6 +475,40 @@ fn lahqr(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>, values: &mut [C64])
         i = l as isize - 1;
     }
     true
+}
+
+/// Rows `0..rows` of columns k, k+1, k+2 of the column-major `m` times the reflector
+/// `I - t1 (1, v2, v3) (1, v2, v3)^T` from the right (`t2 = t1 v2`, `t3 = t1 v3`).
+fn reflect_columns3(
+    m: &mut [f64],
+    n: usize,
+    k: usize,
+    rows: usize,
+    (v2, v3): (f64, f64),
+    (t1, t2, t3): (f64, f64, f64),
+) {
+    let (c0, rest) = m[k * n..].split_at_mut(n);
+    let (c1, c2) = rest.split_at_mut(n);
+    for ((a, b), c) in c0[..rows]
+        .iter_mut()
+        .zip(&mut c1[..rows])
+        .zip(&mut c2[..rows])
+    {
+        let sum = *a + v2 * *b + v3 * *c;
+        *a -= sum * t1;
+        *b -= sum * t2;
+        *c -= sum * t3;
+    }
+}
+
+/// [`reflect_columns3`] for a reflector of length 2 on columns k, k+1.
+fn reflect_columns2(m: &mut [f64], n: usize, k: usize, rows: usize, v2: f64, (t1, t2): (f64, f64)) {
+    let (c0, c1) = m[k * n..].split_at_mut(n);
+    for (a, b) in c0[..rows].iter_mut().zip(&mut c1[..rows]) {
+        let sum = *a + v2 * *b;
+        *a -= sum * t1;
+        *b -= sum * t2;
+    }
 }
 
 /// The complex upper triangular Schur form `U^H T U` of a real Schur form (`U` block diagonal,
