@@ -6,10 +6,13 @@
 //! `hsvd`, `balred`, `minreal`, `ctrb`, `obsv`).
 //!
 //! Numerical methods (faer 0.24 exposes LU, QR, SVD and eigenvalues but not its Schur form):
-//! - `eig_bounded`: faer's Hessenberg QR with left and right eigenvectors; each eigenvalue
-//!   carries the error bound `cond u |A|_F`; only the ring of a defective eigenvalue
-//!   (ill-conditioned members whose error discs overlap) is replaced by its mean. Poles are
-//!   unstable, stable, marginal or undecided; `stability` answers "is every pole left of t?".
+//! - `schur`: our own real Schur form (Householder Hessenberg, LAPACK `dlahqr`'s Francis
+//!   double-shift QR, `dlanv2` blocks) and its complex triangular form.
+//! - `eig_bounded`: from that one Schur form, each eigenvalue carries the error bound
+//!   `cond u |A|_F` (condition numbers by triangular solves); only the ring of a defective
+//!   eigenvalue (ill-conditioned members whose error discs overlap) is replaced by its mean.
+//!   Poles are unstable, stable, marginal or undecided; `stability` answers "is every pole
+//!   left of t?".
 //! - `sign`: the scaled Newton iteration for the matrix sign function, shared by `lyap`, `care`
 //!   and `stable_part` (the stable subsystem by the spectral projector).
 //! - `lyap`: scaled matrix-sign-function iteration + one residual-correction step (Kronecker
