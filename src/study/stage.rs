@@ -122,9 +122,20 @@ mod tests {
 
     #[test]
     fn every_key_belongs_to_exactly_one_shard() {
-        let keys: Vec<String> = (0..200)
-            .map(|i| super::super::cache::key("k", "l", &i).unwrap())
+        // Fixed SHA-256 digests, not `cache::key`: those hash the build identity too, so their
+        // spread over the shards (and this test's evenness check) changed with every build.
+        use sha2::Digest;
+        let mut keys: Vec<String> = (0..200u64)
+            .map(|i| {
+                sha2::Sha256::digest(i.to_le_bytes())
+                    .iter()
+                    .map(|b| format!("{b:02x}"))
+                    .collect()
+            })
             .collect();
+        let real = super::super::cache::key("k", "l", &1).unwrap();
+        assert_eq!(real.len(), 64, "{real}");
+        keys.push(real);
         for count in [1, 2, 3, 4, 7] {
             let mut per_shard = vec![0; count as usize];
             for k in &keys {
@@ -134,9 +145,11 @@ mod tests {
                 assert_eq!(owners.len(), 1, "{k} in {count} shards");
                 per_shard[owners[0] as usize] += 1;
             }
-            // Roughly even: no shard gets less than half its share of 200 keys.
+            // Roughly even: no shard gets less than half its share of the keys.
             assert!(
-                per_shard.iter().all(|&n| n * count * 2 >= 200),
+                per_shard
+                    .iter()
+                    .all(|&n| n * count * 2 >= keys.len() as u64),
                 "{per_shard:?}"
             );
         }
