@@ -20,7 +20,7 @@
 //! the norm of the ring's spectral projector. A well-conditioned eigenvalue is never moved.
 
 use super::error::LtiError;
-use super::schur::{Triangular, real_schur};
+use super::schur::{Triangular, no_convergence, real_schur};
 use super::util::{check_square, fro};
 use crate::linalg::C64;
 use faer::MatRef;
@@ -38,9 +38,9 @@ fn merge_backward_error(n: usize) -> f64 {
     n as f64
 }
 
-/// The backward error the bounds assume: `sqrt(n) u |A|_F`.
-fn backward_error(a: MatRef<'_, f64>) -> f64 {
-    (a.nrows() as f64).sqrt() * f64::EPSILON * fro(a)
+/// The backward error the bounds assume, `sqrt(n) u |A|_F`, from `n` and `|A|_F`.
+fn backward_error(n: usize, fro_a: f64) -> f64 {
+    (n as f64).sqrt() * f64::EPSILON * fro_a
 }
 
 /// One eigenvalue (or the mean of a defective eigenvalue's ring) with its error bound.
@@ -112,7 +112,7 @@ impl Spectrum {
         let scale = fro(a);
         Ok(Spectrum {
             tri: Triangular::from_real_schur(&schur),
-            unit: backward_error(a),
+            unit: backward_error(a.nrows(), scale),
             floor: (f64::EPSILON * scale).max(f64::MIN_POSITIVE),
             scale,
         })
@@ -199,12 +199,6 @@ pub fn eigvals_unrefined(a: MatRef<'_, f64>) -> Result<Vec<C64>, LtiError> {
     let mut ev = a.eigenvalues().map_err(|_| no_convergence())?;
     ev.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
     Ok(ev)
-}
-
-fn no_convergence() -> LtiError {
-    LtiError::NoConvergence {
-        what: "eigenvalue QR iteration".to_string(),
-    }
 }
 
 fn sort_poles(p: &mut [Pole]) {
@@ -758,7 +752,7 @@ mod tests {
         k[(n + 1, n + 1)] = -1e-8;
         k[(n, n + 1)] = 1.0;
         let raw = eigvals_unrefined(k.as_ref()).unwrap();
-        let window = tol - DEFECTIVE_COND * backward_error(k.as_ref());
+        let window = tol - DEFECTIVE_COND * backward_error(k.nrows(), fro(k.as_ref()));
         let near_block = raw
             .iter()
             .filter(|z| z.re > window && z.im.abs() < 1.0)

@@ -55,7 +55,7 @@ pub(crate) fn real_schur(a: MatRef<'_, f64>, want_z: bool) -> Result<RealSchur, 
     Ok(RealSchur { t, z, values })
 }
 
-fn no_convergence() -> LtiError {
+pub(super) fn no_convergence() -> LtiError {
     LtiError::NoConvergence {
         what: "eigenvalue QR iteration".to_string(),
     }
@@ -101,53 +101,43 @@ fn hessenberg(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>) {
         if tau == 0.0 {
             continue;
         }
-        // v = (1; tail) acting on rows/columns k+1..n.
-        let vk = |i: usize, v: &[f64]| if i == 0 { 1.0 } else { v[i - 1] };
-        // From the left on columns k+1..n.
+        // From the left on columns k+1..n (v = (1; tail) acting on rows k+1..n).
         for j in k + 1..n {
-            let col = &mut h[j * n..(j + 1) * n];
-            let mut s = col[k + 1];
-            for i in 1..m {
-                s += v[i - 1] * col[k + 1 + i];
-            }
-            s *= tau;
-            col[k + 1] -= s;
-            for i in 1..m {
-                col[k + 1 + i] -= s * v[i - 1];
-            }
-        }
-        // From the right on every row: columns k+1..n.
-        w.fill(0.0);
-        for i in 0..m {
-            let c = vk(i, &v);
-            let col = &h[(k + 1 + i) * n..(k + 2 + i) * n];
-            for r in 0..n {
-                w[r] += c * col[r];
+            let col = &mut h[j * n + k + 1..(j + 1) * n];
+            let s = tau
+                * col[1..]
+                    .iter()
+                    .zip(&v[..m - 1])
+                    .fold(col[0], |s, (c, vi)| s + vi * c);
+            col[0] -= s;
+            for (c, vi) in col[1..].iter_mut().zip(&v[..m - 1]) {
+                *c -= s * vi;
             }
         }
-        for i in 0..m {
-            let c = tau * vk(i, &v);
-            let col = &mut h[(k + 1 + i) * n..(k + 2 + i) * n];
-            for r in 0..n {
-                col[r] -= c * w[r];
-            }
-        }
+        // From the right on every row (and on Z): columns k+1..n.
+        reflect_right(h, n, k + 1, &v[..m - 1], tau, &mut w);
         if let Some(z) = z.as_deref_mut() {
-            w.fill(0.0);
-            for i in 0..m {
-                let c = vk(i, &v);
-                let col = &z[(k + 1 + i) * n..(k + 2 + i) * n];
-                for r in 0..n {
-                    w[r] += c * col[r];
-                }
-            }
-            for i in 0..m {
-                let c = tau * vk(i, &v);
-                let col = &mut z[(k + 1 + i) * n..(k + 2 + i) * n];
-                for r in 0..n {
-                    col[r] -= c * w[r];
-                }
-            }
+            reflect_right(z, n, k + 1, &v[..m - 1], tau, &mut w);
+        }
+    }
+}
+
+/// Every row of the column-major `m` (n x n) times `I - tau v v^T` from the right, `v = (1;
+/// tail)` acting on columns `first..`; `w` (length n) is workspace.
+fn reflect_right(m: &mut [f64], n: usize, first: usize, tail: &[f64], tau: f64, w: &mut [f64]) {
+    let coef = |i: usize| if i == 0 { 1.0 } else { tail[i - 1] };
+    let cols = &mut m[first * n..(first + tail.len() + 1) * n];
+    w.fill(0.0);
+    for (i, col) in cols.chunks_exact(n).enumerate() {
+        let c = coef(i);
+        for (wr, x) in w.iter_mut().zip(col) {
+            *wr += c * x;
+        }
+    }
+    for (i, col) in cols.chunks_exact_mut(n).enumerate() {
+        let c = tau * coef(i);
+        for (x, wr) in col.iter_mut().zip(w.iter()) {
+            *x -= c * wr;
         }
     }
 }
@@ -458,23 +448,26 @@ fn lahqr(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>, values: &mut [C64])
                 h[idx(p, j)] = cs * x + sn * y;
                 h[idx(q, j)] = cs * y - sn * x;
             }
-            for r in 0..p {
-                let (x, y) = (h[idx(r, p)], h[idx(r, q)]);
-                h[idx(r, p)] = cs * x + sn * y;
-                h[idx(r, q)] = cs * y - sn * x;
-            }
+            rotate_columns(h, n, p, p, (cs, sn));
             if let Some(z) = z.as_deref_mut() {
-                for r in 0..n {
-                    let (x, y) = (z[idx(r, p)], z[idx(r, q)]);
-                    z[idx(r, p)] = cs * x + sn * y;
-                    z[idx(r, q)] = cs * y - sn * x;
-                }
+                rotate_columns(z, n, p, n, (cs, sn));
             }
         }
         kdefl = 0;
         i = l as isize - 1;
     }
     true
+}
+
+/// Rows `0..rows` of columns p, p+1 of the column-major `m` rotated as LAPACK's `drot`:
+/// `x' = c x + s y`, `y' = c y - s x`.
+fn rotate_columns(m: &mut [f64], n: usize, p: usize, rows: usize, (cs, sn): (f64, f64)) {
+    let (c0, c1) = m[p * n..].split_at_mut(n);
+    for (x, y) in c0[..rows].iter_mut().zip(&mut c1[..rows]) {
+        let (a, b) = (*x, *y);
+        *x = cs * a + sn * b;
+        *y = cs * b - sn * a;
+    }
 }
 
 /// Rows `0..rows` of columns k, k+1, k+2 of the column-major `m` times the reflector
