@@ -47,8 +47,17 @@ pub(crate) fn balance(
     b: MatRef<'_, f64>,
     c: MatRef<'_, f64>,
 ) -> Result<Balancing, LtiError> {
+    balance_with(&LyapSolver::new(a)?, b, c)
+}
+
+/// [`balance`] of `{A, B, C}` with the Lyapunov solver of `A` already factored.
+pub(crate) fn balance_with(
+    solver: &LyapSolver,
+    b: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+) -> Result<Balancing, LtiError> {
+    let a = solver.a();
     let n = a.nrows();
-    let solver = LyapSolver::new(a)?;
     if !solver.is_hurwitz() {
         return Err(LtiError::NotStable {
             detail: "balanced truncation needs a stable system; this A is anti-stable".to_string(),

@@ -9,9 +9,10 @@
 //! `A - G X`, Kleinman 1968) then bring the residual to rounding level. The result is accepted
 //! only if `A - G X` is Hurwitz, which is what "stabilising" means.
 
-use super::eig::{eig_bounded, expand};
+use super::eig::{eig_bounded_from, expand};
 use super::error::LtiError;
 use super::lyap::LyapSolver;
+use super::schur::{RealSchur, real_schur};
 use super::sign::{MAX_ITER, SignFailure, sign};
 use super::util::{check_psd, check_shape, check_spd, check_square, fro, symmetrise};
 use crate::linalg::{C64, Mat};
@@ -54,7 +55,7 @@ pub fn care(
     r: MatRef<'_, f64>,
 ) -> Result<Mat, LtiError> {
     let g = check_and_gain_matrix(a, b, q, r)?;
-    Ok(care_g(a, g.as_ref(), q, Refine::Full)?.0)
+    Ok(care_g(a, g.as_ref(), q, Refine::Full, false)?.x)
 }
 
 /// Checks the CARE arguments and returns `G = B R^-1 B^T`.
@@ -126,16 +127,35 @@ fn residual(
     (symmetrise(r.as_ref()), scale)
 }
 
-/// The CARE with `G = B R^-1 B^T` given; returns `X` and the closed-loop poles of `A - G X`.
+/// The stabilising solution of [`care_g`] and what its Hurwitz test computed.
+pub(crate) struct CareSolution {
+    pub x: Mat,
+    /// The closed-loop poles, eigenvalues of `A - G X`.
+    pub poles: Vec<C64>,
+    /// `A - G X` itself and its real Schur form (with `Z` when asked for: a Lyapunov solver of
+    /// the closed loop, since FBR balances exactly this matrix).
+    pub closed_loop: Mat,
+    pub schur: RealSchur,
+}
+
+/// The CARE with `G = B R^-1 B^T` given: `X`, the closed loop `A - G X`, its poles and its
+/// Schur form (with `Z` when `want_z`).
 pub(crate) fn care_g(
     a: MatRef<'_, f64>,
     g: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
     refine: Refine,
-) -> Result<(Mat, Vec<C64>), LtiError> {
+    want_z: bool,
+) -> Result<CareSolution, LtiError> {
     let n = a.nrows();
     if n == 0 {
-        return Ok((Mat::zeros(0, 0), Vec::new()));
+        let empty = Mat::zeros(0, 0);
+        return Ok(CareSolution {
+            schur: real_schur(empty.as_ref(), want_z)?,
+            x: empty.clone(),
+            poles: Vec::new(),
+            closed_loop: empty,
+        });
     }
     let w = hamiltonian_sign(a, g, q)?;
     // [W12; W22 + I] X = -[W11 + I; W21]
@@ -240,7 +260,10 @@ pub(crate) fn care_g(
         });
     }
     let ac = a - g * &x;
-    let bounded = eig_bounded(ac.as_ref())?;
+    // The Hurwitz test needs T alone; Z for FBR, whose balancing then solves its gramians
+    // with this same matrix (Z is cheaper than a second QR iteration).
+    let schur = real_schur(ac.as_ref(), want_z)?;
+    let bounded = eig_bounded_from(ac.as_ref(), &schur);
     // Hurwitz only when every pole's error disc lies in the open left half-plane.
     if let Some(p) = bounded.iter().find(|p| p.value.re + p.bound >= 0.0) {
         return Err(LtiError::NoStabilisingSolution {
@@ -250,7 +273,12 @@ pub(crate) fn care_g(
             ),
         });
     }
-    Ok((x, expand(&bounded)))
+    Ok(CareSolution {
+        x,
+        poles: expand(&bounded),
+        closed_loop: ac,
+        schur,
+    })
 }
 
 /// argmin over t in [0, 2] of |(1 - t) R - t^2 V|_F.
@@ -302,7 +330,7 @@ fn hamiltonian_sign(
         (false, true) => -q[(i - n, j)],
         (false, false) => -a[(j - n, i - n)],
     });
-    match sign(h.as_ref(), false) {
+    match sign(h.as_ref()) {
         Ok(s) => Ok(s.value),
         Err(SignFailure::Singular) => Err(LtiError::NoStabilisingSolution {
             detail: "a sign-function iterate of the Hamiltonian is singular".to_string(),

@@ -20,7 +20,7 @@
 //! the norm of the ring's spectral projector. A well-conditioned eigenvalue is never moved.
 
 use super::error::LtiError;
-use super::schur::{Triangular, no_convergence, real_schur};
+use super::schur::{RealSchur, Triangular, no_convergence, real_schur};
 use super::util::{check_square, fro};
 use crate::linalg::C64;
 use faer::MatRef;
@@ -94,6 +94,14 @@ pub fn eig_bounded(a: MatRef<'_, f64>) -> Result<Vec<Pole>, LtiError> {
     Ok(Spectrum::new(a)?.bounded())
 }
 
+/// [`eig_bounded`] from a real Schur form of `a` already computed.
+pub(crate) fn eig_bounded_from(a: MatRef<'_, f64>, schur: &RealSchur) -> Vec<Pole> {
+    if a.nrows() == 0 {
+        return Vec::new();
+    }
+    Spectrum::from_schur(a, schur).bounded()
+}
+
 /// One QR iteration's worth of spectral information about `A`: its complex triangular Schur
 /// form (eigenvalues on the diagonal) and the scales of its error bounds.
 struct Spectrum {
@@ -108,14 +116,17 @@ struct Spectrum {
 
 impl Spectrum {
     fn new(a: MatRef<'_, f64>) -> Result<Spectrum, LtiError> {
-        let schur = real_schur(a, false)?;
+        Ok(Spectrum::from_schur(a, &real_schur(a, false)?))
+    }
+
+    fn from_schur(a: MatRef<'_, f64>, schur: &RealSchur) -> Spectrum {
         let scale = fro(a);
-        Ok(Spectrum {
-            tri: Triangular::from_real_schur(&schur),
+        Spectrum {
+            tri: Triangular::from_real_schur(schur),
             unit: backward_error(a.nrows(), scale),
             floor: (f64::EPSILON * scale).max(f64::MIN_POSITIVE),
             scale,
-        })
+        }
     }
 
     fn n(&self) -> usize {

@@ -3,9 +3,10 @@
 //! `A^T N + N A - N B B^T N + C^T C + eps I = 0`, `K = -B^T N`, balanced truncation of the
 //! stabilised `{A + B K, B, [C; K]}`, then `Ar = Abar_r - Br Kr`.
 
-use super::bt::{Balancing, balance, check_order};
-use super::care::{Refine, care_g};
+use super::bt::{Balancing, balance_with, check_order};
+use super::care::{CareSolution, Refine, care_g};
 use super::error::LtiError;
+use super::lyap::LyapSolver;
 use super::statespace::StateSpace;
 use crate::linalg::Mat;
 
@@ -52,13 +53,20 @@ pub(crate) fn stabilise_and_balance(sys: &StateSpace, eps: f64) -> Result<FbrBal
         q[(i, i)] += eps;
     }
     let g = &sys.b * sys.b.transpose();
-    let (nric, _) = care_g(sys.a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full)?;
+    let CareSolution {
+        x: nric,
+        closed_loop: abar,
+        schur,
+        ..
+    } = care_g(sys.a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true)?;
     let k = -(sys.b.transpose() * &nric);
-    let abar = &sys.a + &sys.b * &k;
+    // abar = A + B K = A - G N, the matrix whose Schur form the Riccati solver's Hurwitz test
+    // computed: the gramians reuse it.
     let mut cbar = Mat::zeros(p + sys.m(), n);
     cbar.as_mut().subrows_mut(0, p).copy_from(&sys.c);
     cbar.as_mut().subrows_mut(p, sys.m()).copy_from(&k);
-    let bal = balance(abar.as_ref(), sys.b.as_ref(), cbar.as_ref())?;
+    let solver = LyapSolver::from_schur(abar, schur)?;
+    let bal = balance_with(&solver, sys.b.as_ref(), cbar.as_ref())?;
     Ok(FbrBalanced { k, bal, p })
 }
 

@@ -1,66 +1,118 @@
-//! Continuous Lyapunov equations `A X + X A^T + Q = 0` by the matrix-sign-function method.
+//! Continuous Lyapunov equations `A X + X A^T + Q = 0` by the Bartels-Stewart method.
 //!
-//! Why the sign function and not Bartels-Stewart: faer 0.24 keeps its (real or complex) Schur
-//! form private, and the sign iteration needs only LU inverses, which faer does fast. For a
-//! Hurwitz `A` the Newton iteration `A_{k+1} = (A_k / c_k + c_k A_k^{-1}) / 2` converges
-//! quadratically to `-I`, and the same iteration on the block upper triangular matrix
-//! `[[A, Q], [0, -A^T]]` carries `Q_{k+1} = (Q_k / c_k + c_k A_k^{-1} Q_k A_k^{-T}) / 2` to
-//! `2 X` (Roberts 1971; determinant scaling `c_k = |det A_k|^{1/n}`, Byers 1987). The sequence
-//! `(c_k, A_k^{-1})` does not depend on `Q`, so [`LyapSolver`] keeps it and solves any number of
-//! right-hand sides (both gramians of balanced truncation, the residual-correction step) with
-//! two matrix products per step. One step of residual correction follows every solve.
+//! `A = Z T Z^T` in real Schur form ([`super::schur`]); then `A^T X + X A + Q = 0` becomes
+//! `T^T Y + Y T = -Z^T Q Z` with `X = Z Y Z^T`, solved block by block (1 x 1 and 2 x 2 diagonal
+//! blocks of `T`, each a Kronecker system of order at most 4, as LAPACK's `dtrsyl`/`dlasy2`
+//! and SLICOT's `sb03my`). The other form `A X + X A^T + Q = 0` is the same equation for
+//! `A^T = (Z P) (P T^T P) (Z P)^T`, `P` the reversal permutation, which keeps `P T^T P` upper
+//! quasi-triangular. [`LyapSolver`] keeps both factorisations, so any number of right-hand
+//! sides (both gramians of balanced truncation, Newton-Kleinman steps, the residual
+//! correction) cost two matrix products and an `O(n^3)` triangular sweep each.
+//!
+//! Why not the sign function any more: it was the method while faer kept its Schur form
+//! private; each right-hand side then cost two products per sign step (12-20 steps), four
+//! times a Schur solve on TALOS's 52-state gramians. The Hamiltonian of `care` still goes
+//! through the sign function ([`super::sign`]), which needs no eigenvalue ordering.
 
 use super::error::LtiError;
-use super::sign::{MAX_ITER, Sign, SignFailure, sign};
+use super::schur::{RealSchur, real_schur};
 use super::util::{check_shape, check_square, fro, symmetrise};
 use crate::linalg::Mat;
 use faer::MatRef;
+
+/// One quasi-triangular factor: `M = Z T Z^T` with `T` upper quasi-triangular, and the
+/// diagonal blocks of `T` as `(first row, size)`.
+#[derive(Debug, Clone)]
+struct Factor {
+    /// `T` and `T^T`, column-major.
+    t: Vec<f64>,
+    tt: Vec<f64>,
+    z: Mat,
+    blocks: Vec<(usize, usize)>,
+}
 
 /// A factored Lyapunov operator of a Hurwitz (or anti-Hurwitz) matrix `A`.
 #[derive(Debug, Clone)]
 pub struct LyapSolver {
     a: Mat,
-    /// `(c_k, A_k^{-1})` of every sign-function step.
-    steps: Vec<(f64, Mat)>,
-    /// -1 when A is Hurwitz (sign(A) = -I), +1 when anti-Hurwitz (sign(A) = +I).
+    /// `A = Z T Z^T`: the equations `A^T X + X A + Q = 0`.
+    transposed: Factor,
+    /// `A^T = Z' T' Z'^T`: the equations `A X + X A^T + Q = 0`.
+    normal: Factor,
+    /// -1 when A is Hurwitz, +1 when anti-Hurwitz.
     sign: f64,
 }
 
 impl LyapSolver {
-    /// Runs the sign iteration on `A`. Errors if `A` has eigenvalues on both sides of (or on)
-    /// the imaginary axis.
+    /// The real Schur form of `A`. Errors if `A` has eigenvalues on both sides of (or on) the
+    /// imaginary axis.
     pub fn new(a: MatRef<'_, f64>) -> Result<Self, LtiError> {
-        let n = check_square("lyap: A", a)?;
-        if n == 0 {
-            return Ok(LyapSolver {
-                a: a.to_owned(),
-                steps: Vec::new(),
-                sign: -1.0,
-            });
-        }
-        let Sign { value: ak, steps } = sign(a, true).map_err(|e| LtiError::NotStable {
-            detail: match e {
-                SignFailure::Singular => "a sign-function iterate is singular: A has an eigenvalue on the imaginary axis".to_string(),
-                SignFailure::NoConvergence => format!(
-                    "the sign iteration did not converge in {MAX_ITER} steps (eigenvalues on or very near the imaginary axis)"
-                ),
-            },
+        check_square("lyap: A", a)?;
+        let schur = real_schur(a, true).map_err(|_| LtiError::NoConvergence {
+            what: "lyap: the real Schur form of A".to_string(),
         })?;
-        // The limit is sign(A): -I for Hurwitz A, +I for anti-Hurwitz, anything else for a
-        // spectrum on both sides of the axis.
-        let sign = if ak[(0, 0)] < 0.0 { -1.0 } else { 1.0 };
-        let dev =
-            fro(Mat::from_fn(n, n, |i, j| ak[(i, j)] - if i == j { sign } else { 0.0 }).as_ref());
-        if dev > 1e-6 * (n as f64).sqrt() {
+        Self::from_schur(a.to_owned(), schur)
+    }
+
+    /// The solver of a square `a` whose real Schur form (with `Z`) is already known.
+    pub(crate) fn from_schur(a: Mat, schur: RealSchur) -> Result<Self, LtiError> {
+        let n = a.nrows();
+        let (left, right) = schur.values.iter().fold((0usize, 0usize), |(l, r), v| {
+            (l + usize::from(v.re < 0.0), r + usize::from(v.re > 0.0))
+        });
+        let sign = if left == n {
+            -1.0
+        } else if right == n && n > 0 {
+            1.0
+        } else {
+            let on_axis = n - left - right;
             return Err(LtiError::NotStable {
                 detail: format!(
-                    "A has eigenvalues on both sides of the imaginary axis (|sign(A) -/+ I|_F = {dev:.3e})"
+                    "A has {left} eigenvalue(s) left of the imaginary axis, {right} right of it                      and {on_axis} on it; the Lyapunov operator needs all on one side"
                 ),
             });
+        };
+        let mut blocks = Vec::new();
+        let mut k = 0;
+        while k < n {
+            let size = if schur.values[k].im != 0.0 && k + 1 < n {
+                2
+            } else {
+                1
+            };
+            blocks.push((k, size));
+            k += size;
         }
+        let t = schur.t;
+        let Some(z) = schur.z else {
+            return Err(LtiError::InvalidArgument {
+                what: "lyap: Schur form".to_string(),
+                detail: "Z was not computed".to_string(),
+            });
+        };
+        // P T^T P and Z P: reversed order, so T' is upper quasi-triangular again.
+        let col_major = |f: &dyn Fn(usize, usize) -> f64| -> Vec<f64> {
+            (0..n * n).map(|k| f(k % n, k / n)).collect()
+        };
+        let normal = Factor {
+            t: col_major(&|i, j| t[(n - 1 - j, n - 1 - i)]),
+            tt: col_major(&|i, j| t[(n - 1 - i, n - 1 - j)]),
+            z: Mat::from_fn(n, n, |i, j| z[(i, n - 1 - j)]),
+            blocks: blocks
+                .iter()
+                .rev()
+                .map(|&(first, size)| (n - first - size, size))
+                .collect(),
+        };
         Ok(LyapSolver {
-            a: a.to_owned(),
-            steps,
+            a,
+            transposed: Factor {
+                t: col_major(&|i, j| t[(i, j)]),
+                tt: col_major(&|i, j| t[(j, i)]),
+                z,
+                blocks,
+            },
+            normal,
             sign,
         })
     }
@@ -70,31 +122,30 @@ impl LyapSolver {
         self.a.nrows()
     }
 
+    /// `A`.
+    pub fn a(&self) -> MatRef<'_, f64> {
+        self.a.as_ref()
+    }
+
     /// True when `A` is Hurwitz (all eigenvalues in the open left half plane).
     pub fn is_hurwitz(&self) -> bool {
         self.sign < 0.0
     }
 
-    /// Number of sign-function steps the factorisation took.
-    pub fn iterations(&self) -> usize {
-        self.steps.len()
-    }
-
-    fn apply(&self, q: MatRef<'_, f64>, transposed: bool) -> Mat {
-        let mut qk = q.to_owned();
-        for (c, inv) in &self.steps {
-            let t = if transposed {
-                inv.transpose() * &qk * inv
-            } else {
-                inv * &qk * inv.transpose()
-            };
-            qk = Mat::from_fn(qk.nrows(), qk.ncols(), |i, j| {
-                0.5 * (qk[(i, j)] / c + c * t[(i, j)])
-            });
-        }
-        // X = -sign * Q_inf / 2.
-        let f = -0.5 * self.sign;
-        Mat::from_fn(qk.nrows(), qk.ncols(), |i, j| f * qk[(i, j)])
+    /// `X` of `A^T X + X A + Q = 0` (`transposed`) or of `A X + X A^T + Q = 0`; `symmetric`:
+    /// Q is symmetric (then only its lower triangle is read, after the transformation).
+    fn apply(&self, q: MatRef<'_, f64>, transposed: bool, symmetric: bool) -> Mat {
+        let f = if transposed {
+            &self.transposed
+        } else {
+            &self.normal
+        };
+        let n = self.n();
+        let c = f.z.transpose() * q * &f.z;
+        let mut y: Vec<f64> = (0..n * n).map(|k| -c[(k % n, k / n)]).collect();
+        solve_quasi_triangular(&f.t, &f.tt, n, &f.blocks, &mut y, symmetric);
+        let y = faer::MatRef::from_column_major_slice(&y, n, n);
+        &f.z * y * f.z.transpose()
     }
 
     fn residual(&self, x: MatRef<'_, f64>, q: MatRef<'_, f64>, transposed: bool) -> Mat {
@@ -111,14 +162,14 @@ impl LyapSolver {
     fn solve_imp(&self, q: MatRef<'_, f64>, transposed: bool) -> Result<Mat, LtiError> {
         let n = self.n();
         check_shape("lyap: Q", q, n, n)?;
-        let symmetric = fro((q - q.transpose()).as_ref()) <= 1e-14 * fro(q);
+        let symmetric = nearly_symmetric(q);
         // The residual formula A X + (A X)^T below assumes a symmetric X, i.e. a symmetric Q;
         // a non-symmetric Q is solved without correction.
-        let mut x = self.apply(q, transposed);
+        let mut x = self.apply(q, transposed, symmetric);
         if symmetric {
             x = symmetrise(x.as_ref());
             let r = self.residual(x.as_ref(), q, transposed);
-            let e = self.apply(r.as_ref(), transposed);
+            let e = self.apply(r.as_ref(), transposed, true);
             let x1 = symmetrise((&x + &e).as_ref());
             let r1 = self.residual(x1.as_ref(), q, transposed);
             if fro(r1.as_ref()) < fro(r.as_ref()) {
@@ -137,7 +188,7 @@ impl LyapSolver {
     /// the result themselves (Newton-Kleinman steps).
     pub(crate) fn solve_transposed_uncorrected(&self, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
         check_shape("lyap: Q", q, self.n(), self.n())?;
-        let x = self.apply(q, true);
+        let x = self.apply(q, true, nearly_symmetric(q));
         if !super::util::all_finite(x.as_ref()) {
             return Err(LtiError::NonFinite {
                 what: "Lyapunov solution".to_string(),
@@ -157,13 +208,162 @@ impl LyapSolver {
     }
 }
 
+/// Symmetric up to `1e-14` relative (in the Frobenius norm).
+fn nearly_symmetric(q: MatRef<'_, f64>) -> bool {
+    fro((q - q.transpose()).as_ref()) <= 1e-14 * fro(q)
+}
+
+/// Overwrites `y` (column-major `n x n`, holding `C`) with the solution `Y` of
+/// `T^T Y + Y T = C`, `T` upper quasi-triangular with diagonal blocks `blocks` (`tt = T^T`,
+/// both column-major). Column block `l` of `Y` solves `T^T Y_l + Y_l T_ll = C_l - sum_{j<l}
+/// Y_j T_jl`, a block lower triangular system solved by forward substitution over the row
+/// blocks `k`: `T_kk^T Y_kl + Y_kl T_ll = rhs_k`, then `rhs_i -= T_ki^T Y_kl` below. Both
+/// updates run down contiguous columns (of `Y` and of `T^T`). `symmetric` (a symmetric `C`, so
+/// a symmetric `Y`): only the rows from block `l` down are solved; the rows above are the
+/// transposes of blocks already known, and `C`'s strict upper triangle is not read.
+fn solve_quasi_triangular(
+    t: &[f64],
+    tt: &[f64],
+    n: usize,
+    blocks: &[(usize, usize)],
+    y: &mut [f64],
+    symmetric: bool,
+) {
+    let smin = (f64::EPSILON * t.iter().fold(0.0f64, |m, v| m.max(v.abs()))).max(f64::MIN_POSITIVE);
+    let axpy = |y: &mut [f64], a: f64, x: &[f64]| {
+        for (y, x) in y.iter_mut().zip(x) {
+            *y -= a * x;
+        }
+    };
+    for (bl, &(cl, q)) in blocks.iter().enumerate() {
+        let (first_block, top) = if symmetric { (bl, cl) } else { (0, 0) };
+        let (done, rest) = y.split_at_mut(cl * n);
+        for b in 0..q {
+            let col = &mut rest[b * n..(b + 1) * n];
+            let tcol = &t[(cl + b) * n..(cl + b) * n + cl];
+            if symmetric {
+                // Y[i, l] = Y[l, i] above block l, known from earlier columns; they enter the
+                // rows below through T^T's lower part.
+                for i in 0..cl {
+                    col[i] = done[cl + b + i * n];
+                }
+                for i in 0..cl {
+                    let f = col[i];
+                    if f != 0.0 {
+                        axpy(&mut col[cl..], f, &tt[i * n + cl..(i + 1) * n]);
+                    }
+                }
+            }
+            for (j, &f) in tcol.iter().enumerate() {
+                if f != 0.0 {
+                    axpy(&mut col[top..], f, &done[j * n + top..(j + 1) * n]);
+                }
+            }
+        }
+        for &(rk, p) in &blocks[first_block..] {
+            let at = |r: usize, c: usize| t[r + c * n];
+            let sol = if p == 1 && q == 1 {
+                let d = at(rk, rk) + at(cl, cl);
+                let d = if d.abs() < smin { smin.copysign(d) } else { d };
+                [rest[rk] / d, 0.0, 0.0, 0.0]
+            } else {
+                let mut rhs = [0.0; 4];
+                for b in 0..q {
+                    for a in 0..p {
+                        rhs[a + p * b] = rest[rk + a + b * n];
+                    }
+                }
+                solve_block(&at, (rk, p), (cl, q), rhs, smin)
+            };
+            for b in 0..q {
+                let col = &mut rest[b * n..(b + 1) * n];
+                for a in 0..p {
+                    let f = sol[a + p * b];
+                    col[rk + a] = f;
+                    if f != 0.0 {
+                        let x = &tt[(rk + a) * n + rk + p..(rk + a + 1) * n];
+                        axpy(&mut col[rk + p..], f, x);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `T_kk^T Y + Y T_ll = R` for blocks of order `p, q <= 2`, in Kronecker form
+/// `(I_q (x) T_kk^T + T_ll^T (x) I_p) vec Y = vec R` by Gaussian elimination with complete
+/// pivoting. A pivot below `smin = eps max|T|` is replaced by that (LAPACK `dlasy2`'s perturbation):
+/// `l_k + l_l = 0`, which a one-sided spectrum rules out, could otherwise divide by zero.
+fn solve_block(
+    t: &dyn Fn(usize, usize) -> f64,
+    (rk, p): (usize, usize),
+    (cl, q): (usize, usize),
+    rhs: [f64; 4],
+    smin: f64,
+) -> [f64; 4] {
+    let m = p * q;
+    let mut k = [[0.0f64; 4]; 4];
+    for b in 0..q {
+        for a in 0..p {
+            let row = a + p * b;
+            for c in 0..p {
+                k[row][c + p * b] += t(rk + c, rk + a);
+            }
+            for d in 0..q {
+                k[row][a + p * d] += t(cl + d, cl + b);
+            }
+        }
+    }
+    let mut x = rhs;
+    let mut perm = [0usize, 1, 2, 3];
+    for s in 0..m {
+        let (mut pi, mut pj, mut best) = (s, s, -1.0);
+        for (i, row) in k.iter().enumerate().take(m).skip(s) {
+            for (j, v) in row.iter().enumerate().take(m).skip(s) {
+                if v.abs() > best {
+                    (pi, pj, best) = (i, j, v.abs());
+                }
+            }
+        }
+        k.swap(s, pi);
+        x.swap(s, pi);
+        for row in k.iter_mut() {
+            row.swap(s, pj);
+        }
+        perm.swap(s, pj);
+        if k[s][s].abs() < smin {
+            k[s][s] = smin;
+        }
+        let pivot_row = k[s];
+        for i in s + 1..m {
+            let f = k[i][s] / pivot_row[s];
+            for (kij, ksj) in k[i][s..m].iter_mut().zip(&pivot_row[s..m]) {
+                *kij -= f * ksj;
+            }
+            x[i] -= f * x[s];
+        }
+    }
+    for s in (0..m).rev() {
+        let mut v = x[s];
+        for j in s + 1..m {
+            v -= k[s][j] * x[j];
+        }
+        x[s] = v / k[s][s];
+    }
+    let mut y = [0.0; 4];
+    for s in 0..m {
+        y[perm[s]] = x[s];
+    }
+    y
+}
+
 /// Largest order for which [`lyap`] falls back to the Kronecker form when `A` has eigenvalues
 /// on both sides of the imaginary axis (an n^2 x n^2 LU).
 pub const KRONECKER_MAX_N: usize = 40;
 
 /// Solves `A X + X A^T + Q = 0` (python-control's `lyap(A, Q)`). `A` with all eigenvalues
 /// strictly on one side of the imaginary axis (every use here: gramians, Newton steps) goes
-/// through the sign function at any order; a mixed spectrum is solved in Kronecker form
+/// through the Schur form at any order; a mixed spectrum is solved in Kronecker form
 /// `(I (x) A + A (x) I) vec X = -vec Q` up to order [`KRONECKER_MAX_N`]. A unique solution needs
 /// `l_i + l_j != 0` for all eigenvalue pairs; otherwise the error says so.
 pub fn lyap(a: MatRef<'_, f64>, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
@@ -274,5 +474,63 @@ mod tests {
             lyap(axis.as_ref(), q.as_ref()),
             Err(LtiError::NotStable { .. })
         ));
+    }
+
+    /// A Hurwitz matrix with complex pairs (2 x 2 Schur blocks) and real poles: a rotation-
+    /// and-decay block diagonal under a random similarity.
+    fn hurwitz_with_pairs(n: usize, seed: u64) -> Mat {
+        use faer::linalg::solvers::DenseSolveCore;
+        let mut rand = super::super::util::uniform_stream(seed);
+        let mut d = Mat::zeros(n, n);
+        let mut k = 0;
+        while k < n {
+            let decay = -0.05 - (k as f64) * 0.3;
+            if k + 1 < n && k % 3 != 2 {
+                let w = 1.0 + k as f64;
+                d[(k, k)] = decay;
+                d[(k + 1, k + 1)] = decay;
+                d[(k, k + 1)] = w;
+                d[(k + 1, k)] = -w;
+                k += 2;
+            } else {
+                d[(k, k)] = decay;
+                k += 1;
+            }
+        }
+        let v = Mat::from_fn(n, n, |i, j| rand() + if i == j { 2.0 } else { 0.0 });
+        let vinv = v.partial_piv_lu().inverse();
+        &v * d * vinv
+    }
+
+    #[test]
+    fn bartels_stewart_agrees_with_the_kronecker_form() {
+        for (n, seed) in [(1, 1), (2, 2), (7, 3), (12, 4), (25, 5)] {
+            let a = hurwitz_with_pairs(n, seed);
+            let s = LyapSolver::new(a.as_ref()).unwrap();
+            assert!(s.is_hurwitz());
+            // Symmetric and non-symmetric right-hand sides, both forms of the equation.
+            let g = hurwitz_with_pairs(n, seed + 100);
+            let sym = &g * g.transpose();
+            for q in [sym, g] {
+                let x = s.solve(q.as_ref()).unwrap();
+                let xk = kronecker(a.as_ref(), q.as_ref()).unwrap();
+                let err = fro((&x - &xk).as_ref()) / fro(xk.as_ref());
+                assert!(err < 1e-11, "n = {n}: |X - X_kron| / |X| = {err:e}");
+                assert!(lyap_residual(a.as_ref(), x.as_ref(), q.as_ref()) < 1e-14);
+                let y = s.solve_transposed(q.as_ref()).unwrap();
+                let yk = kronecker(a.transpose(), q.as_ref()).unwrap();
+                let err = fro((&y - &yk).as_ref()) / fro(yk.as_ref());
+                assert!(err < 1e-11, "n = {n}: transposed, {err:e}");
+            }
+        }
+        // Anti-Hurwitz: -A, whose solution is -X.
+        let a = hurwitz_with_pairs(9, 7);
+        let minus = Mat::from_fn(9, 9, |i, j| -a[(i, j)]);
+        let q = Mat::identity(9, 9);
+        let s = LyapSolver::new(minus.as_ref()).unwrap();
+        assert!(!s.is_hurwitz());
+        let x = lyap(a.as_ref(), q.as_ref()).unwrap();
+        let xm = s.solve(q.as_ref()).unwrap();
+        assert!(fro((&x + &xm).as_ref()) < 1e-12 * fro(x.as_ref()));
     }
 }

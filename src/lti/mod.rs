@@ -13,9 +13,9 @@
 //!   eigenvalue (ill-conditioned members whose error discs overlap) is replaced by its mean.
 //!   Poles are unstable, stable, marginal or undecided; `stability` answers "is every pole
 //!   left of t?".
-//! - `sign`: the scaled Newton iteration for the matrix sign function, shared by `lyap`, `care`
-//!   and `stable_part` (the stable subsystem by the spectral projector).
-//! - `lyap`: scaled matrix-sign-function iteration + one residual-correction step (Kronecker
+//! - `sign`: the scaled Newton iteration for the matrix sign function, shared by `care` (the
+//!   Hamiltonian) and `stable_part` (the stable subsystem by the spectral projector).
+//! - `lyap`: Bartels-Stewart on the real Schur form + one residual-correction step (Kronecker
 //!   form for small mixed-spectrum matrices).
 //! - `care`: sign function of the Hamiltonian + Newton-Kleinman steps with exact line search;
 //!   the result must make `A - B R^-1 B^T X` Hurwitz or the call fails.

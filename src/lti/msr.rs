@@ -12,11 +12,12 @@ use super::eig::{
 };
 use super::error::LtiError;
 use super::fbr::{FbrBalanced, stabilise_and_balance};
-use super::statefbk::lqr_imp;
+use super::statefbk::lqr_checked;
 use super::statespace::StateSpace;
 use super::util::{check_psd, check_shape, check_spd};
 use crate::linalg::{C64, Mat};
 use faer::MatRef;
+use faer::linalg::solvers::Llt;
 
 /// Settings of [`msr`]; the defaults are docs/conventions.md's.
 #[derive(Debug, Clone)]
@@ -105,6 +106,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
     // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
     let qb = super::util::symmetrise((tb * &q * tb.transpose()).as_ref());
     let threshold = stable_threshold(opts);
+    let r_llt = weight_factor(&rw)?;
 
     let mut abscissa = Vec::new();
     let mut checks = Vec::new();
@@ -115,7 +117,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
         let qr = qb.as_ref().submatrix(0, 0, r, r);
         // Only a stabilising gain matters while searching, so the reduced Riccati equations
         // get a single refinement step.
-        let Ok(kr) = reduced_gain(&ar, &br, qr, rw.as_ref(), m, Refine::Light) else {
+        let Ok(kr) = reduced_gain(&ar, &br, qr, &r_llt, m, Refine::Light) else {
             abscissa.push((r, f64::NAN));
             checks.push((r, None));
             continue;
@@ -188,12 +190,12 @@ pub fn msr_at_order(sys: &StateSpace, r: usize, opts: &MsrOptions) -> Result<Msr
     let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
     let (ar, br, _, _, tr) = fb.truncate(r);
     let qr = &tr * &q * tr.transpose();
-    let kr = reduced_gain(&ar, &br, qr.as_ref(), rw.as_ref(), m, Refine::Full).map_err(|e| {
-        LtiError::OrderNotStabilised {
+    let kr = reduced_gain(&ar, &br, qr.as_ref(), &weight_factor(&rw)?, m, Refine::Full).map_err(
+        |e| LtiError::OrderNotStabilised {
             r,
             detail: format!("no reduced LQR: {e}"),
-        }
-    })?;
+        },
+    )?;
     let threshold = stable_threshold(opts);
     let (test, poles) = closed_loop_test(sys, &kr, &tr, threshold)?;
     if test.verdict != StabilityVerdict::Stable {
@@ -257,19 +259,29 @@ fn stable_threshold(opts: &MsrOptions) -> f64 {
     }
 }
 
-/// The m x r reduced LQR gain of `{Ar, Br}` with weights `Qr`, `R` (none to compute at r = 0).
+/// The m x r reduced LQR gain of `{Ar, Br}` with weights `Qr`, `R` (`r_llt` its Cholesky
+/// factor; none to compute at r = 0).
 fn reduced_gain(
     ar: &Mat,
     br: &Mat,
     qr: MatRef<'_, f64>,
-    rw: MatRef<'_, f64>,
+    r_llt: &Llt<f64>,
     m: usize,
     refine: Refine,
 ) -> Result<Mat, LtiError> {
     if ar.nrows() == 0 {
         return Ok(Mat::zeros(m, 0));
     }
-    Ok(lqr_imp(ar.as_ref(), br.as_ref(), qr, rw, refine)?.k)
+    Ok(lqr_checked(ar.as_ref(), br.as_ref(), qr, r_llt, refine)?.k)
+}
+
+/// The Cholesky factor of the input weight (checked positive definite by [`checked_weights`]).
+fn weight_factor(rw: &Mat) -> Result<Llt<f64>, LtiError> {
+    super::util::symmetrise(rw.as_ref())
+        .llt(faer::Side::Lower)
+        .map_err(|_| LtiError::NotPositiveDefinite {
+            what: "msr: R".to_string(),
+        })
 }
 
 /// The stability test of the full closed loop `A - B Kr Tr`, with its bounded poles when the

@@ -20,8 +20,7 @@ use faer::MatRef;
 /// then `re - i im`).
 pub(crate) struct RealSchur {
     pub t: Mat,
-    /// Only the tests ask for it (the backward-error check); the bounds need `T` alone.
-    #[cfg_attr(not(test), allow(dead_code))]
+    /// The Lyapunov solver needs it; the eigenvalue bounds need `T` alone.
     pub z: Option<Mat>,
     pub values: Vec<C64>,
 }
@@ -68,13 +67,25 @@ fn householder(alpha: f64, x: &mut [f64]) -> (f64, f64) {
     if xnorm == 0.0 {
         return (alpha, 0.0);
     }
-    let beta = -alpha.hypot(xnorm).copysign(alpha);
+    let beta = -norm2(alpha, xnorm).copysign(alpha);
     let tau = (beta - alpha) / beta;
     let s = 1.0 / (alpha - beta);
     for v in x.iter_mut() {
         *v *= s;
     }
     (beta, tau)
+}
+
+/// `sqrt(a^2 + b^2)` without `hypot` where squaring can neither overflow nor underflow: glibc's
+/// `hypot` (correctly rounded, slow) took 8 % of an MSR run in the QR sweeps' 3-element
+/// reflectors.
+fn norm2(a: f64, b: f64) -> f64 {
+    let m = a.abs().max(b.abs());
+    if (1e-150..1e150).contains(&m) {
+        (a * a + b * b).sqrt()
+    } else {
+        a.hypot(b)
+    }
 }
 
 /// Householder reduction of `h` (column-major, n x n) to upper Hessenberg form in place,
@@ -595,7 +606,7 @@ impl Triangular {
             for (xi, tij) in x[..j].iter_mut().zip(self.col(j)) {
                 *xi -= xj * tij;
             }
-            if xj.norm() > BIG {
+            if modulus_above(xj, BIG) {
                 for v in x.iter_mut() {
                     *v /= BIG;
                 }
@@ -611,7 +622,7 @@ impl Triangular {
             let s: C64 = col.iter().zip(&y).map(|(t, yj)| t.conj() * yj).sum();
             let yi = -s / pivot((self.at(i, i) - l).conj(), floor);
             y[i - k] = yi;
-            if yi.norm() > BIG {
+            if modulus_above(yi, BIG) {
                 for v in y.iter_mut() {
                     *v /= BIG;
                 }
@@ -665,10 +676,37 @@ impl Triangular {
 
 /// A pivot of a shifted triangular solve, raised to `floor` in modulus when smaller.
 fn pivot(d: C64, floor: f64) -> C64 {
-    if d.norm() < floor {
+    if modulus_below(d, floor) {
         C64::new(floor, 0.0)
     } else {
         d
+    }
+}
+
+/// `|d| < x`, deciding from `max(|re|, |im|) <= |d| <= sqrt 2 max(|re|, |im|)` and calling
+/// `hypot` (slow: it was a twentieth of an MSR run in the triangular solves) only in between.
+fn modulus_below(d: C64, x: f64) -> bool {
+    let m = d.re.abs().max(d.im.abs());
+    if d.re.is_nan() || d.im.is_nan() || m >= x {
+        false
+    } else if m * std::f64::consts::SQRT_2 < x {
+        true
+    } else {
+        d.norm() < x
+    }
+}
+
+/// `|d| > x`, as [`modulus_below`].
+fn modulus_above(d: C64, x: f64) -> bool {
+    let m = d.re.abs().max(d.im.abs());
+    if d.re.is_nan() || d.im.is_nan() {
+        false
+    } else if m > x {
+        true
+    } else if m * std::f64::consts::SQRT_2 <= x {
+        false
+    } else {
+        d.norm() > x
     }
 }
 
@@ -749,6 +787,28 @@ mod tests {
         }
         let fa = super::super::util::fro(a.as_ref());
         assert!((tri.fro() - fa).abs() < 1e-13 * fa);
+    }
+
+    #[test]
+    fn modulus_tests_agree_with_hypot() {
+        let mut next = super::super::util::uniform_stream(3);
+        for _ in 0..2000 {
+            let d = C64::new(next(), next()) * 10f64.powf(8.0 * next());
+            let r = d.norm();
+            for x in [
+                r,
+                r * (1.0 + 1e-15),
+                r * (1.0 - 1e-15),
+                0.5 * r,
+                1.3 * r,
+                f64::NAN,
+            ] {
+                assert_eq!(modulus_below(d, x), d.norm() < x, "{d} {x}");
+                assert_eq!(modulus_above(d, x), d.norm() > x, "{d} {x}");
+            }
+        }
+        let nan = C64::new(f64::NAN, 1.0);
+        assert!(!modulus_below(nan, 10.0) && !modulus_above(nan, 0.1));
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! `c_k = |det A_k|^{1/n}` (Byers 1987) shortens the slow initial phase; it is switched off once
 //! a step is small, where it would only perturb the quadratic phase. The iteration stops one
 //! step after the relative step first falls below [`STEP_TOL`]: with quadratic convergence that
-//! extra step reaches rounding level. Without recorded steps it stops at once when Newton's
+//! extra step reaches rounding level. It stops at once when Newton's
 //! error recursion already puts the iterate at rounding level.
 
 use super::error::LtiError;
@@ -22,14 +22,14 @@ const STEP_TOL: f64 = 1e-10;
 /// Relative step size below which determinant scaling is switched off.
 const SCALING_OFF: f64 = 1e-3;
 
-/// The limit of the iteration and, when asked for, its steps.
+/// The limit of the iteration and the number of steps it took.
 #[derive(Debug, Clone)]
 pub(crate) struct Sign {
     /// `sign(A)`.
     pub value: Mat,
-    /// `(c_k, A_k^{-1})` of every step, kept only when asked for: the Lyapunov solver replays
-    /// them on each right-hand side, the other callers need only the limit.
-    pub steps: Vec<(f64, Mat)>,
+    /// Only the tests look (quadratic convergence takes a handful).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub steps: usize,
 }
 
 /// Why the iteration found no sign. Callers word it for their problem (a Lyapunov operator, a
@@ -42,14 +42,14 @@ pub(crate) enum SignFailure {
     NoConvergence,
 }
 
-/// `sign(A)` of a square `A` by the scaled Newton iteration; `record` keeps the steps.
-pub(crate) fn sign(a: MatRef<'_, f64>, record: bool) -> Result<Sign, SignFailure> {
-    sign_within(a, record, MAX_ITER)
+/// `sign(A)` of a square `A` by the scaled Newton iteration.
+pub(crate) fn sign(a: MatRef<'_, f64>) -> Result<Sign, SignFailure> {
+    sign_within(a, MAX_ITER)
 }
 
-fn sign_within(a: MatRef<'_, f64>, record: bool, max_iter: usize) -> Result<Sign, SignFailure> {
+fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure> {
     let n = a.nrows();
-    let mut steps = Vec::new();
+    let mut steps = 0;
     let mut ak = a.to_owned();
     if n == 0 {
         return Ok(Sign { value: ak, steps });
@@ -103,9 +103,7 @@ fn sign_within(a: MatRef<'_, f64>, record: bool, max_iter: usize) -> Result<Sign
                 norm * norm,
             )
         };
-        if record {
-            steps.push((c, inv));
-        }
+        steps += 1;
         std::mem::swap(&mut ak, &mut next);
         if step < SCALING_OFF {
             scaling = false;
@@ -116,10 +114,8 @@ fn sign_within(a: MatRef<'_, f64>, record: bool, max_iter: usize) -> Result<Sign
         if step < STEP_TOL {
             // Newton's error recursion `E_{k+1} = X_k^{-1} E_k^2 / 2` with `|X_k^{-1}| ~ |S|`
             // puts the new iterate within `step^2 |S|_F^2 / 2` (relative) of the limit: when
-            // that is below rounding the extra step would change nothing. Only for the
-            // iterate itself: replayed steps (`record`) carry right-hand sides whose error
-            // this does not bound.
-            if !record && 0.5 * step * step * norm2 < f64::EPSILON {
+            // that is below rounding the extra step would change nothing.
+            if 0.5 * step * step * norm2 < f64::EPSILON {
                 return Ok(Sign { value: ak, steps });
             }
             converged_once = true;
@@ -148,7 +144,7 @@ pub fn stable_part(sys: &StateSpace, shift: f64) -> Result<StateSpace, LtiError>
     let shifted = Mat::from_fn(n, n, |i, j| {
         sys.a[(i, j)] + if i == j { shift } else { 0.0 }
     });
-    let s = sign(shifted.as_ref(), false)
+    let s = sign(shifted.as_ref())
         .map_err(|e| match e {
             SignFailure::Singular => LtiError::SingularMatrix {
                 what: "stable part: a sign-function iterate of A + shift I (a pole at -shift?)"
@@ -197,37 +193,29 @@ mod tests {
         };
         let a = &v * diag(&|l| l) * &vinv;
         let expect = &v * diag(&f64::signum) * &vinv;
-        let s = sign(a.as_ref(), true).unwrap();
+        let s = sign(a.as_ref()).unwrap();
         let err = max_abs((&s.value - &expect).as_ref());
         assert!(err < 1e-13, "{err:e}");
-        // Quadratic convergence: a handful of steps, each recorded with its inverse.
-        assert!((3..20).contains(&s.steps.len()), "{}", s.steps.len());
-        assert!(s.steps.iter().all(|(c, inv)| *c > 0.0 && inv.nrows() == 4));
-        assert!(sign(a.as_ref(), false).unwrap().steps.is_empty());
+        // Quadratic convergence: a handful of steps.
+        assert!((3..20).contains(&s.steps), "{}", s.steps);
     }
 
     #[test]
     fn eigenvalues_on_the_axis_are_reported() {
         // A zero eigenvalue makes the first iterate singular.
         let singular = from_rows(&[&[0.0, 1.0], &[0.0, -1.0]]);
-        assert_eq!(
-            sign(singular.as_ref(), false).unwrap_err(),
-            SignFailure::Singular
-        );
+        assert_eq!(sign(singular.as_ref()).unwrap_err(), SignFailure::Singular);
         // +-i: the first step maps both eigenvalues to 0 exactly.
         let rotation = from_rows(&[&[0.0, 1.0], &[-1.0, 0.0]]);
-        assert_eq!(
-            sign(rotation.as_ref(), false).unwrap_err(),
-            SignFailure::Singular
-        );
+        assert_eq!(sign(rotation.as_ref()).unwrap_err(), SignFailure::Singular);
         // Eigenvalues spread over sixteen decades, one of them 1e-8 from the axis: determinant
         // scaling cannot equalise three magnitudes at once, so three steps are too few.
         let near_axis = from_rows(&[&[1e-8, 1.0, 0.0], &[0.0, 1.0, 1.0], &[0.0, 0.0, 1e8]]);
         assert_eq!(
-            sign_within(near_axis.as_ref(), false, 3).unwrap_err(),
+            sign_within(near_axis.as_ref(), 3).unwrap_err(),
             SignFailure::NoConvergence
         );
-        assert!(sign(near_axis.as_ref(), false).is_ok());
+        assert!(sign(near_axis.as_ref()).is_ok());
     }
 
     #[test]

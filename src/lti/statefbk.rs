@@ -36,14 +36,28 @@ pub(crate) fn lqr_imp(
     r: MatRef<'_, f64>,
     refine: Refine,
 ) -> Result<Lqr, LtiError> {
-    let g = check_and_gain_matrix(a, b, q, r)?;
-    let (s, poles) = care_g(a, g.as_ref(), q, refine)?;
+    check_and_gain_matrix(a, b, q, r)?;
     let llt = super::util::symmetrise(r)
         .llt(faer::Side::Lower)
         .map_err(|_| LtiError::NotPositiveDefinite {
             what: "lqr: R".to_string(),
         })?;
-    let k = llt.solve(b.transpose() * &s);
+    lqr_checked(a, b, q, &llt, refine)
+}
+
+/// [`lqr`] for arguments already checked, with the Cholesky factor of `R`: MSR's reduced
+/// problems, whose weights are blocks of weights it checked once (the checks' symmetric
+/// eigenvalue solves were 4 % of an MSR run).
+pub(crate) fn lqr_checked(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    r_llt: &faer::linalg::solvers::Llt<f64>,
+    refine: Refine,
+) -> Result<Lqr, LtiError> {
+    let g = super::util::symmetrise((b * r_llt.solve(b.transpose())).as_ref());
+    let super::care::CareSolution { x: s, poles, .. } = care_g(a, g.as_ref(), q, refine, false)?;
+    let k = r_llt.solve(b.transpose() * &s);
     Ok(Lqr { k, s, poles })
 }
 
