@@ -54,16 +54,9 @@ pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     assert_eq!(a.len(), n * n, "lu_solve_in_place: a is not n x n");
     assert_eq!(b.len(), n, "lu_solve_in_place: b has not n entries");
     for k in 0..n {
-        let col = &a[k * n..(k + 1) * n];
-        let mut p = k;
-        for i in k + 1..n {
-            if col[i].abs() > col[p].abs() {
-                p = i;
-            }
-        }
-        if col[p] == 0.0 {
+        let Some(p) = pivot_row(&a[k * n..(k + 1) * n], k) else {
             return false;
-        }
+        };
         if p != k {
             for j in 0..n {
                 a.swap(j * n + k, j * n + p);
@@ -100,6 +93,127 @@ pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     b.iter().all(|x| x.is_finite())
 }
 
+/// Partial pivoting: the row at or below `k` with the largest `|col[i]|` (the first of equal
+/// ones), or `None` when that entry is exactly zero.
+#[inline(always)]
+fn pivot_row(col: &[f64], k: usize) -> Option<usize> {
+    let mut p = k;
+    for i in k + 1..col.len() {
+        if col[i].abs() > col[p].abs() {
+            p = i;
+        }
+    }
+    (col[p] != 0.0).then_some(p)
+}
+
+/// Inverts a small dense square matrix in place (column-major `n x n`) and returns
+/// `ln |det A|`: LU with partial pivoting, then LAPACK `getri`'s two steps (invert `U`, solve
+/// `X L = U^-1`, undo the row interchanges as column interchanges), `2 n^3` flops in all, each
+/// inner loop a contiguous column axpy. Why not faer: below about 64 states its recursive
+/// blocked LU and the solve against the identity (`8/3 n^3` flops) cost several times the
+/// arithmetic in set-up; the sign iterations of MSR's reduced Riccati equations invert
+/// thousands of 28 x 28 to 60 x 60 Hamiltonians. `pivots` is scratch (resized to `n`).
+/// Returns `None` when a pivot is exactly zero or the inverse is not finite.
+pub fn inverse_in_place(a: &mut [f64], n: usize, pivots: &mut Vec<usize>) -> Option<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { inverse_in_place_avx2(a, n, pivots) };
+    }
+    inverse_in_place_any(a, n, pivots)
+}
+
+/// [`inverse_in_place`] compiled for AVX2: the same element-wise operations four lanes wide
+/// (Rust does not contract `a - b * c` into an FMA, so both builds round alike, bit for bit).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn inverse_in_place_avx2(a: &mut [f64], n: usize, pivots: &mut Vec<usize>) -> Option<f64> {
+    inverse_in_place_any(a, n, pivots)
+}
+
+#[inline(always)]
+fn inverse_in_place_any(a: &mut [f64], n: usize, pivots: &mut Vec<usize>) -> Option<f64> {
+    assert_eq!(a.len(), n * n, "inverse_in_place: a is not n x n");
+    pivots.clear();
+    pivots.resize(n, 0);
+    let mut log_det = 0.0;
+    // A = P L U, L unit lower and U upper stored in place.
+    for k in 0..n {
+        let p = pivot_row(&a[k * n..(k + 1) * n], k)?;
+        pivots[k] = p;
+        if p != k {
+            for j in 0..n {
+                a.swap(j * n + k, j * n + p);
+            }
+        }
+        let pivot = a[k * n + k];
+        log_det += pivot.abs().ln();
+        let inv_pivot = 1.0 / pivot;
+        for x in &mut a[k * n + k + 1..(k + 1) * n] {
+            *x *= inv_pivot;
+        }
+        let (left, right) = a.split_at_mut((k + 1) * n);
+        let l = &left[k * n + k + 1..(k + 1) * n];
+        for cj in right.chunks_exact_mut(n) {
+            let u = cj[k];
+            if u != 0.0 {
+                for (x, &li) in cj[k + 1..].iter_mut().zip(l) {
+                    *x -= li * u;
+                }
+            }
+        }
+    }
+    // U^-1 in place, column by column (LAPACK dtrti2): column j of U^-1 is
+    // -U^-1[0..j, 0..j] U[0..j, j] / U[j, j], the leading block being already inverted.
+    for j in 0..n {
+        let (left, right) = a.split_at_mut(j * n);
+        let cj = &mut right[..n];
+        cj[j] = 1.0 / cj[j];
+        let ajj = -cj[j];
+        for k in 0..j {
+            let t = cj[k];
+            if t != 0.0 {
+                let ck = &left[k * n..k * n + k + 1];
+                for (x, &v) in cj[..k].iter_mut().zip(ck) {
+                    *x += t * v;
+                }
+                cj[k] = t * ck[k];
+            }
+        }
+        for x in &mut cj[..j] {
+            *x *= ajj;
+        }
+    }
+    // X L = U^-1, from the last column back (LAPACK dgetri): column j of X is column j of U^-1
+    // minus the later columns of X weighted by L's column j below the diagonal.
+    let mut l = vec![0.0; n];
+    for j in (0..n).rev() {
+        let (left, right) = a.split_at_mut((j + 1) * n);
+        let cj = &mut left[j * n..];
+        for i in j + 1..n {
+            l[i] = cj[i];
+            cj[i] = 0.0;
+        }
+        for (k, ck) in right.chunks_exact(n).enumerate() {
+            let w = l[j + 1 + k];
+            if w != 0.0 {
+                for (x, &v) in cj.iter_mut().zip(ck) {
+                    *x -= w * v;
+                }
+            }
+        }
+    }
+    for j in (0..n).rev() {
+        let p = pivots[j];
+        if p != j {
+            for i in 0..n {
+                a.swap(j * n + i, p * n + i);
+            }
+        }
+    }
+    a.iter().all(|x| x.is_finite()).then_some(log_det)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -119,6 +233,35 @@ mod tests {
         let inv = lu_inverse(&a.partial_piv_lu());
         let e = max_abs((&a * &inv - Mat::identity(3, 3)).as_ref());
         assert!(e < 1e-15, "{e:e}");
+    }
+
+    #[test]
+    fn in_place_inverse_matches_faer_and_the_determinant() {
+        let mut rnd = crate::lti::util::uniform_stream(5);
+        for n in [2, 3, 7, 40, 61] {
+            let mut a = Mat::from_fn(n, n, |_, _| rnd() - 0.5);
+            // A zero leading entry and a row that needs swapping far down.
+            a[(0, 0)] = 0.0;
+            let mut buf: Vec<f64> = (0..n * n).map(|k| a[(k % n, k / n)]).collect();
+            let mut piv = Vec::new();
+            let log_det = inverse_in_place(&mut buf, n, &mut piv).unwrap();
+            let inv = Mat::from_fn(n, n, |i, j| buf[j * n + i]);
+            let lu = a.partial_piv_lu();
+            let reference = lu_inverse(&lu);
+            let scale = max_abs(reference.as_ref());
+            let diff = max_abs((&inv - &reference).as_ref()) / scale;
+            assert!(diff < 1e-12, "n = {n}: {diff:e}");
+            let residual = max_abs((&a * &inv - Mat::identity(n, n)).as_ref());
+            assert!(residual < 1e-12, "n = {n}: {residual:e}");
+            let u = lu.U();
+            let expect: f64 = (0..n).map(|i| u[(i, i)].abs().ln()).sum();
+            assert!(
+                (log_det - expect).abs() < 1e-12 * expect.abs().max(1.0),
+                "n = {n}"
+            );
+        }
+        let mut singular = vec![1.0, 2.0, 2.0, 4.0];
+        assert!(inverse_in_place(&mut singular, 2, &mut Vec::new()).is_none());
     }
 
     #[test]

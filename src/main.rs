@@ -134,6 +134,7 @@ enum PendulumCommand {
 }
 
 fn main() -> ExitCode {
+    keep_freed_memory();
     let cli = Cli::parse();
     match run(cli) {
         Ok(code) => code,
@@ -141,6 +142,21 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// glibc returns freed memory at the top of the heap to the kernel once 128 KiB are free, and
+/// serves blocks above 128 KiB by mmap until its dynamic threshold has learnt the program's
+/// sizes; either way the next allocation is fresh zeroed pages. MSR's sign iterations free and
+/// reallocate their iterates every step, so a short `stance reduce` spent about a sixth of its
+/// time in page faults (TALOS, 1250 faults in 19 ms). Keeping up to 512 MiB costs nothing on
+/// the machines this runs on.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; it is called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
     }
 }
 

@@ -55,7 +55,11 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
     assert_eq!(v["marginal"], 0);
     let r_min = v["r_min"].as_u64().unwrap() as usize;
     assert!((1..=4).contains(&r_min));
-    assert!(v["seconds"].as_f64().unwrap() >= 0.0);
+    let (total, msr) = (
+        v["seconds"].as_f64().unwrap(),
+        v["msr_seconds"].as_f64().unwrap(),
+    );
+    assert!(0.0 <= msr && msr <= total, "{msr} {total}");
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
     assert_eq!(
         keys,
@@ -71,7 +75,8 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
             "undecided",
             "unobservable_unstable",
             "warnings",
-            "seconds"
+            "seconds",
+            "msr_seconds"
         ]
     );
     // The inverted pendulum chain's answer is decided: proven stable at r_min, and the loop

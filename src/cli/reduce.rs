@@ -111,6 +111,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
     if sys.n() < 300 {
         faer::set_global_parallelism(faer::Par::Seq);
     }
+    let msr_start = Instant::now();
     let res = lti::msr(&sys, &opts).with_context(|| {
         format!(
             "minimum stable reduction of the system in {}, {}, {}",
@@ -119,6 +120,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
             args.c.display()
         )
     })?;
+    let msr_seconds = msr_start.elapsed().as_secs_f64();
     let hidden = hidden_unstable_modes(&sys, &res.open_loop_poles, args.pole_tol)?;
     let seconds = start.elapsed().as_secs_f64();
     let hsv = Mat::from_fn(res.hsv.len(), 1, |i, _| res.hsv[i]);
@@ -150,6 +152,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
         "unobservable_unstable": hidden.iter().map(|l| serde_json::json!({"re": l.re, "im": l.im})).collect::<Vec<_>>(),
         "warnings": unobservable_warning(&hidden, args.regularization).into_iter().collect::<Vec<_>>(),
         "seconds": seconds,
+        "msr_seconds": msr_seconds,
     }))
 }
 

@@ -32,14 +32,36 @@ pub(crate) struct Balancing {
 }
 
 fn sqrt_factor(g: &Mat, what: &str) -> Result<Mat, LtiError> {
-    let svd = g.svd().map_err(|_| LtiError::NoConvergence {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::svd::{ComputeSvdVectors, svd, svd_scratch};
+    // U alone: faer's SVD without V (the gramian is symmetric, so V is U up to signs, and
+    // unused); U and S come out the same as with V, bit for bit (tested), for a third less work.
+    let n = g.nrows();
+    let par = faer::get_global_parallelism();
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::zeros(n, n);
+    let scratch = svd_scratch::<f64>(
+        n,
+        n,
+        ComputeSvdVectors::Full,
+        ComputeSvdVectors::No,
+        par,
+        Default::default(),
+    );
+    svd(
+        g.as_ref(),
+        s.as_mut(),
+        Some(u.as_mut()),
+        None,
+        par,
+        MemStack::new(&mut MemBuffer::new(scratch)),
+        Default::default(),
+    )
+    .map_err(|_| LtiError::NoConvergence {
         what: format!("SVD of the {what} gramian"),
     })?;
-    let s = svd.S().column_vector();
-    let u = svd.U();
-    Ok(Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
-        u[(i, j)] * s[j].max(0.0).sqrt()
-    }))
+    let s = s.column_vector();
+    Ok(Mat::from_fn(n, n, |i, j| u[(i, j)] * s[j].max(0.0).sqrt()))
 }
 
 pub(crate) fn balance(
@@ -164,6 +186,25 @@ mod tests {
     use super::*;
     use crate::linalg::from_rows;
     use crate::lti::lyap;
+
+    #[test]
+    fn gramian_factor_is_the_full_svds_u_bit_for_bit() {
+        let mut next = crate::lti::util::uniform_stream(3);
+        for n in [3, 20, 52] {
+            let f = Mat::from_fn(n, n / 2 + 1, |_, _| next() - 0.5);
+            // Rank-deficient PSD, like a gramian of few inputs.
+            let g = crate::lti::util::symmetrise((&f * f.transpose()).as_ref());
+            let full = g.svd().unwrap();
+            let (u, s) = (full.U(), full.S().column_vector());
+            let expect = Mat::from_fn(n, n, |i, j| u[(i, j)] * s[j].max(0.0).sqrt());
+            let got = sqrt_factor(&g, "test").unwrap();
+            assert_eq!(
+                crate::linalg::max_abs((&got - &expect).as_ref()),
+                0.0,
+                "n = {n}"
+            );
+        }
+    }
 
     #[test]
     fn first_order_system_closed_form_and_balanced_gramians() {
