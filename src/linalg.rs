@@ -93,6 +93,44 @@ pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     b.iter().all(|x| x.is_finite())
 }
 
+/// From this order on [`inverse_log_det`] inverts by [`inverse_in_place`], below it by faer's
+/// LU. Measured on the 2-core VM (one inversion, fastest of five, faer time / own
+/// time): 1.0-1.1 at n = 24..28, 0.75-0.89 for n = 32..56 (faer's small-matrix kernels win
+/// there), 1.15-1.4 at 58..64, 1.5 at 88 and 104 (the FBR Hamiltonians of humanoid34 and TALOS).
+/// Whole MSR runs: Table I at 1e-9 50.0 -> 45.7 ms, TALOS 7.1 -> 6.9 ms.
+const OWN_INVERSE_FROM: usize = 58;
+
+/// The inverse of a square `a` into `inv` (column-major `n x n`) and `ln |det a|`, by faer's LU
+/// or [`inverse_in_place`], whichever is faster at this order (the sign iteration's one
+/// inversion per step). `pivots` is scratch. `None` when `a` is singular or the inverse is not
+/// finite.
+pub fn inverse_log_det(
+    a: faer::MatRef<'_, f64>,
+    inv: &mut Vec<f64>,
+    pivots: &mut Vec<usize>,
+) -> Option<f64> {
+    let n = a.nrows();
+    assert_eq!(a.ncols(), n, "inverse_log_det: a is not square");
+    inv.clear();
+    if n >= OWN_INVERSE_FROM {
+        for j in 0..n {
+            inv.extend(a.col(j).iter());
+        }
+        return inverse_in_place(inv, n, pivots);
+    }
+    let lu = a.partial_piv_lu();
+    let u = lu.U();
+    let log_det: f64 = (0..n).map(|i| u[(i, i)].abs().ln()).sum();
+    if !log_det.is_finite() {
+        return None;
+    }
+    let x = lu_inverse(&lu);
+    for j in 0..n {
+        inv.extend_from_slice(x.col_as_slice(j));
+    }
+    inv.iter().all(|v| v.is_finite()).then_some(log_det)
+}
+
 /// Partial pivoting: the row at or below `k` with the largest `|col[i]|` (the first of equal
 /// ones), or `None` when that entry is exactly zero.
 #[inline(always)]
@@ -257,6 +295,18 @@ mod tests {
             let expect: f64 = (0..n).map(|i| u[(i, i)].abs().ln()).sum();
             assert!(
                 (log_det - expect).abs() < 1e-12 * expect.abs().max(1.0),
+                "n = {n}"
+            );
+            // The dispatching form (faer below OWN_INVERSE_FROM, this one from there on) agrees.
+            let mut out = Vec::new();
+            let d = inverse_log_det(a.as_ref(), &mut out, &mut piv).unwrap();
+            assert!(
+                (d - expect).abs() < 1e-12 * expect.abs().max(1.0),
+                "n = {n}"
+            );
+            let again = Mat::from_fn(n, n, |i, j| out[j * n + i]);
+            assert!(
+                max_abs((&again - &reference).as_ref()) / scale < 1e-12,
                 "n = {n}"
             );
         }

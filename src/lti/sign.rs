@@ -19,12 +19,6 @@ use faer::MatRef;
 pub(crate) const MAX_ITER: usize = 100;
 /// Relative step size below which the iteration is considered converged.
 const STEP_TOL: f64 = 1e-10;
-/// From this order on the iterates are inverted by [`crate::linalg::inverse_in_place`], below it
-/// by faer's LU. Measured on the 2-core VM (one inversion, fastest of five, faer time / own
-/// time): 1.0-1.1 at n = 24..28, 0.75-0.89 for n = 32..56 (faer's small-matrix kernels win
-/// there), 1.15-1.4 at 58..64, 1.5 at 88 and 104 (the FBR Hamiltonians of humanoid34 and TALOS).
-/// Whole MSR runs: Table I at 1e-9 50.0 -> 45.7 ms, TALOS 7.1 -> 6.9 ms.
-const OWN_INVERSE_FROM: usize = 58;
 /// Relative step size below which determinant scaling is switched off.
 const SCALING_OFF: f64 = 1e-3;
 
@@ -63,40 +57,11 @@ fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure>
     let mut next = Mat::zeros(n, n);
     let mut scaling = true;
     let mut converged_once = false;
-    let own = n >= OWN_INVERSE_FROM;
-    let (mut buf, mut pivots) = (Vec::new(), Vec::new());
-    let mut inv = Mat::zeros(0, 0);
+    let (mut inv, mut pivots) = (Vec::new(), Vec::new());
     for _ in 0..max_iter {
-        let log_det = if own {
-            buf.clear();
-            for j in 0..n {
-                buf.extend_from_slice(ak.col_as_slice(j));
-            }
-            match crate::linalg::inverse_in_place(&mut buf, n, &mut pivots) {
-                Some(d) => d,
-                None => return Err(SignFailure::Singular),
-            }
-        } else {
-            let lu = ak.partial_piv_lu();
-            let u = lu.U();
-            let mut log_det = 0.0;
-            for i in 0..n {
-                log_det += u[(i, i)].abs().ln();
-            }
-            if log_det.is_finite() {
-                inv = crate::linalg::lu_inverse(&lu);
-            }
-            log_det
-        };
-        if !log_det.is_finite() {
+        let Some(log_det) = crate::linalg::inverse_log_det(ak.as_ref(), &mut inv, &mut pivots)
+        else {
             return Err(SignFailure::Singular);
-        }
-        let inv_col = |j: usize| -> &[f64] {
-            if own {
-                &buf[j * n..(j + 1) * n]
-            } else {
-                inv.col_as_slice(j)
-            }
         };
         let c = if scaling {
             (log_det / n as f64).exp()
@@ -107,7 +72,11 @@ fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure>
         // and the norms were as costly as the LU inverse on the 88 x 88 Hamiltonians.
         let (mut step2, mut next2) = (0.0f64, 0.0f64);
         for j in 0..n {
-            let (a, x, y) = (ak.col_as_slice(j), inv_col(j), next.col_as_slice_mut(j));
+            let (a, x, y) = (
+                ak.col_as_slice(j),
+                &inv[j * n..(j + 1) * n],
+                next.col_as_slice_mut(j),
+            );
             for i in 0..n {
                 let v = 0.5 * (a[i] / c + c * x[i]);
                 let d = v - a[i];
@@ -120,9 +89,6 @@ fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure>
         let (step, norm2) = if in_range(step2) && in_range(next2) {
             ((step2 / next2).sqrt(), next2)
         } else {
-            if !(0..n).all(|j| inv_col(j).iter().all(|x| x.is_finite())) {
-                return Err(SignFailure::Singular);
-            }
             let norm = fro(next.as_ref());
             (
                 fro((&next - &ak).as_ref()) / norm.max(f64::MIN_POSITIVE),
