@@ -3,10 +3,13 @@
 //!
 //! `cargo run --release --example msr_profile -- [humanoid|humanoid9|talos] [reps]`
 //! (`humanoid9`: the Table I tasks at the shipped pole_tol 1e-9, where MSR scans undecided
-//! orders).
+//! orders). `eig` and `lyap` time the pieces most of MSR is made of on TALOS's LQR closed loop
+//! (52 x 52, `Q = I`, `R = I`): the bounded eigenvalue solve and the Schur-based Lyapunov
+//! solver.
 
+use faer::Mat;
 use stance::humanoid::{LinearizeOptions, Robot, linearize, minimal_realization, task_output};
-use stance::lti::{MsrOptions, StateSpace, msr};
+use stance::lti::{LyapSolver, MsrOptions, StateSpace, lqr, msr};
 use std::path::Path;
 use std::time::Instant;
 
@@ -41,6 +44,26 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let which = args.next().unwrap_or_else(|| "humanoid".into());
     let reps: usize = args.next().map(|s| s.parse().unwrap()).unwrap_or(50);
+    if which == "eig" || which == "lyap" {
+        let s = &talos()[0];
+        let (q, r) = (Mat::identity(s.n(), s.n()), Mat::identity(s.m(), s.m()));
+        let k = lqr(s.a.as_ref(), s.b.as_ref(), q.as_ref(), r.as_ref())
+            .expect("lqr")
+            .k;
+        let a = &s.a - &s.b * &k;
+        let mut best = f64::INFINITY;
+        for _ in 0..reps {
+            let t = Instant::now();
+            if which == "eig" {
+                std::hint::black_box(stance::lti::eig_bounded(a.as_ref()).expect("eig"));
+            } else {
+                std::hint::black_box(LyapSolver::new(a.as_ref()).expect("lyap"));
+            }
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        eprintln!("{which}: fastest of {reps}: {:.3} ms", best * 1e3);
+        return;
+    }
     let (systems, opts) = match which.as_str() {
         "talos" => (talos(), MsrOptions::default()),
         "humanoid9" => (humanoid34(), MsrOptions::default()),

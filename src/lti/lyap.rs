@@ -229,6 +229,38 @@ fn solve_quasi_triangular(
     y: &mut [f64],
     symmetric: bool,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { solve_quasi_triangular_avx2(t, tt, n, blocks, y, symmetric) };
+    }
+    solve_quasi_triangular_any(t, tt, n, blocks, y, symmetric)
+}
+
+/// [`solve_quasi_triangular`] compiled for AVX2: its column axpys four lanes wide, rounding as
+/// the baseline build does (no FMA contraction in Rust), bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn solve_quasi_triangular_avx2(
+    t: &[f64],
+    tt: &[f64],
+    n: usize,
+    blocks: &[(usize, usize)],
+    y: &mut [f64],
+    symmetric: bool,
+) {
+    solve_quasi_triangular_any(t, tt, n, blocks, y, symmetric)
+}
+
+#[inline(always)]
+fn solve_quasi_triangular_any(
+    t: &[f64],
+    tt: &[f64],
+    n: usize,
+    blocks: &[(usize, usize)],
+    y: &mut [f64],
+    symmetric: bool,
+) {
     let smin = (f64::EPSILON * t.iter().fold(0.0f64, |m, v| m.max(v.abs()))).max(f64::MIN_POSITIVE);
     let axpy = |y: &mut [f64], a: f64, x: &[f64]| {
         for (y, x) in y.iter_mut().zip(x) {
@@ -532,5 +564,24 @@ mod tests {
         let x = lyap(a.as_ref(), q.as_ref()).unwrap();
         let xm = s.solve(q.as_ref()).unwrap();
         assert!(fro((&x + &xm).as_ref()) < 1e-12 * fro(x.as_ref()));
+    }
+
+    /// The dispatched triangular solve (AVX2 where the CPU has it) gives the baseline build's
+    /// solution bit for bit, symmetric and not.
+    #[test]
+    fn the_dispatched_triangular_solve_rounds_as_the_baseline_build() {
+        for (n, seed) in [(5, 11), (31, 12), (52, 13)] {
+            let s = LyapSolver::new(hurwitz_with_pairs(n, seed).as_ref()).unwrap();
+            let f = &s.transposed;
+            let g = hurwitz_with_pairs(n, seed + 100);
+            for (q, symmetric) in [(&g * g.transpose(), true), (g.clone(), false)] {
+                let c: Vec<f64> = (0..n * n).map(|k| q[(k % n, k / n)]).collect();
+                let (mut y0, mut y1) = (c.clone(), c);
+                solve_quasi_triangular(&f.t, &f.tt, n, &f.blocks, &mut y0, symmetric);
+                solve_quasi_triangular_any(&f.t, &f.tt, n, &f.blocks, &mut y1, symmetric);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert!(bits(&y0) == bits(&y1), "n = {n}, symmetric {symmetric}");
+            }
+        }
     }
 }

@@ -44,14 +44,44 @@ pub(crate) fn real_schur(a: MatRef<'_, f64>, want_z: bool) -> Result<RealSchur, 
         }
         z
     });
-    hessenberg(&mut h, n, z.as_deref_mut());
     let mut values = vec![C64::new(0.0, 0.0); n];
-    if !lahqr(&mut h, n, z.as_deref_mut(), &mut values) {
+    if !schur_in_place(&mut h, n, z.as_deref_mut(), &mut values) {
         return Err(no_convergence());
     }
     let t = Mat::from_fn(n, n, |i, j| if i > j + 1 { 0.0 } else { h[i + j * n] });
     let z = z.map(|z| Mat::from_fn(n, n, |i, j| z[i + j * n]));
     Ok(RealSchur { t, z, values })
+}
+
+/// Hessenberg reduction then the QR iteration on the column-major `h` (and `z`); false when
+/// the iteration did not converge.
+fn schur_in_place(h: &mut [f64], n: usize, z: Option<&mut [f64]>, values: &mut [C64]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { schur_in_place_avx2(h, n, z, values) };
+    }
+    schur_in_place_any(h, n, z, values)
+}
+
+/// [`schur_in_place`] compiled for AVX2: the column updates of the reflectors run four lanes
+/// wide. Rust neither contracts `a - b * c` into an FMA nor reorders a sum, so both builds
+/// round alike, bit for bit (a test checks it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn schur_in_place_avx2(h: &mut [f64], n: usize, z: Option<&mut [f64]>, values: &mut [C64]) -> bool {
+    schur_in_place_any(h, n, z, values)
+}
+
+#[inline(always)]
+fn schur_in_place_any(
+    h: &mut [f64],
+    n: usize,
+    mut z: Option<&mut [f64]>,
+    values: &mut [C64],
+) -> bool {
+    hessenberg(h, n, z.as_deref_mut());
+    lahqr(h, n, z, values)
 }
 
 pub(super) fn no_convergence() -> LtiError {
@@ -62,6 +92,7 @@ pub(super) fn no_convergence() -> LtiError {
 
 /// LAPACK's `dlarfg` on `(alpha, x)`: returns `(beta, tau)` and overwrites `x` with `v[1..]`
 /// so that `(I - tau v v^T) (alpha; x) = (beta; 0)`, `v = (1; x)`.
+#[inline(always)]
 fn householder(alpha: f64, x: &mut [f64]) -> (f64, f64) {
     let xnorm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
     if xnorm == 0.0 {
@@ -79,6 +110,7 @@ fn householder(alpha: f64, x: &mut [f64]) -> (f64, f64) {
 /// `sqrt(a^2 + b^2)` without `hypot` where squaring can neither overflow nor underflow: glibc's
 /// `hypot` (correctly rounded, slow) took 8 % of an MSR run in the QR sweeps' 3-element
 /// reflectors.
+#[inline(always)]
 fn norm2(a: f64, b: f64) -> f64 {
     let m = a.abs().max(b.abs());
     if (1e-150..1e150).contains(&m) {
@@ -91,6 +123,7 @@ fn norm2(a: f64, b: f64) -> f64 {
 /// Householder reduction of `h` (column-major, n x n) to upper Hessenberg form in place,
 /// accumulating the reflectors into `z` when given. Entries below the subdiagonal are left as
 /// exact zeros.
+#[inline(always)]
 fn hessenberg(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>) {
     if n < 3 {
         return;
@@ -135,6 +168,7 @@ fn hessenberg(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>) {
 
 /// Every row of the column-major `m` (n x n) times `I - tau v v^T` from the right, `v = (1;
 /// tail)` acting on columns `first..`; `w` (length n) is workspace.
+#[inline(always)]
 fn reflect_right(m: &mut [f64], n: usize, first: usize, tail: &[f64], tau: f64, w: &mut [f64]) {
     let coef = |i: usize| if i == 0 { 1.0 } else { tail[i - 1] };
     let cols = &mut m[first * n..(first + tail.len() + 1) * n];
@@ -252,6 +286,7 @@ fn standardise_2x2(
 /// `dlahqr` with `wantt`: the Schur form of the upper Hessenberg `h` (column-major) in place,
 /// its eigenvalues in `values`, the transformations accumulated into `z` when given. False
 /// when the iteration did not converge.
+#[inline(always)]
 fn lahqr(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>, values: &mut [C64]) -> bool {
     if n == 0 {
         return true;
@@ -472,6 +507,7 @@ fn lahqr(h: &mut [f64], n: usize, mut z: Option<&mut [f64]>, values: &mut [C64])
 
 /// Rows `0..rows` of columns p, p+1 of the column-major `m` rotated as LAPACK's `drot`:
 /// `x' = c x + s y`, `y' = c y - s x`.
+#[inline(always)]
 fn rotate_columns(m: &mut [f64], n: usize, p: usize, rows: usize, (cs, sn): (f64, f64)) {
     let (c0, c1) = m[p * n..].split_at_mut(n);
     for (x, y) in c0[..rows].iter_mut().zip(&mut c1[..rows]) {
@@ -483,6 +519,7 @@ fn rotate_columns(m: &mut [f64], n: usize, p: usize, rows: usize, (cs, sn): (f64
 
 /// Rows `0..rows` of columns k, k+1, k+2 of the column-major `m` times the reflector
 /// `I - t1 (1, v2, v3) (1, v2, v3)^T` from the right (`t2 = t1 v2`, `t3 = t1 v3`).
+#[inline(always)]
 fn reflect_columns3(
     m: &mut [f64],
     n: usize,
@@ -506,6 +543,7 @@ fn reflect_columns3(
 }
 
 /// [`reflect_columns3`] for a reflector of length 2 on columns k, k+1.
+#[inline(always)]
 fn reflect_columns2(m: &mut [f64], n: usize, k: usize, rows: usize, v2: f64, (t1, t2): (f64, f64)) {
     let (c0, c1) = m[k * n..].split_at_mut(n);
     for (a, b) in c0[..rows].iter_mut().zip(&mut c1[..rows]) {
@@ -718,6 +756,30 @@ mod tests {
     fn random(n: usize, seed: u64) -> Mat {
         let mut next = super::super::util::uniform_stream(seed);
         Mat::from_fn(n, n, |_, _| next())
+    }
+
+    /// The dispatched form (AVX2 where the CPU has it) gives the baseline build's `T`, `Z` and
+    /// eigenvalues bit for bit, so a result never depends on the machine it ran on.
+    #[test]
+    fn the_dispatched_schur_form_rounds_as_the_baseline_build() {
+        for (n, seed) in [(3, 7), (17, 8), (52, 9), (90, 10)] {
+            let a = random(n, seed);
+            let run = |dispatch: bool| {
+                let mut h: Vec<f64> = (0..n * n).map(|k| a[(k % n, k / n)]).collect();
+                let mut z: Vec<f64> = (0..n * n).map(|k| f64::from(k % (n + 1) == 0)).collect();
+                let mut values = vec![C64::new(0.0, 0.0); n];
+                let ok = if dispatch {
+                    schur_in_place(&mut h, n, Some(&mut z), &mut values)
+                } else {
+                    schur_in_place_any(&mut h, n, Some(&mut z), &mut values)
+                };
+                assert!(ok, "n = {n}");
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let vals: Vec<f64> = values.iter().flat_map(|v| [v.re, v.im]).collect();
+                (bits(&h), bits(&z), bits(&vals))
+            };
+            assert!(run(true) == run(false), "n = {n}");
+        }
     }
 
     /// `Z T Z^T = A`, `Z` orthogonal, `T` quasi-triangular with standardised blocks, and the
