@@ -8,6 +8,39 @@ pub type Mat = faer::Mat<f64>;
 /// Complex scalar used for poles.
 pub type C64 = faer::c64;
 
+/// Defines `fn $name(args) -> ret` running the `#[inline(always)]` function `$any` (same
+/// signature) compiled for AVX2 when the CPU has it, and as the baseline x86-64 build
+/// otherwise. Both builds round alike, bit for bit: Rust neither contracts `a - b * c` into an
+/// FMA nor reorders a sum, so the wider build only runs the same operations more lanes at a
+/// time (each use has a test comparing the two).
+///
+/// The wider build is also immune to a stall that cost more than lanes: faer's matrix products
+/// run private-gemm-x86's AVX-512 assembly, which returns without `vzeroupper`, and baseline
+/// (legacy SSE) code run after it with the upper register halves dirty was 2-3x slower on the
+/// project's Zen 4 VM (the same instructions; perf put the time on single register moves). A
+/// VEX-encoded function does not wait on the upper halves, and LLVM clears them when it
+/// returns.
+macro_rules! avx2_dispatch {
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $any:ident;) => {
+        $(#[$attr])*
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $any($($arg),*)
+                }
+                if std::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2, checked just above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $any($($arg),*)
+        }
+    };
+}
+pub(crate) use avx2_dispatch;
+
 /// nalgebra -> faer.
 pub fn from_na(m: &DMatrix<f64>) -> Mat {
     Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
@@ -45,12 +78,17 @@ pub fn lu_inverse(lu: &faer::linalg::solvers::PartialPivLu<f64>) -> Mat {
     lu.solve(Mat::identity(n, n))
 }
 
-/// Solves `A x = b` in place for a small dense square `A` (column-major, `n x n`, overwritten
-/// by its LU factors) by Gaussian elimination with partial pivoting. For the simulator's
-/// 40 x 40 implicit step, where faer's recursive blocked LU spends more time in its set-up
-/// than in the 21 000 multiply-adds: here the inner loop is one contiguous axpy. Returns
-/// `false` when a pivot is exactly zero or the result is not finite.
-pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
+avx2_dispatch! {
+    /// Solves `A x = b` in place for a small dense square `A` (column-major, `n x n`, overwritten
+    /// by its LU factors) by Gaussian elimination with partial pivoting. For the simulator's
+    /// 40 x 40 implicit step, where faer's recursive blocked LU spends more time in its set-up
+    /// than in the 21 000 multiply-adds: here the inner loop is one contiguous axpy. Returns
+    /// `false` when a pivot is exactly zero or the result is not finite.
+    pub fn lu_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool => lu_solve_any;
+}
+
+#[inline(always)]
+fn lu_solve_any(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     assert_eq!(a.len(), n * n, "lu_solve_in_place: a is not n x n");
     assert_eq!(b.len(), n, "lu_solve_in_place: b has not n entries");
     for k in 0..n {
@@ -144,29 +182,17 @@ fn pivot_row(col: &[f64], k: usize) -> Option<usize> {
     (col[p] != 0.0).then_some(p)
 }
 
-/// Inverts a small dense square matrix in place (column-major `n x n`) and returns
-/// `ln |det A|`: LU with partial pivoting, then LAPACK `getri`'s two steps (invert `U`, solve
-/// `X L = U^-1`, undo the row interchanges as column interchanges), `2 n^3` flops in all, each
-/// inner loop a contiguous column axpy. Why not faer: below about 64 states its recursive
-/// blocked LU and the solve against the identity (`8/3 n^3` flops) cost several times the
-/// arithmetic in set-up; the sign iterations of MSR's reduced Riccati equations invert
-/// thousands of 28 x 28 to 60 x 60 Hamiltonians. `pivots` is scratch (resized to `n`).
-/// Returns `None` when a pivot is exactly zero or the inverse is not finite.
-pub fn inverse_in_place(a: &mut [f64], n: usize, pivots: &mut Vec<usize>) -> Option<f64> {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { inverse_in_place_avx2(a, n, pivots) };
-    }
-    inverse_in_place_any(a, n, pivots)
-}
-
-/// [`inverse_in_place`] compiled for AVX2: the same element-wise operations four lanes wide
-/// (Rust does not contract `a - b * c` into an FMA, so both builds round alike, bit for bit).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn inverse_in_place_avx2(a: &mut [f64], n: usize, pivots: &mut Vec<usize>) -> Option<f64> {
-    inverse_in_place_any(a, n, pivots)
+avx2_dispatch! {
+    /// Inverts a small dense square matrix in place (column-major `n x n`) and returns
+    /// `ln |det A|`: LU with partial pivoting, then LAPACK `getri`'s two steps (invert `U`, solve
+    /// `X L = U^-1`, undo the row interchanges as column interchanges), `2 n^3` flops in all, each
+    /// inner loop a contiguous column axpy. Why not faer: below about 64 states its recursive
+    /// blocked LU and the solve against the identity (`8/3 n^3` flops) cost several times the
+    /// arithmetic in set-up; the sign iterations of MSR's reduced Riccati equations invert
+    /// thousands of 28 x 28 to 60 x 60 Hamiltonians. `pivots` is scratch (resized to `n`).
+    /// Returns `None` when a pivot is exactly zero or the inverse is not finite.
+    pub fn inverse_in_place(a: &mut [f64], n: usize, pivots: &mut Vec<usize>) -> Option<f64>
+        => inverse_in_place_any;
 }
 
 #[inline(always)]
@@ -338,5 +364,30 @@ mod tests {
         let mut zero = vec![0.0; 4];
         let mut y = vec![1.0, 1.0];
         assert!(!lu_solve_in_place(&mut zero, 2, &mut y));
+    }
+
+    /// The dispatched inverse and LU solve (AVX2 where the CPU has it) give the baseline
+    /// build's results bit for bit, so no result depends on the machine it ran on.
+    #[test]
+    fn the_dispatched_kernels_round_as_the_baseline_build() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut rnd = crate::lti::util::uniform_stream(9);
+        for n in [3, 17, 40, 104] {
+            let a: Vec<f64> = (0..n * n).map(|_| rnd() - 0.5).collect();
+            let b: Vec<f64> = (0..n).map(|_| rnd()).collect();
+            let (mut a0, mut a1, mut p0, mut p1) = (a.clone(), a.clone(), Vec::new(), Vec::new());
+            let d0 = inverse_in_place(&mut a0, n, &mut p0).map(f64::to_bits);
+            let d1 = inverse_in_place_any(&mut a1, n, &mut p1).map(f64::to_bits);
+            assert!(
+                d0.is_some() && d0 == d1 && bits(&a0) == bits(&a1),
+                "inverse, n = {n}"
+            );
+            let (mut a0, mut a1, mut b0, mut b1) = (a.clone(), a, b.clone(), b);
+            assert!(lu_solve_in_place(&mut a0, n, &mut b0) && lu_solve_any(&mut a1, n, &mut b1));
+            assert!(
+                bits(&a0) == bits(&a1) && bits(&b0) == bits(&b1),
+                "LU solve, n = {n}"
+            );
+        }
     }
 }

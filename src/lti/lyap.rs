@@ -213,43 +213,23 @@ fn nearly_symmetric(q: MatRef<'_, f64>) -> bool {
     fro((q - q.transpose()).as_ref()) <= 1e-14 * fro(q)
 }
 
-/// Overwrites `y` (column-major `n x n`, holding `C`) with the solution `Y` of
-/// `T^T Y + Y T = C`, `T` upper quasi-triangular with diagonal blocks `blocks` (`tt = T^T`,
-/// both column-major). Column block `l` of `Y` solves `T^T Y_l + Y_l T_ll = C_l - sum_{j<l}
-/// Y_j T_jl`, a block lower triangular system solved by forward substitution over the row
-/// blocks `k`: `T_kk^T Y_kl + Y_kl T_ll = rhs_k`, then `rhs_i -= T_ki^T Y_kl` below. Both
-/// updates run down contiguous columns (of `Y` and of `T^T`). `symmetric` (a symmetric `C`, so
-/// a symmetric `Y`): only the rows from block `l` down are solved; the rows above are the
-/// transposes of blocks already known, and `C`'s strict upper triangle is not read.
-fn solve_quasi_triangular(
-    t: &[f64],
-    tt: &[f64],
-    n: usize,
-    blocks: &[(usize, usize)],
-    y: &mut [f64],
-    symmetric: bool,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { solve_quasi_triangular_avx2(t, tt, n, blocks, y, symmetric) };
-    }
-    solve_quasi_triangular_any(t, tt, n, blocks, y, symmetric)
-}
-
-/// [`solve_quasi_triangular`] compiled for AVX2: its column axpys four lanes wide, rounding as
-/// the baseline build does (no FMA contraction in Rust), bit for bit.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn solve_quasi_triangular_avx2(
-    t: &[f64],
-    tt: &[f64],
-    n: usize,
-    blocks: &[(usize, usize)],
-    y: &mut [f64],
-    symmetric: bool,
-) {
-    solve_quasi_triangular_any(t, tt, n, blocks, y, symmetric)
+crate::linalg::avx2_dispatch! {
+    /// Overwrites `y` (column-major `n x n`, holding `C`) with the solution `Y` of
+    /// `T^T Y + Y T = C`, `T` upper quasi-triangular with diagonal blocks `blocks` (`tt = T^T`,
+    /// both column-major). Column block `l` of `Y` solves `T^T Y_l + Y_l T_ll = C_l - sum_{j<l}
+    /// Y_j T_jl`, a block lower triangular system solved by forward substitution over the row
+    /// blocks `k`: `T_kk^T Y_kl + Y_kl T_ll = rhs_k`, then `rhs_i -= T_ki^T Y_kl` below. Both
+    /// updates run down contiguous columns (of `Y` and of `T^T`). `symmetric` (a symmetric `C`, so
+    /// a symmetric `Y`): only the rows from block `l` down are solved; the rows above are the
+    /// transposes of blocks already known, and `C`'s strict upper triangle is not read.
+    fn solve_quasi_triangular(
+        t: &[f64],
+        tt: &[f64],
+        n: usize,
+        blocks: &[(usize, usize)],
+        y: &mut [f64],
+        symmetric: bool,
+    ) => solve_quasi_triangular_any;
 }
 
 #[inline(always)]

@@ -53,24 +53,11 @@ pub(crate) fn real_schur(a: MatRef<'_, f64>, want_z: bool) -> Result<RealSchur, 
     Ok(RealSchur { t, z, values })
 }
 
-/// Hessenberg reduction then the QR iteration on the column-major `h` (and `z`); false when
-/// the iteration did not converge.
-fn schur_in_place(h: &mut [f64], n: usize, z: Option<&mut [f64]>, values: &mut [C64]) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { schur_in_place_avx2(h, n, z, values) };
-    }
-    schur_in_place_any(h, n, z, values)
-}
-
-/// [`schur_in_place`] compiled for AVX2: the column updates of the reflectors run four lanes
-/// wide. Rust neither contracts `a - b * c` into an FMA nor reorders a sum, so both builds
-/// round alike, bit for bit (a test checks it).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn schur_in_place_avx2(h: &mut [f64], n: usize, z: Option<&mut [f64]>, values: &mut [C64]) -> bool {
-    schur_in_place_any(h, n, z, values)
+crate::linalg::avx2_dispatch! {
+    /// Hessenberg reduction then the QR iteration on the column-major `h` (and `z`); false
+    /// when the iteration did not converge.
+    fn schur_in_place(h: &mut [f64], n: usize, z: Option<&mut [f64]>, values: &mut [C64]) -> bool
+        => schur_in_place_any;
 }
 
 #[inline(always)]
@@ -605,6 +592,7 @@ impl Triangular {
         Triangular { n, t }
     }
 
+    #[inline(always)]
     fn at(&self, i: usize, j: usize) -> C64 {
         self.t[i + j * self.n]
     }
@@ -625,60 +613,11 @@ impl Triangular {
     /// Near-zero pivots are raised to `floor` (LAPACK's `trevc` perturbation, here `u |T|`):
     /// a defective eigenvalue then comes out with a huge, finite condition number.
     pub fn condition(&self, k: usize, floor: f64) -> f64 {
-        let n = self.n;
-        let l = self.at(k, k);
-        // Rescaled when large (the ratio does not care); the scale is tracked as a log.
-        const BIG: f64 = 1e100;
-        let rescale = 100.0 * std::f64::consts::LN_10;
-        // Right: (T - l I) x = 0 with x_k = 1, x_{>k} = 0, by columns: r holds the right-hand
-        // side still to be divided out, x_j = r_j / (T_jj - l), then column j leaves r.
-        let mut x = vec![C64::new(0.0, 0.0); k + 1];
-        for (xi, tik) in x.iter_mut().zip(self.col(k)) {
-            *xi = -tik;
-        }
-        x[k] = C64::new(1.0, 0.0);
-        let mut log_x = 0.0f64;
-        for j in (0..k).rev() {
-            let xj = x[j] / pivot(self.at(j, j) - l, floor);
-            x[j] = xj;
-            for (xi, tij) in x[..j].iter_mut().zip(self.col(j)) {
-                *xi -= xj * tij;
-            }
-            if modulus_above(xj, BIG) {
-                for v in x.iter_mut() {
-                    *v /= BIG;
-                }
-                log_x += rescale;
-            }
-        }
-        // Left: T^H y = conj(l) y with y_k = 1, y_{<k} = 0; y_i needs column i's rows k..i.
-        let mut y = vec![C64::new(0.0, 0.0); n - k];
-        y[0] = C64::new(1.0, 0.0);
-        let mut log_y = 0.0f64;
-        for i in k + 1..n {
-            let col = &self.col(i)[k..i];
-            let s: C64 = col.iter().zip(&y).map(|(t, yj)| t.conj() * yj).sum();
-            let yi = -s / pivot((self.at(i, i) - l).conj(), floor);
-            y[i - k] = yi;
-            if modulus_above(yi, BIG) {
-                for v in y.iter_mut() {
-                    *v /= BIG;
-                }
-                log_y += rescale;
-            }
-        }
-        // y^H x = conj(y_k) x_k = 1 before the rescaling, which divided x by exp(log_x) and
-        // y by exp(log_y).
-        let nx = x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-        let ny = y.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-        if log_x + log_y == 0.0 {
-            nx * ny
-        } else {
-            (nx.ln() + ny.ln() + log_x + log_y).exp()
-        }
+        triangular_condition(self, k, floor)
     }
 
     /// Column j's entries above the diagonal.
+    #[inline(always)]
     fn col(&self, j: usize) -> &[C64] {
         &self.t[j * self.n..j * self.n + j]
     }
@@ -686,33 +625,108 @@ impl Triangular {
     /// Solves `(T - z I) w = v` (or with the adjoint) in place; pivots below `floor` are
     /// raised to it. False when the result is not finite.
     pub fn solve_shifted(&self, z: C64, v: &mut [C64], adjoint: bool, floor: f64) -> bool {
-        let n = self.n;
-        if !adjoint {
-            // Back substitution by columns.
-            for j in (0..n).rev() {
-                let wj = v[j] / pivot(self.at(j, j) - z, floor);
-                v[j] = wj;
-                for (vi, tij) in v[..j].iter_mut().zip(self.col(j)) {
-                    *vi -= wj * tij;
-                }
-            }
-        } else {
-            // (T - z I)^H is lower triangular with entries conj(T_ji): row i is column i.
-            for i in 0..n {
-                let s: C64 = self
-                    .col(i)
-                    .iter()
-                    .zip(&v[..i])
-                    .map(|(t, vj)| t.conj() * vj)
-                    .sum();
-                v[i] = (v[i] - s) / pivot((self.at(i, i) - z).conj(), floor);
-            }
-        }
-        v.iter().all(|z| z.is_finite())
+        triangular_solve_shifted(self, z, v, adjoint, floor)
     }
 }
 
+crate::linalg::avx2_dispatch! {
+    fn triangular_condition(tri: &Triangular, k: usize, floor: f64) -> f64 => condition_any;
+}
+
+#[inline(always)]
+fn condition_any(tri: &Triangular, k: usize, floor: f64) -> f64 {
+    let n = tri.n;
+    let l = tri.at(k, k);
+    // Rescaled when large (the ratio does not care); the scale is tracked as a log.
+    const BIG: f64 = 1e100;
+    let rescale = 100.0 * std::f64::consts::LN_10;
+    // Right: (T - l I) x = 0 with x_k = 1, x_{>k} = 0, by columns: r holds the right-hand
+    // side still to be divided out, x_j = r_j / (T_jj - l), then column j leaves r.
+    let mut x = vec![C64::new(0.0, 0.0); k + 1];
+    for (xi, tik) in x.iter_mut().zip(tri.col(k)) {
+        *xi = -tik;
+    }
+    x[k] = C64::new(1.0, 0.0);
+    let mut log_x = 0.0f64;
+    for j in (0..k).rev() {
+        let xj = x[j] / pivot(tri.at(j, j) - l, floor);
+        x[j] = xj;
+        for (xi, tij) in x[..j].iter_mut().zip(tri.col(j)) {
+            *xi -= xj * tij;
+        }
+        if modulus_above(xj, BIG) {
+            for v in x.iter_mut() {
+                *v /= BIG;
+            }
+            log_x += rescale;
+        }
+    }
+    // Left: T^H y = conj(l) y with y_k = 1, y_{<k} = 0; y_i needs column i's rows k..i.
+    let mut y = vec![C64::new(0.0, 0.0); n - k];
+    y[0] = C64::new(1.0, 0.0);
+    let mut log_y = 0.0f64;
+    for i in k + 1..n {
+        let col = &tri.col(i)[k..i];
+        let s: C64 = col.iter().zip(&y).map(|(t, yj)| t.conj() * yj).sum();
+        let yi = -s / pivot((tri.at(i, i) - l).conj(), floor);
+        y[i - k] = yi;
+        if modulus_above(yi, BIG) {
+            for v in y.iter_mut() {
+                *v /= BIG;
+            }
+            log_y += rescale;
+        }
+    }
+    // y^H x = conj(y_k) x_k = 1 before the rescaling, which divided x by exp(log_x) and
+    // y by exp(log_y).
+    let nx = x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+    let ny = y.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+    if log_x + log_y == 0.0 {
+        nx * ny
+    } else {
+        (nx.ln() + ny.ln() + log_x + log_y).exp()
+    }
+}
+
+crate::linalg::avx2_dispatch! {
+    fn triangular_solve_shifted(
+        tri: &Triangular,
+        z: C64,
+        v: &mut [C64],
+        adjoint: bool,
+        floor: f64,
+    ) -> bool => solve_shifted_any;
+}
+
+#[inline(always)]
+fn solve_shifted_any(tri: &Triangular, z: C64, v: &mut [C64], adjoint: bool, floor: f64) -> bool {
+    let n = tri.n;
+    if !adjoint {
+        // Back substitution by columns.
+        for j in (0..n).rev() {
+            let wj = v[j] / pivot(tri.at(j, j) - z, floor);
+            v[j] = wj;
+            for (vi, tij) in v[..j].iter_mut().zip(tri.col(j)) {
+                *vi -= wj * tij;
+            }
+        }
+    } else {
+        // (T - z I)^H is lower triangular with entries conj(T_ji): row i is column i.
+        for i in 0..n {
+            let s: C64 = tri
+                .col(i)
+                .iter()
+                .zip(&v[..i])
+                .map(|(t, vj)| t.conj() * vj)
+                .sum();
+            v[i] = (v[i] - s) / pivot((tri.at(i, i) - z).conj(), floor);
+        }
+    }
+    v.iter().all(|z| z.is_finite())
+}
+
 /// A pivot of a shifted triangular solve, raised to `floor` in modulus when smaller.
+#[inline(always)]
 fn pivot(d: C64, floor: f64) -> C64 {
     if modulus_below(d, floor) {
         C64::new(floor, 0.0)
@@ -723,6 +737,7 @@ fn pivot(d: C64, floor: f64) -> C64 {
 
 /// `|d| < x`, deciding from `max(|re|, |im|) <= |d| <= sqrt 2 max(|re|, |im|)` and calling
 /// `hypot` (slow: it was a twentieth of an MSR run in the triangular solves) only in between.
+#[inline(always)]
 fn modulus_below(d: C64, x: f64) -> bool {
     let m = d.re.abs().max(d.im.abs());
     if d.re.is_nan() || d.im.is_nan() || m >= x {
@@ -735,6 +750,7 @@ fn modulus_below(d: C64, x: f64) -> bool {
 }
 
 /// `|d| > x`, as [`modulus_below`].
+#[inline(always)]
 fn modulus_above(d: C64, x: f64) -> bool {
     let m = d.re.abs().max(d.im.abs());
     if d.re.is_nan() || d.im.is_nan() {
@@ -779,6 +795,46 @@ mod tests {
                 (bits(&h), bits(&z), bits(&vals))
             };
             assert!(run(true) == run(false), "n = {n}");
+        }
+    }
+
+    /// The dispatched condition numbers and shifted triangular solves equal the baseline
+    /// build's bit for bit (complex arithmetic, both orientations, a shift on an eigenvalue so
+    /// the pivot floor is taken).
+    #[test]
+    fn the_dispatched_triangular_kernels_round_as_the_baseline_build() {
+        let bits = |v: &[C64]| {
+            v.iter()
+                .flat_map(|z| [z.re.to_bits(), z.im.to_bits()])
+                .collect::<Vec<_>>()
+        };
+        for (n, seed) in [(4, 21), (23, 22), (52, 23)] {
+            let tri =
+                Triangular::from_real_schur(&real_schur(random(n, seed).as_ref(), false).unwrap());
+            let floor = 1e-14 * tri.fro();
+            for k in 0..n {
+                let (a, b) = (
+                    triangular_condition(&tri, k, floor),
+                    condition_any(&tri, k, floor),
+                );
+                assert_eq!(a.to_bits(), b.to_bits(), "n = {n}, k = {k}");
+            }
+            for (z, adjoint) in [
+                (C64::new(0.3, -1.7), false),
+                (C64::new(0.3, -1.7), true),
+                (tri.eigenvalue(n / 2), false),
+            ] {
+                let v: Vec<C64> = (0..n)
+                    .map(|i| C64::new(1.0 / (1.0 + i as f64), (i % 3) as f64))
+                    .collect();
+                let (mut v0, mut v1) = (v.clone(), v);
+                let ok0 = triangular_solve_shifted(&tri, z, &mut v0, adjoint, floor);
+                let ok1 = solve_shifted_any(&tri, z, &mut v1, adjoint, floor);
+                assert!(
+                    ok0 == ok1 && bits(&v0) == bits(&v1),
+                    "n = {n}, adjoint {adjoint}"
+                );
+            }
         }
     }
 
