@@ -14,12 +14,12 @@ pub type C64 = faer::c64;
 /// FMA nor reorders a sum, so the wider build only runs the same operations more lanes at a
 /// time (each use has a test comparing the two).
 ///
-/// The wider build is also immune to a stall that cost more than lanes: faer's matrix products
-/// run private-gemm-x86's AVX-512 assembly, which returns without `vzeroupper`, and baseline
-/// (legacy SSE) code run after it with the upper register halves dirty was 2-3x slower on the
-/// project's Zen 4 VM (the same instructions; perf put the time on single register moves). A
-/// VEX-encoded function does not wait on the upper halves, and LLVM clears them when it
-/// returns.
+/// The wider build is also immune to a stall that cost more than lanes. Some of faer's products
+/// (one with a 4-wide operand, and those inside its SVD with vectors) run private-gemm-x86's
+/// AVX-512 assembly, which has no `vzeroupper`, and baseline (legacy SSE) code run after them
+/// with the upper register halves dirty was 3-5x slower on the project's Zen 4 VM (the same
+/// instructions; `cargo run --release --example simd_state` measures it). A VEX-encoded
+/// function does not wait on the upper halves, and LLVM clears them when it returns.
 macro_rules! avx2_dispatch {
     ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $any:ident;) => {
         $(#[$attr])*
