@@ -1,5 +1,5 @@
-//! The matrix sign function by the scaled Newton iteration (the one kernel behind `lyap` and the
-//! Hamiltonian of `care`), and the stable part of a system from the spectral projector it gives.
+//! The matrix sign function by the scaled Newton iteration (the kernel behind `care`'s
+//! Hamiltonian), and the stable part of a system from the spectral projector it gives.
 //!
 //! `A_{k+1} = (A_k / c_k + c_k A_k^{-1}) / 2` converges quadratically to `sign(A)` when no
 //! eigenvalue of `A` lies on the imaginary axis (Roberts 1971). Determinant scaling
@@ -7,7 +7,9 @@
 //! a step is small, where it would only perturb the quadratic phase. The iteration stops one
 //! step after the relative step first falls below [`STEP_TOL`]: with quadratic convergence that
 //! extra step reaches rounding level. It stops at once when Newton's
-//! error recursion already puts the iterate at rounding level.
+//! error recursion already puts the iterate at rounding level. A matrix that a permutation
+//! turns into `[[0, X], [Y, 0]]` (the Hamiltonians of undamped mechanical systems, as every
+//! humanoid here) is iterated on `X` and `Y` alone.
 
 use super::error::LtiError;
 use super::statespace::StateSpace;
@@ -47,22 +49,114 @@ pub(crate) fn sign(a: MatRef<'_, f64>) -> Result<Sign, SignFailure> {
     sign_within(a, MAX_ITER)
 }
 
+/// Why the structure: the Hamiltonian of an undamped mechanical system linearised at rest
+/// (`A = [[0, I], [K, 0]]`, inputs acting on velocities, no position-velocity weight) is, after a
+/// permutation, `[[0, X], [Y, 0]]`. Every Newton iterate keeps that form (`Z^-1` is
+/// `[[0, Y^-1], [X^-1, 0]]`), so the iteration runs on `X` and `Y`: two half-size inversions, a
+/// quarter of the arithmetic, and the same iterates in exact arithmetic.
 fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure> {
     let n = a.nrows();
-    let mut steps = 0;
-    let mut ak = a.to_owned();
     if n == 0 {
-        return Ok(Sign { value: ak, steps });
+        return Ok(Sign {
+            value: a.to_owned(),
+            steps: 0,
+        });
     }
-    let mut next = Mat::zeros(n, n);
+    let Some(split) = Bipartition::of(a) else {
+        let (mut blocks, steps) = newton(vec![a.to_owned()], &[0], max_iter)?;
+        return Ok(Sign {
+            value: blocks.pop().expect("one block"),
+            steps,
+        });
+    };
+    let (p, q) = (&split.first, &split.second);
+    let x = Mat::from_fn(p.len(), q.len(), |i, j| a[(p[i], q[j])]);
+    let y = Mat::from_fn(q.len(), p.len(), |i, j| a[(q[i], p[j])]);
+    let (blocks, steps) = newton(vec![x, y], &[1, 0], max_iter)?;
+    let mut value = Mat::zeros(n, n);
+    for (j, &qj) in q.iter().enumerate() {
+        for (i, &pi) in p.iter().enumerate() {
+            value[(pi, qj)] = blocks[0][(i, j)];
+            value[(qj, pi)] = blocks[1][(j, i)];
+        }
+    }
+    Ok(Sign { value, steps })
+}
+
+/// A split of the indices into two classes of equal size such that every nonzero entry of the
+/// matrix (the diagonal included) links the two classes: after a permutation the matrix is
+/// `[[0, X], [Y, 0]]` with `X`, `Y` square. Found by two-colouring the graph of its nonzero
+/// pattern, one connected component at a time.
+#[derive(Debug, PartialEq)]
+struct Bipartition {
+    first: Vec<usize>,
+    second: Vec<usize>,
+}
+
+impl Bipartition {
+    fn of(a: MatRef<'_, f64>) -> Option<Bipartition> {
+        let n = a.nrows();
+        if n < 2 || (0..n).any(|i| a[(i, i)] != 0.0) {
+            return None;
+        }
+        const NONE: u8 = u8::MAX;
+        let mut colour = vec![NONE; n];
+        let mut stack = Vec::new();
+        for start in 0..n {
+            if colour[start] != NONE {
+                continue;
+            }
+            colour[start] = 0;
+            stack.push(start);
+            while let Some(i) = stack.pop() {
+                for j in 0..n {
+                    if j == i || (a[(i, j)] == 0.0 && a[(j, i)] == 0.0) {
+                        continue;
+                    }
+                    if colour[j] == NONE {
+                        colour[j] = 1 - colour[i];
+                        stack.push(j);
+                    } else if colour[j] == colour[i] {
+                        return None;
+                    }
+                }
+            }
+        }
+        // A component with unequal classes would make the matrix singular; the dense
+        // iteration then reports it.
+        let first: Vec<usize> = (0..n).filter(|&i| colour[i] == 0).collect();
+        let second: Vec<usize> = (0..n).filter(|&i| colour[i] == 1).collect();
+        (first.len() == second.len()).then_some(Bipartition { first, second })
+    }
+}
+
+/// The scaled Newton iteration on a matrix `Z` held as square blocks, block `i` of `Z^-1` being
+/// the inverse of block `partner[i]` (one block, its own partner: a dense `Z`; the two blocks
+/// of a [`Bipartition`], each the other's). Returns the blocks of the limit and the steps.
+fn newton(
+    mut blocks: Vec<Mat>,
+    partner: &[usize],
+    max_iter: usize,
+) -> Result<(Vec<Mat>, usize), SignFailure> {
+    let n: usize = blocks.iter().map(|b| b.nrows()).sum();
+    let mut steps = 0;
+    let mut next: Vec<Mat> = blocks
+        .iter()
+        .map(|b| Mat::zeros(b.nrows(), b.ncols()))
+        .collect();
     let mut scaling = true;
     let mut converged_once = false;
-    let (mut inv, mut pivots) = (Vec::new(), Vec::new());
+    let mut invs = vec![Vec::new(); blocks.len()];
+    let mut pivots = Vec::new();
     for _ in 0..max_iter {
-        let Some(log_det) = crate::linalg::inverse_log_det(ak.as_ref(), &mut inv, &mut pivots)
-        else {
-            return Err(SignFailure::Singular);
-        };
+        // ln |det Z| is the sum over the blocks (a block permutation changes only the sign).
+        let mut log_det = 0.0;
+        for (b, inv) in blocks.iter().zip(&mut invs) {
+            let Some(d) = crate::linalg::inverse_log_det(b.as_ref(), inv, &mut pivots) else {
+                return Err(SignFailure::Singular);
+            };
+            log_det += d;
+        }
         let c = if scaling {
             (log_det / n as f64).exp()
         } else {
@@ -71,44 +165,45 @@ fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure>
         // The update, its step and its norm in one pass over contiguous columns: this loop
         // and the norms were as costly as the LU inverse on the 88 x 88 Hamiltonians.
         let (mut step2, mut next2) = (0.0f64, 0.0f64);
-        for j in 0..n {
-            let (a, x, y) = (
-                ak.col_as_slice(j),
-                &inv[j * n..(j + 1) * n],
-                next.col_as_slice_mut(j),
-            );
-            for i in 0..n {
-                let v = 0.5 * (a[i] / c + c * x[i]);
-                let d = v - a[i];
-                step2 += d * d;
-                next2 += v * v;
-                y[i] = v;
+        for (k, (ak, next)) in blocks.iter().zip(&mut next).enumerate() {
+            let (m, inv) = (ak.nrows(), &invs[partner[k]]);
+            for j in 0..ak.ncols() {
+                let (a, x, y) = (
+                    ak.col_as_slice(j),
+                    &inv[j * m..(j + 1) * m],
+                    next.col_as_slice_mut(j),
+                );
+                for i in 0..m {
+                    let v = 0.5 * (a[i] / c + c * x[i]);
+                    let d = v - a[i];
+                    step2 += d * d;
+                    next2 += v * v;
+                    y[i] = v;
+                }
             }
         }
         let in_range = |s: f64| s.is_finite() && (1e-300..=1e300).contains(&s);
         let (step, norm2) = if in_range(step2) && in_range(next2) {
             ((step2 / next2).sqrt(), next2)
         } else {
-            let norm = fro(next.as_ref());
-            (
-                fro((&next - &ak).as_ref()) / norm.max(f64::MIN_POSITIVE),
-                norm * norm,
-            )
+            let norm = fro_blocks(next.iter().map(|b| fro(b.as_ref())));
+            let diff = fro_blocks(next.iter().zip(&blocks).map(|(x, y)| fro((x - y).as_ref())));
+            (diff / norm.max(f64::MIN_POSITIVE), norm * norm)
         };
         steps += 1;
-        std::mem::swap(&mut ak, &mut next);
+        std::mem::swap(&mut blocks, &mut next);
         if step < SCALING_OFF {
             scaling = false;
         }
         if converged_once {
-            return Ok(Sign { value: ak, steps });
+            return Ok((blocks, steps));
         }
         if step < STEP_TOL {
             // Newton's error recursion `E_{k+1} = X_k^{-1} E_k^2 / 2` with `|X_k^{-1}| ~ |S|`
             // puts the new iterate within `step^2 |S|_F^2 / 2` (relative) of the limit: when
             // that is below rounding the extra step would change nothing.
             if 0.5 * step * step * norm2 < f64::EPSILON {
-                return Ok(Sign { value: ak, steps });
+                return Ok((blocks, steps));
             }
             converged_once = true;
         }
@@ -116,9 +211,18 @@ fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure>
     // Convergence seen on the very last step is accepted without its extra step: the iterate
     // is already within STEP_TOL of its limit.
     if converged_once {
-        Ok(Sign { value: ak, steps })
+        Ok((blocks, steps))
     } else {
         Err(SignFailure::NoConvergence)
+    }
+}
+
+/// The Frobenius norm of a matrix from its blocks' norms, without overflow for one block.
+fn fro_blocks(norms: impl Iterator<Item = f64>) -> f64 {
+    let norms: Vec<f64> = norms.collect();
+    match norms.as_slice() {
+        [one] => *one,
+        _ => norms.iter().fold(0.0, |s: f64, x| s.hypot(*x)),
     }
 }
 
@@ -208,6 +312,123 @@ mod tests {
             SignFailure::NoConvergence
         );
         assert!(sign(near_axis.as_ref()).is_ok());
+    }
+
+    /// `[[0, X], [Y, 0]]` with its rows and columns permuted: `X Y` has positive eigenvalues,
+    /// so the eigenvalues of the whole are real, in `+-` pairs.
+    fn permuted_two_block(h: usize, seed: u64) -> (Mat, Vec<usize>) {
+        let mut next = crate::lti::util::uniform_stream(seed);
+        let x = Mat::from_fn(
+            h,
+            h,
+            |i, j| if i == j { 3.0 + i as f64 } else { 0.5 * next() },
+        );
+        let g = Mat::from_fn(h, h, |_, _| next() - 0.5);
+        let y = &g * g.transpose() + Mat::identity(h, h);
+        let mut perm: Vec<usize> = (0..2 * h).collect();
+        for i in (1..2 * h).rev() {
+            perm.swap(i, (next() * (i + 1) as f64) as usize % (i + 1));
+        }
+        let z = Mat::from_fn(2 * h, 2 * h, |i, j| match (i < h, j < h) {
+            (true, false) => x[(i, j - h)],
+            (false, true) => y[(i - h, j)],
+            _ => 0.0,
+        });
+        (
+            Mat::from_fn(2 * h, 2 * h, |i, j| z[(perm[i], perm[j])]),
+            perm,
+        )
+    }
+
+    #[test]
+    fn the_two_block_iteration_is_the_dense_one() {
+        let h = 9;
+        let (z, perm) = permuted_two_block(h, 3);
+        let split = Bipartition::of(z.as_ref()).expect("two blocks");
+        // The classes are the permuted images of the two halves.
+        let mut first: Vec<usize> = (0..2 * h).filter(|&i| perm[i] < h).collect();
+        let mut second: Vec<usize> = (0..2 * h).filter(|&i| perm[i] >= h).collect();
+        if !first.contains(&split.first[0]) {
+            std::mem::swap(&mut first, &mut second);
+        }
+        assert_eq!(split, Bipartition { first, second });
+        let fast = sign(z.as_ref()).unwrap();
+        let (mut dense, dense_steps) = newton(vec![z.clone()], &[0], MAX_ITER).unwrap();
+        let dense = dense.pop().unwrap();
+        let err = max_abs((&fast.value - &dense).as_ref()) / max_abs(dense.as_ref());
+        assert!(err < 1e-13, "{err:e}");
+        assert_eq!(fast.steps, dense_steps);
+        // A sign: S^2 = I, commuting with Z, and zero wherever Z's pattern says so.
+        let n = 2 * h;
+        let s = &fast.value;
+        assert!(max_abs((s * s - Mat::identity(n, n)).as_ref()) < 1e-12);
+        assert!(max_abs((s * &z - &z * s).as_ref()) < 1e-11 * max_abs(z.as_ref()));
+        let split = Bipartition::of(z.as_ref()).unwrap();
+        for &i in &split.first {
+            for &j in &split.first {
+                assert_eq!(s[(i, j)], 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn only_a_balanced_two_colouring_takes_the_two_block_path() {
+        // A nonzero diagonal entry, an odd cycle, and unequal classes (a star).
+        let (mut diag, _) = permuted_two_block(4, 5);
+        diag[(2, 2)] = 1e-300;
+        let cycle = from_rows(&[&[0.0, 1.0, 0.0], &[0.0, 0.0, 1.0], &[1.0, 0.0, 0.0]]);
+        let star = from_rows(&[&[0.0, 1.0, 1.0], &[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0]]);
+        for m in [&diag, &cycle, &star] {
+            assert_eq!(Bipartition::of(m.as_ref()), None);
+        }
+        // The star is singular: the dense iteration says so.
+        assert_eq!(sign(star.as_ref()).unwrap_err(), SignFailure::Singular);
+        // Two components, each balanced: one split for both.
+        let two = from_rows(&[
+            &[0.0, 2.0, 0.0, 0.0],
+            &[1.0, 0.0, 0.0, 0.0],
+            &[0.0, 0.0, 0.0, -3.0],
+            &[0.0, 0.0, -1.0, 0.0],
+        ]);
+        let split = Bipartition::of(two.as_ref()).unwrap();
+        assert_eq!((split.first.len(), split.second.len()), (2, 2));
+        let s = sign(two.as_ref()).unwrap().value;
+        // Eigenvalues +-sqrt(2) and +-sqrt(3): sign = A / sqrt(A^2) block by block.
+        let expect = from_rows(&[
+            &[0.0, 2.0 / 2f64.sqrt(), 0.0, 0.0],
+            &[1.0 / 2f64.sqrt(), 0.0, 0.0, 0.0],
+            &[0.0, 0.0, 0.0, -3.0 / 3f64.sqrt()],
+            &[0.0, 0.0, -1.0 / 3f64.sqrt(), 0.0],
+        ]);
+        assert!(max_abs((&s - &expect).as_ref()) < 1e-14);
+    }
+
+    #[test]
+    fn an_undamped_mechanical_hamiltonian_has_two_blocks_and_a_damped_one_not() {
+        // A = [[0, I], [K, D]], B = [0; Bv], Q = diag: H = [[A, -B B^T], [-Q, -A^T]].
+        let h = 3;
+        let n = 2 * h;
+        let mut next = crate::lti::util::uniform_stream(11);
+        let k = Mat::from_fn(h, h, |_, _| next() - 0.5);
+        let bv = Mat::from_fn(h, 2, |_, _| next());
+        let hamiltonian = |damping: f64| {
+            let a = Mat::from_fn(n, n, |i, j| match (i < h, j < h) {
+                (true, false) => (i + h == j) as u8 as f64,
+                (false, true) => k[(i - h, j)],
+                (false, false) => damping * (i == j) as u8 as f64,
+                _ => 0.0,
+            });
+            let b = Mat::from_fn(n, 2, |i, j| if i < h { 0.0 } else { bv[(i - h, j)] });
+            let g = &b * b.transpose();
+            Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+                (true, true) => a[(i, j)],
+                (true, false) => -g[(i, j - n)],
+                (false, true) => -((i - n == j) as u8 as f64) * (1.0 + j as f64),
+                (false, false) => -a[(j - n, i - n)],
+            })
+        };
+        assert!(Bipartition::of(hamiltonian(0.0).as_ref()).is_some());
+        assert!(Bipartition::of(hamiltonian(-0.1).as_ref()).is_none());
     }
 
     #[test]
