@@ -22,11 +22,13 @@ use faer::linalg::solvers::{Solve, SolveLstsq};
 /// Newton-Kleinman steps stop when the relative residual is below this.
 const RESIDUAL_GOAL: f64 = 1e-14;
 /// Below this relative residual, a Newton-Kleinman step that did not halve the residual ends
-/// the refinement. Why: near the solution Newton converges quadratically, so a step that gains
-/// less than a factor of two means the residual sits at the accuracy floor of the Lyapunov
-/// solves; the next step would cost a whole closed-loop sign iteration to gain nothing (on
-/// TALOS's FBR Riccati, n = 52, rel 9.1e-12 -> 9.0e-12, then no gain: a third of the
-/// refinement's cost). Above it the line-searched steps of an ill-conditioned start may
+/// the refinement, and its result is dropped. Why: near the solution Newton converges
+/// quadratically, so a step that gains less than a factor of two means the residual sits at
+/// the accuracy floor of the Lyapunov solves; the next step would cost a whole closed-loop
+/// Schur form to gain nothing (on TALOS's FBR Riccati, n = 52, rel 9.1e-12 -> 9.0e-12, then no
+/// gain). Keeping the X the step started from keeps its closed loop, already factored for the
+/// step, for the Hurwitz test and FBR's gramians: one 52 x 52 Schur form with Z fewer per MSR
+/// on TALOS. Above this level the line-searched steps of an ill-conditioned start may
 /// legitimately gain slowly, and refinement goes on.
 const STAGNATION_LEVEL: f64 = 1e-10;
 /// Relative change of X above which the next Newton-Kleinman step factors the new closed loop
@@ -200,6 +202,10 @@ pub(crate) fn care_g(
     // CHORD_CHANGE: then Ac moves as little, and a step with the old operator gains as much
     // as an exact Newton step, without another closed-loop sign iteration.
     let mut solver: Option<LyapSolver> = None;
+    // The closed loop of the current X and its Schur form, while the solver is the one built
+    // from them: when refinement ends without moving X, the Hurwitz test takes this form
+    // instead of computing it again.
+    let mut current: Option<(Mat, RealSchur)> = None;
     for _ in 0..steps {
         let rel = fro(res.as_ref()) / scale;
         if rel < RESIDUAL_GOAL {
@@ -208,10 +214,14 @@ pub(crate) fn care_g(
         let reused = solver.is_some();
         if !reused {
             let ac = a - g * &x;
-            solver = match LyapSolver::new(ac.as_ref()) {
+            let Ok(schur) = real_schur(ac.as_ref(), true) else {
+                break;
+            };
+            solver = match LyapSolver::from_schur(ac.clone(), schur.clone()) {
                 Ok(s) => Some(s),
                 Err(_) => break,
             };
+            current = Some((ac, schur));
         }
         let Some(lyap) = &solver else { break };
         // Ac^T E + E Ac + R(X) = 0 is the exact Newton step for the Riccati operator. Its
@@ -238,15 +248,18 @@ pub(crate) fn care_g(
             }
             break;
         }
+        if rel1 < STAGNATION_LEVEL && rel1 > 0.5 * rel {
+            // Less than a factor two at the accuracy floor: X1 is no better than X in any
+            // sense that matters, and X's closed loop is already factored.
+            break;
+        }
         if t * fro(e.as_ref()) > CHORD_CHANGE * fro(x1.as_ref()) {
             solver = None;
         }
         x = x1;
         res = res1;
         scale = scale1;
-        if rel1 < STAGNATION_LEVEL && rel1 > 0.5 * rel {
-            break;
-        }
+        current = None;
     }
     let rel = fro(res.as_ref()) / scale;
     if rel > RESIDUAL_ACCEPT {
@@ -259,10 +272,16 @@ pub(crate) fn care_g(
             ),
         });
     }
-    let ac = a - g * &x;
     // The Hurwitz test needs T alone; Z for FBR, whose balancing then solves its gramians
     // with this same matrix (Z is cheaper than a second QR iteration).
-    let schur = real_schur(ac.as_ref(), want_z)?;
+    let (ac, schur) = match current {
+        Some(factored) => factored,
+        None => {
+            let ac = a - g * &x;
+            let schur = real_schur(ac.as_ref(), want_z)?;
+            (ac, schur)
+        }
+    };
     let bounded = eig_bounded_from(ac.as_ref(), &schur);
     // Hurwitz only when every pole's error disc lies in the open left half-plane.
     if let Some(p) = bounded.iter().find(|p| p.value.re + p.bound >= 0.0) {

@@ -18,6 +18,7 @@ use faer::MatRef;
 /// diagonal, off-diagonal entries of opposite sign) for complex pairs, `z` orthogonal when it
 /// was asked for, `values[k]` the eigenvalue at diagonal position k (a pair as `re + i im`,
 /// then `re - i im`).
+#[derive(Clone)]
 pub(crate) struct RealSchur {
     pub t: Mat,
     /// The Lyapunov solver needs it; the eigenvalue bounds need `T` alone.
