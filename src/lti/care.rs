@@ -363,7 +363,7 @@ fn hamiltonian_sign(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linalg::from_rows;
+    use crate::linalg::{from_rows, max_abs};
 
     #[test]
     fn scalar_care_closed_form() {
@@ -417,6 +417,65 @@ mod tests {
         assert!(res < 1e-10, "{res:e}");
         let ac = &a - &b * b.transpose() * &x;
         assert!(crate::lti::spectral_abscissa(ac.as_ref()).unwrap() < 0.0);
+    }
+
+    /// Whether refinement moved X or not (then the Schur form comes from its last step), the
+    /// returned closed loop is `A - G X` for the returned X, bit for bit, and the returned
+    /// Schur form is that closed loop's.
+    #[test]
+    fn the_returned_schur_form_is_that_of_the_returned_closed_loop() {
+        // An undamped mechanical system with stiffnesses over six decades, four inputs and a
+        // weight of 1e-8 on some states: its first Newton-Kleinman step gains less than a
+        // factor two at 2.8e-13 (checked when this test was written), so X stays and the
+        // step's Schur form is returned. And a stiff dense system that refines normally.
+        let mut next = super::super::util::uniform_stream(16);
+        let h = 10;
+        let n = 2 * h;
+        let v = Mat::from_fn(h, h, |_, _| next() - 0.5);
+        let v = v.qr().compute_Q();
+        let d = Mat::from_fn(h, h, |i, j| {
+            if i == j {
+                10f64.powf(-2.0 + 6.0 * next()) * if next() < 0.4 { 1.0 } else { -1.0 }
+            } else {
+                0.0
+            }
+        });
+        let k = &v * d * v.transpose();
+        let mech = Mat::from_fn(n, n, |i, j| match (i < h, j < h) {
+            (true, false) => (i + h == j) as u8 as f64,
+            (false, true) => k[(i - h, j)],
+            _ => 0.0,
+        });
+        let bm = Mat::from_fn(n, 4, |i, _| {
+            if i < h {
+                0.0
+            } else {
+                next() * 10f64.powf(3.0 * next() - 1.5)
+            }
+        });
+        let wq = next();
+        let qm = Mat::from_fn(n, n, |i, j| match i == j {
+            true if next() < wq => 1.0,
+            true => 1e-8,
+            false => 0.0,
+        });
+        let stiff = Mat::from_fn(n, n, |i, j| {
+            next() * 10f64.powi((i % 4) as i32 - (j % 3) as i32)
+        });
+        let bs = Mat::from_fn(n, 5, |_, _| next());
+        let qs = Mat::from_fn(n, n, |i, j| if i == j { 1.0 + (i % 3) as f64 } else { 0.0 });
+        for (a, b, q) in [(mech, bm, qm), (stiff, bs, qs)] {
+            let g = &b * b.transpose();
+            let sol = care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true).unwrap();
+            let ac = &a - &g * &sol.x;
+            assert_eq!(max_abs((&ac - &sol.closed_loop).as_ref()), 0.0);
+            let z = sol.schur.z.as_ref().unwrap();
+            let back = z * &sol.schur.t * z.transpose();
+            let err = max_abs((&back - &ac).as_ref()) / max_abs(ac.as_ref());
+            assert!(err < 1e-13, "{err:e}");
+            let rel = care_residual_g(a.as_ref(), g.as_ref(), q.as_ref(), sol.x.as_ref());
+            assert!(rel < 1e-10, "{rel:e}");
+        }
     }
 
     #[test]
