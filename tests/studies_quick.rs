@@ -106,6 +106,35 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         );
     }
     assert!(summary["push_scan"]["interval_everywhere"].is_boolean());
+    // The integrator check compares a push bound only where the scan found the survived pushes
+    // an interval (elsewhere the bisection's edge follows rounding), and its claim says which
+    // it left out.
+    let mut check = csv::Reader::from_path(sim.join("integrator_check_push_bounds.csv")).unwrap();
+    let col = check
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "survived_pushes_an_interval")
+        .unwrap();
+    let interval: Vec<String> = check
+        .records()
+        .map(|r| r.unwrap()[col].to_string())
+        .collect();
+    let everywhere = summary["push_scan"]["interval_everywhere"]
+        .as_bool()
+        .unwrap();
+    assert_eq!(interval, [everywhere.to_string()]);
+    let claim = summary["claims"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"] == "tmsr_sim_integrator_push_bounds")
+        .unwrap();
+    let ours = claim["ours"].as_str().unwrap();
+    assert_eq!(ours.contains("not compared"), !everywhere, "{ours}");
+    if !everywhere {
+        assert_eq!(claim["verdict"], "not_run", "{ours}");
+    }
     pictures_and_traces(&out, &summary);
     // Table I's numbers against stored references: the paper's pole split 14 / 14 / 16 with
     // nothing undecided, and every task's r_min decided at pole_tol = 1e-8 (the smallest that

@@ -447,7 +447,16 @@ struct Studied<'a> {
     points: &'a [Point<'a>],
     outcomes: &'a [Outcome],
     /// `[push_bounds]`'s setups and bounds, when enabled.
-    bounds: Option<&'a [(PushSetup<'a>, PushBound)]>,
+    bounds: Option<&'a [Bounded<'a>]>,
+}
+
+/// A `[push_bounds]` setup, its bisected bound, and whether the pushes it survives form an
+/// interval on the scan's grid (None without a scan): only then is the bound the largest
+/// survived push rather than wherever the bisection landed.
+struct Bounded<'a> {
+    setup: PushSetup<'a>,
+    bound: PushBound,
+    interval: Option<bool>,
 }
 
 /// A run's integrator and step, as the tables print it.
@@ -565,9 +574,9 @@ fn integrator_check(
     {
         let setups: Vec<PushSetup> = bounds
             .iter()
-            .map(|(s, _)| PushSetup {
+            .map(|s| PushSetup {
                 run: &reference,
-                ..*s
+                ..s.setup
             })
             .collect();
         let again = bisect_pushes(
@@ -578,21 +587,29 @@ fn integrator_check(
             (plant, models),
         )?;
         let mut rows = Vec::new();
-        let mut apart = Vec::new();
+        let (mut apart, mut not_interval) = (Vec::new(), Vec::new());
         let mut worst: f64 = 0.0;
-        for ((s, ours_b), theirs_b) in bounds.iter().zip(&again) {
-            let (x, y) = (ours_b.survived(), theirs_b.survived());
+        for (ours_b, theirs_b) in bounds.iter().zip(&again) {
+            let s = &ours_b.setup;
+            let (x, y) = (ours_b.bound.survived(), theirs_b.survived());
             let d = (x - y).abs();
             // Both NaN (fails without a push under both) agree.
             let agree = d <= b.tolerance || (x.is_nan() && y.is_nan());
-            if d.is_finite() {
-                worst = worst.max(d);
-            }
             let name = format!("{} {}", controller_name(s.controller), cfg.label(s.task));
-            if !agree {
-                apart.push(format!(
-                    "{name}: {x:.1} N with {ours}, {y:.1} N with {theirs}"
-                ));
+            if ours_b.interval == Some(false) {
+                // Where the survived pushes are no interval, the bisection lands on one of
+                // several edges, and rounding-level changes of the gains move it (README,
+                // tmsr_sim): comparing two such bounds says nothing about the integrator.
+                not_interval.push(format!("{name} ({x:.1} N and {y:.1} N)"));
+            } else {
+                if d.is_finite() {
+                    worst = worst.max(d);
+                }
+                if !agree {
+                    apart.push(format!(
+                        "{name}: {x:.1} N with {ours}, {y:.1} N with {theirs}"
+                    ));
+                }
             }
             rows.push(vec![
                 Cell::from(controller_name(s.controller)),
@@ -600,9 +617,10 @@ fn integrator_check(
                 Cell::from(cfg.label(s.task)),
                 Cell::from(x),
                 Cell::from(y),
-                ours_b.failed().map_or(Cell::from(""), Cell::from),
+                ours_b.bound.failed().map_or(Cell::from(""), Cell::from),
                 theirs_b.failed().map_or(Cell::from(""), Cell::from),
                 Cell::from(agree),
+                ours_b.interval.map_or(Cell::from(""), Cell::from),
             ]);
         }
         ctx.write_csv(
@@ -616,10 +634,34 @@ fn integrator_check(
                 "smallest_failed_push_N",
                 "reference_smallest_failed_push_N",
                 "within_tolerance",
+                "survived_pushes_an_interval",
             ],
             &rows,
         )?;
-        let n = rows.len();
+        let n = rows.len() - not_interval.len();
+        let mut ours_text = if apart.is_empty() {
+            format!(
+                "{n} of {n} compared within {} N (largest difference {worst:.1} N)",
+                b.tolerance
+            )
+        } else {
+            format!(
+                "{} of {n} compared apart: {}",
+                apart.len(),
+                apart.join("; ")
+            )
+        };
+        if !not_interval.is_empty() {
+            ours_text.push_str(&format!(
+                "; not compared, their survived pushes are no interval on the scan: {}",
+                not_interval.join(", ")
+            ));
+        }
+        let verdict = if n == 0 {
+            Verdict::NotRun
+        } else {
+            Verdict::from_bool(apart.is_empty())
+        };
         ctx.claim(
             Claim::new(
                 "tmsr_sim_integrator_push_bounds",
@@ -630,20 +672,14 @@ fn integrator_check(
                     b.tolerance
                 ),
                 "-",
-                if apart.is_empty() {
-                    format!(
-                        "{n} of {n} within {} N (largest difference {worst:.1} N)",
-                        b.tolerance
-                    )
-                } else {
-                    format!("{} of {n} apart: {}", apart.len(), apart.join("; "))
-                },
-                Verdict::from_bool(apart.is_empty()),
+                ours_text,
+                verdict,
             )
             .kind(ClaimKind::Check)
             .table("integrator_check_push_bounds.csv"),
         );
         summary["push_bounds_apart"] = serde_json::json!(apart);
+        summary["push_bounds_not_compared"] = serde_json::json!(not_interval);
         summary["max_push_bound_difference_n"] = serde_json::json!(worst);
     }
     ctx.summary("integrator_check", summary);
@@ -1062,7 +1098,7 @@ fn push_bounds<'a>(
     plant: &Plant,
     models: &Models,
     model_key: &'a ModelKey<'a>,
-) -> Result<Vec<(PushSetup<'a>, PushBound)>> {
+) -> Result<Vec<Bounded<'a>>> {
     let mut setups: Vec<PushSetup<'a>> = Vec::new();
     for &c in &b.controllers {
         for t in &b.tasks {
@@ -1132,7 +1168,16 @@ fn push_bounds<'a>(
     if let (Some(scans), Some(step)) = (&scans, b.scan_step) {
         claim_push_interval(ctx, cfg, &setups, scans, step);
     }
-    Ok(setups.into_iter().zip(results).collect())
+    Ok(setups
+        .into_iter()
+        .zip(results)
+        .enumerate()
+        .map(|(i, (setup, bound))| Bounded {
+            setup,
+            bound,
+            interval: scans.as_ref().map(|s| s[i].succeeded_above.is_empty()),
+        })
+        .collect())
 }
 
 /// The largest push each setup survives, bisected on `[0, max_force]` to `tolerance` in sweep
