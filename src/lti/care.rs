@@ -200,7 +200,7 @@ pub(crate) fn care_g(
     let (mut res, mut scale) = residual(a, g, q, x.as_ref());
     // The factored Lyapunov operator of the closed loop, kept while X moves by less than
     // CHORD_CHANGE: then Ac moves as little, and a step with the old operator gains as much
-    // as an exact Newton step, without another closed-loop sign iteration.
+    // as an exact Newton step, without another closed-loop Schur form.
     let mut solver: Option<LyapSolver> = None;
     // The closed loop of the current X and its Schur form, while the solver is the one built
     // from them: when refinement ends without moving X, the Hurwitz test takes this form
