@@ -251,6 +251,9 @@ pub enum Marker {
     Triangle,
     Diamond,
     Cross,
+    /// A hollow circle a little larger than the others: it marks a point that another series
+    /// also draws (the study's own setting on a success map) without hiding that point.
+    Ring,
 }
 
 const MARKERS: [Marker; 5] = [
@@ -1221,6 +1224,7 @@ fn draw_marker(
     let fill = color.filled();
     let res = match m {
         Marker::Circle => area.draw(&Circle::new(c, r, fill)),
+        Marker::Ring => area.draw(&Circle::new(c, r + 3, color.stroke_width(2))),
         Marker::Square => area.draw(&Rectangle::new(
             [(c.0 - r, c.1 - r), (c.0 + r, c.1 + r)],
             fill,
@@ -1446,6 +1450,37 @@ mod tests {
         for needle in ["state index", "whole", "com", "r_min", "demo"] {
             assert!(svg.contains(needle), "missing {needle}");
         }
+    }
+
+    /// A ringed point leaves the point under it visible: the ring is drawn unfilled and wider
+    /// than the dot it surrounds, and the legend shows a ring too.
+    #[test]
+    fn a_ring_marks_a_point_without_hiding_it() {
+        let dot = |svg: &str| svg.matches("<circle").count();
+        let base = Panel::new("map", "x", "y")
+            .series(Series::points("outcome", vec![(1.0, 1.0), (2.0, 2.0)]).color(3));
+        let plain = Figure::grid("m", 1, vec![base.clone()]).to_svg().unwrap();
+        let ringed = Figure::grid(
+            "m",
+            1,
+            vec![
+                base.series(
+                    Series::points("setting", vec![(2.0, 2.0)])
+                        .color(0)
+                        .marker(Marker::Ring),
+                ),
+            ],
+        )
+        .to_svg()
+        .unwrap();
+        // One ring on the plot and one in the legend, both unfilled.
+        assert_eq!(dot(&ringed), dot(&plain) + 2);
+        let rings: Vec<&str> = ringed
+            .split("<circle")
+            .skip(1)
+            .filter(|c| c.split("/>").next().unwrap().contains("fill=\"none\""))
+            .collect();
+        assert_eq!(rings.len(), 2, "{ringed}");
     }
 
     /// Significant digits of a label: digits between the first and last non-zero one.

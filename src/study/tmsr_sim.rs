@@ -21,7 +21,7 @@ use crate::humanoid::{LinearizeOptions, TaskSpec};
 use crate::linalg::to_na;
 use crate::rbd::JointKind;
 use crate::report::player::player_html;
-use crate::report::plot::{Figure, Panel, Series, Style};
+use crate::report::plot::{Figure, Marker, Panel, Series, Style};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use crate::search::{self, IntervalBreaks, interval_breaks};
 use anyhow::{Context, Result, bail};
@@ -1585,7 +1585,8 @@ fn success_maps(
                 .series(Series::points("failure", pick(false)).color(3))
                 .series(
                     Series::points("study's experiment", vec![(grid.marked[1], grid.marked[0])])
-                        .color(0),
+                        .color(0)
+                        .marker(Marker::Ring),
                 ),
             );
         }
@@ -1593,7 +1594,7 @@ fn success_maps(
             &format!("success_map_{}.svg", grid.motion),
             &format!(
                 "Success (green) or failure (vermillion) of the QP with each model over a grid \
-                 of {} motions, the study's own experiment in blue. The paper reports single \
+                 of {} motions, the study's own experiment ringed in blue. The paper reports single \
                  runs, not maps: which models succeed and fail at the marked motion.",
                 grid.title.to_lowercase()
             ),
