@@ -217,13 +217,10 @@ fn newton(
     }
 }
 
-/// The Frobenius norm of a matrix from its blocks' norms, without overflow for one block.
+/// The Frobenius norm of a matrix from its blocks' norms, without overflow. One block gives
+/// its own norm exactly (`hypot(0, x) = |x|`), so the dense path rounds as before.
 fn fro_blocks(norms: impl Iterator<Item = f64>) -> f64 {
-    let norms: Vec<f64> = norms.collect();
-    match norms.as_slice() {
-        [one] => *one,
-        _ => norms.iter().fold(0.0, |s: f64, x| s.hypot(*x)),
-    }
+    norms.fold(0.0, f64::hypot)
 }
 
 /// Singular values of the spectral projector above this count as its rank (a projector's
@@ -429,6 +426,16 @@ mod tests {
         };
         assert!(Bipartition::of(hamiltonian(0.0).as_ref()).is_some());
         assert!(Bipartition::of(hamiltonian(-0.1).as_ref()).is_none());
+    }
+
+    #[test]
+    fn block_norms_combine_without_overflow_and_one_block_is_exact() {
+        for x in [3.0, 1e300, 7.3e-310] {
+            assert_eq!(fro_blocks([x].into_iter()).to_bits(), f64::to_bits(x));
+        }
+        assert_eq!(fro_blocks([3.0, 4.0].into_iter()), 5.0);
+        let big = fro_blocks([1e300, 1e300].into_iter());
+        assert!((big / 1e300 - 2f64.sqrt()).abs() < 1e-15, "{big:e}");
     }
 
     #[test]
