@@ -70,16 +70,28 @@ fn bench(c: &mut Criterion) {
             })
             .collect::<Vec<_>>()
     };
+    // The shipped settings, rounding check included; it reruns nothing here, since at 1e-9 no
+    // task's answer is decided by its bounds.
     let tol_1e9 = MsrOptions::default();
     g.bench_function("table1_four_tasks", |b| b.iter(|| table1(&tol_1e9)));
     // At pole_tol 1e-9 rounding cannot decide humanoid34's orders 14..26, so MSR scans on to
     // the first proven-stable order; at 1e-8 (the smallest that decides) it stops at 14.
+    // Without the rounding check (as in the README's earlier entries), then with it: at 1e-8
+    // every answer is decided by its bounds, so each task is rerun eight times.
     let tol_1e8 = MsrOptions {
         pole_tol: 1e-8,
+        rounding_runs: 0,
         ..MsrOptions::default()
     };
     g.bench_function("table1_four_tasks_pole_tol_1e-8", |b| {
         b.iter(|| table1(&tol_1e8))
+    });
+    let tol_1e8_checked = MsrOptions {
+        pole_tol: 1e-8,
+        ..MsrOptions::default()
+    };
+    g.bench_function("table1_four_tasks_pole_tol_1e-8_rounding_check", |b| {
+        b.iter(|| table1(&tol_1e8_checked))
     });
     g.finish();
 

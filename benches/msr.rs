@@ -4,6 +4,10 @@
 //! the system of `examples/talos_system.rs` and `tools/msr_scipy.py`) when `make models` has
 //! installed its URDF; the matrices are built here rather than committed.
 //!
+//! MSR runs without its rounding check (`rounding_runs = 0`): the algorithm itself, as scipy
+//! runs it and as the earlier entries of the README's Speed section measured it. One bench,
+//! `talos_whole_n52_m32_rounding_check`, adds the default check (eight reruns).
+//!
 //! Needs in Cargo.toml:
 //! ```toml
 //! [[bench]]
@@ -84,6 +88,14 @@ fn talos_whole() -> Option<StateSpace> {
     Some(StateSpace::new(min.a, min.b, c).expect("consistent shapes"))
 }
 
+/// The default settings without the rounding check.
+fn algorithm_only() -> MsrOptions {
+    MsrOptions {
+        rounding_runs: 0,
+        ..MsrOptions::default()
+    }
+}
+
 fn bench_msr(c: &mut Criterion) {
     faer::set_global_parallelism(faer::Par::Seq);
     let mut group = c.benchmark_group("msr");
@@ -92,7 +104,7 @@ fn bench_msr(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(5));
     for &(n, m) in &[(25, 16), (46, 29), (50, 32), (100, 63), (200, 126)] {
         let sys = system(n, m, 42 + n as u64);
-        let opts = MsrOptions::default();
+        let opts = algorithm_only();
         let res = msr(&sys, &opts).expect("random systems are stabilisable");
         eprintln!(
             "n = {n}, m = {m}: {} unstable open-loop poles, r_min = {}, {} orders tried",
@@ -107,7 +119,7 @@ fn bench_msr(c: &mut Criterion) {
         );
     }
     let sys = humanoid_like(7);
-    let opts = MsrOptions::default();
+    let opts = algorithm_only();
     let res = msr(&sys, &opts).expect("stabilisable");
     eprintln!(
         "humanoid-like n = 44: open loop {:?}, r_min = {}, {} orders tried",
@@ -142,8 +154,12 @@ fn bench_msr(c: &mut Criterion) {
             res.r_min
         );
         let name = format!("talos_whole_n{}_m{}", talos.n(), talos.m());
-        group.bench_function(name, |bch| {
+        group.bench_function(&name, |bch| {
             bch.iter(|| msr(black_box(&talos), &opts).expect("stabilisable"))
+        });
+        let checked = MsrOptions::default();
+        group.bench_function(format!("{name}_rounding_check"), |bch| {
+            bch.iter(|| msr(black_box(&talos), &checked).expect("stabilisable"))
         });
     }
     group.finish();

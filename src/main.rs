@@ -67,7 +67,7 @@ enum Command {
     Slurm(stance::cli::slurm::SlurmArgs),
     /// Minimum stable reduction (MSR) of a system given as CSV matrices (no header).
     #[command(
-        after_help = "Prints one JSON line {\"r_min\",\"decided\",\"n\",\"unstable\",\"stable\",\"marginal\",\"unobservable_unstable\",\"warnings\",...}\n(warnings also go to stderr) and writes Ar.csv Br.csv Cr.csv Tr.csv hsv.csv into --out.\n\nExample:\n  stance reduce --a A.csv --b B.csv --c C.csv --out reduced/"
+        after_help = "Prints one JSON line {\"r_min\",\"decided\",\"decided_by_bounds\",\"rounding_reruns\",\"n\",\"unstable\",\"stable\",\"marginal\",\"unobservable_unstable\",\"warnings\",...}\n(warnings also go to stderr) and writes Ar.csv Br.csv Cr.csv Tr.csv hsv.csv into --out.\n\nExample:\n  stance reduce --a A.csv --b B.csv --c C.csv --out reduced/"
     )]
     Reduce {
         #[arg(long)]
@@ -94,6 +94,13 @@ enum Command {
         /// Ask every closed-loop pole for Re < -margin (0: the paper's criterion).
         #[arg(long, default_value_t = 0.0)]
         stability_margin: f64,
+        /// Reruns on rounding-level perturbations of A that must reach the same decided r_min
+        /// before "decided" is true (0: the eigenvalue bounds alone decide).
+        #[arg(long, default_value_t = 8)]
+        rounding_runs: usize,
+        /// Relative size of those perturbations (each entry of A times 1 + rho xi, xi in [-1, 1)).
+        #[arg(long, default_value_t = 1e-14)]
+        rounding_perturbation: f64,
     },
     /// The sagittal n-link model of the ATR/UTR paper.
     Pendulum {
@@ -267,6 +274,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
             pole_tol,
             regularization,
             stability_margin,
+            rounding_runs,
+            rounding_perturbation,
         } => {
             let args = stance::cli::reduce::ReduceArgs {
                 a,
@@ -278,6 +287,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 pole_tol,
                 regularization,
                 stability_margin,
+                rounding_runs,
+                rounding_perturbation,
             };
             let summary = stance::cli::reduce::reduce(&args)?;
             for w in summary["warnings"].as_array().into_iter().flatten() {

@@ -18,6 +18,17 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 fn reduce(dir: &Path, a: &str, b: &str, c: &str, out: &Path) -> std::process::Output {
+    reduce_with(dir, a, b, c, out, &[])
+}
+
+fn reduce_with(
+    dir: &Path,
+    a: &str,
+    b: &str,
+    c: &str,
+    out: &Path,
+    extra: &[&str],
+) -> std::process::Output {
     let a = write(dir, "A.csv", a);
     let b = write(dir, "B.csv", b);
     let c = write(dir, "C.csv", c);
@@ -30,8 +41,31 @@ fn reduce(dir: &Path, a: &str, b: &str, c: &str, out: &Path) -> std::process::Ou
         .arg(&c)
         .arg("--out")
         .arg(out)
+        .args(extra)
         .output()
         .unwrap()
+}
+
+#[test]
+fn the_rounding_check_can_be_turned_off_and_needs_a_perturbation() {
+    let dir = scratch("rounding");
+    let out = dir.join("out");
+    let (a, b, c) = ("0,1\n4,0\n", "0\n1\n", "1,0\n");
+    let o = reduce_with(&dir, a, b, c, &out, &["--rounding-runs", "0"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["decided"], true);
+    assert_eq!(v["rounding_reruns"].as_array().map(Vec::len), Some(0));
+    let bad = dir.join("bad");
+    let o = reduce_with(&dir, a, b, c, &bad, &["--rounding-perturbation", "0"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("rounding_perturbation") && err.contains("rounding_runs = 0"),
+        "{err}"
+    );
+    assert!(!bad.exists(), "nothing written on bad input");
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -66,6 +100,9 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
         [
             "r_min",
             "decided",
+            "decided_by_bounds",
+            "rounding_reruns",
+            "rounding_perturbation",
             "abscissa_r_min",
             "abscissa_below",
             "n",
@@ -82,6 +119,15 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
     // The inverted pendulum chain's answer is decided: proven stable at r_min, and the loop
     // below it (if r_min > 1 was reached) proven unstable.
     assert_eq!(v["decided"], true);
+    assert_eq!(v["decided_by_bounds"], true);
+    // ... and the eight reruns of the rounding check (the default) reach the same r_min.
+    let reruns = v["rounding_reruns"].as_array().unwrap();
+    assert_eq!(reruns.len(), 8, "{reruns:?}");
+    for k in reruns {
+        assert_eq!(k["r_min"].as_u64(), Some(r_min as u64), "{k}");
+        assert_eq!(k["decided"], true, "{k}");
+    }
+    assert_eq!(v["rounding_perturbation"], 1e-14);
     let at = &v["abscissa_r_min"];
     assert!(at["abscissa_per_s"].as_f64().unwrap() + at["bound_per_s"].as_f64().unwrap() <= 1e-9);
     let tr = stance::lti::read_matrix_csv(&out.join("Tr.csv")).unwrap();

@@ -426,6 +426,24 @@ fn stored_references_hold(out: &Path) {
             "r_min",
         );
         assert_eq!(r, "13", "TALOS com r_min");
+        // Its eight reruns on rounding-level perturbations of A agree.
+        let reruns = cell(
+            out,
+            "tmsr_urdf_example/table1.csv",
+            &[("task", "com")],
+            "r_min_reruns",
+        );
+        assert_eq!(reruns, "13 13 13 13 13 13 13 13", "TALOS com reruns");
+        // At margin 1e-3 the eigenvalue bounds prove com's r_min, but it rests on near-equal
+        // HSVs (33-35 within 0.5 %): reruns find 34 or 35, so it is not decided. (On this VM
+        // the first rerun gives 35; 13 of 20 seeds do.)
+        let decided = cell(
+            out,
+            "tmsr_urdf_example/r_min_vs_margin.csv",
+            &[("task", "com"), ("stability_margin_per_s", "0.001")],
+            "decided",
+        );
+        assert_eq!(decided, "false", "TALOS com at margin 1e-3");
     }
 }
 

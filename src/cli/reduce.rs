@@ -18,6 +18,8 @@ pub struct ReduceArgs {
     pub pole_tol: f64,
     pub regularization: f64,
     pub stability_margin: f64,
+    pub rounding_runs: usize,
+    pub rounding_perturbation: f64,
 }
 
 fn expect_shape(path: &Path, m: &Mat, rows: usize, cols: usize, why: &str) -> Result<()> {
@@ -104,6 +106,8 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
         pole_tol: args.pole_tol,
         fbr_regularization: args.regularization,
         stability_margin: args.stability_margin,
+        rounding_runs: args.rounding_runs,
+        rounding_perturbation: args.rounding_perturbation,
         ..MsrOptions::default()
     };
     // faer's threads pay off only on large systems; below a few hundred states they cost
@@ -142,6 +146,9 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
     Ok(serde_json::json!({
         "r_min": res.r_min,
         "decided": res.decided,
+        "decided_by_bounds": res.decided_by_bounds,
+        "rounding_reruns": res.rounding_reruns,
+        "rounding_perturbation": args.rounding_perturbation,
         "abscissa_r_min": at(Some(res.r_min)),
         "abscissa_below": at(res.r_min.checked_sub(1)),
         "n": res.n,

@@ -35,6 +35,14 @@ pub struct MsrOptions {
     pub stability_margin: f64,
     /// Also evaluate every order after r_min up to n (for abscissa-vs-r plots).
     pub scan_all: bool,
+    /// The rounding check: how many reruns on rounding-level perturbations of `A` must reach
+    /// the same decided r_min before MSR calls its answer decided (default 8; 0 turns the
+    /// check off, and `decided` then rests on the eigenvalue bounds alone). An answer that
+    /// rounding moves with probability p passes all K reruns with probability (1 - p)^K.
+    pub rounding_runs: usize,
+    /// Relative size of those perturbations: rerun k replaces each `a_ij` by
+    /// `a_ij (1 + rho xi_ij)`, `xi_ij` uniform in `[-1, 1)` from a fixed seed (default 1e-14).
+    pub rounding_perturbation: f64,
 }
 
 impl Default for MsrOptions {
@@ -46,6 +54,8 @@ impl Default for MsrOptions {
             fbr_regularization: 1e-8,
             stability_margin: 0.0,
             scan_all: false,
+            rounding_runs: 8,
+            rounding_perturbation: 1e-14,
         }
     }
 }
@@ -78,8 +88,23 @@ pub struct MsrResult {
     /// The stability test of every order tried (None where the reduced Riccati equation had no
     /// stabilising solution).
     pub checks: Vec<(usize, Option<Stability>)>,
-    /// True when the numbers, not rounding, decided `r_min`: its closed loop is proven stable
-    /// and every lower order tried was proven unstable (or had no reduced LQR).
+    /// True when the numbers, not rounding, decided `r_min`: `decided_by_bounds`, and every
+    /// rerun of the rounding check reached the same r_min, decided by its own bounds.
+    pub decided: bool,
+    /// True when the eigenvalue bounds decided `r_min`: its closed loop is proven stable and
+    /// every lower order tried was proven unstable (or had no reduced LQR).
+    pub decided_by_bounds: bool,
+    /// The reruns of the rounding check, in seed order, up to the first that disagrees; empty
+    /// when it did not run (turned off, or the bounds had not decided the answer).
+    pub rounding_reruns: Vec<Rerun>,
+}
+
+/// One rerun of MSR's rounding check, on a rounding-level perturbation of `A`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Rerun {
+    /// Its r_min (None when no order stabilised the perturbed system, or MSR failed on it).
+    pub r_min: Option<usize>,
+    /// Whether its own eigenvalue bounds decided that r_min.
     pub decided: bool,
 }
 
@@ -97,6 +122,59 @@ impl MsrResult {
 /// poles, whose reduced LQR (`Qr = Tr Q Tr^T`, `Rr = R`) stabilises the full system.
 /// Error [`LtiError::MsrNotStabilised`] when no r <= n does.
 pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
+    let mut res = msr_once(sys, opts)?;
+    if res.decided_by_bounds && opts.rounding_runs > 0 {
+        // Rounding inside the FBR Riccati equation and the balancing can move what rests on
+        // near-equal Hankel singular values (the truncated subspace) by far more than the
+        // closed loop's eigenvalue bounds, which take Kr and Tr as exact. Rerunning on data
+        // perturbed at rounding level samples that spread: an answer that moves is rounding's.
+        let once = MsrOptions {
+            scan_all: false,
+            rounding_runs: 0,
+            ..opts.clone()
+        };
+        // An answer that one rerun moves is undecided already; the rest would not change that.
+        for seed in 1..=opts.rounding_runs as u64 {
+            let perturbed = perturbed(sys, opts.rounding_perturbation, seed)?;
+            let rerun = match msr_once(&perturbed, &once) {
+                Ok(r) => Rerun {
+                    r_min: Some(r.r_min),
+                    decided: r.decided_by_bounds,
+                },
+                Err(_) => Rerun {
+                    r_min: None,
+                    decided: false,
+                },
+            };
+            res.rounding_reruns.push(rerun);
+            if !(rerun.decided && rerun.r_min == Some(res.r_min)) {
+                res.decided = false;
+                break;
+            }
+        }
+    }
+    Ok(res)
+}
+
+/// `sys` with each entry of `A` multiplied by `1 + rho xi`, `xi` uniform in `[-1, 1)` from the
+/// seeded stream: zeros stay zero, so the structure the solvers exploit stays too.
+fn perturbed(sys: &StateSpace, rho: f64, seed: u64) -> Result<StateSpace, LtiError> {
+    let mut xi = super::util::uniform_stream(splitmix64(seed));
+    let n = sys.n();
+    let a = Mat::from_fn(n, n, |i, j| sys.a[(i, j)] * (1.0 + 2.0 * rho * xi()));
+    StateSpace::new(a, sys.b.clone(), sys.c.clone())
+}
+
+/// One step of splitmix64: well-separated starting states for the LCG of neighbouring seeds.
+fn splitmix64(seed: u64) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// [`msr`] without the rounding check.
+fn msr_once(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
     let (n, m) = (sys.n(), sys.m());
     let (q, rw) = checked_weights(sys, opts)?;
     let open_loop_poles = sys.spectrum()?;
@@ -239,6 +317,7 @@ fn checked_weights(sys: &StateSpace, opts: &MsrOptions) -> Result<(Mat, Mat), Lt
     for (what, v) in [
         ("pole_tol", opts.pole_tol),
         ("stability_margin", opts.stability_margin),
+        ("rounding_perturbation", opts.rounding_perturbation),
     ] {
         if !(v >= 0.0 && v.is_finite()) {
             return Err(LtiError::InvalidArgument {
@@ -246,6 +325,16 @@ fn checked_weights(sys: &StateSpace, opts: &MsrOptions) -> Result<(Mat, Mat), Lt
                 detail: format!("must be finite and >= 0, got {v}"),
             });
         }
+    }
+    if opts.rounding_runs > 0 && opts.rounding_perturbation == 0.0 {
+        return Err(LtiError::InvalidArgument {
+            what: "rounding_perturbation".to_string(),
+            detail: format!(
+                "must be > 0 when rounding_runs > 0 (got {}; set rounding_runs = 0 to turn the \
+                 rounding check off)",
+                opts.rounding_perturbation
+            ),
+        });
     }
     Ok((q, rw))
 }
@@ -337,6 +426,8 @@ fn result_at(
         abscissa: tried.abscissa,
         checks: tried.checks,
         decided: tried.decided,
+        decided_by_bounds: tried.decided,
+        rounding_reruns: Vec::new(),
     })
 }
 
@@ -418,5 +509,125 @@ mod tests {
             msr_at_order(&sys, 7, &opts),
             Err(LtiError::InvalidArgument { .. })
         ));
+    }
+
+    #[test]
+    fn a_robust_answer_passes_every_rerun_of_the_rounding_check() {
+        let sys = system();
+        let opts = MsrOptions::default();
+        let res = msr(&sys, &opts).unwrap();
+        assert!(res.decided_by_bounds && res.decided);
+        assert_eq!(res.rounding_reruns.len(), opts.rounding_runs);
+        assert!(
+            res.rounding_reruns
+                .iter()
+                .all(|k| k.decided && k.r_min == Some(res.r_min))
+        );
+        // Turned off, the verdict is the bounds' alone and nothing is rerun.
+        let off = msr(
+            &sys,
+            &MsrOptions {
+                rounding_runs: 0,
+                ..MsrOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(off.decided && off.rounding_reruns.is_empty());
+    }
+
+    /// A margin placed two error bounds beyond the abscissa at r_min: the bounds prove the
+    /// answer, but perturbations that move that pole by more than its bound flip it. This
+    /// well-conditioned system moves its poles by less than their bounds (5.6e-14) at the
+    /// default rho = 1e-14, so the test takes rho = 1e-11 (moves of about 5e-12).
+    #[test]
+    fn an_answer_on_a_knife_edge_is_undecided_by_the_rounding_check() {
+        let sys = system();
+        let plain = MsrOptions {
+            rounding_runs: 0,
+            ..MsrOptions::default()
+        };
+        let base = msr(&sys, &plain).unwrap();
+        let at = base.check_at(base.r_min).unwrap();
+        assert!(at.abscissa < 0.0 && at.abscissa_bound > 0.0, "{at:?}");
+        let margin = -at.abscissa - 2.0 * at.abscissa_bound;
+        let edge = MsrOptions {
+            stability_margin: margin,
+            ..plain.clone()
+        };
+        let by_bounds = msr(&sys, &edge).unwrap();
+        assert_eq!(by_bounds.r_min, base.r_min);
+        assert!(by_bounds.decided, "the bounds alone decide it");
+        let checked = msr(
+            &sys,
+            &MsrOptions {
+                rounding_runs: 8,
+                rounding_perturbation: 1e-11,
+                ..edge.clone()
+            },
+        )
+        .unwrap();
+        assert_eq!(checked.r_min, base.r_min);
+        assert!(checked.decided_by_bounds && !checked.decided);
+        // The check stops at the first rerun that disagrees.
+        let last = checked.rounding_reruns.last().unwrap();
+        assert!(
+            !(last.decided && last.r_min == Some(base.r_min)),
+            "{last:?}"
+        );
+        assert!(
+            checked.rounding_reruns[..checked.rounding_reruns.len() - 1]
+                .iter()
+                .all(|k| k.decided && k.r_min == Some(base.r_min))
+        );
+        // At the default rho the same answer is decided: its bound covers rounding here.
+        let default_rho = msr(
+            &sys,
+            &MsrOptions {
+                rounding_runs: 8,
+                ..edge
+            },
+        )
+        .unwrap();
+        assert!(default_rho.decided && default_rho.rounding_reruns.len() == 8);
+    }
+
+    #[test]
+    fn the_perturbation_keeps_zeros_stays_within_rho_and_depends_on_the_seed() {
+        let sys = system();
+        let rho = 1e-14;
+        let (p1, p1_again, p2) = (
+            perturbed(&sys, rho, 1).unwrap(),
+            perturbed(&sys, rho, 1).unwrap(),
+            perturbed(&sys, rho, 2).unwrap(),
+        );
+        assert_eq!(max_abs((&p1.a - &p1_again.a).as_ref()), 0.0);
+        assert!(max_abs((&p1.a - &p2.a).as_ref()) > 0.0);
+        let mut moved = 0;
+        for i in 0..sys.n() {
+            for j in 0..sys.n() {
+                let (a, b) = (sys.a[(i, j)], p1.a[(i, j)]);
+                if a == 0.0 {
+                    assert_eq!(b, 0.0);
+                } else {
+                    assert!((b - a).abs() <= rho * a.abs() * (1.0 + 1e-12), "{a} {b}");
+                    moved += usize::from(a != b);
+                }
+            }
+        }
+        assert!(moved > 10, "{moved}");
+        assert_eq!(max_abs((&p1.b - &sys.b).as_ref()), 0.0);
+    }
+
+    #[test]
+    fn a_rounding_check_without_a_perturbation_is_refused() {
+        let e = msr(
+            &system(),
+            &MsrOptions {
+                rounding_perturbation: 0.0,
+                ..MsrOptions::default()
+            },
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("rounding_runs = 0"), "{e}");
     }
 }

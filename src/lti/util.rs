@@ -160,8 +160,8 @@ pub(crate) fn check_psd(what: &str, m: MatRef<'_, f64>) -> Result<(), LtiError> 
     Ok(())
 }
 
-/// A seeded stream of uniform numbers in `[-0.5, 0.5)` (a 64-bit LCG) for test matrices.
-#[cfg(test)]
+/// A seeded stream of uniform numbers in `[-0.5, 0.5)` (a 64-bit LCG, its top 53 bits) for
+/// test matrices and MSR's rounding check.
 pub(crate) fn uniform_stream(mut seed: u64) -> impl FnMut() -> f64 {
     move || {
         seed = seed

@@ -181,6 +181,8 @@ fn reduce(p: &Point) -> Result<PointResult> {
         pole_tol: p.pole_tol,
         fbr_regularization: p.regularization,
         stability_margin: p.stability_margin,
+        // This study reports r_min, not whether rounding could move it.
+        rounding_runs: 0,
         ..MsrOptions::default()
     };
     let r = match lti::msr(&sys, &opts) {

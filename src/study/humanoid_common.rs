@@ -95,6 +95,12 @@ pub struct MsrConfig {
     /// Required decay `Re < -margin` of the closed loop (0: the paper's criterion).
     #[serde(deserialize_with = "super::config::value::finite_nonneg")]
     pub stability_margin: f64,
+    /// Reruns on rounding-level perturbations of A that must agree before an r_min counts as
+    /// decided (0: the eigenvalue bounds alone decide).
+    pub rounding_runs: usize,
+    /// Relative size of those perturbations (each entry of A times `1 + rho xi`).
+    #[serde(deserialize_with = "super::config::value::finite_nonneg")]
+    pub rounding_perturbation: f64,
 }
 
 impl Default for MsrConfig {
@@ -105,6 +111,8 @@ impl Default for MsrConfig {
             q_weight: 1.0,
             r_weight: 1.0,
             stability_margin: 0.0,
+            rounding_runs: MsrOptions::default().rounding_runs,
+            rounding_perturbation: MsrOptions::default().rounding_perturbation,
         }
     }
 }
@@ -119,6 +127,8 @@ pub fn msr_options(cfg: &MsrConfig, n: usize, m: usize, margin: f64, scan_all: b
         fbr_regularization: cfg.fbr_regularization,
         stability_margin: margin,
         scan_all,
+        rounding_runs: cfg.rounding_runs,
+        rounding_perturbation: cfg.rounding_perturbation,
     }
 }
 
@@ -148,7 +158,11 @@ pub fn reduced_model(
     order: Option<usize>,
 ) -> Result<ReducedModel> {
     let sys = task_system(lin, min, task, spec)?;
-    let opts = msr_options(cfg, sys.n(), sys.m(), cfg.stability_margin, false);
+    // The simulation uses the controller, not the verdict on r_min: no rounding check.
+    let opts = MsrOptions {
+        rounding_runs: 0,
+        ..msr_options(cfg, sys.n(), sys.m(), cfg.stability_margin, false)
+    };
     let r = match order {
         None => lti::msr(&sys, &opts).with_context(|| format!("MSR of task '{task}'"))?,
         Some(r) => lti::msr_at_order(&sys, r, &opts)

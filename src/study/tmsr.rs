@@ -105,7 +105,57 @@ fn sci(v: f64) -> String {
 }
 
 /// `(setting, r_min, decided)`: MSR's answer under one extra margin or pole tolerance.
-pub type Criterion = (f64, Option<usize>, bool);
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Criterion {
+    /// The margin or pole tolerance.
+    pub value: f64,
+    pub r_min: Option<usize>,
+    /// r_min decided by the eigenvalue bounds and by the rounding check.
+    pub decided: bool,
+    /// r_min of each rerun of the rounding check (empty: not run).
+    pub reruns: Vec<Option<usize>>,
+}
+
+impl Criterion {
+    fn of(value: f64, res: &Result<lti::MsrResult, lti::LtiError>) -> Self {
+        match res {
+            Ok(r) => Criterion {
+                value,
+                r_min: Some(r.r_min),
+                decided: r.decided,
+                reruns: rerun_orders(r),
+            },
+            Err(_) => Criterion {
+                value,
+                r_min: None,
+                decided: false,
+                reruns: Vec::new(),
+            },
+        }
+    }
+
+    /// Decided, with an answer.
+    fn settled(&self) -> bool {
+        self.r_min.is_some() && self.decided
+    }
+}
+
+fn rerun_orders(r: &lti::MsrResult) -> Vec<Option<usize>> {
+    r.rounding_reruns.iter().map(|k| k.r_min).collect()
+}
+
+/// The reruns' r_min as a table cell: "14 14 15 14", "none" for a rerun with no answer, and
+/// "not run" when the check did not run.
+fn reruns_cell(reruns: &[Option<usize>]) -> String {
+    if reruns.is_empty() {
+        return "not run".to_string();
+    }
+    reruns
+        .iter()
+        .map(|k| k.map_or("none".to_string(), |k| k.to_string()))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
 
 /// The list of a task's answers under one kind of criterion.
 type CriterionList = fn(&TaskResult) -> &[Criterion];
@@ -125,9 +175,15 @@ pub struct TaskResult {
     #[serde(default)]
     pub abscissa_bound: Vec<(usize, f64)>,
     /// True when r_min was decided by the numbers (proven stable at r_min, proven unstable
-    /// below), false when rounding decided it.
+    /// below, and the same in every rerun of the rounding check), false when rounding decided it.
     #[serde(default)]
     pub decided: bool,
+    /// Decided by the eigenvalue bounds of this run alone.
+    #[serde(default)]
+    pub decided_by_bounds: bool,
+    /// r_min of each rerun of the rounding check (empty: not run).
+    #[serde(default)]
+    pub reruns: Vec<Option<usize>>,
     /// `(abscissa, bound)` of the closed loop at r_min and at r_min - 1.
     #[serde(default)]
     pub at_r_min: Option<(f64, f64)>,
@@ -191,6 +247,8 @@ pub fn run_task(
         abscissa: Vec::new(),
         abscissa_bound: Vec::new(),
         decided: false,
+        decided_by_bounds: false,
+        reruns: Vec::new(),
         at_r_min: None,
         below_r_min: None,
         margins: Vec::new(),
@@ -202,6 +260,8 @@ pub fn run_task(
             let pair = |k: usize| r.check_at(k).map(|s| (s.abscissa, s.abscissa_bound));
             res.r_min = Some(r.r_min);
             res.decided = r.decided;
+            res.decided_by_bounds = r.decided_by_bounds;
+            res.reruns = rerun_orders(&r);
             res.at_r_min = pair(r.r_min);
             res.below_r_min = r.r_min.checked_sub(1).and_then(pair);
             res.abscissa_bound = r
@@ -215,22 +275,16 @@ pub fn run_task(
         Err(e) => res.error = Some(e.to_string()),
     }
     for &mg in margins {
-        let (r, d) = match lti::msr(&sys, &msr_options(cfg, n, m, mg, false)) {
-            Ok(r) => (Some(r.r_min), r.decided),
-            Err(_) => (None, false),
-        };
-        res.margins.push((mg, r, d));
+        let r = lti::msr(&sys, &msr_options(cfg, n, m, mg, false));
+        res.margins.push(Criterion::of(mg, &r));
     }
     for &tol in pole_tols {
         let at = MsrConfig {
             pole_tol: tol,
             ..cfg.clone()
         };
-        let (r, d) = match lti::msr(&sys, &msr_options(&at, n, m, 0.0, false)) {
-            Ok(r) => (Some(r.r_min), r.decided),
-            Err(_) => (None, false),
-        };
-        res.tols.push((tol, r, d));
+        let r = lti::msr(&sys, &msr_options(&at, n, m, 0.0, false));
+        res.tols.push(Criterion::of(tol, &r));
     }
     res.seconds = start.elapsed().as_secs_f64();
     Ok(res)
@@ -351,7 +405,8 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .iter()
                 .map(|r| {
                     serde_json::json!({"task": r.task, "outputs": r.outputs, "r_min": r.r_min,
-                    "decided": r.decided, "at_r_min": r.at_r_min, "below_r_min": r.below_r_min,
+                    "decided": r.decided, "decided_by_bounds": r.decided_by_bounds,
+                    "rounding_reruns_r_min": r.reruns, "at_r_min": r.at_r_min, "below_r_min": r.below_r_min,
                     "error": r.error, "margins": r.margins, "pole_tols": r.tols,
                     "seconds": r.seconds})
                 })
@@ -399,6 +454,8 @@ fn write_table1(
             abscissa_below_per_s: none_or(r.below_r_min.map(|v| v.0)),
             abscissa_below_bound_per_s: none_or(r.below_r_min.map(|v| v.1)),
             decided: r.r_min.is_some() && r.decided,
+            decided_by_bounds: r.r_min.is_some() && r.decided_by_bounds,
+            r_min_reruns: reruns_cell(&r.reruns),
         })
         .collect();
     ctx.write_table("table1.csv", &rows)
@@ -414,11 +471,12 @@ fn write_criterion_tables(
         results
             .iter()
             .flat_map(|r| {
-                list(r).iter().map(|(v, k, d)| CriterionRow {
+                list(r).iter().map(|c| CriterionRow {
                     task: r.task.clone(),
-                    value: *v,
-                    r_min: k.map_or(Cell::from("none"), Cell::from),
-                    decided: k.is_some() && *d,
+                    value: c.value,
+                    r_min: c.r_min.map_or(Cell::from("none"), Cell::from),
+                    decided: c.settled(),
+                    r_min_reruns: reruns_cell(&c.reruns),
                 })
             })
             .collect()
@@ -687,16 +745,14 @@ fn write_task_figures(ctx: &mut StudyContext, results: &[TaskResult], cfg: &Conf
 fn deciding(results: &[TaskResult], list: CriterionList) -> Option<f64> {
     let mut values: Vec<f64> = results
         .iter()
-        .flat_map(|r| list(r).iter().map(|(m, _, _)| *m))
+        .flat_map(|r| list(r).iter().map(|c| c.value))
         .collect();
     values.sort_by(f64::total_cmp);
     values.dedup();
     values.into_iter().find(|m| {
-        results.iter().all(|r| {
-            list(r)
-                .iter()
-                .any(|(k, rm, d)| k == m && rm.is_some() && *d)
-        })
+        results
+            .iter()
+            .all(|r| list(r).iter().any(|c| c.value == *m && c.settled()))
     })
 }
 
@@ -712,9 +768,9 @@ fn tols_of(r: &TaskResult) -> &[Criterion] {
 fn shown_r_min(r: &TaskResult, tol: f64) -> String {
     let smallest = |list: &[Criterion]| {
         list.iter()
-            .filter(|(_, rm, d)| rm.is_some() && *d)
-            .min_by(|x, y| x.0.total_cmp(&y.0))
-            .map(|(m, rm, _)| (*m, rm.unwrap_or(0)))
+            .filter(|c| c.settled())
+            .min_by(|x, y| x.value.total_cmp(&y.value))
+            .map(|c| (c.value, c.r_min.unwrap_or(0)))
     };
     match (r.r_min, r.decided) {
         (None, _) => "none".to_string(),
@@ -727,10 +783,16 @@ fn shown_r_min(r: &TaskResult, tol: f64) -> String {
             } else {
                 "no configured pole_tol or margin decides it".to_string()
             };
-            format!(
-                "undecided at pole_tol = {} (rounding picks {k}); {alt}",
-                sci(tol)
-            )
+            let why = if r.decided_by_bounds {
+                format!(
+                    "its bounds prove {k}, but reruns on rounding-level perturbations of A give \
+                     {}",
+                    reruns_cell(&r.reruns)
+                )
+            } else {
+                format!("rounding picks {k}")
+            };
+            format!("undecided at pole_tol = {} ({why}); {alt}", sci(tol))
         }
     }
 }
@@ -794,30 +856,56 @@ fn add_findings(ctx: &mut StudyContext, results: &[TaskResult], tol: f64) {
         results
             .iter()
             .map(|r| {
-                let k = list(r).iter().find(|(m, _, _)| *m == v).and_then(|x| x.1);
+                let k = list(r).iter().find(|c| c.value == v).and_then(|c| c.r_min);
                 format!("{} {}", r.task, k.map_or("none".into(), |k| k.to_string()))
             })
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let undecided: Vec<&str> = results
+    let undecided = |by_bounds: bool| -> Vec<&str> {
+        results
+            .iter()
+            .filter(|r| !decided(r) && r.r_min.is_some() && r.decided_by_bounds == by_bounds)
+            .map(|r| r.task.as_str())
+            .collect()
+    };
+    let (straddling, moved) = (undecided(false), undecided(true));
+    let unanswered: Vec<&str> = results
         .iter()
-        .filter(|r| !decided(r))
+        .filter(|r| r.r_min.is_none())
         .map(|r| r.task.as_str())
         .collect();
-    let mut findings = vec![if undecided.is_empty() {
-        format!(
-            "Every task's r_min is decided at MSR's pole_tol = {}.",
-            sci(tol)
-        )
-    } else {
-        format!(
-            "At MSR's pole_tol = {} rounding decides r_min of: {} (a closed-loop pole's error \
-             bound straddles the tolerance).",
-            sci(tol),
-            undecided.join(", ")
-        )
-    }];
+    let mut findings = vec![
+        if straddling.is_empty() && moved.is_empty() && unanswered.is_empty() {
+            format!(
+                "Every task's r_min is decided at MSR's pole_tol = {}.",
+                sci(tol)
+            )
+        } else {
+            let mut why = Vec::new();
+            if !straddling.is_empty() {
+                why.push(format!(
+                    "{} (a closed-loop pole's error bound straddles the tolerance)",
+                    straddling.join(", ")
+                ));
+            }
+            if !moved.is_empty() {
+                why.push(format!(
+                    "{} (proven by its bounds, but reruns on rounding-level perturbations of A \
+                 give another r_min)",
+                    moved.join(", ")
+                ));
+            }
+            if !unanswered.is_empty() {
+                why.push(format!("{} (no order stabilises)", unanswered.join(", ")));
+            }
+            format!(
+                "At MSR's pole_tol = {} rounding decides r_min of: {}.",
+                sci(tol),
+                why.join("; ")
+            )
+        },
+    ];
     findings.push(match dt {
         Some(t) => format!(
             "Smallest configured pole_tol that decides every task: {} (r_min: {}).",
@@ -960,6 +1048,10 @@ struct Table1Row {
     abscissa_below_per_s: Cell,
     abscissa_below_bound_per_s: Cell,
     decided: bool,
+    /// The eigenvalue bounds of this run alone decided r_min.
+    decided_by_bounds: bool,
+    /// r_min of each rerun of the rounding check.
+    r_min_reruns: String,
 }
 
 /// r_min under one criterion value (a margin or a pole tolerance).
@@ -968,6 +1060,7 @@ struct CriterionRow {
     value: f64,
     r_min: Cell,
     decided: bool,
+    r_min_reruns: String,
 }
 
 /// `r_min_vs_margin.csv`.
@@ -977,6 +1070,7 @@ struct MarginRow {
     stability_margin_per_s: f64,
     r_min: Cell,
     decided: bool,
+    r_min_reruns: String,
 }
 
 impl From<CriterionRow> for MarginRow {
@@ -986,6 +1080,7 @@ impl From<CriterionRow> for MarginRow {
             stability_margin_per_s: c.value,
             r_min: c.r_min,
             decided: c.decided,
+            r_min_reruns: c.r_min_reruns,
         }
     }
 }
@@ -997,6 +1092,7 @@ struct PoleTolRow {
     pole_tol_per_s: f64,
     r_min: Cell,
     decided: bool,
+    r_min_reruns: String,
 }
 
 impl From<CriterionRow> for PoleTolRow {
@@ -1006,6 +1102,7 @@ impl From<CriterionRow> for PoleTolRow {
             pole_tol_per_s: c.value,
             r_min: c.r_min,
             decided: c.decided,
+            r_min_reruns: c.r_min_reruns,
         }
     }
 }
