@@ -57,7 +57,7 @@ def fbr_balance(a, b, c, eps):
     return abar, t1, t2, tb, cbar, sb
 
 
-def msr(a, b, c, eps=1e-8, pole_tol=1e-9):
+def msr(a, b, c, eps=1e-8, pole_tol=1e-9, margin=0.0):
     n, m = b.shape
     p = c.shape[0]
     unstable = int(np.sum(np.linalg.eigvals(a).real > pole_tol))
@@ -78,7 +78,7 @@ def msr(a, b, c, eps=1e-8, pole_tol=1e-9):
                 continue
             kr = linalg.solve(rw, br.T @ x)
         poles = np.linalg.eigvals(a - b @ kr @ tr)
-        if np.max(poles.real) <= pole_tol:
+        if np.max(poles.real) <= (-margin if margin > 0 else pole_tol):
             return r, unstable, hsv
     return None, unstable, hsv
 
@@ -89,12 +89,31 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--eps", type=float, default=1e-8)
     ap.add_argument("--pole-tol", type=float, default=1e-9)
+    ap.add_argument("--margin", type=float, default=0.0, help="stable: every Re <= -margin")
+    ap.add_argument(
+        "--perturb",
+        type=float,
+        default=0.0,
+        help="also rerun on A with each entry times 1 + rho xi, xi uniform in [-1, 1) "
+        "(stance's rounding check, here with numpy's generator): prints each r_min",
+    )
+    ap.add_argument("--seeds", type=int, default=20, help="reruns for --perturb")
     args = ap.parse_args()
     a, b, c = (load(os.path.join(args.dir, f)) for f in ("A.csv", "B.csv", "C.csv"))
+    if args.perturb > 0:
+        found = []
+        for seed in range(1, args.seeds + 1):
+            xi = np.random.default_rng(seed).uniform(-1.0, 1.0, a.shape)
+            found.append(msr(a * (1.0 + args.perturb * xi), b, c, args.eps, args.pole_tol,
+                             args.margin)[0])
+        base = msr(a, b, c, args.eps, args.pole_tol, args.margin)[0]
+        print(f"r_min = {base}; on {args.seeds} perturbations (rho = {args.perturb:g}): "
+              f"{' '.join(str(k) for k in found)}")
+        return 0
     times = []
     for _ in range(args.runs):
         t0 = time.perf_counter()
-        r_min, unstable, _ = msr(a, b, c, args.eps, args.pole_tol)
+        r_min, unstable, _ = msr(a, b, c, args.eps, args.pole_tol, args.margin)
         times.append(time.perf_counter() - t0)
     print(
         f"n = {a.shape[0]}, m = {b.shape[1]}, p = {c.shape[0]}: unstable = {unstable}, "
