@@ -120,7 +120,9 @@ impl MsrResult {
 
 /// MSR / TMSR (Algorithm 3): the smallest r, starting at the number of unstable open-loop
 /// poles, whose reduced LQR (`Qr = Tr Q Tr^T`, `Rr = R`) stabilises the full system.
-/// Error [`LtiError::MsrNotStabilised`] when no r <= n does.
+/// Error [`LtiError::MsrNotStabilised`] when no r <= n does. An answer the eigenvalue bounds
+/// decide is then rerun [`MsrOptions::rounding_runs`] times on perturbed data (the rounding
+/// check), which costs that many more MSR runs.
 pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
     let mut res = msr_once(sys, opts)?;
     if res.decided_by_bounds && opts.rounding_runs > 0 {
