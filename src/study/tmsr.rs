@@ -104,7 +104,7 @@ fn sci(v: f64) -> String {
     }
 }
 
-/// `(setting, r_min, decided)`: MSR's answer under one extra margin or pole tolerance.
+/// MSR's answer under one extra margin or pole tolerance.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Criterion {
     /// The margin or pole tolerance.
@@ -453,7 +453,7 @@ fn write_table1(
             abscissa_r_min_bound_per_s: none_or(r.at_r_min.map(|v| v.1)),
             abscissa_below_per_s: none_or(r.below_r_min.map(|v| v.0)),
             abscissa_below_bound_per_s: none_or(r.below_r_min.map(|v| v.1)),
-            decided: r.r_min.is_some() && r.decided,
+            decided: is_decided(r),
             decided_by_bounds: r.r_min.is_some() && r.decided_by_bounds,
             r_min_reruns: reruns_cell(&r.reruns),
         })
