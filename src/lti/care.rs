@@ -19,17 +19,16 @@ use crate::linalg::{C64, Mat};
 use faer::MatRef;
 use faer::linalg::solvers::{Solve, SolveLstsq};
 
-/// Newton-Kleinman steps stop when the relative residual is below this.
+/// `Light` refinement (one Newton-Kleinman step) is skipped when the relative residual is
+/// already below this.
 const RESIDUAL_GOAL: f64 = 1e-14;
-/// Below this relative residual, a Newton-Kleinman step that did not halve the residual ends
-/// the refinement, and its result is dropped. Why: near the solution Newton converges
-/// quadratically, so a step that gains less than a factor of two means the residual sits at
-/// the accuracy floor of the Lyapunov solves; the next step would cost a whole closed-loop
-/// Schur form to gain nothing (on TALOS's FBR Riccati, n = 52, rel 9.1e-12 -> 9.0e-12, then no
-/// gain). Keeping the X the step started from keeps its closed loop, already factored for the
-/// step, for the Hurwitz test and FBR's gramians: one 52 x 52 Schur form with Z fewer per MSR
-/// on TALOS. Above this level the line-searched steps of an ill-conditioned start may
-/// legitimately gain slowly, and refinement goes on.
+/// `Full` refinement ends when a Newton-Kleinman step would change X by at most this times
+/// `|X|_F`: the residual is in double-double, so such a step is X's own rounding, and skipping
+/// it keeps the closed loop already factored for the step, for the Hurwitz test and FBR's
+/// gramians (one 52 x 52 Schur form with Z fewer per MSR on TALOS).
+const CONVERGED_CHANGE: f64 = 2.0 * f64::EPSILON;
+/// Above this relative residual, a step that failed with a stale (chord) operator is tried
+/// once more with a fresh one; below it no operator would gain.
 const STAGNATION_LEVEL: f64 = 1e-10;
 /// Relative change of X above which the next Newton-Kleinman step factors the new closed loop
 /// rather than reusing the previous one's Lyapunov operator (a chord step). At 1e-6 the stale
@@ -113,19 +112,18 @@ pub fn care_residual(
     Ok(care_residual_g(a, g.as_ref(), q, x))
 }
 
+/// `R(X) = A^T X + X A - X G X + Q` in double-double ([`super::dd`]), rounded once, and the
+/// scale of the relative residual. Why double-double: in double, `R` carries an error of about
+/// `u |A| |X|`, as large as the residual of the exactly rounded solution; Newton-Kleinman steps
+/// from it stagnate one `cond` above working precision (1.5e-6 relative on TALOS's FBR
+/// Riccati, where steps with this residual reach scipy's solution refined in long double).
 fn residual(
     a: MatRef<'_, f64>,
     g: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
     x: MatRef<'_, f64>,
 ) -> (Mat, f64) {
-    let xa = x * a;
-    let xgx = x * g * x;
-    let n = a.nrows();
-    let r = Mat::from_fn(n, n, |i, j| {
-        xa[(i, j)] + xa[(j, i)] - xgx[(i, j)] + q[(i, j)]
-    });
-    let scale = (2.0 * fro(xa.as_ref()) + fro(xgx.as_ref()) + fro(q)).max(f64::MIN_POSITIVE);
+    let (r, scale) = super::dd::care_residual_dd(a, g, q, x);
     (symmetrise(r.as_ref()), scale)
 }
 
@@ -206,9 +204,11 @@ pub(crate) fn care_g(
     // from them: when refinement ends without moving X, the Hurwitz test takes this form
     // instead of computing it again.
     let mut current: Option<(Mat, RealSchur)> = None;
+    // t |E|_F of the last accepted step: refinement converges while it at least halves.
+    let mut previous_change = f64::INFINITY;
     for _ in 0..steps {
         let rel = fro(res.as_ref()) / scale;
-        if rel < RESIDUAL_GOAL {
+        if refine == Refine::Light && rel < RESIDUAL_GOAL {
             break;
         }
         let reused = solver.is_some();
@@ -225,8 +225,7 @@ pub(crate) fn care_g(
         }
         let Some(lyap) = &solver else { break };
         // Ac^T E + E Ac + R(X) = 0 is the exact Newton step for the Riccati operator. Its
-        // own residual correction would double the cost for nothing: the next Newton step
-        // corrects X.
+        // own refinement would double the cost for nothing: the next Newton step corrects X.
         let e = match lyap.solve_transposed_uncorrected(res.as_ref()) {
             Ok(e) => e,
             Err(_) => break,
@@ -236,10 +235,20 @@ pub(crate) fn care_g(
         // the full Newton step would not.
         let v = &e * g * &e;
         let t = line_search(res.as_ref(), v.as_ref());
+        let change = t * fro(e.as_ref());
+        if refine == Refine::Full && change <= CONVERGED_CHANGE * fro(x.as_ref()) {
+            // X is the solution to working precision: the step would move it by rounding
+            // alone, and X's closed loop is already factored (when this step factored it).
+            break;
+        }
         let x1 = symmetrise(Mat::from_fn(n, n, |i, j| x[(i, j)] + t * e[(i, j)]).as_ref());
         let (res1, scale1) = residual(a, g, q, x1.as_ref());
         let rel1 = fro(res1.as_ref()) / scale1;
-        if rel1 >= rel {
+        // A step that neither lowers the residual nor halves the previous change is not
+        // converging; near working precision the residual alone cannot tell (an ill-conditioned
+        // operator maps a real error to a residual at the rounding floor), so both must fail.
+        let contracting = change <= 0.5 * previous_change;
+        if rel1 >= rel && !contracting {
             if reused && rel > STAGNATION_LEVEL {
                 // The stale operator may be what failed: one more try with a fresh one. Not at
                 // the accuracy floor, where no operator would gain.
@@ -248,18 +257,14 @@ pub(crate) fn care_g(
             }
             break;
         }
-        if rel1 < STAGNATION_LEVEL && rel1 > 0.5 * rel {
-            // Less than a factor two at the accuracy floor: X1 is no better than X in any
-            // sense that matters, and X's closed loop is already factored.
-            break;
-        }
-        if t * fro(e.as_ref()) > CHORD_CHANGE * fro(x1.as_ref()) {
+        if change > CHORD_CHANGE * fro(x1.as_ref()) {
             solver = None;
         }
         x = x1;
         res = res1;
         scale = scale1;
         current = None;
+        previous_change = change;
     }
     let rel = fro(res.as_ref()) / scale;
     if rel > RESIDUAL_ACCEPT {
@@ -521,5 +526,48 @@ mod tests {
             ),
             Err(LtiError::DimensionMismatch { .. })
         ));
+    }
+
+    /// An exact Riccati problem: `A = Acl + G X` with `Acl` lightly damped rotations
+    /// (`-1/64 +- 8k i`) under an orthogonal similarity, `Q = -(A^T X + X A - X G X)`, all exact
+    /// in double. Newton-Kleinman with the residual in double-double returns `X` exactly
+    /// here; with the residual in double it stopped at 2.1e-13 relative.
+    #[test]
+    fn refinement_reaches_the_exact_solution_of_an_ill_conditioned_riccati_equation() {
+        let n = 16;
+        let delta = 1.0 / 64.0;
+        let mut next = crate::lti::util::uniform_stream(21);
+        let mut pick = || ((next() - 0.5) * 3.0).round() * 0.25;
+        // Lightly damped rotations -delta +- i w_k, hidden by the orthogonal Hadamard matrix
+        // H / 4 (exact in binary).
+        let d = Mat::from_fn(n, n, |i, j| {
+            let w = 8.0 * (i / 2 + 1) as f64;
+            match (i / 2 == j / 2, i % 2, j % 2) {
+                (true, a, b) if a == b => -delta,
+                (true, 0, _) => w,
+                (true, _, _) => -w,
+                _ => 0.0,
+            }
+        });
+        let hd = Mat::from_fn(n, n, |i, j| {
+            if (i & j).count_ones() % 2 == 0 {
+                0.25
+            } else {
+                -0.25
+            }
+        });
+        let acl = &hd * &d * hd.transpose();
+        let f = Mat::from_fn(n, n, |_, _| pick());
+        let x = &f * f.transpose();
+        let h = Mat::from_fn(n, 2, |_, _| pick());
+        let g = &h * h.transpose();
+        let a = &acl + &g * &x;
+        let q = -(a.transpose() * &x + &x * &a - &x * &g * &x);
+        let (r, _) =
+            crate::lti::dd::care_residual_dd(a.as_ref(), g.as_ref(), q.as_ref(), x.as_ref());
+        assert_eq!(crate::linalg::max_abs(r.as_ref()), 0.0, "X is exact");
+        let sol = care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, false).unwrap();
+        let err = fro((&sol.x - &x).as_ref()) / fro(x.as_ref());
+        assert!(err <= 8.0 * f64::EPSILON, "|X - X*| / |X*| = {err:e}");
     }
 }

@@ -6,8 +6,8 @@
 //! and SLICOT's `sb03my`). The other form `A X + X A^T + Q = 0` is the same equation for
 //! `A^T = (Z P) (P T^T P) (Z P)^T`, `P` the reversal permutation, which keeps `P T^T P` upper
 //! quasi-triangular. [`LyapSolver`] keeps both factorisations, so any number of right-hand
-//! sides (both gramians of balanced truncation, Newton-Kleinman steps, the residual
-//! correction) cost two matrix products and an `O(n^3)` triangular sweep each.
+//! sides (both gramians of balanced truncation, Newton-Kleinman steps, the refinement
+//! steps) cost two matrix products and an `O(n^3)` triangular sweep each.
 //!
 //! Why not the sign function any more: it was the method while faer kept its Schur form
 //! private; each right-hand side then cost two products per sign step (12-20 steps), four
@@ -148,33 +148,15 @@ impl LyapSolver {
         &f.z * y * f.z.transpose()
     }
 
-    fn residual(&self, x: MatRef<'_, f64>, q: MatRef<'_, f64>, transposed: bool) -> Mat {
-        let ax = if transposed {
-            self.a.transpose() * x
-        } else {
-            &self.a * x
-        };
-        Mat::from_fn(x.nrows(), x.ncols(), |i, j| {
-            ax[(i, j)] + ax[(j, i)] + q[(i, j)]
-        })
-    }
-
     fn solve_imp(&self, q: MatRef<'_, f64>, transposed: bool) -> Result<Mat, LtiError> {
         let n = self.n();
         check_shape("lyap: Q", q, n, n)?;
         let symmetric = nearly_symmetric(q);
-        // The residual formula A X + (A X)^T below assumes a symmetric X, i.e. a symmetric Q;
-        // a non-symmetric Q is solved without correction.
+        // The residual formula A X + (A X)^T assumes a symmetric X, i.e. a symmetric Q; a
+        // non-symmetric Q is solved without refinement.
         let mut x = self.apply(q, transposed, symmetric);
         if symmetric {
-            x = symmetrise(x.as_ref());
-            let r = self.residual(x.as_ref(), q, transposed);
-            let e = self.apply(r.as_ref(), transposed, true);
-            let x1 = symmetrise((&x + &e).as_ref());
-            let r1 = self.residual(x1.as_ref(), q, transposed);
-            if fro(r1.as_ref()) < fro(r.as_ref()) {
-                x = x1;
-            }
+            x = self.refine(symmetrise(x.as_ref()), q, transposed);
         }
         if !super::util::all_finite(x.as_ref()) {
             return Err(LtiError::NonFinite {
@@ -184,7 +166,35 @@ impl LyapSolver {
         Ok(x)
     }
 
-    /// `A^T X + X A + Q = 0` without the residual-correction step: for callers that correct
+    /// Iterative refinement of a symmetric solution with the residual in double-double
+    /// ([`super::dd`]): `X += E`, `A E + E A^T + R(X) = 0`. Stops when the correction is at
+    /// rounding level, and drops a step that does not at least halve the previous correction
+    /// (the operator is then too ill-conditioned for refinement to converge, Higham 2002,
+    /// sec. 12.1). Why not a residual in double: it is as large as the residual of the
+    /// exactly rounded solution, so its correction is noise amplified by the operator's
+    /// conditioning (on TALOS's FBR gramians such a step lowered the residual and moved the
+    /// Hankel singular values 32-33 by 1.7e-3 relative).
+    fn refine(&self, mut x: Mat, q: MatRef<'_, f64>, transposed: bool) -> Mat {
+        let mut previous = f64::INFINITY;
+        for _ in 0..REFINE_STEPS {
+            let r = super::dd::lyap_residual_dd(self.a.as_ref(), x.as_ref(), q, transposed);
+            let e = self.apply(r.as_ref(), transposed, true);
+            let size = fro(e.as_ref());
+            // NaN included: a non-finite correction is no improvement.
+            let contracting = size <= 0.5 * previous;
+            if !contracting {
+                break;
+            }
+            x = symmetrise((&x + &e).as_ref());
+            previous = size;
+            if size <= f64::EPSILON * fro(x.as_ref()) {
+                break;
+            }
+        }
+        x
+    }
+
+    /// `A^T X + X A + Q = 0` without refinement: for callers that correct
     /// the result themselves (Newton-Kleinman steps).
     pub(crate) fn solve_transposed_uncorrected(&self, q: MatRef<'_, f64>) -> Result<Mat, LtiError> {
         check_shape("lyap: Q", q, self.n(), self.n())?;
@@ -207,6 +217,10 @@ impl LyapSolver {
         self.solve_imp(q, true)
     }
 }
+
+/// At most this many refinement steps per solve: with the residual in double-double each step
+/// multiplies the error by about `cond u`, so two reach working precision up to `cond ~ 1e8`.
+const REFINE_STEPS: usize = 3;
 
 /// Symmetric up to `1e-14` relative (in the Frobenius norm).
 fn nearly_symmetric(q: MatRef<'_, f64>) -> bool {
@@ -561,6 +575,84 @@ mod tests {
                 solve_quasi_triangular_any(&f.t, &f.tt, n, &f.blocks, &mut y1, symmetric);
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert!(bits(&y0) == bits(&y1), "n = {n}, symmetric {symmetric}");
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod refinement_tests {
+    use super::*;
+
+    /// A nonnormal Hurwitz `A` and a symmetric `X`, dyadic with short numerators, hidden by a
+    /// unimodular similarity: `A X + X A^T` is exact in double, so `X` is the exact solution for
+    /// `W = -(A X + X A^T)`.
+    fn exact_problem(n: usize, seed: u64, coupling: f64) -> (Mat, Mat, Mat) {
+        let mut next = crate::lti::util::uniform_stream(seed);
+        let mut pick = |levels: f64| ((next() - 0.5) * levels).round();
+        let t = Mat::from_fn(n, n, |i, j| match i.cmp(&j) {
+            std::cmp::Ordering::Equal => -0.25 - (i % 4) as f64 * 0.125,
+            std::cmp::Ordering::Less => pick(4.0) * coupling,
+            std::cmp::Ordering::Greater => 0.0,
+        });
+        let s = Mat::from_fn(n, n, |i, j| match i.cmp(&j) {
+            std::cmp::Ordering::Equal => 1.0,
+            std::cmp::Ordering::Greater if i == j + 1 => pick(2.0),
+            _ => 0.0,
+        });
+        use faer::linalg::solvers::DenseSolveCore;
+        let sinv = s.partial_piv_lu().inverse();
+        let sinv = Mat::from_fn(n, n, |i, j| sinv[(i, j)].round());
+        assert_eq!(
+            crate::linalg::max_abs((&s * &sinv - Mat::identity(n, n)).as_ref()),
+            0.0
+        );
+        let a = &s * &t * &sinv;
+        let f = Mat::from_fn(n, n, |_, _| pick(16.0) / 16.0);
+        let x0 = &f * f.transpose();
+        let x = &s * &x0 * s.transpose();
+        let w = -(&a * &x + &x * a.transpose());
+        (a, x, w)
+    }
+
+    /// The refinement reaches the exact solution where one Bartels-Stewart solve is off by
+    /// 1e-6 to 1 relative (nonnormal `A`, operator condition about 1e10 to 1e16).
+    #[test]
+    fn refinement_reaches_the_exact_solution_of_an_ill_conditioned_equation() {
+        for (coupling, plain_at_least, refined_at_most) in
+            [(0.5, 1e-7, 4.0 * f64::EPSILON), (1.0, 1e-2, 1e-12)]
+        {
+            let (a, x, w) = exact_problem(16, 5, coupling);
+            let wt = -(a.transpose() * &x + &x * &a);
+            for (q, transposed) in [(&w, false), (&wt, true)] {
+                // X is exact: its double-double residual vanishes.
+                let r = super::super::dd::lyap_residual_dd(
+                    a.as_ref(),
+                    x.as_ref(),
+                    q.as_ref(),
+                    transposed,
+                );
+                assert_eq!(crate::linalg::max_abs(r.as_ref()), 0.0);
+                let s = LyapSolver::new(a.as_ref()).unwrap();
+                let err = |y: &Mat| fro((y - &x).as_ref()) / fro(x.as_ref());
+                let plain = s.apply(q.as_ref(), transposed, true);
+                let refined = if transposed {
+                    s.solve_transposed(q.as_ref())
+                } else {
+                    s.solve(q.as_ref())
+                }
+                .unwrap();
+                let what = format!("coupling {coupling}, transposed {transposed}");
+                assert!(
+                    err(&plain) > plain_at_least,
+                    "{what}: the problem is easy, {:e}",
+                    err(&plain)
+                );
+                assert!(
+                    err(&refined) <= refined_at_most,
+                    "{what}: refined {:e}",
+                    err(&refined)
+                );
             }
         }
     }

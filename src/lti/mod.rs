@@ -15,8 +15,8 @@
 //!   left of t?".
 //! - `sign`: the scaled Newton iteration for the matrix sign function, shared by `care` (the
 //!   Hamiltonian) and `stable_part` (the stable subsystem by the spectral projector).
-//! - `lyap`: Bartels-Stewart on the real Schur form + one residual-correction step (Kronecker
-//!   form for small mixed-spectrum matrices).
+//! - `lyap`: Bartels-Stewart on the real Schur form + refinement with the residual in
+//!   double-double (`dd`); Kronecker form for small mixed-spectrum matrices.
 //! - `care`: sign function of the Hamiltonian + Newton-Kleinman steps with exact line search;
 //!   the result must make `A - B R^-1 B^T X` Hurwitz or the call fails.
 //! - `place`: Kautsky-Nichols-Van Dooren method 0 on complex eigenvectors.
@@ -25,6 +25,7 @@
 
 mod bt;
 mod care;
+mod dd;
 mod eig;
 mod error;
 mod fbr;
