@@ -10,8 +10,9 @@ Rerun (needs `pip install numpy scipy`):
         --out /tmp/tc/red --rounding-runs 0
     python3 tools/riccati_check.py /tmp/tc [/tmp/tc/red/hsv.csv]
 Prints the relative distances between stance's N, scipy's N and the refined N, the residuals,
-and Hankel singular values 32-37 from the refined N with refined gramians (the reference),
-beside those of `stance reduce` (its hsv.csv) when given.
+Hankel singular values 32-37 from the refined N with refined gramians (the reference), and the
+largest HSV differences from it of scipy (unrefined) and of `stance reduce` (its hsv.csv, when
+given).
 """
 
 import os
@@ -73,11 +74,19 @@ def main():
     qq = refine(abar.T, linalg.solve_continuous_lyapunov(abar.T, -w), w)
     s = hsv(p, qq)
     print("HSV 32-37 reference          ", " ".join(f"{v:.5f}" for v in s[31:37]))
+    nsc = len(s)
+    sp = linalg.solve_continuous_lyapunov(a - g @ nsp, -b @ b.T)
+    cs = np.vstack([c, -b.T @ nsp])
+    sq = linalg.solve_continuous_lyapunov((a - g @ nsp).T, -cs.T @ cs)
+    plain = hsv(sp, sq)
+    print(f"scipy unrefined: largest HSV difference / largest HSV "
+          f"{np.max(np.abs(plain - s)) / s[0]:.1e}")
     if len(sys.argv) > 2:
         ours = np.loadtxt(sys.argv[2], delimiter=",").ravel()
         print("HSV 32-37 from stance reduce ", " ".join(f"{v:.5f}" for v in ours[31:37]))
-        print(f"largest relative HSV difference over the first 40: "
-              f"{np.max(np.abs(ours[:40] - s[:40]) / s[:40]):.1e}")
+        print(f"stance: largest HSV difference / largest HSV "
+              f"{np.max(np.abs(ours[:nsc] - s)) / s[0]:.1e}; relative to each, over the "
+              f"first 40: {np.max(np.abs(ours[:40] - s[:40]) / s[:40]):.1e}")
     return 0
 
 
