@@ -434,16 +434,38 @@ fn stored_references_hold(out: &Path) {
             "r_min_reruns",
         );
         assert_eq!(reruns, "13 13 13 13 13 13 13 13", "TALOS com reruns");
-        // At margin 1e-3 the eigenvalue bounds prove com's r_min, but it rests on near-equal
-        // HSVs (33-35 within 0.5 %): reruns find 34 or 35, so it is not decided. (On this VM
-        // the first rerun gives 35; 13 of 20 seeds do.)
-        let decided = cell(
-            out,
-            "tmsr_urdf_example/r_min_vs_margin.csv",
-            &[("task", "com"), ("stability_margin_per_s", "0.001")],
-            "decided",
+        // HSVs 32-33 of the stabilised system against the reference of
+        // `tools/riccati_check.py`: scipy's Riccati solution and gramians, each refined in long
+        // double (0.60830 / 0.60481; the same refinement from our N gives values within 4e-5).
+        // Before the double-double refinement of `lti::lyap` and `care` ours were 0.6094 /
+        // 0.6059 (1.7e-3 off) and swapped places with HSVs 34-35 under rounding.
+        for (index, reference) in [("32", 0.60830), ("33", 0.60481)] {
+            let hsv = cell(
+                out,
+                "tmsr_urdf_example/hsv_stabilised.csv",
+                &[("task", "com"), ("index", index)],
+                "hsv",
+            );
+            close(&hsv, reference, 1e-4, &format!("TALOS com HSV {index}"));
+        }
+        // At margin 1e-3 order 34's loop has abscissa -1.0062e-3 +- 6.8e-6 (scipy on the same
+        // matrices: -1.00593e-3): its bound straddles -1e-3, so r_min is 35, not decided, and
+        // nothing is rerun.
+        let at_margin = |column: &str| {
+            cell(
+                out,
+                "tmsr_urdf_example/r_min_vs_margin.csv",
+                &[("task", "com"), ("stability_margin_per_s", "0.001")],
+                column,
+            )
+        };
+        assert_eq!(at_margin("r_min"), "35", "TALOS com r_min at margin 1e-3");
+        assert_eq!(at_margin("decided"), "false", "TALOS com at margin 1e-3");
+        assert_eq!(
+            at_margin("r_min_reruns"),
+            "not run",
+            "TALOS com reruns at margin 1e-3"
         );
-        assert_eq!(decided, "false", "TALOS com at margin 1e-3");
     }
 }
 
