@@ -529,13 +529,21 @@ mod tests {
     }
 
     /// An exact Riccati problem: `A = Acl + G X` with `Acl` lightly damped rotations
-    /// (`-1/64 +- 8k i`) under an orthogonal similarity, `Q = -(A^T X + X A - X G X)`, all exact
-    /// in double. Newton-Kleinman with the residual in double-double returns `X` exactly
-    /// here; with the residual in double it stopped at 2.1e-13 relative.
+    /// (`-delta +- 8k i`, k = 1..8) under an orthogonal similarity, `Q = -(A^T X + X A - X G X)`,
+    /// all exact in double. Newton-Kleinman with the residual in double-double returns `X` to
+    /// working precision; with the residual in double it stopped at 2.1e-13 relative
+    /// (delta = 1/64). At delta = 1/1024 (damping ratio 1.2e-4 to 1.5e-5) the Hamiltonian's sign
+    /// iteration stalls at its rounding floor above its step tolerance; before the stagnation
+    /// stop of `lti::sign` it ran out of steps (already at 1/256, after 203 steps).
     #[test]
     fn refinement_reaches_the_exact_solution_of_an_ill_conditioned_riccati_equation() {
+        for delta in [1.0 / 64.0, 1.0 / 1024.0] {
+            exact_riccati(delta);
+        }
+    }
+
+    fn exact_riccati(delta: f64) {
         let n = 16;
-        let delta = 1.0 / 64.0;
         let mut next = crate::lti::util::uniform_stream(21);
         let mut pick = || ((next() - 0.5) * 3.0).round() * 0.25;
         // Lightly damped rotations -delta +- i w_k, hidden by the orthogonal Hadamard matrix
@@ -568,6 +576,9 @@ mod tests {
         assert_eq!(crate::linalg::max_abs(r.as_ref()), 0.0, "X is exact");
         let sol = care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, false).unwrap();
         let err = fro((&sol.x - &x).as_ref()) / fro(x.as_ref());
-        assert!(err <= 8.0 * f64::EPSILON, "|X - X*| / |X*| = {err:e}");
+        assert!(
+            err <= 8.0 * f64::EPSILON,
+            "delta {delta}: |X - X*| / |X*| = {err:e}"
+        );
     }
 }

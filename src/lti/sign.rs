@@ -7,7 +7,8 @@
 //! a step is small, where it would only perturb the quadratic phase. The iteration stops one
 //! step after the relative step first falls below [`STEP_TOL`]: with quadratic convergence that
 //! extra step reaches rounding level. It stops at once when Newton's
-//! error recursion already puts the iterate at rounding level. A matrix that a permutation
+//! error recursion already puts the iterate at rounding level, and when unscaled steps below
+//! [`STAGNATION_TOL`] stop shrinking (an ill-conditioned sign function's rounding floor). A matrix that a permutation
 //! turns into `[[0, X], [Y, 0]]` (the Hamiltonians of undamped mechanical systems, as every
 //! humanoid here) is iterated on `X` and `Y` alone.
 
@@ -23,6 +24,15 @@ pub(crate) const MAX_ITER: usize = 100;
 const STEP_TOL: f64 = 1e-10;
 /// Relative step size below which determinant scaling is switched off.
 const SCALING_OFF: f64 = 1e-3;
+/// Below this relative step, an unscaled step that does not at least halve the one before ends
+/// the iteration: the iterate sits at its rounding floor. Why: when eigenvalues of opposite
+/// sign nearly mirror each other across the imaginary axis (a lightly damped closed loop in a
+/// Hamiltonian: `-d +- i w` and `d +- i w`), the sign function's condition is about `|w| / d`
+/// and the steps stall at `cond u`, above [`STEP_TOL`]. On a 16-state Riccati test with
+/// `d = 1/256`, `w` up to 64, the iteration then ran 203 steps before a step fell below the
+/// tolerance by chance. `care` refines the result by Newton-Kleinman steps and proves `A - G X`
+/// Hurwitz, so it needs no more than the floor.
+const STAGNATION_TOL: f64 = 1e-6;
 
 /// The limit of the iteration and the number of steps it took.
 #[derive(Debug, Clone)]
@@ -146,6 +156,7 @@ fn newton(
         .collect();
     let mut scaling = true;
     let mut converged_once = false;
+    let mut previous_step = f64::INFINITY;
     let mut invs = vec![Vec::new(); blocks.len()];
     let mut pivots = Vec::new();
     for _ in 0..max_iter {
@@ -198,6 +209,10 @@ fn newton(
         if converged_once {
             return Ok((blocks, steps));
         }
+        if !scaling && step < STAGNATION_TOL && step > 0.5 * previous_step {
+            return Ok((blocks, steps));
+        }
+        previous_step = step;
         if step < STEP_TOL {
             // Newton's error recursion `E_{k+1} = X_k^{-1} E_k^2 / 2` with `|X_k^{-1}| ~ |S|`
             // puts the new iterate within `step^2 |S|_F^2 / 2` (relative) of the limit: when
