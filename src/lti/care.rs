@@ -247,7 +247,8 @@ pub(crate) fn care_g(
         // A step that neither lowers the residual nor halves the previous change is not
         // converging; near working precision the residual alone cannot tell (an ill-conditioned
         // operator maps a real error to a residual at the rounding floor), so both must fail.
-        let contracting = change <= 0.5 * previous_change;
+        // The first step has no previous change: it must lower the residual.
+        let contracting = previous_change.is_finite() && change <= 0.5 * previous_change;
         if rel1 >= rel && !contracting {
             if reused && rel > STAGNATION_LEVEL {
                 // The stale operator may be what failed: one more try with a fresh one. Not at
