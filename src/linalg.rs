@@ -20,22 +20,38 @@ pub type C64 = faer::c64;
 /// with the upper register halves dirty was 3-5x slower on the project's Zen 4 VM (the same
 /// instructions; `cargo run --release --example simd_state` measures it). A VEX-encoded
 /// function does not wait on the upper halves, and LLVM clears them when it returns.
+///
+/// `avx2_dispatch! { fma: ... }` also enables (and checks for) FMA, for kernels whose
+/// `f64::mul_add` must be one instruction. Rust never contracts a separate multiply and add, so
+/// FMA changes nothing else.
 macro_rules! avx2_dispatch {
-    ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $any:ident;) => {
+    (fma: $(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $any:ident;) => {
+        $crate::linalg::avx2_dispatch! {
+            @features "avx2,fma", ["avx2", "fma"];
+            $(#[$attr])* $vis fn $name($($arg: $ty),*) $(-> $ret)? => $any;
+        }
+    };
+    (@features $enable:literal, [$($detect:tt),+]; $(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $any:ident;) => {
         $(#[$attr])*
         $vis fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
-                #[target_feature(enable = "avx2")]
-                fn avx2($($arg: $ty),*) $(-> $ret)? {
+                #[target_feature(enable = $enable)]
+                fn wide($($arg: $ty),*) $(-> $ret)? {
                     $any($($arg),*)
                 }
-                if std::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU has AVX2, checked just above.
-                    return unsafe { avx2($($arg),*) };
+                if $(std::is_x86_feature_detected!($detect))&&+ {
+                    // SAFETY: the CPU has these features, checked just above.
+                    return unsafe { wide($($arg),*) };
                 }
             }
             $any($($arg),*)
+        }
+    };
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $any:ident;) => {
+        $crate::linalg::avx2_dispatch! {
+            @features "avx2", ["avx2"];
+            $(#[$attr])* $vis fn $name($($arg: $ty),*) $(-> $ret)? => $any;
         }
     };
 }

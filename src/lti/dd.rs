@@ -28,29 +28,19 @@ fn col_major(m: MatRef<'_, f64>) -> Vec<f64> {
     (0..r * c).map(|k| m[(k % r, k / r)]).collect()
 }
 
-/// Dot2 products need a real fused multiply-add: `f64::mul_add` is one instruction where the
-/// CPU has FMA (enabled here at run time), and a correct, slower library call elsewhere.
-fn gemm_dd_kernel(
-    a: &[f64],
-    b: &[f64],
-    m: usize,
-    k: usize,
-    n: usize,
-    hi: &mut [f64],
-    lo: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2,fma")]
-        fn fma(a: &[f64], b: &[f64], m: usize, k: usize, n: usize, hi: &mut [f64], lo: &mut [f64]) {
-            gemm_dd_any(a, b, m, k, n, hi, lo)
-        }
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU has AVX2 and FMA, checked just above.
-            return unsafe { fma(a, b, m, k, n, hi, lo) };
-        }
-    }
-    gemm_dd_any(a, b, m, k, n, hi, lo)
+crate::linalg::avx2_dispatch! {
+    fma:
+    /// Dot2 products need a real fused multiply-add: `f64::mul_add` is one instruction where
+    /// the CPU has FMA (enabled here at run time), and a correct, slower library call elsewhere.
+    fn gemm_dd_kernel(
+        a: &[f64],
+        b: &[f64],
+        m: usize,
+        k: usize,
+        n: usize,
+        hi: &mut [f64],
+        lo: &mut [f64],
+    ) => gemm_dd_any;
 }
 
 /// `hi + lo = A B` (`A` m x k, `B` k x n, all column-major), as if summed in twice the working
