@@ -5,7 +5,7 @@
 //! (`humanoid9`: the Table I tasks at the shipped pole_tol 1e-9, where MSR scans undecided
 //! orders). `eig` and `lyap` time the pieces most of MSR is made of on TALOS's LQR closed loop
 //! (52 x 52, `Q = I`, `R = I`): the bounded eigenvalue solve and the Schur-based Lyapunov
-//! solver.
+//! solver. With `reps` 0 it prints the abscissa of every order MSR tried, to compare builds.
 
 use faer::Mat;
 use stance::humanoid::{LinearizeOptions, Robot, linearize, minimal_realization, task_output};
@@ -86,6 +86,12 @@ fn main() {
             r.abscissa.len(),
             r.decided
         );
+        // `reps` 0: every tried order's abscissa in full, for comparing two builds.
+        if reps == 0 {
+            for (order, x) in &r.abscissa {
+                eprintln!("  r = {order}: abscissa {x:e}");
+            }
+        }
     }
     let mut best = f64::INFINITY;
     for _ in 0..reps {

@@ -478,31 +478,49 @@ pub(crate) fn stability_with_poles(
     a: MatRef<'_, f64>,
     threshold: f64,
 ) -> Result<(Stability, Option<Vec<Pole>>), LtiError> {
-    check_square("eigvals: A", a)?;
-    if a.nrows() == 0 {
-        return Ok((stability_of(&[], threshold), Some(Vec::new())));
-    }
-    let spec = Spectrum::new(a)?;
-    let order = spec.sorted();
-    if let Some(&top) = order.last()
-        && spec.value(top).re > threshold
-    {
-        let z = spec.value(top);
-        let b = spec.condition(top) * spec.unit;
-        if z.re - b > threshold && b.is_finite() {
-            let s = Stability {
-                verdict: StabilityVerdict::Unstable,
-                abscissa: z.re,
-                abscissa_bound: b,
-            };
-            return Ok((s, None));
+    Ok(ClosedLoopSpectrum::new(a)?.stability_with_poles(threshold))
+}
+
+/// A matrix's spectral information, computed once, for [`stability_with_poles`] at any number
+/// of thresholds: MSR's sweeps over tolerances and margins test each closed loop several
+/// times. Each test gives what a fresh [`stability_with_poles`] gives, bit for bit.
+pub(crate) struct ClosedLoopSpectrum(Option<Spectrum>);
+
+impl ClosedLoopSpectrum {
+    pub(crate) fn new(a: MatRef<'_, f64>) -> Result<ClosedLoopSpectrum, LtiError> {
+        check_square("eigvals: A", a)?;
+        if a.nrows() == 0 {
+            return Ok(ClosedLoopSpectrum(None));
         }
+        Ok(ClosedLoopSpectrum(Some(Spectrum::new(a)?)))
     }
-    if let Some(s) = undecided_near(&spec, &order, threshold) {
-        return Ok((s, None));
+
+    /// [`stability_with_poles`] of the matrix at `threshold`.
+    pub(crate) fn stability_with_poles(&self, threshold: f64) -> (Stability, Option<Vec<Pole>>) {
+        let Some(spec) = &self.0 else {
+            return (stability_of(&[], threshold), Some(Vec::new()));
+        };
+        let order = spec.sorted();
+        if let Some(&top) = order.last()
+            && spec.value(top).re > threshold
+        {
+            let z = spec.value(top);
+            let b = spec.condition(top) * spec.unit;
+            if z.re - b > threshold && b.is_finite() {
+                let s = Stability {
+                    verdict: StabilityVerdict::Unstable,
+                    abscissa: z.re,
+                    abscissa_bound: b,
+                };
+                return (s, None);
+            }
+        }
+        if let Some(s) = undecided_near(spec, &order, threshold) {
+            return (s, None);
+        }
+        let poles = spec.bounded();
+        (stability_of(&poles, threshold), Some(poles))
     }
-    let poles = spec.bounded();
-    Ok((stability_of(&poles, threshold), Some(poles)))
 }
 
 impl Spectrum {

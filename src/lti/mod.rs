@@ -52,7 +52,7 @@ pub use fbr::{Fbr, fbr};
 pub use io::{MatrixFileError, parse_matrix_csv, read_matrix_csv, write_matrix_csv};
 pub use lyap::{KRONECKER_MAX_N, LyapSolver, lyap, lyap_residual};
 pub use minreal::{krylov_basis, minreal, pbh_unobservable};
-pub use msr::{MsrOptions, MsrResult, Rerun, msr, msr_at_order, tmsr};
+pub use msr::{MsrOptions, MsrResult, MsrSweep, Rerun, msr, msr_at_order, tmsr};
 pub use place::place;
 pub use sign::stable_part;
 pub use statefbk::{Lqr, ctrb, ctrb_rank, lqr, obsv, obsv_rank};

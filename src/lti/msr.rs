@@ -3,12 +3,12 @@
 //! Efficiency: the FBR Riccati, the two gramians and the balancing of the stabilised system do
 //! not depend on r, so they are computed once; each order r then costs one truncation (leading
 //! blocks of the balanced realisation), the r x r reduced LQR and the n x n closed-loop
-//! eigenvalues.
+//! eigenvalues. None of that depends on the criterion (pole tolerance, stability margin), so
+//! [`MsrSweep`] keeps it, and the rounding check's reruns, for every criterion of a sweep.
 
 use super::care::Refine;
 use super::eig::{
-    Pole, PoleCounts, Stability, StabilityVerdict, eigvals, expand, pole_counts,
-    stability_with_poles,
+    ClosedLoopSpectrum, Pole, PoleCounts, Stability, StabilityVerdict, eigvals, expand, pole_counts,
 };
 use super::error::LtiError;
 use super::fbr::{FbrBalanced, stabilise_and_balance};
@@ -18,6 +18,7 @@ use super::util::{check_psd, check_shape, check_spd};
 use crate::linalg::{C64, Mat};
 use faer::MatRef;
 use faer::linalg::solvers::Llt;
+use std::cell::OnceCell;
 
 /// Settings of [`msr`]; the defaults are docs/conventions.md's.
 #[derive(Debug, Clone)]
@@ -124,38 +125,91 @@ impl MsrResult {
 /// decide is then rerun [`MsrOptions::rounding_runs`] times on perturbed data (the rounding
 /// check), which costs that many more MSR runs.
 pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
-    let mut res = msr_once(sys, opts)?;
-    if res.decided_by_bounds && opts.rounding_runs > 0 {
-        // Rounding inside the FBR Riccati equation and the balancing can move what rests on
-        // near-equal Hankel singular values (the truncated subspace) by far more than the
-        // closed loop's eigenvalue bounds, which take Kr and Tr as exact. Rerunning on data
-        // perturbed at rounding level samples that spread: an answer that moves is rounding's.
-        let once = MsrOptions {
-            scan_all: false,
-            rounding_runs: 0,
-            ..opts.clone()
-        };
-        // An answer that one rerun moves is undecided already; the rest would not change that.
-        for seed in 1..=opts.rounding_runs as u64 {
-            let perturbed = perturbed(sys, opts.rounding_perturbation, seed)?;
-            let rerun = match msr_once(&perturbed, &once) {
-                Ok(r) => Rerun {
-                    r_min: Some(r.r_min),
-                    decided: r.decided_by_bounds,
-                },
-                Err(_) => Rerun {
-                    r_min: None,
-                    decided: false,
-                },
-            };
-            res.rounding_reruns.push(rerun);
-            if !(rerun.decided && rerun.r_min == Some(res.r_min)) {
-                res.decided = false;
-                break;
+    MsrSweep::new(sys, opts)?.run(opts.pole_tol, opts.stability_margin, opts.scan_all)
+}
+
+/// [`msr`] of one system under several criteria: pole tolerances, stability margins, with or
+/// without `scan_all`. What no criterion changes is computed once and kept: the open-loop
+/// spectrum, the FBR balancing, and per order the reduced LQR gain and the closed loop's
+/// spectrum, for the system and for each perturbed system of the rounding check. So a sweep of
+/// k criteria costs one MSR's FBR instead of k, and every result is bit for bit what [`msr`]
+/// gives with those settings. Not shared between threads (its caches fill as criteria reach
+/// them).
+pub struct MsrSweep {
+    q: Mat,
+    rw: Mat,
+    opts: MsrOptions,
+    base: Prepared,
+    /// The rounding check's perturbed systems, prepared when a criterion first reruns them
+    /// (None: MSR failed on that system before any order).
+    reruns: Vec<OnceCell<Option<Prepared>>>,
+}
+
+impl MsrSweep {
+    /// Checks `opts` and prepares `sys` with its weights and FBR regularisation; `pole_tol`,
+    /// `stability_margin` and `scan_all` are only the defaults of [`MsrSweep::run`]'s callers.
+    pub fn new(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrSweep, LtiError> {
+        let (q, rw) = checked_weights(sys, opts)?;
+        let base = Prepared::new(sys.clone(), &q, &rw, opts.fbr_regularization)?;
+        Ok(MsrSweep {
+            reruns: (0..opts.rounding_runs).map(|_| OnceCell::new()).collect(),
+            q,
+            rw,
+            opts: opts.clone(),
+            base,
+        })
+    }
+
+    /// [`msr`] with these three settings and the rest of the options given to
+    /// [`MsrSweep::new`].
+    pub fn run(
+        &self,
+        pole_tol: f64,
+        stability_margin: f64,
+        scan_all: bool,
+    ) -> Result<MsrResult, LtiError> {
+        check_criterion(pole_tol, stability_margin)?;
+        let threshold = stable_threshold(pole_tol, stability_margin);
+        let mut res = self.base.scan(pole_tol, threshold, scan_all)?;
+        if res.decided_by_bounds && self.opts.rounding_runs > 0 {
+            // Rounding inside the FBR Riccati equation and the balancing can move what rests on
+            // near-equal Hankel singular values (the truncated subspace) by far more than the
+            // closed loop's eigenvalue bounds, which take Kr and Tr as exact. Rerunning on data
+            // perturbed at rounding level samples that spread: an answer that moves is
+            // rounding's.
+            for (k, slot) in self.reruns.iter().enumerate() {
+                let prepared = slot.get_or_init(|| {
+                    let seed = k as u64 + 1;
+                    perturbed(&self.base.sys, self.opts.rounding_perturbation, seed)
+                        .and_then(|p| {
+                            Prepared::new(p, &self.q, &self.rw, self.opts.fbr_regularization)
+                        })
+                        .ok()
+                });
+                let rerun = match prepared
+                    .as_ref()
+                    .map(|p| p.scan(pole_tol, threshold, false))
+                {
+                    Some(Ok(r)) => Rerun {
+                        r_min: Some(r.r_min),
+                        decided: r.decided_by_bounds,
+                    },
+                    _ => Rerun {
+                        r_min: None,
+                        decided: false,
+                    },
+                };
+                res.rounding_reruns.push(rerun);
+                // An answer that one rerun moves is undecided already; the rest would not
+                // change that.
+                if !(rerun.decided && rerun.r_min == Some(res.r_min)) {
+                    res.decided = false;
+                    break;
+                }
             }
         }
+        Ok(res)
     }
-    Ok(res)
 }
 
 /// `sys` with each entry of `A` multiplied by `1 + rho xi`, `xi` uniform in `[-1, 1)` from the
@@ -175,80 +229,130 @@ fn splitmix64(seed: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// [`msr`] without the rounding check.
-fn msr_once(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
-    let (n, m) = (sys.n(), sys.m());
-    let (q, rw) = checked_weights(sys, opts)?;
-    let open_loop_poles = sys.spectrum()?;
-    let open_loop = pole_counts(&open_loop_poles, opts.pole_tol);
-    let fb = stabilise_and_balance(sys, opts.fbr_regularization)?;
-    let tb = &fb.bal.tb;
-    // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
-    let qb = super::util::symmetrise((tb * &q * tb.transpose()).as_ref());
-    let threshold = stable_threshold(opts);
-    let r_llt = weight_factor(&rw)?;
+/// What MSR computes for a system and its weights before any criterion: the open-loop poles,
+/// the FBR balancing, `Tb Q Tb^T`, the factor of R, and per order (filled on first use) the
+/// reduced gain and the closed loop's spectrum.
+struct Prepared {
+    sys: StateSpace,
+    open_loop_poles: Vec<Pole>,
+    fb: FbrBalanced,
+    qb: Mat,
+    r_llt: Llt<f64>,
+    orders: Vec<OnceCell<Order>>,
+}
 
-    let mut abscissa = Vec::new();
-    let mut checks = Vec::new();
-    let mut decided = true;
-    let mut found: Option<(usize, Mat, Option<Vec<Pole>>)> = None;
-    for r in open_loop.unstable..=n {
-        let (ar, br, _, _, tr) = fb.truncate(r);
-        let qr = qb.as_ref().submatrix(0, 0, r, r);
-        // Only a stabilising gain matters while searching, so the reduced Riccati equations
-        // get a single refinement step.
-        let Ok(kr) = reduced_gain(&ar, &br, qr, &r_llt, m, Refine::Light) else {
-            abscissa.push((r, f64::NAN));
-            checks.push((r, None));
-            continue;
-        };
-        let (test, poles) = closed_loop_test(sys, &kr, &tr, threshold)?;
-        abscissa.push((r, test.abscissa));
-        checks.push((r, Some(test)));
-        if found.is_none() {
-            match test.verdict {
-                StabilityVerdict::Stable => {
-                    found = Some((r, kr, poles));
-                    if !opts.scan_all {
-                        break;
+/// One order's reduced LQR gain (None: its reduced Riccati equation had no stabilising
+/// solution) and, with a gain, the closed loop's spectrum.
+struct Order {
+    gain: Option<Mat>,
+    spectrum: Option<Result<ClosedLoopSpectrum, LtiError>>,
+}
+
+impl Prepared {
+    fn new(sys: StateSpace, q: &Mat, rw: &Mat, eps: f64) -> Result<Prepared, LtiError> {
+        let open_loop_poles = sys.spectrum()?;
+        let fb = stabilise_and_balance(&sys, eps)?;
+        let tb = &fb.bal.tb;
+        // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
+        let qb = super::util::symmetrise((tb * q * tb.transpose()).as_ref());
+        let r_llt = weight_factor(rw)?;
+        Ok(Prepared {
+            orders: (0..=sys.n()).map(|_| OnceCell::new()).collect(),
+            sys,
+            open_loop_poles,
+            fb,
+            qb,
+            r_llt,
+        })
+    }
+
+    fn order(&self, r: usize) -> &Order {
+        self.orders[r].get_or_init(|| {
+            let (ar, br, _, _, tr) = self.fb.truncate(r);
+            let qr = self.qb.as_ref().submatrix(0, 0, r, r);
+            // Only a stabilising gain matters while searching, so the reduced Riccati
+            // equations get a single refinement step.
+            match reduced_gain(&ar, &br, qr, &self.r_llt, self.sys.m(), Refine::Light) {
+                Ok(kr) => Order {
+                    spectrum: Some(ClosedLoopSpectrum::new(
+                        closed_loop(&self.sys, &kr, &tr).as_ref(),
+                    )),
+                    gain: Some(kr),
+                },
+                Err(_) => Order {
+                    gain: None,
+                    spectrum: None,
+                },
+            }
+        })
+    }
+
+    /// [`msr`] without the rounding check, at one criterion.
+    fn scan(&self, pole_tol: f64, threshold: f64, scan_all: bool) -> Result<MsrResult, LtiError> {
+        let n = self.sys.n();
+        let open_loop = pole_counts(&self.open_loop_poles, pole_tol);
+        let mut abscissa = Vec::new();
+        let mut checks = Vec::new();
+        let mut decided = true;
+        let mut found: Option<(usize, &Mat, Option<Vec<Pole>>)> = None;
+        for r in open_loop.unstable..=n {
+            let order = self.order(r);
+            let (Some(kr), Some(spectrum)) = (&order.gain, &order.spectrum) else {
+                abscissa.push((r, f64::NAN));
+                checks.push((r, None));
+                continue;
+            };
+            let (test, poles) = spectrum
+                .as_ref()
+                .map_err(Clone::clone)?
+                .stability_with_poles(threshold);
+            abscissa.push((r, test.abscissa));
+            checks.push((r, Some(test)));
+            if found.is_none() {
+                match test.verdict {
+                    StabilityVerdict::Stable => {
+                        found = Some((r, kr, poles));
+                        if !scan_all {
+                            break;
+                        }
                     }
+                    StabilityVerdict::Undecided => decided = false,
+                    StabilityVerdict::Unstable => {}
                 }
-                StabilityVerdict::Undecided => decided = false,
-                StabilityVerdict::Unstable => {}
             }
         }
-    }
-    let Some((r_min, kr, poles)) = found else {
-        let best = abscissa
-            .iter()
-            .map(|&(_, a)| a)
-            .filter(|a| !a.is_nan())
-            .fold(f64::INFINITY, f64::min);
-        if best.is_infinite() {
-            return Err(LtiError::MsrNoReducedLqr {
-                first: open_loop.unstable,
+        let Some((r_min, kr, poles)) = found else {
+            let best = abscissa
+                .iter()
+                .map(|&(_, a)| a)
+                .filter(|a| !a.is_nan())
+                .fold(f64::INFINITY, f64::min);
+            if best.is_infinite() {
+                return Err(LtiError::MsrNoReducedLqr {
+                    first: open_loop.unstable,
+                    n,
+                });
+            }
+            return Err(LtiError::MsrNotStabilised {
                 n,
+                best_abscissa: best,
             });
-        }
-        return Err(LtiError::MsrNotStabilised {
-            n,
-            best_abscissa: best,
-        });
-    };
-    let tried = Tried {
-        abscissa,
-        checks,
-        decided,
-    };
-    result_at(
-        sys,
-        &fb,
-        r_min,
-        kr,
-        poles,
-        (open_loop, open_loop_poles),
-        tried,
-    )
+        };
+        let tried = Tried {
+            abscissa,
+            checks,
+            decided,
+        };
+        result_at(
+            &self.sys,
+            &self.fb,
+            r_min,
+            kr.clone(),
+            poles,
+            (open_loop, self.open_loop_poles.clone()),
+            tried,
+        )
+    }
 }
 
 /// MSR's reduced controller at a fixed order `r` (e.g. a paper's r) instead of the smallest
@@ -276,7 +380,7 @@ pub fn msr_at_order(sys: &StateSpace, r: usize, opts: &MsrOptions) -> Result<Msr
             detail: format!("no reduced LQR: {e}"),
         },
     )?;
-    let threshold = stable_threshold(opts);
+    let threshold = stable_threshold(opts.pole_tol, opts.stability_margin);
     let (test, poles) = closed_loop_test(sys, &kr, &tr, threshold)?;
     if test.verdict != StabilityVerdict::Stable {
         return Err(LtiError::OrderNotStabilised {
@@ -316,18 +420,8 @@ fn checked_weights(sys: &StateSpace, opts: &MsrOptions) -> Result<(Mat, Mat), Lt
         }
         None => Mat::identity(m, m),
     };
-    for (what, v) in [
-        ("pole_tol", opts.pole_tol),
-        ("stability_margin", opts.stability_margin),
-        ("rounding_perturbation", opts.rounding_perturbation),
-    ] {
-        if !(v >= 0.0 && v.is_finite()) {
-            return Err(LtiError::InvalidArgument {
-                what: what.to_string(),
-                detail: format!("must be finite and >= 0, got {v}"),
-            });
-        }
-    }
+    check_criterion(opts.pole_tol, opts.stability_margin)?;
+    check_non_negative("rounding_perturbation", opts.rounding_perturbation)?;
     if opts.rounding_runs > 0 && opts.rounding_perturbation == 0.0 {
         return Err(LtiError::InvalidArgument {
             what: "rounding_perturbation".to_string(),
@@ -341,12 +435,27 @@ fn checked_weights(sys: &StateSpace, opts: &MsrOptions) -> Result<(Mat, Mat), Lt
     Ok((q, rw))
 }
 
+fn check_criterion(pole_tol: f64, stability_margin: f64) -> Result<(), LtiError> {
+    check_non_negative("pole_tol", pole_tol)?;
+    check_non_negative("stability_margin", stability_margin)
+}
+
+fn check_non_negative(what: &str, v: f64) -> Result<(), LtiError> {
+    if v >= 0.0 && v.is_finite() {
+        return Ok(());
+    }
+    Err(LtiError::InvalidArgument {
+        what: what.to_string(),
+        detail: format!("must be finite and >= 0, got {v}"),
+    })
+}
+
 /// Stable: every pole's error disc at or left of this.
-fn stable_threshold(opts: &MsrOptions) -> f64 {
-    if opts.stability_margin > 0.0 {
-        -opts.stability_margin
+fn stable_threshold(pole_tol: f64, stability_margin: f64) -> f64 {
+    if stability_margin > 0.0 {
+        -stability_margin
     } else {
-        opts.pole_tol
+        pole_tol
     }
 }
 
@@ -383,7 +492,7 @@ fn closed_loop_test(
     tr: &Mat,
     threshold: f64,
 ) -> Result<(Stability, Option<Vec<Pole>>), LtiError> {
-    stability_with_poles(closed_loop(sys, kr, tr).as_ref(), threshold)
+    Ok(ClosedLoopSpectrum::new(closed_loop(sys, kr, tr).as_ref())?.stability_with_poles(threshold))
 }
 
 fn closed_loop(sys: &StateSpace, kr: &Mat, tr: &Mat) -> Mat {
@@ -460,6 +569,65 @@ mod tests {
         let b = Mat::from_fn(n, 2, |_, _| next());
         let c = Mat::from_fn(1, n, |_, j| if j < 2 { 1.0 } else { 0.2 });
         StateSpace::new(a, b, c).unwrap()
+    }
+
+    /// A sweep's cached FBR, gains, spectra and reruns give, at every criterion and whatever
+    /// the order the criteria come in, what a fresh MSR gives: the same bits.
+    #[test]
+    fn a_sweep_gives_what_a_fresh_msr_gives_at_every_criterion() {
+        let sys = system();
+        let opts = MsrOptions::default();
+        let sweep = MsrSweep::new(&sys, &opts).unwrap();
+        let bits =
+            |v: &[(usize, f64)]| v.iter().map(|(r, x)| (*r, x.to_bits())).collect::<Vec<_>>();
+        let mut reran = 0;
+        for (tol, margin, all) in [
+            (1e-9, 0.0, false),
+            (1e-9, 0.0, true),
+            (1e-3, 0.0, false),
+            (1e-9, 1e-3, false),
+            (1e-9, 0.2, false),
+            (1e-9, 100.0, false),
+            (1e-9, 0.0, false),
+        ] {
+            let fresh = msr(
+                &sys,
+                &MsrOptions {
+                    pole_tol: tol,
+                    stability_margin: margin,
+                    scan_all: all,
+                    ..opts.clone()
+                },
+            );
+            let swept = sweep.run(tol, margin, all);
+            match (fresh, swept) {
+                (Ok(f), Ok(s)) => {
+                    assert_eq!(
+                        (f.r_min, f.decided, f.decided_by_bounds),
+                        (s.r_min, s.decided, s.decided_by_bounds)
+                    );
+                    assert_eq!(bits(&f.abscissa), bits(&s.abscissa), "{tol} {margin}");
+                    assert_eq!(f.rounding_reruns, s.rounding_reruns);
+                    let mat_bits = |m: &Mat| {
+                        (0..m.ncols())
+                            .flat_map(|j| (0..m.nrows()).map(move |i| (i, j)))
+                            .map(|(i, j)| m[(i, j)].to_bits())
+                            .collect::<Vec<_>>()
+                    };
+                    assert_eq!(mat_bits(&f.kr), mat_bits(&s.kr));
+                    reran += usize::from(!s.rounding_reruns.is_empty());
+                }
+                (Err(f), Err(s)) => assert_eq!(f, s),
+                (f, s) => panic!(
+                    "{tol} {margin}: fresh {:?}, swept {:?}",
+                    f.map(|r| r.r_min),
+                    s.map(|r| r.r_min)
+                ),
+            }
+        }
+        assert!(reran > 0, "no criterion reached the rounding check");
+        let bad = sweep.run(f64::NAN, 0.0, false).unwrap_err();
+        assert!(matches!(bad, LtiError::InvalidArgument { .. }), "{bad:?}");
     }
 
     #[test]

@@ -234,10 +234,19 @@ pub fn run_task(
     let start = Instant::now();
     let sys = task_system(lin, min, name, spec)?;
     let (n, m) = (sys.n(), sys.m());
-    let main = lti::msr(
+    // One sweep for the main answer and every margin and tolerance: the FBR, the reduced
+    // LQRs and the closed loops' spectra (and the rounding check's reruns) are computed once.
+    let sweep = lti::MsrSweep::new(
         &sys,
         &msr_options(cfg, n, m, cfg.stability_margin, scan_all),
     );
+    let run = |pole_tol: f64, margin: f64, all: bool| {
+        sweep
+            .as_ref()
+            .map_err(Clone::clone)
+            .and_then(|s| s.run(pole_tol, margin, all))
+    };
+    let main = run(cfg.pole_tol, cfg.stability_margin, scan_all);
     let mut res = TaskResult {
         task: name.to_string(),
         outputs: sys.p(),
@@ -275,16 +284,11 @@ pub fn run_task(
         Err(e) => res.error = Some(e.to_string()),
     }
     for &mg in margins {
-        let r = lti::msr(&sys, &msr_options(cfg, n, m, mg, false));
-        res.margins.push(Criterion::of(mg, &r));
+        res.margins
+            .push(Criterion::of(mg, &run(cfg.pole_tol, mg, false)));
     }
     for &tol in pole_tols {
-        let at = MsrConfig {
-            pole_tol: tol,
-            ..cfg.clone()
-        };
-        let r = lti::msr(&sys, &msr_options(&at, n, m, 0.0, false));
-        res.tols.push(Criterion::of(tol, &r));
+        res.tols.push(Criterion::of(tol, &run(tol, 0.0, false)));
     }
     res.seconds = start.elapsed().as_secs_f64();
     Ok(res)
