@@ -18,7 +18,8 @@ use super::util::{check_psd, check_shape, check_spd};
 use crate::linalg::{C64, Mat};
 use faer::MatRef;
 use faer::linalg::solvers::Llt;
-use std::cell::OnceCell;
+use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// Settings of [`msr`]; the defaults are docs/conventions.md's.
 #[derive(Debug, Clone)]
@@ -133,8 +134,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
 /// spectrum, the FBR balancing, and per order the reduced LQR gain and the closed loop's
 /// spectrum, for the system and for each perturbed system of the rounding check. So a sweep of
 /// k criteria costs one MSR's FBR instead of k, and every result is bit for bit what [`msr`]
-/// gives with those settings. Not shared between threads (its caches fill as criteria reach
-/// them).
+/// gives with those settings. Its caches fill as criteria reach them, from any thread.
 pub struct MsrSweep {
     q: Mat,
     rw: Mat,
@@ -142,7 +142,7 @@ pub struct MsrSweep {
     base: Prepared,
     /// The rounding check's perturbed systems, prepared when a criterion first reruns them
     /// (None: MSR failed on that system before any order).
-    reruns: Vec<OnceCell<Option<Prepared>>>,
+    reruns: Vec<OnceLock<Option<Prepared>>>,
 }
 
 impl MsrSweep {
@@ -152,7 +152,7 @@ impl MsrSweep {
         let (q, rw) = checked_weights(sys, opts)?;
         let base = Prepared::new(sys.clone(), &q, &rw, opts.fbr_regularization)?;
         Ok(MsrSweep {
-            reruns: (0..opts.rounding_runs).map(|_| OnceCell::new()).collect(),
+            reruns: (0..opts.rounding_runs).map(|_| OnceLock::new()).collect(),
             q,
             rw,
             opts: opts.clone(),
@@ -176,39 +176,62 @@ impl MsrSweep {
             // near-equal Hankel singular values (the truncated subspace) by far more than the
             // closed loop's eigenvalue bounds, which take Kr and Tr as exact. Rerunning on data
             // perturbed at rounding level samples that spread: an answer that moves is
-            // rounding's.
-            for (k, slot) in self.reruns.iter().enumerate() {
-                let prepared = slot.get_or_init(|| {
-                    let seed = k as u64 + 1;
-                    perturbed(&self.base.sys, self.opts.rounding_perturbation, seed)
-                        .and_then(|p| {
-                            Prepared::new(p, &self.q, &self.rw, self.opts.fbr_regularization)
-                        })
-                        .ok()
-                });
-                let rerun = match prepared
-                    .as_ref()
-                    .map(|p| p.scan(pole_tol, threshold, false))
-                {
-                    Some(Ok(r)) => Rerun {
-                        r_min: Some(r.r_min),
-                        decided: r.decided_by_bounds,
-                    },
-                    _ => Rerun {
-                        r_min: None,
-                        decided: false,
-                    },
-                };
-                res.rounding_reruns.push(rerun);
-                // An answer that one rerun moves is undecided already; the rest would not
-                // change that.
-                if !(rerun.decided && rerun.r_min == Some(res.r_min)) {
-                    res.decided = false;
-                    break;
+            // rounding's. The reruns run in parallel, as many at a time as rayon has threads, so that an
+            // answer the first rerun moves costs no more wall time than one rerun.
+            let batch = rayon::current_num_threads().max(1);
+            'batches: for (b, slots) in self.reruns.chunks(batch).enumerate() {
+                let reruns: Vec<Rerun> = slots
+                    .par_iter()
+                    .enumerate()
+                    .map(|(i, slot)| self.rerun(b * batch + i, slot, pole_tol, threshold))
+                    .collect();
+                for rerun in reruns {
+                    res.rounding_reruns.push(rerun);
+                    // An answer that one rerun moves is undecided already; the rest would not
+                    // change that.
+                    if !(rerun.decided && rerun.r_min == Some(res.r_min)) {
+                        res.decided = false;
+                        break 'batches;
+                    }
                 }
             }
         }
         Ok(res)
+    }
+}
+
+impl MsrSweep {
+    /// Rerun `k` (seed `k + 1`) of the rounding check at one criterion, its system prepared on
+    /// first use.
+    fn rerun(
+        &self,
+        k: usize,
+        slot: &OnceLock<Option<Prepared>>,
+        pole_tol: f64,
+        threshold: f64,
+    ) -> Rerun {
+        let prepared = slot.get_or_init(|| {
+            perturbed(
+                &self.base.sys,
+                self.opts.rounding_perturbation,
+                k as u64 + 1,
+            )
+            .and_then(|p| Prepared::new(p, &self.q, &self.rw, self.opts.fbr_regularization))
+            .ok()
+        });
+        match prepared
+            .as_ref()
+            .map(|p| p.scan(pole_tol, threshold, false))
+        {
+            Some(Ok(r)) => Rerun {
+                r_min: Some(r.r_min),
+                decided: r.decided_by_bounds,
+            },
+            _ => Rerun {
+                r_min: None,
+                decided: false,
+            },
+        }
     }
 }
 
@@ -238,7 +261,7 @@ struct Prepared {
     fb: FbrBalanced,
     qb: Mat,
     r_llt: Llt<f64>,
-    orders: Vec<OnceCell<Order>>,
+    orders: Vec<OnceLock<Order>>,
 }
 
 /// One order's reduced LQR gain (None: its reduced Riccati equation had no stabilising
@@ -257,7 +280,7 @@ impl Prepared {
         let qb = super::util::symmetrise((tb * q * tb.transpose()).as_ref());
         let r_llt = weight_factor(rw)?;
         Ok(Prepared {
-            orders: (0..=sys.n()).map(|_| OnceCell::new()).collect(),
+            orders: (0..=sys.n()).map(|_| OnceLock::new()).collect(),
             sys,
             open_loop_poles,
             fb,
