@@ -1,7 +1,9 @@
 //! The 34-DOF humanoid of TMSR Table I: building its linear model (equilibrium, exact
 //! linearisation of the KKT dynamics, null-space minimal realisation; target < 20 ms; central
 //! differences beside it for comparison) and running MSR for all four Table-I tasks on it
-//! (target < 50 ms), one core. Then the nonlinear simulation of TMSR Sec. V: one simulated
+//! (target < 50 ms), one core; the rounding check's reruns on one thread and on every core; and
+//! what `studies/tmsr_table1.toml` runs per task (eleven criteria) through one `MsrSweep` and
+//! as separate MSR runs. Then the nonlinear simulation of TMSR Sec. V: one simulated
 //! second of standing under direct control (R4, target < 0.03 s) and under the QP (R1, target
 //! < 0.1 s) with the settings of `studies/tmsr_sim.toml`, and one bare simulator step.
 //!
@@ -23,7 +25,7 @@ use stance::humanoid::{
     LinearizeMethod, LinearizeOptions, linearize, minimal_realization, task_output,
 };
 use stance::linalg::to_na;
-use stance::lti::{MsrOptions, StateSpace, msr};
+use stance::lti::{MsrOptions, MsrSweep, StateSpace, msr};
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
@@ -90,8 +92,66 @@ fn bench(c: &mut Criterion) {
         pole_tol: 1e-8,
         ..MsrOptions::default()
     };
+    // The reruns run in parallel on rayon's threads: one thread for the one-core figure, then
+    // every core.
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
     g.bench_function("table1_four_tasks_pole_tol_1e-8_rounding_check", |b| {
-        b.iter(|| table1(&tol_1e8_checked))
+        b.iter(|| one_thread.install(|| table1(&tol_1e8_checked)))
+    });
+    g.bench_function(
+        "table1_four_tasks_pole_tol_1e-8_rounding_check_all_cores",
+        |b| b.iter(|| table1(&tol_1e8_checked)),
+    );
+    g.finish();
+    // What `stance study studies/tmsr_table1.toml` computes per task: the main answer with
+    // scan_all, then four stability margins and six pole tolerances, each with the rounding
+    // check. Through one MsrSweep (as the study does), then as eleven separate MSR runs.
+    let systems: Vec<StateSpace> = tasks
+        .iter()
+        .map(|(name, spec)| {
+            let out = task_output(&lin, name, spec).expect("task");
+            StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).expect("system")
+        })
+        .collect();
+    let margins = [0.0, 1e-6, 1e-3, 1e-2];
+    let tols = [1e-9, 3e-9, 1e-8, 3e-8, 1e-7, 1e-6];
+    let criteria: Vec<(f64, f64, bool)> = std::iter::once((1e-9, 0.0, true))
+        .chain(margins.iter().map(|&m| (1e-9, m, false)))
+        .chain(tols.iter().map(|&t| (t, 0.0, false)))
+        .collect();
+    let mut g = c.benchmark_group("humanoid34_table1_study");
+    g.measurement_time(Duration::from_secs(8)).sample_size(10);
+    g.bench_function("eleven_criteria_one_sweep", |b| {
+        b.iter(|| {
+            one_thread.install(|| {
+                for sys in &systems {
+                    let sweep = MsrSweep::new(black_box(sys), &tol_1e9).expect("sweep");
+                    for &(tol, margin, all) in &criteria {
+                        black_box(sweep.run(tol, margin, all).map(|r| r.r_min).ok());
+                    }
+                }
+            })
+        })
+    });
+    g.bench_function("eleven_criteria_separate_msr_runs", |b| {
+        b.iter(|| {
+            one_thread.install(|| {
+                for sys in &systems {
+                    for &(tol, margin, all) in &criteria {
+                        let opts = MsrOptions {
+                            pole_tol: tol,
+                            stability_margin: margin,
+                            scan_all: all,
+                            ..MsrOptions::default()
+                        };
+                        black_box(msr(black_box(sys), &opts).map(|r| r.r_min).ok());
+                    }
+                }
+            })
+        })
     });
     g.finish();
 

@@ -126,7 +126,7 @@ impl MsrResult {
 /// decide is then rerun [`MsrOptions::rounding_runs`] times on perturbed data (the rounding
 /// check), which costs that many more MSR runs.
 pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
-    MsrSweep::new(sys, opts)?.run(opts.pole_tol, opts.stability_margin, opts.scan_all)
+    MsrSweep::prepare(sys, opts, false)?.run(opts.pole_tol, opts.stability_margin, opts.scan_all)
 }
 
 /// [`msr`] of one system under several criteria: pole tolerances, stability margins, with or
@@ -136,6 +136,7 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
 /// k criteria costs one MSR's FBR instead of k, and every result is bit for bit what [`msr`]
 /// gives with those settings. Its caches fill as criteria reach them, from any thread.
 pub struct MsrSweep {
+    keep: bool,
     q: Mat,
     rw: Mat,
     opts: MsrOptions,
@@ -149,9 +150,16 @@ impl MsrSweep {
     /// Checks `opts` and prepares `sys` with its weights and FBR regularisation; `pole_tol`,
     /// `stability_margin` and `scan_all` are only the defaults of [`MsrSweep::run`]'s callers.
     pub fn new(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrSweep, LtiError> {
+        MsrSweep::prepare(sys, opts, true)
+    }
+
+    /// `keep`: whether to keep what a criterion computes for the next (a sweep), or drop it
+    /// after use (one [`msr`] run, which asks for nothing twice).
+    fn prepare(sys: &StateSpace, opts: &MsrOptions, keep: bool) -> Result<MsrSweep, LtiError> {
         let (q, rw) = checked_weights(sys, opts)?;
-        let base = Prepared::new(sys.clone(), &q, &rw, opts.fbr_regularization)?;
+        let base = Prepared::new(sys.clone(), &q, &rw, opts.fbr_regularization, keep)?;
         Ok(MsrSweep {
+            keep,
             reruns: (0..opts.rounding_runs).map(|_| OnceLock::new()).collect(),
             q,
             rw,
@@ -210,15 +218,30 @@ impl MsrSweep {
         pole_tol: f64,
         threshold: f64,
     ) -> Rerun {
-        let prepared = slot.get_or_init(|| {
+        let prepare = || {
             perturbed(
                 &self.base.sys,
                 self.opts.rounding_perturbation,
                 k as u64 + 1,
             )
-            .and_then(|p| Prepared::new(p, &self.q, &self.rw, self.opts.fbr_regularization))
+            .and_then(|p| {
+                Prepared::new(
+                    p,
+                    &self.q,
+                    &self.rw,
+                    self.opts.fbr_regularization,
+                    self.keep,
+                )
+            })
             .ok()
-        });
+        };
+        let fresh;
+        let prepared = if self.keep {
+            slot.get_or_init(prepare)
+        } else {
+            fresh = prepare();
+            &fresh
+        };
         match prepared
             .as_ref()
             .map(|p| p.scan(pole_tol, threshold, false))
@@ -261,7 +284,8 @@ struct Prepared {
     fb: FbrBalanced,
     qb: Mat,
     r_llt: Llt<f64>,
-    orders: Vec<OnceLock<Order>>,
+    /// Per order, when kept (a sweep): filled on first use.
+    orders: Option<Vec<OnceLock<Order>>>,
 }
 
 /// One order's reduced LQR gain (None: its reduced Riccati equation had no stabilising
@@ -271,8 +295,24 @@ struct Order {
     spectrum: Option<Result<ClosedLoopSpectrum, LtiError>>,
 }
 
+/// An [`Order`] kept in a sweep's cache or computed for one use.
+enum OrderRef<'a> {
+    Kept(&'a Order),
+    Fresh(Order),
+}
+
+impl std::ops::Deref for OrderRef<'_> {
+    type Target = Order;
+    fn deref(&self) -> &Order {
+        match self {
+            OrderRef::Kept(o) => o,
+            OrderRef::Fresh(o) => o,
+        }
+    }
+}
+
 impl Prepared {
-    fn new(sys: StateSpace, q: &Mat, rw: &Mat, eps: f64) -> Result<Prepared, LtiError> {
+    fn new(sys: StateSpace, q: &Mat, rw: &Mat, eps: f64, keep: bool) -> Result<Prepared, LtiError> {
         let open_loop_poles = sys.spectrum()?;
         let fb = stabilise_and_balance(&sys, eps)?;
         let tb = &fb.bal.tb;
@@ -280,7 +320,7 @@ impl Prepared {
         let qb = super::util::symmetrise((tb * q * tb.transpose()).as_ref());
         let r_llt = weight_factor(rw)?;
         Ok(Prepared {
-            orders: (0..=sys.n()).map(|_| OnceLock::new()).collect(),
+            orders: keep.then(|| (0..=sys.n()).map(|_| OnceLock::new()).collect()),
             sys,
             open_loop_poles,
             fb,
@@ -289,25 +329,32 @@ impl Prepared {
         })
     }
 
-    fn order(&self, r: usize) -> &Order {
-        self.orders[r].get_or_init(|| {
-            let (ar, br, _, _, tr) = self.fb.truncate(r);
-            let qr = self.qb.as_ref().submatrix(0, 0, r, r);
-            // Only a stabilising gain matters while searching, so the reduced Riccati
-            // equations get a single refinement step.
-            match reduced_gain(&ar, &br, qr, &self.r_llt, self.sys.m(), Refine::Light) {
-                Ok(kr) => Order {
-                    spectrum: Some(ClosedLoopSpectrum::new(
-                        closed_loop(&self.sys, &kr, &tr).as_ref(),
-                    )),
-                    gain: Some(kr),
-                },
-                Err(_) => Order {
-                    gain: None,
-                    spectrum: None,
-                },
-            }
-        })
+    /// Order r's gain and spectrum: kept in a sweep, computed afresh (and dropped after use)
+    /// in a single MSR run, which never asks twice and so keeps its memory warm instead.
+    fn order(&self, r: usize) -> OrderRef<'_> {
+        match &self.orders {
+            Some(orders) => OrderRef::Kept(orders[r].get_or_init(|| self.compute_order(r))),
+            None => OrderRef::Fresh(self.compute_order(r)),
+        }
+    }
+
+    fn compute_order(&self, r: usize) -> Order {
+        let (ar, br, _, _, tr) = self.fb.truncate(r);
+        let qr = self.qb.as_ref().submatrix(0, 0, r, r);
+        // Only a stabilising gain matters while searching, so the reduced Riccati equations get
+        // a single refinement step.
+        match reduced_gain(&ar, &br, qr, &self.r_llt, self.sys.m(), Refine::Light) {
+            Ok(kr) => Order {
+                spectrum: Some(ClosedLoopSpectrum::new(
+                    closed_loop(&self.sys, &kr, &tr).as_ref(),
+                )),
+                gain: Some(kr),
+            },
+            Err(_) => Order {
+                gain: None,
+                spectrum: None,
+            },
+        }
     }
 
     /// [`msr`] without the rounding check, at one criterion.
@@ -317,7 +364,7 @@ impl Prepared {
         let mut abscissa = Vec::new();
         let mut checks = Vec::new();
         let mut decided = true;
-        let mut found: Option<(usize, &Mat, Option<Vec<Pole>>)> = None;
+        let mut found: Option<(usize, Mat, Option<Vec<Pole>>)> = None;
         for r in open_loop.unstable..=n {
             let order = self.order(r);
             let (Some(kr), Some(spectrum)) = (&order.gain, &order.spectrum) else {
@@ -334,7 +381,7 @@ impl Prepared {
             if found.is_none() {
                 match test.verdict {
                     StabilityVerdict::Stable => {
-                        found = Some((r, kr, poles));
+                        found = Some((r, kr.clone(), poles));
                         if !scan_all {
                             break;
                         }
@@ -370,7 +417,7 @@ impl Prepared {
             &self.sys,
             &self.fb,
             r_min,
-            kr.clone(),
+            kr,
             poles,
             (open_loop, self.open_loop_poles.clone()),
             tried,
