@@ -75,7 +75,19 @@ fn bench(c: &mut Criterion) {
     // The shipped settings, rounding check included; it reruns nothing here, since at 1e-9 no
     // task's answer is decided by its bounds.
     let tol_1e9 = MsrOptions::default();
-    g.bench_function("table1_four_tasks", |b| b.iter(|| table1(&tol_1e9)));
+    // MSR runs independent pieces (orders, reruns, the FBR beside the open-loop spectrum) side
+    // by side on rayon's threads: one thread for the one-core targets, every core for the
+    // `_all_cores` figures.
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    g.bench_function("table1_four_tasks", |b| {
+        b.iter(|| one_thread.install(|| table1(&tol_1e9)))
+    });
+    g.bench_function("table1_four_tasks_all_cores", |b| {
+        b.iter(|| table1(&tol_1e9))
+    });
     // At pole_tol 1e-9 rounding cannot decide humanoid34's orders 14..26, so MSR scans on to
     // the first proven-stable order; at 1e-8 (the smallest that decides) it stops at 14.
     // Without the rounding check (as in the README's earlier entries), then with it: at 1e-8
@@ -86,18 +98,12 @@ fn bench(c: &mut Criterion) {
         ..MsrOptions::default()
     };
     g.bench_function("table1_four_tasks_pole_tol_1e-8", |b| {
-        b.iter(|| table1(&tol_1e8))
+        b.iter(|| one_thread.install(|| table1(&tol_1e8)))
     });
     let tol_1e8_checked = MsrOptions {
         pole_tol: 1e-8,
         ..MsrOptions::default()
     };
-    // The reruns run in parallel on rayon's threads: one thread for the one-core figure, then
-    // every core.
-    let one_thread = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .expect("a one-thread pool");
     g.bench_function("table1_four_tasks_pole_tol_1e-8_rounding_check", |b| {
         b.iter(|| one_thread.install(|| table1(&tol_1e8_checked)))
     });

@@ -98,6 +98,12 @@ fn algorithm_only() -> MsrOptions {
 
 fn bench_msr(c: &mut Criterion) {
     faer::set_global_parallelism(faer::Par::Seq);
+    // MSR runs independent pieces side by side on rayon's threads; one thread for the one-core
+    // figures, every core for the `_all_cores` ones.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
     let mut group = c.benchmark_group("msr");
     group
         .sample_size(10)
@@ -115,7 +121,9 @@ fn bench_msr(c: &mut Criterion) {
         group.bench_with_input(
             BenchmarkId::new(format!("n{n}_m{m}"), n),
             &sys,
-            |bch, sys| bch.iter(|| msr(black_box(sys), &opts).expect("stabilisable")),
+            |bch, sys| {
+                bch.iter(|| one.install(|| msr(black_box(sys), &opts).expect("stabilisable")))
+            },
         );
     }
     let sys = humanoid_like(7);
@@ -128,7 +136,7 @@ fn bench_msr(c: &mut Criterion) {
         res.abscissa.len()
     );
     group.bench_function("humanoid_like_n44_m22", |bch| {
-        bch.iter(|| msr(black_box(&sys), &opts).expect("stabilisable"))
+        bch.iter(|| one.install(|| msr(black_box(&sys), &opts).expect("stabilisable")))
     });
     // TMSR: the same system with a 6-row task output (like the CoM task): many orders tried.
     let mut rng = Rng(99);
@@ -141,7 +149,7 @@ fn bench_msr(c: &mut Criterion) {
         res.abscissa.len()
     );
     group.bench_function("tmsr_humanoid_like_n44_p6", |bch| {
-        bch.iter(|| msr(black_box(&task), &opts).expect("stabilisable"))
+        bch.iter(|| one.install(|| msr(black_box(&task), &opts).expect("stabilisable")))
     });
     if let Some(talos) = talos_whole() {
         let res = msr(&talos, &opts).expect("TALOS is stabilisable");
@@ -155,10 +163,16 @@ fn bench_msr(c: &mut Criterion) {
         );
         let name = format!("talos_whole_n{}_m{}", talos.n(), talos.m());
         group.bench_function(&name, |bch| {
+            bch.iter(|| one.install(|| msr(black_box(&talos), &opts).expect("stabilisable")))
+        });
+        group.bench_function(format!("{name}_all_cores"), |bch| {
             bch.iter(|| msr(black_box(&talos), &opts).expect("stabilisable"))
         });
         let checked = MsrOptions::default();
         group.bench_function(format!("{name}_rounding_check"), |bch| {
+            bch.iter(|| one.install(|| msr(black_box(&talos), &checked).expect("stabilisable")))
+        });
+        group.bench_function(format!("{name}_rounding_check_all_cores"), |bch| {
             bch.iter(|| msr(black_box(&talos), &checked).expect("stabilisable"))
         });
     }

@@ -85,10 +85,18 @@ pub(crate) fn balance_with(
             detail: "balanced truncation needs a stable system; this A is anti-stable".to_string(),
         });
     }
-    let p = solver.solve((b * b.transpose()).as_ref())?;
-    let q = solver.solve_transposed((c.transpose() * c).as_ref())?;
-    let lp = sqrt_factor(&p, "controllability")?;
-    let lq = sqrt_factor(&q, "observability")?;
+    // The two gramians and their factors are independent: side by side when rayon has a
+    // second thread.
+    let (p, q) = rayon::join(
+        || solver.solve((b * b.transpose()).as_ref()),
+        || solver.solve_transposed((c.transpose() * c).as_ref()),
+    );
+    let (p, q) = (p?, q?);
+    let (lp, lq) = rayon::join(
+        || sqrt_factor(&p, "controllability"),
+        || sqrt_factor(&q, "observability"),
+    );
+    let (lp, lq) = (lp?, lq?);
     let svd = (lq.transpose() * &lp)
         .svd()
         .map_err(|_| LtiError::NoConvergence {

@@ -313,8 +313,10 @@ impl std::ops::Deref for OrderRef<'_> {
 
 impl Prepared {
     fn new(sys: StateSpace, q: &Mat, rw: &Mat, eps: f64, keep: bool) -> Result<Prepared, LtiError> {
-        let open_loop_poles = sys.spectrum()?;
-        let fb = stabilise_and_balance(&sys, eps)?;
+        // Independent: side by side when rayon has a second thread.
+        let (open_loop_poles, fb) =
+            rayon::join(|| sys.spectrum(), || stabilise_and_balance(&sys, eps));
+        let (open_loop_poles, fb) = (open_loop_poles?, fb?);
         let tb = &fb.bal.tb;
         // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.
         let qb = super::util::symmetrise((tb * q * tb.transpose()).as_ref());
@@ -365,29 +367,40 @@ impl Prepared {
         let mut checks = Vec::new();
         let mut decided = true;
         let mut found: Option<(usize, Mat, Option<Vec<Pole>>)> = None;
-        for r in open_loop.unstable..=n {
-            let order = self.order(r);
-            let (Some(kr), Some(spectrum)) = (&order.gain, &order.spectrum) else {
-                abscissa.push((r, f64::NAN));
-                checks.push((r, None));
-                continue;
+        // Orders are tried in batches of rayon's thread count, each batch side by side and then
+        // read in order, so the answer and the orders reported are those of one at a time; at
+        // most one batch's orders past r_min are computed for nothing.
+        let orders: Vec<usize> = (open_loop.unstable..=n).collect();
+        let batch = rayon::current_num_threads().max(1);
+        'scan: for chunk in orders.chunks(batch) {
+            let computed: Vec<OrderRef<'_>> = if chunk.len() == 1 {
+                vec![self.order(chunk[0])]
+            } else {
+                chunk.par_iter().map(|&r| self.order(r)).collect()
             };
-            let (test, poles) = spectrum
-                .as_ref()
-                .map_err(Clone::clone)?
-                .stability_with_poles(threshold);
-            abscissa.push((r, test.abscissa));
-            checks.push((r, Some(test)));
-            if found.is_none() {
-                match test.verdict {
-                    StabilityVerdict::Stable => {
-                        found = Some((r, kr.clone(), poles));
-                        if !scan_all {
-                            break;
+            for (&r, order) in chunk.iter().zip(&computed) {
+                let (Some(kr), Some(spectrum)) = (&order.gain, &order.spectrum) else {
+                    abscissa.push((r, f64::NAN));
+                    checks.push((r, None));
+                    continue;
+                };
+                let (test, poles) = spectrum
+                    .as_ref()
+                    .map_err(Clone::clone)?
+                    .stability_with_poles(threshold);
+                abscissa.push((r, test.abscissa));
+                checks.push((r, Some(test)));
+                if found.is_none() {
+                    match test.verdict {
+                        StabilityVerdict::Stable => {
+                            found = Some((r, kr.clone(), poles));
+                            if !scan_all {
+                                break 'scan;
+                            }
                         }
+                        StabilityVerdict::Undecided => decided = false,
+                        StabilityVerdict::Unstable => {}
                     }
-                    StabilityVerdict::Undecided => decided = false,
-                    StabilityVerdict::Unstable => {}
                 }
             }
         }
