@@ -184,8 +184,8 @@ impl MsrSweep {
             // near-equal Hankel singular values (the truncated subspace) by far more than the
             // closed loop's eigenvalue bounds, which take Kr and Tr as exact. Rerunning on data
             // perturbed at rounding level samples that spread: an answer that moves is
-            // rounding's. The reruns run in parallel, as many at a time as rayon has threads, so that an
-            // answer the first rerun moves costs no more wall time than one rerun.
+            // rounding's. The reruns run in batches of rayon's thread count, so that an answer
+            // the first rerun moves costs no more wall time than one rerun.
             let batch = rayon::current_num_threads().max(1);
             'batches: for (b, slots) in self.reruns.chunks(batch).enumerate() {
                 let reruns: Vec<Rerun> = slots
@@ -206,9 +206,7 @@ impl MsrSweep {
         }
         Ok(res)
     }
-}
 
-impl MsrSweep {
     /// Rerun `k` (seed `k + 1`) of the rounding check at one criterion, its system prepared on
     /// first use.
     fn rerun(

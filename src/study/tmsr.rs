@@ -112,8 +112,9 @@ pub struct Criterion {
     pub r_min: Option<usize>,
     /// r_min decided by the eigenvalue bounds and by the rounding check.
     pub decided: bool,
-    /// r_min of each rerun of the rounding check (empty: not run).
-    pub reruns: Vec<Option<usize>>,
+    /// Each rerun of the rounding check: its r_min and whether its own bounds decided it
+    /// (empty: not run).
+    pub reruns: Vec<lti::Rerun>,
 }
 
 impl Criterion {
@@ -140,19 +141,24 @@ impl Criterion {
     }
 }
 
-fn rerun_orders(r: &lti::MsrResult) -> Vec<Option<usize>> {
-    r.rounding_reruns.iter().map(|k| k.r_min).collect()
+fn rerun_orders(r: &lti::MsrResult) -> Vec<lti::Rerun> {
+    r.rounding_reruns.clone()
 }
 
-/// The reruns' r_min as a table cell: "14 14 15 14", "none" for a rerun with no answer, and
-/// "not run" when the check did not run.
-fn reruns_cell(reruns: &[Option<usize>]) -> String {
+/// The reruns' r_min as a table cell: "14 14 15 14", with "?" after an r_min its rerun's own
+/// bounds did not decide ("14 14?"), "none" for a rerun with no answer, and "not run" when the
+/// check did not run. The list ends at the first rerun that does not agree.
+fn reruns_cell(reruns: &[lti::Rerun]) -> String {
     if reruns.is_empty() {
         return "not run".to_string();
     }
     reruns
         .iter()
-        .map(|k| k.map_or("none".to_string(), |k| k.to_string()))
+        .map(|k| match k.r_min {
+            None => "none".to_string(),
+            Some(r) if k.decided => r.to_string(),
+            Some(r) => format!("{r}?"),
+        })
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -181,9 +187,10 @@ pub struct TaskResult {
     /// Decided by the eigenvalue bounds of this run alone.
     #[serde(default)]
     pub decided_by_bounds: bool,
-    /// r_min of each rerun of the rounding check (empty: not run).
+    /// Each rerun of the rounding check: its r_min and whether its own bounds decided it
+    /// (empty: not run).
     #[serde(default)]
-    pub reruns: Vec<Option<usize>>,
+    pub reruns: Vec<lti::Rerun>,
     /// `(abscissa, bound)` of the closed loop at r_min and at r_min - 1.
     #[serde(default)]
     pub at_r_min: Option<(f64, f64)>,
@@ -410,7 +417,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
                 .map(|r| {
                     serde_json::json!({"task": r.task, "outputs": r.outputs, "r_min": r.r_min,
                     "decided": r.decided, "decided_by_bounds": r.decided_by_bounds,
-                    "rounding_reruns_r_min": r.reruns, "at_r_min": r.at_r_min, "below_r_min": r.below_r_min,
+                    "rounding_reruns": r.reruns, "at_r_min": r.at_r_min, "below_r_min": r.below_r_min,
                     "error": r.error, "margins": r.margins, "pole_tols": r.tols,
                     "seconds": r.seconds})
                 })
@@ -790,7 +797,7 @@ fn shown_r_min(r: &TaskResult, tol: f64) -> String {
             let why = if r.decided_by_bounds {
                 format!(
                     "its bounds prove {k}, but reruns on rounding-level perturbations of A give \
-                     {}",
+                     {} ('?': not decided by the rerun's own bounds)",
                     reruns_cell(&r.reruns)
                 )
             } else {
@@ -896,7 +903,7 @@ fn add_findings(ctx: &mut StudyContext, results: &[TaskResult], tol: f64) {
             if !moved.is_empty() {
                 why.push(format!(
                     "{} (proven by its bounds, but reruns on rounding-level perturbations of A \
-                 give another r_min)",
+                 do not all prove the same r_min)",
                     moved.join(", ")
                 ));
             }
@@ -1153,4 +1160,24 @@ struct AbscissaRow {
     r: usize,
     abscissa_per_s: f64,
     abscissa_bound_per_s: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reruns_cell_marks_what_a_rerun_did_not_decide() {
+        let rerun = |r_min, decided| lti::Rerun { r_min, decided };
+        assert_eq!(reruns_cell(&[]), "not run");
+        assert_eq!(
+            reruns_cell(&[rerun(Some(14), true), rerun(Some(15), true)]),
+            "14 15"
+        );
+        assert_eq!(
+            reruns_cell(&[rerun(Some(14), true), rerun(Some(14), false)]),
+            "14 14?"
+        );
+        assert_eq!(reruns_cell(&[rerun(None, false)]), "none");
+    }
 }
