@@ -652,6 +652,43 @@ mod tests {
         StateSpace::new(a, b, c).unwrap()
     }
 
+    /// Orders and reruns run in batches of rayon's thread count; the answer, the orders tried
+    /// and the reruns listed are the same on one thread as on three.
+    #[test]
+    fn the_answer_does_not_depend_on_the_thread_count() {
+        let sys = system();
+        let on = |threads: usize, opts: &MsrOptions| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| msr(&sys, opts).unwrap())
+        };
+        for opts in [
+            MsrOptions::default(),
+            MsrOptions {
+                scan_all: true,
+                ..Default::default()
+            },
+            MsrOptions {
+                stability_margin: 0.2,
+                ..Default::default()
+            },
+        ] {
+            let (one, three) = (on(1, &opts), on(3, &opts));
+            let bits = |r: &MsrResult| {
+                r.abscissa
+                    .iter()
+                    .map(|(k, x)| (*k, x.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&one), bits(&three));
+            assert_eq!(one.rounding_reruns, three.rounding_reruns);
+            assert_eq!((one.r_min, one.decided), (three.r_min, three.decided));
+            assert!(one.abscissa.len() > 1 || !opts.scan_all);
+        }
+    }
+
     /// A sweep's cached FBR, gains, spectra and reruns give, at every criterion and whatever
     /// the order the criteria come in, what a fresh MSR gives: the same bits.
     #[test]
