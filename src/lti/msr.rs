@@ -235,7 +235,17 @@ impl MsrSweep {
         };
         let fresh;
         let prepared = if self.keep {
-            slot.get_or_init(prepare)
+            // Prepared outside the cell's initialisation: preparing joins rayon tasks, and a
+            // thread that steals work while it holds a cell's initialisation could meet that
+            // cell again (two criteria run at once) and deadlock. Two threads may then both
+            // prepare the same system, with the same result; the first to finish fills the cell.
+            match slot.get() {
+                Some(p) => p,
+                None => {
+                    let p = prepare();
+                    slot.get_or_init(|| p)
+                }
+            }
         } else {
             fresh = prepare();
             &fresh
@@ -687,6 +697,46 @@ mod tests {
             assert_eq!((one.r_min, one.decided), (three.r_min, three.decided));
             assert!(one.abscissa.len() > 1 || !opts.scan_all);
         }
+    }
+
+    /// Criteria of one sweep run from several threads at once, each reaching the rounding
+    /// check: every answer is a fresh MSR's.
+    #[test]
+    fn criteria_run_at_once_from_several_threads_agree_with_fresh_runs() {
+        let sys = system();
+        let opts = MsrOptions::default();
+        let sweep = MsrSweep::new(&sys, &opts).unwrap();
+        let criteria = [(1e-9, 0.0), (1e-9, 1e-3), (1e-6, 0.0), (1e-9, 0.0)];
+        let sweep = &sweep;
+        let swept: Vec<_> = std::thread::scope(|scope| {
+            let handles: Vec<_> = criteria
+                .iter()
+                .map(|&(tol, margin)| scope.spawn(move || sweep_run(sweep, tol, margin)))
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        for (&(tol, margin), got) in criteria.iter().zip(swept) {
+            let fresh = msr(
+                &sys,
+                &MsrOptions {
+                    pole_tol: tol,
+                    stability_margin: margin,
+                    ..opts.clone()
+                },
+            )
+            .map(|r| (r.r_min, r.decided, r.rounding_reruns));
+            assert_eq!(got, fresh, "{tol} {margin}");
+        }
+    }
+
+    fn sweep_run(
+        sweep: &MsrSweep,
+        tol: f64,
+        margin: f64,
+    ) -> Result<(usize, bool, Vec<Rerun>), LtiError> {
+        sweep
+            .run(tol, margin, false)
+            .map(|r| (r.r_min, r.decided, r.rounding_reruns))
     }
 
     /// A sweep's cached FBR, gains, spectra and reruns give, at every criterion and whatever
