@@ -61,15 +61,18 @@ fn bench(c: &mut Criterion) {
     let lin = linearize(&robot, &opts).expect("linearize");
     let min = minimal_realization(&lin).expect("minimal");
     let tasks = tasks();
+    // The four task systems, built once: the benches time MSR alone.
+    let systems: Vec<StateSpace> = tasks
+        .iter()
+        .map(|(name, spec)| {
+            let out = task_output(&lin, name, spec).expect("task");
+            StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).expect("system")
+        })
+        .collect();
     let table1 = |opts: &MsrOptions| {
-        tasks
+        systems
             .iter()
-            .map(|(name, spec)| {
-                let out = task_output(&lin, name, spec).expect("task");
-                let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c))
-                    .expect("system");
-                msr(black_box(&sys), opts).expect("msr").r_min
-            })
+            .map(|sys| msr(black_box(sys), opts).expect("msr").r_min)
             .collect::<Vec<_>>()
     };
     // The shipped settings, rounding check included; it reruns nothing here, since at 1e-9 no
@@ -115,13 +118,6 @@ fn bench(c: &mut Criterion) {
     // What `stance study studies/tmsr_table1.toml` computes per task: the main answer with
     // scan_all, then four stability margins and six pole tolerances, each with the rounding
     // check. Through one MsrSweep (as the study does), then as eleven separate MSR runs.
-    let systems: Vec<StateSpace> = tasks
-        .iter()
-        .map(|(name, spec)| {
-            let out = task_output(&lin, name, spec).expect("task");
-            StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).expect("system")
-        })
-        .collect();
     let margins = [0.0, 1e-6, 1e-3, 1e-2];
     let tols = [1e-9, 3e-9, 1e-8, 3e-8, 1e-7, 1e-6];
     let criteria: Vec<(f64, f64, bool)> = std::iter::once((1e-9, 0.0, true))
@@ -162,11 +158,8 @@ fn bench(c: &mut Criterion) {
     g.finish();
 
     let reduced = |name: &str| {
-        let (_, spec) = tasks.iter().find(|(n, _)| *n == name).expect("task");
-        let out = task_output(&lin, name, spec).expect("task");
-        let sys =
-            StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).expect("system");
-        ReducedModel::from_msr(&msr(&sys, &tol_1e8).expect("msr"), &min.um)
+        let k = tasks.iter().position(|(n, _)| *n == name).expect("task");
+        ReducedModel::from_msr(&msr(&systems[k], &tol_1e8).expect("msr"), &min.um)
     };
     let (whole, com) = (reduced("whole"), reduced("com"));
     let plant = Plant::new(&robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref())).expect("plant");

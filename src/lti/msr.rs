@@ -8,7 +8,8 @@
 
 use super::care::Refine;
 use super::eig::{
-    ClosedLoopSpectrum, Pole, PoleCounts, Stability, StabilityVerdict, eigvals, expand, pole_counts,
+    ClosedLoopSpectrum, Pole, PoleCounts, Stability, StabilityVerdict, eigvals, expand,
+    pole_counts, stability_with_poles,
 };
 use super::error::LtiError;
 use super::fbr::{FbrBalanced, stabilise_and_balance};
@@ -136,7 +137,6 @@ pub fn msr(sys: &StateSpace, opts: &MsrOptions) -> Result<MsrResult, LtiError> {
 /// k criteria costs one MSR's FBR instead of k, and every result is bit for bit what [`msr`]
 /// gives with those settings. Its caches fill as criteria reach them, from any thread.
 pub struct MsrSweep {
-    keep: bool,
     q: Mat,
     rw: Mat,
     opts: MsrOptions,
@@ -159,7 +159,6 @@ impl MsrSweep {
         let (q, rw) = checked_weights(sys, opts)?;
         let base = Prepared::new(sys.clone(), &q, &rw, opts.fbr_regularization, keep)?;
         Ok(MsrSweep {
-            keep,
             reruns: (0..opts.rounding_runs).map(|_| OnceLock::new()).collect(),
             q,
             rw,
@@ -228,13 +227,13 @@ impl MsrSweep {
                     &self.q,
                     &self.rw,
                     self.opts.fbr_regularization,
-                    self.keep,
+                    self.base.keeps(),
                 )
             })
             .ok()
         };
         let fresh;
-        let prepared = if self.keep {
+        let prepared = if self.base.keeps() {
             // Prepared outside the cell's initialisation: preparing joins rayon tasks, and a
             // thread that steals work while it holds a cell's initialisation could meet that
             // cell again (two criteria run at once) and deadlock. Two threads may then both
@@ -339,6 +338,11 @@ impl Prepared {
         })
     }
 
+    /// Whether it keeps what its orders compute (a sweep) or drops it after use (one MSR run).
+    fn keeps(&self) -> bool {
+        self.orders.is_some()
+    }
+
     /// Order r's gain and spectrum: kept in a sweep, computed afresh (and dropped after use)
     /// in a single MSR run, which never asks twice and so keeps its memory warm instead.
     fn order(&self, r: usize) -> OrderRef<'_> {
@@ -348,6 +352,8 @@ impl Prepared {
         }
     }
 
+    /// Runs inside its cell's initialisation in a sweep, so it must not join rayon tasks (a
+    /// thread that steals work there could meet the same cell again; see `MsrSweep::rerun`).
     fn compute_order(&self, r: usize) -> Order {
         let (ar, br, _, _, tr) = self.fb.truncate(r);
         let qr = self.qb.as_ref().submatrix(0, 0, r, r);
@@ -583,7 +589,7 @@ fn closed_loop_test(
     tr: &Mat,
     threshold: f64,
 ) -> Result<(Stability, Option<Vec<Pole>>), LtiError> {
-    Ok(ClosedLoopSpectrum::new(closed_loop(sys, kr, tr).as_ref())?.stability_with_poles(threshold))
+    stability_with_poles(closed_loop(sys, kr, tr).as_ref(), threshold)
 }
 
 fn closed_loop(sys: &StateSpace, kr: &Mat, tr: &Mat) -> Mat {

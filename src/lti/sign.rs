@@ -6,9 +6,9 @@
 //! `c_k = |det A_k|^{1/n}` (Byers 1987) shortens the slow initial phase; it is switched off once
 //! a step is small, where it would only perturb the quadratic phase. The iteration stops one
 //! step after the relative step first falls below [`STEP_TOL`]: with quadratic convergence that
-//! extra step reaches rounding level. It stops at once when Newton's
-//! error recursion already puts the iterate at rounding level, and when unscaled steps below
-//! [`STAGNATION_TOL`] stop shrinking (an ill-conditioned sign function's rounding floor). A matrix that a permutation
+//! extra step reaches rounding level. It stops at once when Newton's error recursion already
+//! puts the iterate at rounding level, and when unscaled steps below [`STAGNATION_TOL`] stop
+//! shrinking (an ill-conditioned sign function's rounding floor). A matrix that a permutation
 //! turns into `[[0, X], [Y, 0]]` (the Hamiltonians of undamped mechanical systems, as every
 //! humanoid here) is iterated on `X` and `Y` alone.
 

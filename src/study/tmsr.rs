@@ -124,7 +124,7 @@ impl Criterion {
                 value,
                 r_min: Some(r.r_min),
                 decided: r.decided,
-                reruns: rerun_orders(r),
+                reruns: r.rounding_reruns.clone(),
             },
             Err(_) => Criterion {
                 value,
@@ -139,10 +139,6 @@ impl Criterion {
     fn settled(&self) -> bool {
         self.r_min.is_some() && self.decided
     }
-}
-
-fn rerun_orders(r: &lti::MsrResult) -> Vec<lti::Rerun> {
-    r.rounding_reruns.clone()
 }
 
 /// The reruns' r_min as a table cell: "14 14 15 14", with "?" after an r_min its rerun's own
@@ -277,7 +273,7 @@ pub fn run_task(
             res.r_min = Some(r.r_min);
             res.decided = r.decided;
             res.decided_by_bounds = r.decided_by_bounds;
-            res.reruns = rerun_orders(&r);
+            res.reruns = r.rounding_reruns.clone();
             res.at_r_min = pair(r.r_min);
             res.below_r_min = r.r_min.checked_sub(1).and_then(pair);
             res.abscissa_bound = r
