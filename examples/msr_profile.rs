@@ -1,9 +1,9 @@
 //! Runs MSR repeatedly on the humanoid34 Table I tasks (pole_tol 1e-8) and on TALOS `whole`,
 //! single-threaded, for a profiler (`perf record -g`) or plain wall-clock figures.
 //!
-//! `cargo run --release --example msr_profile -- [humanoid|humanoid9|talos] [reps]`
+//! `cargo run --release --example msr_profile -- [humanoid|humanoid9|talos|talos0] [reps]`
 //! (`humanoid9`: the Table I tasks at the shipped pole_tol 1e-9, where MSR scans undecided
-//! orders). `eig` and `lyap` time the pieces most of MSR is made of on TALOS's LQR closed loop
+//! orders; `talos0`: TALOS without the rounding check, the algorithm alone). `eig` and `lyap` time the pieces most of MSR is made of on TALOS's LQR closed loop
 //! (52 x 52, `Q = I`, `R = I`): the bounded eigenvalue solve and the Schur-based Lyapunov
 //! solver. With `reps` 0 it prints the abscissa of every order MSR tried, to compare builds.
 
@@ -66,6 +66,13 @@ fn main() {
     }
     let (systems, opts) = match which.as_str() {
         "talos" => (talos(), MsrOptions::default()),
+        "talos0" => (
+            talos(),
+            MsrOptions {
+                rounding_runs: 0,
+                ..Default::default()
+            },
+        ),
         "humanoid9" => (humanoid34(), MsrOptions::default()),
         _ => (
             humanoid34(),

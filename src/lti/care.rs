@@ -195,15 +195,26 @@ pub(crate) fn care_g(
         Refine::Full => 6,
         Refine::Light => 1,
     };
-    let (mut res, mut scale) = residual(a, g, q, x.as_ref());
+    // With a second thread and a caller that wants Z (FBR), each X's closed loop is factored
+    // beside its residual: the next Newton step or the Hurwitz test reads that form, and only
+    // an accepted chord step (rare; it moves X again) leaves it unread. One thread factors
+    // only when a step or the test needs it. The forms are the same either way, bit for bit.
+    let speculate = want_z && refine == Refine::Full && rayon::current_num_threads() > 1;
+    let residual_and_form = |x: &Mat| {
+        if speculate {
+            rayon::join(|| residual(a, g, q, x.as_ref()), || factor(a, g, x))
+        } else {
+            (residual(a, g, q, x.as_ref()), None)
+        }
+    };
+    let ((mut res, mut scale), mut current) = residual_and_form(&x);
     // The factored Lyapunov operator of the closed loop, kept while X moves by less than
     // CHORD_CHANGE: then Ac moves as little, and a step with the old operator gains as much
     // as an exact Newton step, without another closed-loop Schur form.
     let mut solver: Option<LyapSolver> = None;
-    // The closed loop of the current X and its Schur form, while the solver is the one built
-    // from them: when refinement ends without moving X, the Hurwitz test takes this form
-    // instead of computing it again.
-    let mut current: Option<(Mat, RealSchur)> = None;
+    // `current`: the closed loop of the current X and its Schur form (with Z), once computed:
+    // when refinement ends without moving X, the Hurwitz test takes this form instead of
+    // computing it again.
     // t |E|_F of the last accepted step: refinement converges while it at least halves.
     let mut previous_change = f64::INFINITY;
     for _ in 0..steps {
@@ -213,15 +224,16 @@ pub(crate) fn care_g(
         }
         let reused = solver.is_some();
         if !reused {
-            let ac = a - g * &x;
-            let Ok(schur) = real_schur(ac.as_ref(), true) else {
+            if current.is_none() {
+                current = factor(a, g, &x);
+            }
+            let Some((ac, schur)) = &current else {
                 break;
             };
             solver = match LyapSolver::from_schur(ac.clone(), schur.clone()) {
                 Ok(s) => Some(s),
                 Err(_) => break,
             };
-            current = Some((ac, schur));
         }
         let Some(lyap) = &solver else { break };
         // Ac^T E + E Ac + R(X) = 0 is the exact Newton step for the Riccati operator. Its
@@ -242,7 +254,7 @@ pub(crate) fn care_g(
             break;
         }
         let x1 = symmetrise(Mat::from_fn(n, n, |i, j| x[(i, j)] + t * e[(i, j)]).as_ref());
-        let (res1, scale1) = residual(a, g, q, x1.as_ref());
+        let ((res1, scale1), form1) = residual_and_form(&x1);
         let rel1 = fro(res1.as_ref()) / scale1;
         // A step that neither lowers the residual nor halves the previous change is not
         // converging; near working precision the residual alone cannot tell (an ill-conditioned
@@ -264,7 +276,7 @@ pub(crate) fn care_g(
         x = x1;
         res = res1;
         scale = scale1;
-        current = None;
+        current = form1;
         previous_change = change;
     }
     let rel = fro(res.as_ref()) / scale;
@@ -304,6 +316,13 @@ pub(crate) fn care_g(
         closed_loop: ac,
         schur,
     })
+}
+
+/// The closed loop `A - G X` and its real Schur form with Z (None: the QR iteration failed).
+fn factor(a: MatRef<'_, f64>, g: MatRef<'_, f64>, x: &Mat) -> Option<(Mat, RealSchur)> {
+    let ac = a - g * x;
+    let schur = real_schur(ac.as_ref(), true).ok()?;
+    Some((ac, schur))
 }
 
 /// argmin over t in [0, 2] of |(1 - t) R - t^2 V|_F.
@@ -427,7 +446,7 @@ mod tests {
 
     /// Whether refinement moved X or not (then the Schur form comes from its last step), the
     /// returned closed loop is `A - G X` for the returned X, bit for bit, and the returned
-    /// Schur form is that closed loop's.
+    /// Schur form is that closed loop's; on one thread and on two (which factors ahead).
     #[test]
     fn the_returned_schur_form_is_that_of_the_returned_closed_loop() {
         // An undamped mechanical system with stiffnesses over six decades, four inputs and a
@@ -470,9 +489,28 @@ mod tests {
         });
         let bs = Mat::from_fn(n, 5, |_, _| next());
         let qs = Mat::from_fn(n, n, |i, j| if i == j { 1.0 + (i % 3) as f64 } else { 0.0 });
+        let pools: Vec<rayon::ThreadPool> = [1, 2]
+            .iter()
+            .map(|&t| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .unwrap()
+            })
+            .collect();
         for (a, b, q) in [(mech, bm, qm), (stiff, bs, qs)] {
             let g = &b * b.transpose();
-            let sol = care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true).unwrap();
+            // One thread factors each closed loop when it is needed, two factor it beside its
+            // residual: the same solution and form either way.
+            let [sol, two] = [0, 1].map(|p| {
+                pools[p].install(|| {
+                    care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true).unwrap()
+                })
+            });
+            assert_eq!(max_abs((&sol.x - &two.x).as_ref()), 0.0);
+            assert_eq!(max_abs((&sol.schur.t - &two.schur.t).as_ref()), 0.0);
+            let z2 = two.schur.z.as_ref().unwrap();
+            assert_eq!(max_abs((sol.schur.z.as_ref().unwrap() - z2).as_ref()), 0.0);
             let ac = &a - &g * &sol.x;
             assert_eq!(max_abs((&ac - &sol.closed_loop).as_ref()), 0.0);
             let z = sol.schur.z.as_ref().unwrap();
