@@ -66,6 +66,7 @@ fn every_study_runs_quick_and_writes_its_outputs() {
                 "{f}"
             );
         }
+        variant_whys_match_the_verdicts(&dir, &summary);
         // No temporary files are left behind.
         for e in std::fs::read_dir(&dir).unwrap() {
             let name = e.unwrap().file_name().into_string().unwrap();
@@ -105,6 +106,7 @@ fn every_study_runs_quick_and_writes_its_outputs() {
             "{id}"
         );
     }
+    map_whys_match_the_maps(&sim, &summary);
     assert!(summary["push_scan"]["interval_everywhere"].is_boolean());
     // The integrator check compares a push bound only where the scan found the survived pushes
     // an interval (elsewhere the bisection's edge follows rounding), and its claim says which
@@ -174,6 +176,82 @@ fn every_study_runs_quick_and_writes_its_outputs() {
 /// Every figure renders to a non-blank PNG of its own size (kept under the target directory to
 /// look at), with its text inside the canvas, no font under 12 px and a caption; the run wrote
 /// the contact sheet of them all.
+/// Where a study ran variants, each claim's `why` says what `claims_by_variant.csv` shows: the
+/// readings under which a claim that fails in the baseline holds, or that none does; or the
+/// readings under which a claim that holds in the baseline does not.
+fn variant_whys_match_the_verdicts(dir: &Path, summary: &serde_json::Value) {
+    let Ok(mut table) = csv::Reader::from_path(dir.join("claims_by_variant.csv")) else {
+        return;
+    };
+    for row in table.records().map(|r| r.unwrap()) {
+        let claim = summary["claims"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["id"] == row[0])
+            .unwrap();
+        let why = claim["why"].as_str().unwrap_or("");
+        let variants: Vec<&str> = row.iter().skip(2).filter(|v| *v != "absent").collect();
+        let held = variants.iter().filter(|v| **v == "reproduced").count();
+        let expect = match (&row[1] == "reproduced", held) {
+            (false, 0) if !variants.is_empty() => "Not reproduced under any",
+            (false, n) if n > 0 => "Reproduced under the reading",
+            (true, n) if n < variants.len() => "Holds under the baseline reading",
+            _ => "",
+        };
+        assert!(
+            why.starts_with(expect),
+            "{}: {why:?}, expected {expect:?}",
+            &row[0]
+        );
+        if expect.is_empty() {
+            assert!(claim["why"].is_null(), "{}: {why}", &row[0]);
+        }
+    }
+}
+
+/// A claim's `why` that reads a success map ("R2 at MSR's order succeeds on k") counts what
+/// the map's CSV holds for that model, order set and the study's lift rule (edge).
+fn map_whys_match_the_maps(sim: &Path, summary: &serde_json::Value) {
+    let mut read = 0;
+    for c in summary["claims"].as_array().unwrap() {
+        let Some(why) = c["why"].as_str() else {
+            continue;
+        };
+        let Some((head, tail)) = why.split_once(" succeeds on ") else {
+            continue;
+        };
+        let k: usize = tail
+            .split(|ch: char| !ch.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let (label, set) = if let Some(h) = head.strip_suffix(" at MSR's order") {
+            (h.rsplit(' ').next().unwrap(), "msr")
+        } else {
+            let h = head.strip_suffix(" at the paper's order").expect(why);
+            (h.rsplit(' ').next().unwrap(), "paper")
+        };
+        let motion = if why.contains("tmsr_sim_map_hip_rock_") {
+            "hip_rock"
+        } else {
+            assert!(why.contains("tmsr_sim_map_arm_swing_"), "{why}");
+            "arm_swing"
+        };
+        let mut map =
+            csv::Reader::from_path(sim.join(format!("success_map_{motion}.csv"))).unwrap();
+        let wins = map
+            .records()
+            .map(|r| r.unwrap())
+            .filter(|r| &r[0] == label && &r[2] == set && &r[6] == "edge" && &r[7] == "success")
+            .count();
+        assert_eq!(wins, k, "{}: {why}", c["id"]);
+        read += 1;
+    }
+    assert!(read > 0, "no claim's why reads a success map");
+}
+
 fn figures_render(out: &Path, outcomes: &[stance::study::Outcome]) {
     use stance::report::raster;
     let pngs = Path::new(env!("CARGO_TARGET_TMPDIR")).join("figures-png");

@@ -186,6 +186,7 @@ const STYLE: &str = concat!(
     "th{background:#f3f3f3}td.ok{background:#dff5df}td.bad{background:#fbe0e0}td.na{background:#eee}",
     "td.ok,td.bad,td.na{white-space:nowrap}",
     ".note{color:#666;font-size:.85em}.failed{color:#a00;font-weight:bold}",
+    ".why{color:#555;font-size:.85em;margin-top:.3em}",
     ".quick{background:#fff3c4;padding:0 .4em;border-radius:3px;font-size:.8em}",
     "table.data td{font-family:ui-monospace,monospace;font-size:.8em;overflow-wrap:normal}",
     ".scroll{overflow-x:auto;max-width:100%}",
@@ -424,12 +425,25 @@ fn claim_row(s: &Summary, c: &Claim) -> String {
         } else {
             ""
         },
-        escape(&c.claim),
+        claim_text(c),
         escape(&c.paper_value),
         escape(&c.ours),
         verdict_cell(c),
         claim_links(s, c)
     )
+}
+
+/// The claim and, below it, what the study found about its verdict; a paper claim that differs
+/// with nothing found says so, so that no "differs" reads as explained when it is not.
+fn claim_text(c: &Claim) -> String {
+    let why = match (&c.why, c.verdict, c.kind) {
+        (Some(w), _, _) => format!("<div class=\"why\">Why: {}</div>", escape(w)),
+        (None, Verdict::Differs, ClaimKind::Paper) => {
+            "<div class=\"why\">Why: not established by this study's results.</div>".to_string()
+        }
+        _ => String::new(),
+    };
+    format!("{}{why}", escape(&c.claim))
 }
 
 /// Per paper, its claims; then our checks and derived rows, uncounted; and the FAILED studies.
@@ -738,5 +752,26 @@ mod tests {
         let links = claim_links(&s, &c);
         assert!(links.contains("href=\"#fig-s-f-svg\""), "{links}");
         assert!(!links.contains("missing.csv"), "{links}");
+    }
+
+    #[test]
+    fn a_claim_shows_why_and_an_unexplained_difference_says_so() {
+        let mut explained = claim("e", "TMSR", ClaimKind::Paper, Verdict::Differs);
+        explained.explain("Reproduced under <b>utr_feedback</b>.");
+        explained.explain("Second sentence.");
+        let bare = claim("b", "TMSR", ClaimKind::Paper, Verdict::Differs);
+        let check = claim("c", "TMSR", ClaimKind::Check, Verdict::Differs);
+        let fine = claim("f", "TMSR", ClaimKind::Paper, Verdict::Reproduced);
+        let h = index_of(&[summary("s", "tmsr", vec![explained, bare, check, fine])]);
+        assert!(
+            h.contains("Why: Reproduced under &lt;b&gt;utr_feedback&lt;/b&gt;. Second sentence."),
+            "the why is escaped and its sentences joined"
+        );
+        // Listed twice (the papers' claims, the study's own table): one unexplained paper
+        // claim, and neither the check nor the reproduced claim is marked.
+        assert_eq!(h.matches("Why: not established").count(), 2);
+        // Summaries without the field still read.
+        let old: Summary = serde_json::from_value(summary("s", "tmsr", vec![])).unwrap();
+        assert!(old.claims.is_empty());
     }
 }

@@ -128,6 +128,11 @@ pub struct Claim {
     /// The table (a file of the study's folder) that holds this claim's numbers.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub table: Option<String>,
+    /// What the study found about this verdict, computed from its results: the readings
+    /// (variants) under which it holds or not, the same experiment at another order, the
+    /// region of a swept parameter where it holds. None: nothing established.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub why: Option<String>,
 }
 
 impl Claim {
@@ -150,6 +155,7 @@ impl Claim {
             kind: ClaimKind::Paper,
             figure: None,
             table: None,
+            why: None,
         }
     }
 
@@ -169,6 +175,17 @@ impl Claim {
     pub fn table(mut self, file: &str) -> Self {
         self.table = Some(file.to_string());
         self
+    }
+
+    /// Adds a sentence to [`Claim::why`] (after any it has).
+    pub fn explain(&mut self, text: &str) {
+        match &mut self.why {
+            Some(w) => {
+                w.push(' ');
+                w.push_str(text);
+            }
+            None => self.why = Some(text.to_string()),
+        }
     }
 }
 

@@ -198,6 +198,11 @@ pub fn write_variant_claims(
         })
         .collect();
     ctx.write_csv("claims_by_variant.csv", &header, &rows)?;
+    for c in baseline {
+        if let Some(why) = variant_why(c, variants) {
+            ctx.explain(&c.id, &why);
+        }
+    }
     let matrix: serde_json::Map<String, serde_json::Value> = baseline
         .iter()
         .zip(&rows)
@@ -213,6 +218,53 @@ pub fn write_variant_claims(
         serde_json::json!({"variants": names, "verdicts": matrix}),
     );
     Ok(())
+}
+
+/// What the variants (the readings the paper leaves open) say about the baseline's verdict of
+/// `c`: the readings under which a claim that does not hold in the baseline holds, or does not
+/// either; or those under which a claim that holds in the baseline does not. None: no variant
+/// ran it, or a reproduced claim holds under every reading.
+pub fn variant_why(c: &Claim, variants: &[(String, Vec<Claim>)]) -> Option<String> {
+    let verdict_of = |claims: &[Claim]| claims.iter().find(|x| x.id == c.id).map(|x| x.verdict);
+    let (mut holds, mut not) = (Vec::new(), Vec::new());
+    for (name, claims) in variants {
+        match verdict_of(claims) {
+            Some(Verdict::Reproduced) => holds.push(name.as_str()),
+            Some(_) => not.push(name.as_str()),
+            None => {}
+        }
+    }
+    let list = |names: &[&str]| {
+        let plural = if names.len() == 1 { "" } else { "s" };
+        format!("reading{plural} {}", names.join(", "))
+    };
+    match (
+        c.verdict == Verdict::Reproduced,
+        holds.is_empty(),
+        not.is_empty(),
+    ) {
+        (false, false, true) => Some(format!(
+            "Reproduced under the {} of the study file's [variants], which the baseline does \
+             not take.",
+            list(&holds)
+        )),
+        (false, false, false) => Some(format!(
+            "Reproduced under the {} of the study file's [variants]; not under the {}.",
+            list(&holds),
+            list(&not)
+        )),
+        (false, true, false) => Some(format!(
+            "Not reproduced under any of the study file's [variants] either ({}): none of \
+             these choices explains it.",
+            not.join(", ")
+        )),
+        (true, _, false) => Some(format!(
+            "Holds under the baseline reading, but not under the {} of the study file's \
+             [variants].",
+            list(&not)
+        )),
+        _ => None,
+    }
 }
 
 /// `[settings]`, checked as a whole (e.g. `p_tol <= p_max`) where the file is read, so an
@@ -312,4 +364,54 @@ pub fn range_offsets(ours: (f64, f64), paper: (f64, f64)) -> String {
 
 pub fn range_matches(ours: (f64, f64), paper: (f64, f64), tol: f64) -> bool {
     (ours.0 - paper.0).abs() <= tol && (ours.1 - paper.1).abs() <= tol
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn claim(id: &str, v: Verdict) -> Claim {
+        Claim::new(id, "ATR/UTR", "a claim", "1", "2", v)
+    }
+
+    #[test]
+    fn variants_explain_a_verdict_by_the_readings_under_which_it_holds() {
+        let variants = vec![
+            (
+                "utr_feedback".to_string(),
+                vec![
+                    claim("a", Verdict::Reproduced),
+                    claim("b", Verdict::Differs),
+                ],
+            ),
+            (
+                "long_horizon".to_string(),
+                vec![claim("a", Verdict::Differs), claim("b", Verdict::Differs)],
+            ),
+        ];
+        let why = |c: &Claim| variant_why(c, &variants);
+        let a = why(&claim("a", Verdict::Differs)).unwrap();
+        assert!(
+            a.starts_with("Reproduced under the reading utr_feedback"),
+            "{a}"
+        );
+        assert!(a.contains("not under the reading long_horizon"), "{a}");
+        let b = why(&claim("b", Verdict::Differs)).unwrap();
+        assert!(b.contains("either (utr_feedback, long_horizon)"), "{b}");
+        let held = why(&claim("a", Verdict::Reproduced)).unwrap();
+        assert!(
+            held.contains("not under the reading long_horizon"),
+            "{held}"
+        );
+        // Holding everywhere, or run by no variant: nothing to say.
+        let everywhere = vec![("v".to_string(), vec![claim("a", Verdict::Reproduced)])];
+        assert_eq!(
+            variant_why(&claim("a", Verdict::Reproduced), &everywhere),
+            None
+        );
+        assert_eq!(why(&claim("absent", Verdict::Differs)), None);
+        let only = vec![("v".to_string(), vec![claim("a", Verdict::Reproduced)])];
+        let w = variant_why(&claim("a", Verdict::Undecided), &only).unwrap();
+        assert!(w.contains("which the baseline does not take"), "{w}");
+    }
 }

@@ -424,6 +424,19 @@ impl StudyContext {
         self.claims.push(c);
     }
 
+    /// Adds a sentence to the `why` of the claim `id` recorded before (see [`Claim::why`]);
+    /// nothing when no claim has that id.
+    pub fn explain(&mut self, id: &str, text: &str) {
+        if let Some(c) = self.claims.iter_mut().find(|c| c.id == id) {
+            c.explain(text);
+        }
+    }
+
+    /// The claims recorded so far.
+    pub fn claims(&self) -> &[Claim] {
+        &self.claims
+    }
+
     /// Shorthand for [`claim`](Self::claim) with [`Claim::new`].
     pub fn claim_with(
         &mut self,

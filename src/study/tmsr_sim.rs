@@ -394,6 +394,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     experiment_claims(ctx, cfg, &models, &outcomes);
     comparison_claims(ctx, cfg, &outcomes)?;
     order_claims(ctx, cfg, &models);
+    explain_by_twins(ctx, cfg, &models, &outcomes);
     ctx.summary(
         "settings",
         serde_json::json!({"run": cfg.run, "mass_kg": robot.model.mass()}),
@@ -979,6 +980,92 @@ fn experiment_claim_kind(cfg: &Config, e: &Experiment) -> ClaimKind {
         ClaimKind::Derived
     } else {
         ClaimKind::Paper
+    }
+}
+
+/// The same experiment (task, controller, motion, horizon) at another reduced order, if the
+/// file runs it: MSR's order beside the paper's.
+fn twin_of<'a>(cfg: &'a Config, e: &Experiment) -> Option<(usize, &'a Experiment)> {
+    cfg.experiments.iter().enumerate().find(|(_, o)| {
+        o.name != e.name
+            && o.task == e.task
+            && o.r != e.r
+            && o.controller == e.controller
+            && o.horizon == e.horizon
+            && format!("{:?}", o.motion) == format!("{:?}", e.motion)
+    })
+}
+
+/// Each experiment claim's `why`: how the same run ends at the other reduced order (so a reader
+/// sees whether the order decides the verdict), and each order claim's: the criterion MSR
+/// found its order at, and the runs at the paper's order.
+fn explain_by_twins(ctx: &mut StudyContext, cfg: &Config, models: &Models, outcomes: &[Outcome]) {
+    let order_name = |e: &Experiment| match e.r {
+        None => "MSR's order",
+        Some(_) => "the paper's order",
+    };
+    for (e, o) in cfg.experiments.iter().zip(outcomes) {
+        let (Some(paper), Some((k, twin))) = (e.paper_success, twin_of(cfg, e)) else {
+            continue;
+        };
+        let word = |s: bool| if s { "succeeds" } else { "fails" };
+        let r = models[&(twin.task.as_str(), twin.r)].r();
+        let other = outcomes[k].success;
+        let text = if other == o.success {
+            format!(
+                "At {} (r = {r}) it {} too (tmsr_sim_{}), so the reduced order does not decide \
+                 this verdict.",
+                order_name(twin),
+                word(other),
+                twin.name
+            )
+        } else {
+            format!(
+                "At {} (r = {r}) it {} (tmsr_sim_{}){}: the reduced order decides this verdict.",
+                order_name(twin),
+                word(other),
+                twin.name,
+                if other == paper {
+                    ", as the paper says"
+                } else {
+                    ", unlike the paper"
+                }
+            )
+        };
+        ctx.explain(&format!("tmsr_sim_{}", e.name), &text);
+    }
+    for (task, &r_paper) in &cfg.paper_r {
+        let Some(m) = models.get(&(task.as_str(), None)) else {
+            continue;
+        };
+        if m.r() == r_paper {
+            continue;
+        }
+        let at_paper: Vec<&str> = cfg
+            .experiments
+            .iter()
+            .filter(|e| &e.task == task && e.r == Some(r_paper))
+            .map(|e| e.name.as_str())
+            .collect();
+        let margin = if cfg.msr.stability_margin > 0.0 {
+            format!(", stability_margin = {:e}", cfg.msr.stability_margin)
+        } else {
+            String::new()
+        };
+        let mut text = format!(
+            "MSR's smallest stable order for this task is {} at the study's criterion ([msr] \
+             pole_tol = {:e}{margin}); the paper's {r_paper} is not what MSR finds (Table I's \
+             orders are the subject of tmsr_table1).",
+            m.r(),
+            cfg.msr.pole_tol
+        );
+        if !at_paper.is_empty() {
+            text.push_str(&format!(
+                " Run at the paper's r = {r_paper} as well: {}.",
+                at_paper.join(", ")
+            ));
+        }
+        ctx.explain(&format!("tmsr_sim_r_{task}"), &text);
     }
 }
 
@@ -1612,8 +1699,92 @@ fn success_maps(
             ),
         )?;
         map_claims(ctx, &grid, &series, &success)?;
+        explain_by_map(ctx, cfg, &grid, &series, &success);
     }
     Ok(())
+}
+
+/// A map column's parameter in words, without its unit: "amplitude_rad" -> "amplitude".
+fn parameter_name(column: &str) -> String {
+    match column.rsplit_once('_') {
+        Some((name, _unit)) => name.replace('_', " "),
+        None => column.to_string(),
+    }
+}
+
+/// Whether a motion is of a map's kind ("hip_rock" or "arm_swing").
+fn motion_is(motion: &MotionSpec, kind: &str) -> bool {
+    matches!(
+        (motion, kind),
+        (MotionSpec::HipRock { .. }, "hip_rock") | (MotionSpec::ArmSwing { .. }, "arm_swing")
+    )
+}
+
+/// Each QP experiment of the map's motion: how often its model succeeds over the grid of the
+/// parameters the paper does not give, and on how many cells the paper's pattern holds.
+fn explain_by_map(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    grid: &MapGrid,
+    series: &[(&str, &str, Option<usize>)],
+    success: &[Vec<bool>],
+) {
+    let ncell = grid.cells.len();
+    for e in &cfg.experiments {
+        if e.paper_success.is_none()
+            || e.controller != ControllerKind::Qp
+            || !motion_is(&e.motion, grid.motion)
+        {
+            continue;
+        }
+        let set = match e.r {
+            None => "msr",
+            Some(r) if cfg.paper_r.get(&e.task) == Some(&r) => "paper",
+            Some(_) => continue,
+        };
+        let Some(s) = series.iter().position(|x| x.0 == e.task && x.1 == set) else {
+            continue;
+        };
+        let wins = success[s].iter().filter(|ok| **ok).count();
+        let index = |task: &String| series.iter().position(|x| x.0 == task && x.1 == set);
+        let want: Option<Vec<(usize, bool)>> = grid
+            .pattern
+            .succeed
+            .iter()
+            .map(|t| index(t).map(|i| (i, true)))
+            .chain(
+                grid.pattern
+                    .fail
+                    .iter()
+                    .map(|t| index(t).map(|i| (i, false))),
+            )
+            .collect();
+        let pattern = want.map(|w| {
+            (0..ncell)
+                .filter(|&c| w.iter().all(|&(i, ok)| success[i][c] == ok))
+                .count()
+        });
+        let mut text = format!(
+            "The paper gives no {} and {}: over the success map's {ncell} motions, {} at {} \
+             succeeds on {wins}",
+            parameter_name(grid.columns[0]),
+            parameter_name(grid.columns[1]),
+            cfg.label(&e.task),
+            if set == "msr" {
+                "MSR's order"
+            } else {
+                "the paper's order"
+            }
+        );
+        if let Some(n) = pattern {
+            text.push_str(&format!(
+                ", and the paper's pattern holds on {n} (tmsr_sim_map_{}_{set})",
+                grid.motion
+            ));
+        }
+        text.push('.');
+        ctx.explain(&format!("tmsr_sim_{}", e.name), &text);
+    }
 }
 
 /// Per order set: the cells where the pattern holds, as a fraction of the grid, and the cell of
@@ -1668,31 +1839,38 @@ fn map_claims(
             .map_or("not on the grid".to_string(), |c| {
                 if holds[c] { "holds" } else { "does not hold" }.to_string()
             });
-        ctx.claim(
-            Claim::new(
-                &format!("tmsr_sim_map_{}_{set}", grid.motion),
-                "TMSR",
-                &format!(
-                    "{} (somewhere on the {} x {} grid, {set} orders)",
-                    grid.pattern.claim, grid.columns[0], grid.columns[1]
-                ),
-                "a region where it holds",
-                format!(
-                    "holds on {n} of {ncell} cells ({:.0}%){}; at the study's setting {}",
-                    100.0 * n as f64 / ncell.max(1) as f64,
-                    if region.is_empty() {
-                        String::new()
-                    } else {
-                        format!(": {}", region.join(" "))
-                    },
-                    marked
-                ),
-                Verdict::from_bool(n > 0),
-            )
-            .kind(ClaimKind::Derived)
-            .table(&format!("success_map_{}.csv", grid.motion))
-            .figure(&format!("success_map_{}.svg", grid.motion)),
-        );
+        let mut claim = Claim::new(
+            &format!("tmsr_sim_map_{}_{set}", grid.motion),
+            "TMSR",
+            &format!(
+                "{} (somewhere on the {} x {} grid, {set} orders)",
+                grid.pattern.claim, grid.columns[0], grid.columns[1]
+            ),
+            "a region where it holds",
+            format!(
+                "holds on {n} of {ncell} cells ({:.0}%){}; at the study's setting {}",
+                100.0 * n as f64 / ncell.max(1) as f64,
+                if region.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", region.join(" "))
+                },
+                marked
+            ),
+            Verdict::from_bool(n > 0),
+        )
+        .kind(ClaimKind::Derived)
+        .table(&format!("success_map_{}.csv", grid.motion))
+        .figure(&format!("success_map_{}.svg", grid.motion));
+        if n == 0 {
+            claim.explain(&format!(
+                "No cell of the swept grid shows the pattern: within it, no choice of the {} \
+                 and {} (which the paper does not give) reproduces the claim.",
+                parameter_name(grid.columns[0]),
+                parameter_name(grid.columns[1])
+            ));
+        }
+        ctx.claim(claim);
     }
     Ok(())
 }
