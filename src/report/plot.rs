@@ -173,6 +173,32 @@ fn ticks(
             }
             v.retain(|(t, _)| *t >= lo && *t <= hi);
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // Outward from 0, a tick nearer its inner neighbour than most of the stride (one
+            // transformed unit is a decade outside the linear band) is dropped: the first
+            // decades beyond the band sit closer to 0 than the stride apart and their labels
+            // would overprint 0's.
+            let gap = 0.6 * stride as f64;
+            let outward = |side: Vec<(f64, String)>| {
+                let mut kept: Vec<(f64, String)> = Vec::new();
+                let mut last = if lo <= 0.0 && hi >= 0.0 {
+                    0.0
+                } else {
+                    f64::NAN
+                };
+                for (t, l) in side {
+                    if last.is_nan() || (t - last).abs() >= gap {
+                        last = t;
+                        kept.push((t, l));
+                    }
+                }
+                kept
+            };
+            let (neg, rest): (Vec<_>, Vec<_>) = v.into_iter().partition(|(t, _)| *t < 0.0);
+            let (zero, pos): (Vec<_>, Vec<_>) = rest.into_iter().partition(|(t, _)| *t == 0.0);
+            let mut v = outward(neg.into_iter().rev().collect());
+            v.reverse();
+            v.extend(zero);
+            v.extend(outward(pos));
             v
         }
     }
@@ -1542,6 +1568,31 @@ mod tests {
             ints.iter().map(|t| t.1.as_str()).collect::<Vec<_>>(),
             ["1", "2"]
         );
+    }
+
+    #[test]
+    fn symlog_labels_near_zero_do_not_crowd_it() {
+        // TALOS's abscissa_vs_r axis: values from -1 to 100, the linear band at 1e-11. The
+        // decades are labelled every third, so 1e-10 (a unit from 0) would overprint 0.
+        let s = Scale::SymLog { linthresh: 1e-11 };
+        let (lo, hi) = (s.forward(-1.0).unwrap(), s.forward(200.0).unwrap());
+        let t = ticks(s, (lo, hi), 10, false);
+        let labels: Vec<&str> = t.iter().map(|x| x.1.as_str()).collect();
+        assert!(
+            labels.contains(&"0") && labels.contains(&"100"),
+            "{labels:?}"
+        );
+        assert!(
+            labels.contains(&"1e-7") && labels.contains(&"-1e-7"),
+            "{labels:?}"
+        );
+        assert!(
+            !labels.contains(&"1e-10") && !labels.contains(&"-1e-10"),
+            "{labels:?}"
+        );
+        for w in t.windows(2) {
+            assert!(w[1].0 - w[0].0 >= 1.5, "{labels:?}");
+        }
     }
 
     #[test]
