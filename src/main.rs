@@ -101,6 +101,10 @@ enum Command {
         /// Relative size of those perturbations (each entry of A times 1 + rho xi, xi in [-1, 1)).
         #[arg(long, default_value_t = 1e-14)]
         rounding_perturbation: f64,
+        /// Run MSR this many times in this process: "msr_seconds" is then the fastest (a warm
+        /// process, as tools/msr_scipy.py times scipy), "msr_seconds_each" lists every run.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+        repeat: u64,
     },
     /// The sagittal n-link model of the ATR/UTR paper.
     Pendulum {
@@ -276,6 +280,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             stability_margin,
             rounding_runs,
             rounding_perturbation,
+            repeat,
         } => {
             let args = stance::cli::reduce::ReduceArgs {
                 a,
@@ -289,6 +294,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 stability_margin,
                 rounding_runs,
                 rounding_perturbation,
+                repeat: usize::try_from(repeat).unwrap_or(usize::MAX),
             };
             let summary = stance::cli::reduce::reduce(&args)?;
             for w in summary["warnings"].as_array().into_iter().flatten() {

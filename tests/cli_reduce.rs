@@ -69,6 +69,55 @@ fn the_rounding_check_can_be_turned_off_and_needs_a_perturbation() {
 }
 
 #[test]
+fn repeated_runs_time_a_warm_process_and_give_the_same_answer() {
+    let dir = scratch("repeat");
+    let (a, b, c) = (
+        "0,1,0,0\n2,0,-1,0\n0,0,0,1\n-1,0,3,0\n",
+        "0\n1\n0\n1\n",
+        "1,0,0,0\n",
+    );
+    let once = dir.join("once");
+    let o = reduce_with(&dir, a, b, c, &once, &["--rounding-runs", "0"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v1: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v1["msr_seconds_each"].as_array().map(Vec::len), Some(1));
+    let thrice = dir.join("thrice");
+    let o = reduce_with(
+        &dir,
+        a,
+        b,
+        c,
+        &thrice,
+        &["--rounding-runs", "0", "--repeat", "3"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v3: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let each: Vec<f64> = v3["msr_seconds_each"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(each.len(), 3);
+    let fastest = each.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(v3["msr_seconds"].as_f64(), Some(fastest));
+    assert_eq!(v3["r_min"], v1["r_min"]);
+    for f in ["Ar.csv", "Br.csv", "Cr.csv", "Tr.csv", "hsv.csv"] {
+        assert_eq!(
+            std::fs::read(once.join(f)).unwrap(),
+            std::fs::read(thrice.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let zero = dir.join("zero");
+    let o = reduce_with(&dir, a, b, c, &zero, &["--repeat", "0"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--repeat"));
+    assert!(!zero.exists(), "nothing written on bad input");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
     let dir = scratch("good");
     let out = dir.join("out");
@@ -113,7 +162,8 @@ fn reduces_an_inverted_pendulum_chain_and_writes_the_matrices() {
             "unobservable_unstable",
             "warnings",
             "seconds",
-            "msr_seconds"
+            "msr_seconds",
+            "msr_seconds_each"
         ]
     );
     // The inverted pendulum chain's answer is decided: proven stable at r_min, and the loop

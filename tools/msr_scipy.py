@@ -12,7 +12,7 @@ Rerun (needs `pip install numpy scipy`):
     cargo run --release --example talos_system -- /tmp/talos
     python3 tools/msr_scipy.py /tmp/talos            # A.csv B.csv C.csv in that folder
     ./target/release/stance reduce --a /tmp/talos/A.csv --b /tmp/talos/B.csv \
-        --c /tmp/talos/C.csv --out /tmp/talos/out --rounding-runs 0   # three times, fastest "msr_seconds"
+        --c /tmp/talos/C.csv --out /tmp/talos/out --rounding-runs 0 --repeat 3   # "msr_seconds": fastest of 3
 Prints r_min, the open-loop unstable count and the fastest of --runs (default 3) timings.
 Single-threaded BLAS is the fair comparison with `stance reduce` (sequential faer): the script
 sets OMP/OPENBLAS/MKL_NUM_THREADS=1 unless they are set already. Measured on the 2-core VM of

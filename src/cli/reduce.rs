@@ -20,6 +20,9 @@ pub struct ReduceArgs {
     pub stability_margin: f64,
     pub rounding_runs: usize,
     pub rounding_perturbation: f64,
+    /// How many times MSR runs in this process (at least 1): `msr_seconds` is the fastest,
+    /// `msr_seconds_each` every one, the first being a cold start (caches, thread pool).
+    pub repeat: usize,
 }
 
 fn expect_shape(path: &Path, m: &Mat, rows: usize, cols: usize, why: &str) -> Result<()> {
@@ -115,16 +118,28 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
     if sys.n() < 300 {
         faer::set_global_parallelism(faer::Par::Seq);
     }
-    let msr_start = Instant::now();
-    let res = lti::msr(&sys, &opts).with_context(|| {
-        format!(
-            "minimum stable reduction of the system in {}, {}, {}",
-            args.a.display(),
-            args.b.display(),
-            args.c.display()
-        )
-    })?;
-    let msr_seconds = msr_start.elapsed().as_secs_f64();
+    if args.repeat == 0 {
+        bail!("--repeat must be at least 1");
+    }
+    // Repeated runs give the same answer bit for bit (MSR is deterministic); they are for
+    // timing a warm process, as scipy's loop is timed (tools/msr_scipy.py: fastest of 3).
+    let mut each = Vec::with_capacity(args.repeat);
+    let mut first = None;
+    for _ in 0..args.repeat {
+        let msr_start = Instant::now();
+        let res = lti::msr(&sys, &opts).with_context(|| {
+            format!(
+                "minimum stable reduction of the system in {}, {}, {}",
+                args.a.display(),
+                args.b.display(),
+                args.c.display()
+            )
+        })?;
+        each.push(msr_start.elapsed().as_secs_f64());
+        first.get_or_insert(res);
+    }
+    let res = first.expect("at least one run");
+    let msr_seconds = each.iter().copied().fold(f64::INFINITY, f64::min);
     let hidden = hidden_unstable_modes(&sys, &res.open_loop_poles, args.pole_tol)?;
     let seconds = start.elapsed().as_secs_f64();
     let hsv = Mat::from_fn(res.hsv.len(), 1, |i, _| res.hsv[i]);
@@ -160,6 +175,7 @@ pub fn reduce(args: &ReduceArgs) -> Result<serde_json::Value> {
         "warnings": unobservable_warning(&hidden, args.regularization).into_iter().collect::<Vec<_>>(),
         "seconds": seconds,
         "msr_seconds": msr_seconds,
+        "msr_seconds_each": each,
     }))
 }
 
