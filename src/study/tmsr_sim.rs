@@ -968,14 +968,7 @@ fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outc
 /// experiment and this row is derived, so one claim of the paper is counted once.
 fn experiment_claim_kind(cfg: &Config, e: &Experiment) -> ClaimKind {
     let paper_r = cfg.paper_r.get(&e.task).copied();
-    let twin = |o: &Experiment| {
-        o.task == e.task
-            && o.r.is_some()
-            && o.r == paper_r
-            && o.controller == e.controller
-            && o.horizon == e.horizon
-            && format!("{:?}", o.motion) == format!("{:?}", e.motion)
-    };
+    let twin = |o: &Experiment| same_run(o, e) && o.r.is_some() && o.r == paper_r;
     if e.r.is_none() && cfg.experiments.iter().any(twin) {
         ClaimKind::Derived
     } else {
@@ -983,17 +976,21 @@ fn experiment_claim_kind(cfg: &Config, e: &Experiment) -> ClaimKind {
     }
 }
 
-/// The same experiment (task, controller, motion, horizon) at another reduced order, if the
-/// file runs it: MSR's order beside the paper's.
+/// The same run apart from the reduced order: task, controller, motion and horizon.
+fn same_run(a: &Experiment, b: &Experiment) -> bool {
+    a.task == b.task
+        && a.controller == b.controller
+        && a.horizon == b.horizon
+        && format!("{:?}", a.motion) == format!("{:?}", b.motion)
+}
+
+/// The same experiment at another reduced order, if the file runs it: MSR's order beside the
+/// paper's.
 fn twin_of<'a>(cfg: &'a Config, e: &Experiment) -> Option<(usize, &'a Experiment)> {
-    cfg.experiments.iter().enumerate().find(|(_, o)| {
-        o.name != e.name
-            && o.task == e.task
-            && o.r != e.r
-            && o.controller == e.controller
-            && o.horizon == e.horizon
-            && format!("{:?}", o.motion) == format!("{:?}", e.motion)
-    })
+    cfg.experiments
+        .iter()
+        .enumerate()
+        .find(|(_, o)| o.r != e.r && same_run(o, e))
 }
 
 /// Each experiment claim's `why`: how the same run ends at the other reduced order (so a reader
@@ -1009,7 +1006,7 @@ fn explain_by_twins(ctx: &mut StudyContext, cfg: &Config, models: &Models, outco
             continue;
         };
         let word = |s: bool| if s { "succeeds" } else { "fails" };
-        let r = models[&(twin.task.as_str(), twin.r)].r();
+        let r = models[&twin.model_id()].r();
         let other = outcomes[k].success;
         let text = if other == o.success {
             format!(
@@ -1698,8 +1695,8 @@ fn success_maps(
                 panels,
             ),
         )?;
-        map_claims(ctx, &grid, &series, &success)?;
-        explain_by_map(ctx, cfg, &grid, &series, &success);
+        let pattern = map_claims(ctx, &grid, &series, &success)?;
+        explain_by_map(ctx, cfg, &grid, &series, &success, &pattern);
     }
     Ok(())
 }
@@ -1728,6 +1725,7 @@ fn explain_by_map(
     grid: &MapGrid,
     series: &[(&str, &str, Option<usize>)],
     success: &[Vec<bool>],
+    pattern: &[(&str, usize)],
 ) {
     let ncell = grid.cells.len();
     for e in &cfg.experiments {
@@ -1746,24 +1744,7 @@ fn explain_by_map(
             continue;
         };
         let wins = success[s].iter().filter(|ok| **ok).count();
-        let index = |task: &String| series.iter().position(|x| x.0 == task && x.1 == set);
-        let want: Option<Vec<(usize, bool)>> = grid
-            .pattern
-            .succeed
-            .iter()
-            .map(|t| index(t).map(|i| (i, true)))
-            .chain(
-                grid.pattern
-                    .fail
-                    .iter()
-                    .map(|t| index(t).map(|i| (i, false))),
-            )
-            .collect();
-        let pattern = want.map(|w| {
-            (0..ncell)
-                .filter(|&c| w.iter().all(|&(i, ok)| success[i][c] == ok))
-                .count()
-        });
+        let pattern = pattern.iter().find(|p| p.0 == set).map(|p| p.1);
         let mut text = format!(
             "The paper gives no {} and {}: over the success map's {ncell} motions, {} at {} \
              succeeds on {wins}",
@@ -1788,13 +1769,13 @@ fn explain_by_map(
 }
 
 /// Per order set: the cells where the pattern holds, as a fraction of the grid, and the cell of
-/// the study's own experiment.
-fn map_claims(
+/// the study's own experiment. Returns each set's count of such cells.
+fn map_claims<'s>(
     ctx: &mut StudyContext,
     grid: &MapGrid,
-    series: &[(&str, &str, Option<usize>)],
+    series: &[(&'s str, &'s str, Option<usize>)],
     success: &[Vec<bool>],
-) -> Result<()> {
+) -> Result<Vec<(&'s str, usize)>> {
     let mut sets: Vec<&str> = Vec::new();
     for s in series {
         if !sets.contains(&s.1) {
@@ -1802,6 +1783,7 @@ fn map_claims(
         }
     }
     let ncell = grid.cells.len();
+    let mut counts = Vec::new();
     for set in sets {
         let find = |task: &str| {
             series
@@ -1871,8 +1853,9 @@ fn map_claims(
             ));
         }
         ctx.claim(claim);
+        counts.push((set, n));
     }
-    Ok(())
+    Ok(counts)
 }
 
 /// `trace_<experiment>.csv`: the CoM, the feet, the configuration (root pose and joint
