@@ -199,15 +199,27 @@ pub(crate) fn care_g(
     // beside its residual: the next Newton step or the Hurwitz test reads that form, and only
     // an accepted chord step (rare; it moves X again) leaves it unread. One thread factors
     // only when a step or the test needs it. The forms are the same either way, bit for bit.
+    // When the operator is kept for a chord step, that step (a Lyapunov solve and the line
+    // search, from the new residual alone) runs in the residual's arm too.
     let speculate = want_z && refine == Refine::Full && rayon::current_num_threads() > 1;
-    let residual_and_form = |x: &Mat| {
+    let residual_and_form = |x: &Mat, chord: Option<&LyapSolver>| {
         if speculate {
-            rayon::join(|| residual(a, g, q, x.as_ref()), || factor(a, g, x))
+            rayon::join(
+                || {
+                    let rs = residual(a, g, q, x.as_ref());
+                    let step = chord.map(|lyap| newton_step(lyap, g, &rs.0));
+                    (rs, step)
+                },
+                || factor(a, g, x),
+            )
         } else {
-            (residual(a, g, q, x.as_ref()), None)
+            ((residual(a, g, q, x.as_ref()), None), None)
         }
     };
-    let ((mut res, mut scale), mut current) = residual_and_form(&x);
+    let (((mut res, mut scale), _), mut current) = residual_and_form(&x, None);
+    // The next step, computed ahead with the operator it will use (None: not computed;
+    // Some(None): its Lyapunov solve failed).
+    let mut ahead: Option<Option<(Mat, f64, f64)>> = None;
     // The factored Lyapunov operator of the closed loop, kept while X moves by less than
     // CHORD_CHANGE: then Ac moves as little, and a step with the old operator gains as much
     // as an exact Newton step, without another closed-loop Schur form.
@@ -236,25 +248,19 @@ pub(crate) fn care_g(
             };
         }
         let Some(lyap) = &solver else { break };
-        // Ac^T E + E Ac + R(X) = 0 is the exact Newton step for the Riccati operator. Its
-        // own refinement would double the cost for nothing: the next Newton step corrects X.
-        let e = match lyap.solve_transposed_uncorrected(res.as_ref()) {
-            Ok(e) => e,
-            Err(_) => break,
+        let Some((e, t, change)) = ahead.take().unwrap_or_else(|| newton_step(lyap, g, &res))
+        else {
+            break;
         };
-        // Exact line search (Benner & Byers 1998): R(X + t E) = (1 - t) R(X) - t^2 E G E, so
-        // on ill-conditioned problems a shortened step keeps the residual decreasing where
-        // the full Newton step would not.
-        let v = &e * g * &e;
-        let t = line_search(res.as_ref(), v.as_ref());
-        let change = t * fro(e.as_ref());
         if refine == Refine::Full && change <= CONVERGED_CHANGE * fro(x.as_ref()) {
             // X is the solution to working precision: the step would move it by rounding
             // alone, and X's closed loop is already factored (when this step factored it).
             break;
         }
         let x1 = symmetrise(Mat::from_fn(n, n, |i, j| x[(i, j)] + t * e[(i, j)]).as_ref());
-        let ((res1, scale1), form1) = residual_and_form(&x1);
+        let keep_operator = change <= CHORD_CHANGE * fro(x1.as_ref());
+        let (((res1, scale1), step1), form1) =
+            residual_and_form(&x1, solver.as_ref().filter(|_| keep_operator));
         let rel1 = fro(res1.as_ref()) / scale1;
         // A step that neither lowers the residual nor halves the previous change is not
         // converging; near working precision the residual alone cannot tell (an ill-conditioned
@@ -270,13 +276,14 @@ pub(crate) fn care_g(
             }
             break;
         }
-        if change > CHORD_CHANGE * fro(x1.as_ref()) {
+        if !keep_operator {
             solver = None;
         }
         x = x1;
         res = res1;
         scale = scale1;
         current = form1;
+        ahead = step1;
         previous_change = change;
     }
     let rel = fro(res.as_ref()) / scale;
@@ -316,6 +323,21 @@ pub(crate) fn care_g(
         closed_loop: ac,
         schur,
     })
+}
+
+/// The Newton-Kleinman step from the residual `R(X)` with the closed loop's Lyapunov operator:
+/// the correction E, its line-search length t and `t |E|_F` (None: the solve failed).
+/// `Ac^T E + E Ac + R(X) = 0` is the exact Newton step for the Riccati operator; its own
+/// refinement would double the cost for nothing, since the next Newton step corrects X.
+fn newton_step(lyap: &LyapSolver, g: MatRef<'_, f64>, res: &Mat) -> Option<(Mat, f64, f64)> {
+    let e = lyap.solve_transposed_uncorrected(res.as_ref()).ok()?;
+    // Exact line search (Benner & Byers 1998): R(X + t E) = (1 - t) R(X) - t^2 E G E, so on
+    // ill-conditioned problems a shortened step keeps the residual decreasing where the full
+    // Newton step would not.
+    let v = &e * g * &e;
+    let t = line_search(res.as_ref(), v.as_ref());
+    let change = t * fro(e.as_ref());
+    Some((e, t, change))
 }
 
 /// The closed loop `A - G X` and its real Schur form with Z (None: the QR iteration failed).
@@ -489,6 +511,13 @@ mod tests {
         });
         let bs = Mat::from_fn(n, 5, |_, _| next());
         let qs = Mat::from_fn(n, n, |i, j| if i == j { 1.0 + (i % 3) as f64 } else { 0.0 });
+        // And a random 16-state system with one input (|X| ~ 1e9), whose refinement accepts
+        // several chord steps after the first Newton step (checked when this test was
+        // written): two threads compute each ahead, beside the next form.
+        let mut next = super::super::util::uniform_stream(10);
+        let ar = Mat::from_fn(16, 16, |_, _| 2.0 * next() - 1.0);
+        let br = Mat::from_fn(16, 1, |_, _| 2.0 * next() - 1.0);
+        let qr = Mat::identity(16, 16);
         let pools: Vec<rayon::ThreadPool> = [1, 2]
             .iter()
             .map(|&t| {
@@ -498,7 +527,7 @@ mod tests {
                     .unwrap()
             })
             .collect();
-        for (a, b, q) in [(mech, bm, qm), (stiff, bs, qs)] {
+        for (a, b, q) in [(mech, bm, qm), (stiff, bs, qs), (ar, br, qr)] {
             let g = &b * b.transpose();
             // One thread factors each closed loop when it is needed, two factor it beside its
             // residual: the same solution and form either way.
