@@ -173,9 +173,6 @@ fn every_study_runs_quick_and_writes_its_outputs() {
     std::fs::remove_dir_all(&out).unwrap();
 }
 
-/// Every figure renders to a non-blank PNG of its own size (kept under the target directory to
-/// look at), with its text inside the canvas, no font under 12 px and a caption; the run wrote
-/// the contact sheet of them all.
 /// Where a study ran variants, each claim's `why` says what `claims_by_variant.csv` shows: the
 /// readings under which a claim that fails in the baseline holds, or that none does; or the
 /// readings under which a claim that holds in the baseline does not.
@@ -252,6 +249,9 @@ fn map_whys_match_the_maps(sim: &Path, summary: &serde_json::Value) {
     assert!(read > 0, "no claim's why reads a success map");
 }
 
+/// Every figure renders to a non-blank PNG of its own size (kept under the target directory to
+/// look at), with its text inside the canvas, no font under 12 px and a caption; the run wrote
+/// the contact sheet of them all.
 fn figures_render(out: &Path, outcomes: &[stance::study::Outcome]) {
     use stance::report::raster;
     let pngs = Path::new(env!("CARGO_TARGET_TMPDIR")).join("figures-png");
