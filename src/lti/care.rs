@@ -202,31 +202,47 @@ pub(crate) fn care_g(
     // When the operator is kept for a chord step, that step (a Lyapunov solve and the line
     // search, from the new residual alone) runs in the residual's arm too.
     let speculate = want_z && refine == Refine::Full && rayon::current_num_threads() > 1;
-    let residual_and_form = |x: &Mat, chord: Option<&LyapSolver>| {
+    let evaluate = |x: &Mat, chord: Option<&LyapSolver>| {
         if speculate {
-            rayon::join(
+            let (((res, scale), step), form) = rayon::join(
                 || {
                     let rs = residual(a, g, q, x.as_ref());
-                    let step = chord.map(|lyap| newton_step(lyap, g, &rs.0));
+                    let step = chord.and_then(|lyap| newton_step(lyap, g, &rs.0));
                     (rs, step)
                 },
                 || factor(a, g, x),
-            )
+            );
+            AtX {
+                res,
+                scale,
+                form,
+                step,
+            }
         } else {
-            ((residual(a, g, q, x.as_ref()), None), None)
+            let (res, scale) = residual(a, g, q, x.as_ref());
+            AtX {
+                res,
+                scale,
+                form: None,
+                step: None,
+            }
         }
     };
-    let (((mut res, mut scale), _), mut current) = residual_and_form(&x, None);
-    // The next step, computed ahead with the operator it will use (None: not computed;
-    // Some(None): its Lyapunov solve failed).
-    let mut ahead: Option<Option<(Mat, f64, f64)>> = None;
+    let AtX {
+        mut res,
+        mut scale,
+        form: mut current,
+        ..
+    } = evaluate(&x, None);
+    // `current`: the closed loop of the current X and its Schur form (with Z), once computed:
+    // when refinement ends without moving X, the Hurwitz test takes this form instead of
+    // computing it again. `ahead`: the next step, computed with the operator it will use (a
+    // solve that failed there is simply computed again, and fails again).
+    let mut ahead: Option<(Mat, f64, f64)> = None;
     // The factored Lyapunov operator of the closed loop, kept while X moves by less than
     // CHORD_CHANGE: then Ac moves as little, and a step with the old operator gains as much
     // as an exact Newton step, without another closed-loop Schur form.
     let mut solver: Option<LyapSolver> = None;
-    // `current`: the closed loop of the current X and its Schur form (with Z), once computed:
-    // when refinement ends without moving X, the Hurwitz test takes this form instead of
-    // computing it again.
     // t |E|_F of the last accepted step: refinement converges while it at least halves.
     let mut previous_change = f64::INFINITY;
     for _ in 0..steps {
@@ -248,8 +264,7 @@ pub(crate) fn care_g(
             };
         }
         let Some(lyap) = &solver else { break };
-        let Some((e, t, change)) = ahead.take().unwrap_or_else(|| newton_step(lyap, g, &res))
-        else {
+        let Some((e, t, change)) = ahead.take().or_else(|| newton_step(lyap, g, &res)) else {
             break;
         };
         if refine == Refine::Full && change <= CONVERGED_CHANGE * fro(x.as_ref()) {
@@ -259,9 +274,8 @@ pub(crate) fn care_g(
         }
         let x1 = symmetrise(Mat::from_fn(n, n, |i, j| x[(i, j)] + t * e[(i, j)]).as_ref());
         let keep_operator = change <= CHORD_CHANGE * fro(x1.as_ref());
-        let (((res1, scale1), step1), form1) =
-            residual_and_form(&x1, solver.as_ref().filter(|_| keep_operator));
-        let rel1 = fro(res1.as_ref()) / scale1;
+        let at1 = evaluate(&x1, solver.as_ref().filter(|_| keep_operator));
+        let rel1 = fro(at1.res.as_ref()) / at1.scale;
         // A step that neither lowers the residual nor halves the previous change is not
         // converging; near working precision the residual alone cannot tell (an ill-conditioned
         // operator maps a real error to a residual at the rounding floor), so both must fail.
@@ -280,10 +294,10 @@ pub(crate) fn care_g(
             solver = None;
         }
         x = x1;
-        res = res1;
-        scale = scale1;
-        current = form1;
-        ahead = step1;
+        res = at1.res;
+        scale = at1.scale;
+        current = at1.form;
+        ahead = at1.step;
         previous_change = change;
     }
     let rel = fro(res.as_ref()) / scale;
@@ -323,6 +337,15 @@ pub(crate) fn care_g(
         closed_loop: ac,
         schur,
     })
+}
+
+/// What refinement computes at a new X: its residual and the residual's scale; with a second
+/// thread also its closed loop's form, and the chord step from it when the operator is kept.
+struct AtX {
+    res: Mat,
+    scale: f64,
+    form: Option<(Mat, RealSchur)>,
+    step: Option<(Mat, f64, f64)>,
 }
 
 /// The Newton-Kleinman step from the residual `R(X)` with the closed loop's Lyapunov operator:
