@@ -180,14 +180,11 @@ fn ticks(
             let gap = 0.6 * stride as f64;
             let outward = |side: Vec<(f64, String)>| {
                 let mut kept: Vec<(f64, String)> = Vec::new();
-                let mut last = if lo <= 0.0 && hi >= 0.0 {
-                    0.0
-                } else {
-                    f64::NAN
-                };
+                // The inner neighbour: 0 when it is on the axis.
+                let mut last = (lo <= 0.0 && hi >= 0.0).then_some(0.0);
                 for (t, l) in side {
-                    if last.is_nan() || (t - last).abs() >= gap {
-                        last = t;
+                    if last.is_none_or(|x: f64| (t - x).abs() >= gap) {
+                        last = Some(t);
                         kept.push((t, l));
                     }
                 }
