@@ -432,11 +432,6 @@ impl StudyContext {
         }
     }
 
-    /// The claims recorded so far.
-    pub fn claims(&self) -> &[Claim] {
-        &self.claims
-    }
-
     /// Shorthand for [`claim`](Self::claim) with [`Claim::new`].
     pub fn claim_with(
         &mut self,
