@@ -6,6 +6,7 @@ use super::control::{
     ObserverSettings, QpDynamics, QpSensitivity, QpSolution, QpTargets, QpWeights, ReducedModel,
     ReducedObserver, qp_solve,
 };
+pub use super::lift_sweep::LiftThreshold;
 use super::motions::{Motion, MotionSpec};
 use super::robot::Robot;
 use super::sim::{Edge, Integrator, SimSettings, Simulator, tangent_difference};
@@ -111,6 +112,11 @@ pub struct RunSettings {
     pub observer: ObserverSettings,
     pub qp: QpWeights,
     pub rules: FailureRules,
+    /// A run that a lift failed goes on to the horizon, or until a rule that does not depend on
+    /// `lift_height` breaks, so that every run reports the lift height its outcome turns at
+    /// ([`RuleOutcome::lift_threshold`]). The outcome, trace and extremes are those of the run
+    /// without it: only the judging goes on.
+    pub lift_sweep: bool,
 }
 
 impl Default for RunSettings {
@@ -125,6 +131,7 @@ impl Default for RunSettings {
             observer: ObserverSettings::default(),
             qp: QpWeights::default(),
             rules: FailureRules::default(),
+            lift_sweep: false,
         }
     }
 }
@@ -277,6 +284,10 @@ pub struct RuleOutcome {
     /// First rule broken, and when.
     pub failure: Option<Failure>,
     pub failure_time: Option<f64>,
+    /// How this outcome depends on `lift_height`, the one number of the rules the papers do
+    /// not give.
+    #[serde(default)]
+    pub lift_threshold: LiftThreshold,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -301,6 +312,11 @@ pub struct Outcome {
     pub final_com_shift: f64,
     /// Robot weight (N), for the force limit.
     pub weight: f64,
+    /// The first failure of a rule that does not depend on `lift_height` (foot force, CoM
+    /// drop, divergence) and its time, when the run was judged that far: what makes a
+    /// [`LiftThreshold::Never`].
+    #[serde(default)]
+    pub lift_independent_failure: Option<(Failure, f64)>,
     pub trace: Trace,
     /// Wall-clock time of the run (s).
     pub seconds: f64,
@@ -407,6 +423,7 @@ pub fn run_experiment(
                 success: true,
                 failure: None,
                 failure_time: None,
+                lift_threshold: LiftThreshold::Unknown,
             })
             .collect(),
         peak_foot_force: 0.0,
@@ -416,16 +433,28 @@ pub fn run_experiment(
         max_com_drop: 0.0,
         final_com_shift: 0.0,
         weight,
+        lift_independent_failure: None,
         trace: Trace::default(),
         seconds: 0.0,
     };
-    let mut stop_at = steps;
+    // The run without the lift sweep stops `after_failure` after every lift rule has failed
+    // (the corner rule, the stricter, fails first), so one simulation judges both; its trace
+    // and extremes end there, with or without the sweep.
+    let mut trace_stop = steps;
+    let extra = (settings.rules.after_failure / dt).round() as usize;
+    // The first step at which a rule that does not depend on `lift_height` broke.
+    let mut shared_at: Option<usize> = None;
+    // The highest lift each rule measured, over every step judged.
+    let mut highest = [0.0f64; 2];
+    let mut final_com = None;
     let mut k = 0;
     let mut saturated_since_sample = 0;
-    // The run goes on until every lift rule has failed (the corner rule, the stricter, fails
-    // first), so one simulation judges both.
-    let extra = (settings.rules.after_failure / dt).round() as usize;
-    while k < stop_at {
+    let end = |trace_stop: usize, shared_at: Option<usize>| match (settings.lift_sweep, shared_at) {
+        (false, _) => trace_stop,
+        (true, None) => steps,
+        (true, Some(s)) => s.max(trace_stop),
+    };
+    while k < end(trace_stop, shared_at) {
         let t = sim.t;
         // The implicit step runs the controller at every step, at the step's start, with its
         // feedback linearised to the step's end (`ctl.jacobian()`, None when explicit).
@@ -450,10 +479,14 @@ pub fn run_experiment(
                     r.failure_time = Some(sim.t);
                 }
             }
+            shared_at.get_or_insert(k);
+            out.lift_independent_failure
+                .get_or_insert((Failure::Diverged(e.to_string()), sim.t));
             break;
         }
         k += 1;
-        if sim.saturated > 0 {
+        let recorded = k <= trace_stop;
+        if recorded && sim.saturated > 0 {
             out.saturated_s += dt;
         }
         saturated_since_sample = saturated_since_sample.max(sim.saturated);
@@ -461,31 +494,64 @@ pub fn run_experiment(
         let forces = sim.foot_normal_forces();
         let log_now = k % steps_per_log == 0;
         let check_com = k % steps_per_control == 0 || log_now;
-        let (broken, com) = judge.rules(&mut sim, &forces, check_com, &mut out);
+        let judged = judge.rules(&mut sim, &forces, check_com);
+        highest[LiftRule::Edge.index()] = highest[LiftRule::Edge.index()].max(judged.edge_lift);
+        highest[LiftRule::Corner.index()] =
+            highest[LiftRule::Corner.index()].max(judged.corner_lift);
+        if let Some(f) = &judged.shared
+            && shared_at.is_none()
+        {
+            shared_at = Some(k);
+            out.lift_independent_failure = Some((f.clone(), sim.t));
+        }
+        if recorded {
+            out.peak_foot_force = out.peak_foot_force.max(judged.peak_force);
+            out.max_lift = out.max_lift.max(judged.corner_lift);
+            out.max_edge_lift = out.max_edge_lift.max(judged.edge_lift);
+            if let Some(drop) = judged.com_drop {
+                out.max_com_drop = out.max_com_drop.max(drop);
+            }
+        }
         let mut newly = false;
-        for (r, failure) in out.by_rule.iter_mut().zip(broken) {
-            if let Some(f) = failure
+        for rule in LiftRule::ALL {
+            let r = &mut out.by_rule[rule.index()];
+            let lift = match rule {
+                LiftRule::Edge => &judged.edge,
+                LiftRule::Corner => &judged.corner,
+            };
+            if let Some(f) = lift.as_ref().or(judged.shared.as_ref())
                 && r.success
             {
                 r.success = false;
-                r.failure = Some(f);
+                r.failure = Some(f.clone());
                 r.failure_time = Some(sim.t);
                 newly = true;
             }
         }
         if newly && out.by_rule.iter().all(|r| !r.success) {
-            stop_at = stop_at.min(k + extra);
+            trace_stop = trace_stop.min(k + extra);
         }
-        if log_now {
-            trace.sample(&mut sim, forces, com, &ctl, saturated_since_sample);
+        if recorded && log_now {
+            trace.sample(&mut sim, forces, judged.com, &ctl, saturated_since_sample);
             saturated_since_sample = 0;
         }
+        if k == trace_stop {
+            final_com = Some(sim.com());
+        }
+    }
+    let reached_horizon = k == steps;
+    for r in &mut out.by_rule {
+        r.lift_threshold = match (shared_at, reached_horizon) {
+            (Some(_), _) => LiftThreshold::Never,
+            (None, true) => LiftThreshold::From(highest[r.rule.index()]),
+            (None, false) => LiftThreshold::Unknown,
+        };
     }
     let main = &out.by_rule[settings.rules.lift_rule.index()];
     out.success = main.success;
     out.failure = main.failure.clone();
     out.failure_time = main.failure_time;
-    let c = sim.com();
+    let c = final_com.unwrap_or_else(|| sim.com());
     let com0 = judge.com0;
     out.final_com_shift = ((c.x - com0.x).powi(2) + (c.y - com0.y).powi(2)).sqrt();
     out.trace = trace;
@@ -736,26 +802,19 @@ impl<'s> Judge<'s> {
         }
     }
 
-    /// The first rule the last step broke under each lift rule (`LiftRule::ALL` order): the
-    /// lift, then the foot force, then the CoM drop when `check_com`. The extremes are kept in
-    /// `out`; the CoM is returned if it was computed.
-    fn rules(
-        &mut self,
-        sim: &mut Simulator,
-        forces: &[f64],
-        check_com: bool,
-        out: &mut Outcome,
-    ) -> ([Option<Failure>; 2], Option<Vector3<f64>>) {
-        let peak = forces.iter().cloned().fold(0.0, f64::max);
-        out.peak_foot_force = out.peak_foot_force.max(peak);
+    /// What the last step broke and measured. A run fails under a lift rule on the rule's
+    /// lift, else on the shared rules: the foot force, then the CoM drop when `check_com`.
+    fn rules(&mut self, sim: &mut Simulator, forces: &[f64], check_com: bool) -> Judged {
+        let peak_force = forces.iter().cloned().fold(0.0, f64::max);
         let h = self.rules.lift_height;
         let mut corner = None;
+        let mut corner_lift: f64 = 0.0;
         for (p, was) in sim.points.iter().zip(self.touched.iter_mut()) {
             let z = p.position.z;
             if z < 0.0 {
                 *was = true;
             } else if *was {
-                out.max_lift = out.max_lift.max(z);
+                corner_lift = corner_lift.max(z);
                 if z > h && corner.is_none() {
                     corner = Some(Failure::Lift {
                         foot: self.foot_names[p.foot].clone(),
@@ -767,6 +826,7 @@ impl<'s> Judge<'s> {
             }
         }
         let mut edge = None;
+        let mut edge_lift: f64 = 0.0;
         for e in &sim.edges {
             if e.points.is_empty() || !e.points.iter().all(|&i| self.touched[i]) {
                 continue;
@@ -776,7 +836,7 @@ impl<'s> Judge<'s> {
                 .iter()
                 .map(|&i| sim.points[i].position.z)
                 .fold(f64::INFINITY, f64::min);
-            out.max_edge_lift = out.max_edge_lift.max(low);
+            edge_lift = edge_lift.max(low);
             if low > h && edge.is_none() {
                 edge = Some(Failure::EdgeLift {
                     foot: self.foot_names[e.foot].clone(),
@@ -786,32 +846,50 @@ impl<'s> Judge<'s> {
             }
         }
         let mut shared = None;
-        if peak > self.force_limit {
+        if peak_force > self.force_limit {
             shared = Some(Failure::FootForce {
-                force: peak,
+                force: peak_force,
                 limit: self.force_limit,
             });
         }
-        let mut com = None;
+        let (mut com, mut com_drop) = (None, None);
         if check_com {
             let c = sim.com();
             let drop = self.com0.z - c.z;
-            out.max_com_drop = out.max_com_drop.max(drop);
             if drop > self.rules.com_drop && shared.is_none() {
                 shared = Some(Failure::ComDrop { drop });
             }
             com = Some(c);
+            com_drop = Some(drop);
         }
-        let mut broken = [None, None];
-        for rule in LiftRule::ALL {
-            let lift = match rule {
-                LiftRule::Edge => &edge,
-                LiftRule::Corner => &corner,
-            };
-            broken[rule.index()] = lift.clone().or_else(|| shared.clone());
+        Judged {
+            edge,
+            corner,
+            shared,
+            peak_force,
+            corner_lift,
+            edge_lift,
+            com_drop,
+            com,
         }
-        (broken, com)
     }
+}
+
+/// What the failure rules read off one step.
+struct Judged {
+    /// The lift rules' failures at `lift_height`.
+    edge: Option<Failure>,
+    corner: Option<Failure>,
+    /// A rule that does not depend on `lift_height` (foot force, CoM drop).
+    shared: Option<Failure>,
+    /// The largest foot normal force (N), the highest touched-down point and the highest
+    /// lowest point of a touched-down edge (m, at least 0), and the CoM drop (m) and CoM when
+    /// they were checked.
+    peak_force: f64,
+    corner_lift: f64,
+    edge_lift: f64,
+    com_drop: Option<f64>,
+    com: Option<Vector3<f64>>,
 }
 
 impl Trace {

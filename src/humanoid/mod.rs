@@ -7,6 +7,7 @@ pub mod constraints;
 pub mod control;
 pub mod equilibrium;
 pub mod kkt;
+pub mod lift_sweep;
 pub mod linearize;
 pub mod minimal;
 pub mod motions;
