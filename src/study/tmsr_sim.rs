@@ -11,7 +11,8 @@ use super::humanoid_common::{
 use super::sim_pictures::{self, RobotDrawing};
 use crate::humanoid::Robot;
 use crate::humanoid::closed_loop::{
-    ControllerKind, Failure, Outcome, Plant, RuleOutcome, RunSettings, run_experiment,
+    ControllerKind, Failure, LiftThreshold, Outcome, Plant, RuleOutcome, RunSettings,
+    run_experiment,
 };
 use crate::humanoid::control::ReducedModel;
 use crate::humanoid::motions::MotionSpec;
@@ -28,6 +29,9 @@ use anyhow::{Context, Result, bail};
 use nalgebra::{Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+mod lift;
+pub use lift::LiftSweep;
 
 /// One experiment: a controller with a task's reduced model through a motion.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -190,6 +194,8 @@ pub struct Config {
     pub success_maps: Option<SuccessMaps>,
     #[serde(default)]
     pub integrator_check: Option<IntegratorCheck>,
+    #[serde(default)]
+    pub lift_sweep: Option<LiftSweep>,
     #[serde(default)]
     pub limits: Limits,
     #[serde(default)]
@@ -377,6 +383,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let models = reduced_models(cfg, &loaded)?;
     let (robot, lin) = (&loaded.robot, &loaded.lin);
     let plant = Plant::new(robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref()))?;
+    let run_settings = lift::judged(cfg, false);
     let points: Vec<Point> = cfg
         .experiments
         .iter()
@@ -385,7 +392,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             spec: &cfg.tasks[&e.task],
             model: &loaded.key,
             msr: &cfg.msr,
-            run: &cfg.run,
+            run: &run_settings,
             horizon_cap: cfg.limits.horizon,
         })
         .collect();
@@ -395,6 +402,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     comparison_claims(ctx, cfg, &outcomes)?;
     order_claims(ctx, cfg, &models);
     explain_by_twins(ctx, cfg, &models, &outcomes);
+    if lift::sweeps(cfg, false) {
+        lift::report(ctx, cfg, &outcomes)?;
+    }
     ctx.summary(
         "settings",
         serde_json::json!({"run": cfg.run, "mass_kg": robot.model.mass()}),
@@ -474,7 +484,7 @@ fn integrator_check(
     (plant, models): (&Plant, &Models),
     study: Studied,
 ) -> Result<()> {
-    let mut reference = cfg.run.clone();
+    let mut reference = lift::judged(cfg, false);
     reference.sim.integrator = check.integrator;
     reference.sim.dt = check.dt;
     let (ours, theirs) = (integrator_text(&cfg.run), integrator_text(&reference));
@@ -491,6 +501,10 @@ fn integrator_check(
     let mut rows = Vec::new();
     let mut differ = Vec::new();
     let (mut dt_max, mut force_max): (f64, f64) = (0.0, 0.0);
+    // The lift heights the outcomes turn at, when judged to the horizon: their largest
+    // difference (m), and the experiments whose kind of threshold differs.
+    let mut lift_max: Option<f64> = None;
+    let mut lift_apart: Vec<&str> = Vec::new();
     for ((p, a), b) in study.points.iter().zip(study.outcomes).zip(&again) {
         let e = p.experiment;
         let same = a.success == b.success;
@@ -507,6 +521,14 @@ fn integrator_check(
         }
         force_max =
             force_max.max((a.peak_foot_force - b.peak_foot_force).abs() / b.peak_foot_force);
+        let (la, lb) = (lift::threshold(cfg, a), lift::threshold(cfg, b));
+        match (la, lb) {
+            (LiftThreshold::From(x), LiftThreshold::From(y)) => {
+                lift_max = Some(lift_max.unwrap_or(0.0).max((x - y).abs()));
+            }
+            _ if la != lb => lift_apart.push(e.name.as_str()),
+            _ => {}
+        }
         rows.push(vec![
             Cell::from(e.name.as_str()),
             Cell::from(rule.name()),
@@ -519,6 +541,8 @@ fn integrator_check(
             Cell::from(a.peak_foot_force),
             Cell::from(b.peak_foot_force),
             Cell::from(same),
+            Cell::from(lift::threshold_text(la)),
+            Cell::from(lift::threshold_text(lb)),
         ]);
     }
     ctx.write_csv(
@@ -535,6 +559,8 @@ fn integrator_check(
             "peak_foot_force_N",
             "reference_peak_foot_force_N",
             "same_outcome",
+            "succeeds_from_lift_height_m",
+            "reference_succeeds_from_lift_height_m",
         ],
         &rows,
     )?;
@@ -549,9 +575,19 @@ fn integrator_check(
             ),
             "-",
             if differ.is_empty() {
+                let lift = match (lift_max, lift_apart.is_empty()) {
+                    (Some(d), true) => {
+                        format!(", the lift heights they turn at within {:.1} mm", d * 1e3)
+                    }
+                    (_, false) => format!(
+                        ", but the lift heights they turn at differ in kind for {}",
+                        lift_apart.join(", ")
+                    ),
+                    (None, true) => String::new(),
+                };
                 format!(
                     "{n} of {n} agree; failure times within {:.1} ms, peak foot forces within \
-                     {:.1} %",
+                     {:.1} %{lift}",
                     dt_max * 1e3,
                     force_max * 1e2
                 )
@@ -819,6 +855,7 @@ fn write_experiments(
                 outcome: outcome(ro.success),
                 failure: failure_text(ro.failure.as_ref()),
                 failure_time_s: ro.failure_time,
+                succeeds_from_lift_height_m: lift::threshold_text(ro.lift_threshold),
                 peak_foot_force_n: o.peak_foot_force,
                 max_lift_m: o.max_lift,
                 max_edge_lift_m: o.max_edge_lift,
@@ -1159,6 +1196,9 @@ struct ExperimentRow {
     outcome: String,
     failure: String,
     failure_time_s: Option<f64>,
+    /// The run succeeds for every lift height at or above this (m), "never" when it fails at
+    /// every height, empty when not known (`[lift_sweep]` off).
+    succeeds_from_lift_height_m: String,
     #[serde(rename = "peak_foot_force_N")]
     peak_foot_force_n: f64,
     max_lift_m: f64,
@@ -1558,6 +1598,7 @@ fn success_maps(
     models: &Models,
     model_key: &ModelKey,
 ) -> Result<()> {
+    let map_run = lift::judged(cfg, true);
     for grid in map_grids(m) {
         // (task, order set name, order) of every map series, then every cell of each.
         let mut series = Vec::new();
@@ -1576,7 +1617,7 @@ fn success_maps(
                     spec: &cfg.tasks[task],
                     model: model_key,
                     msr: &cfg.msr,
-                    run: &cfg.run,
+                    run: &map_run,
                     horizon: grid.horizon,
                 });
             }
@@ -1619,7 +1660,13 @@ fn success_maps(
             grid.columns[0],
             grid.columns[1],
         ];
-        header.extend(["rule", "outcome", "failure", "failure_time_s"]);
+        header.extend([
+            "rule",
+            "outcome",
+            "failure",
+            "failure_time_s",
+            "succeeds_from_lift_height_m",
+        ]);
         let mut rows = Vec::new();
         for (s, &(task, set, order)) in series.iter().enumerate() {
             for (c, (params, _)) in grid.cells.iter().enumerate() {
@@ -1635,6 +1682,7 @@ fn success_maps(
                         Cell::from(outcome_word(r.success)),
                         Cell::from(failure_text(r.failure.as_ref())),
                         r.failure_time.map_or(Cell::from(""), Cell::from),
+                        Cell::from(lift::threshold_text(r.lift_threshold)),
                     ]);
                 }
             }
@@ -1695,7 +1743,21 @@ fn success_maps(
                 panels,
             ),
         )?;
-        let pattern = map_claims(ctx, &grid, &series, &success)?;
+        // threshold[series][cell] under the study's lift rule.
+        let thresholds: Vec<Vec<LiftThreshold>> = (0..series.len())
+            .map(|s| {
+                (0..ncell)
+                    .map(|c| {
+                        results[s * ncell + c]
+                            .by_rule
+                            .iter()
+                            .find(|r| r.rule == main)
+                            .map_or(LiftThreshold::Unknown, |r| r.lift_threshold)
+                    })
+                    .collect()
+            })
+            .collect();
+        let pattern = map_claims(ctx, cfg, &grid, &series, &success, &thresholds)?;
         explain_by_map(ctx, cfg, &grid, &series, &success, &pattern);
     }
     Ok(())
@@ -1772,9 +1834,11 @@ fn explain_by_map(
 /// the study's own experiment. Returns each set's count of such cells.
 fn map_claims<'s>(
     ctx: &mut StudyContext,
+    cfg: &Config,
     grid: &MapGrid,
     series: &[(&'s str, &'s str, Option<usize>)],
     success: &[Vec<bool>],
+    thresholds: &[Vec<LiftThreshold>],
 ) -> Result<Vec<(&'s str, usize)>> {
     let mut sets: Vec<&str> = Vec::new();
     for s in series {
@@ -1851,6 +1915,10 @@ fn map_claims<'s>(
                 parameter_name(grid.columns[0]),
                 parameter_name(grid.columns[1])
             ));
+        }
+        if lift::sweeps(cfg, true) {
+            let file = format!("success_map_{}_{set}_lift_sweep.csv", grid.motion);
+            lift::explain_map(ctx, cfg, &mut claim, &file, &want, thresholds)?;
         }
         ctx.claim(claim);
         counts.push((set, n));

@@ -1,0 +1,409 @@
+//! `[lift_sweep]`: the experiment, comparison and success-map claims as functions of the failure
+//! rules' `lift_height`, the one number of the rules that neither paper gives (the default
+//! 5 mm is a convention). Every run is judged to its horizon, so its outcome at every height is
+//! known exactly (`humanoid::lift_sweep`), and each claim holds on one interval of heights.
+
+use super::{Config, Experiment, StudyContext, experiment_claim_kind};
+use crate::humanoid::closed_loop::{LiftRule, LiftThreshold, Outcome, RunSettings};
+use crate::humanoid::lift_sweep::{LiftRange, best, coverage};
+use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
+use crate::report::{Cell, Claim, ClaimKind, Verdict};
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+
+/// `[lift_sweep]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiftSweep {
+    pub enabled: bool,
+    /// Also judge every success-map cell to its horizon (a failed cell then simulates to the
+    /// end), so that each map claim says on how many cells it holds at every height.
+    #[serde(default)]
+    pub success_maps: bool,
+}
+
+/// Whether the study judges its runs to their horizons: the experiments, or (`maps`) the
+/// success maps.
+pub(super) fn sweeps(cfg: &Config, maps: bool) -> bool {
+    cfg.lift_sweep
+        .as_ref()
+        .is_some_and(|s| s.enabled && (s.success_maps || !maps))
+}
+
+/// The study's run settings, judged to the horizon when [`sweeps`].
+pub(super) fn judged(cfg: &Config, maps: bool) -> RunSettings {
+    let mut run = cfg.run.clone();
+    run.lift_sweep = sweeps(cfg, maps);
+    run
+}
+
+/// A threshold as the tables print it: the height (m), "never", or empty when not known.
+pub(super) fn threshold_text(t: LiftThreshold) -> String {
+    match t {
+        LiftThreshold::From(h) => h.to_string(),
+        LiftThreshold::Never => "never".to_string(),
+        LiftThreshold::Unknown => String::new(),
+    }
+}
+
+fn mm(h: f64) -> String {
+    format!("{:.1} mm", h * 1e3)
+}
+
+/// What the study's lift rule measures, for prose.
+fn measured(rule: LiftRule) -> &'static str {
+    match rule {
+        LiftRule::Edge => "lift of a whole sole edge",
+        LiftRule::Corner => "lift of a contact point",
+    }
+}
+
+/// A run's threshold under the study's lift rule.
+pub(super) fn threshold(cfg: &Config, o: &Outcome) -> LiftThreshold {
+    o.by_rule
+        .iter()
+        .find(|r| r.rule == cfg.run.rules.lift_rule)
+        .map_or(LiftThreshold::Unknown, |r| r.lift_threshold)
+}
+
+/// Why a run's threshold is what it is.
+fn reason(cfg: &Config, o: &Outcome) -> String {
+    match threshold(cfg, o) {
+        LiftThreshold::From(h) if h > 0.0 => format!(
+            "its highest {} is {}",
+            measured(cfg.run.rules.lift_rule),
+            mm(h)
+        ),
+        LiftThreshold::From(_) => format!(
+            "it never lifts {}",
+            match cfg.run.rules.lift_rule {
+                LiftRule::Edge => "a whole sole edge",
+                LiftRule::Corner => "a contact point",
+            }
+        ),
+        LiftThreshold::Never => match &o.lift_independent_failure {
+            Some((f, t)) => format!("it fails at every height: {f} at {t:.2} s"),
+            None => "it fails at every height".to_string(),
+        },
+        LiftThreshold::Unknown => "it was not judged to its horizon".to_string(),
+    }
+}
+
+/// One claim of the study as a function of the lift height.
+struct Ranged {
+    id: String,
+    /// "paper experiment", "derived experiment" or "comparison".
+    kind: &'static str,
+    /// What the paper says, in a few words.
+    paper: String,
+    range: Option<LiftRange>,
+}
+
+/// The experiments' and comparisons' whys, `lift_sweep.csv`, `lift_sweep.svg` and the claim
+/// whether one lift height reproduces every paper outcome of the experiments.
+pub(super) fn report(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome]) -> Result<()> {
+    let h0 = cfg.run.rules.lift_height;
+    let rule = cfg.run.rules.lift_rule;
+    let study = format!(
+        "the study's lift_height is {} under the {} rule; neither paper gives one",
+        mm(h0),
+        rule.name()
+    );
+    let mut ranged = Vec::new();
+    for (e, o) in cfg.experiments.iter().zip(outcomes) {
+        let Some(paper) = e.paper_success else {
+            continue;
+        };
+        let range = threshold(cfg, o).range(paper);
+        let id = format!("tmsr_sim_{}", e.name);
+        if let Some(r) = range {
+            ctx.explain(
+                &id,
+                &format!(
+                    "Over lift heights the paper's outcome holds for {} ({}; {study}).",
+                    r.describe(),
+                    reason(cfg, o)
+                ),
+            );
+        }
+        ranged.push(Ranged {
+            id,
+            kind: match experiment_claim_kind(cfg, e) {
+                ClaimKind::Paper => "paper experiment",
+                _ => "derived experiment",
+            },
+            paper: if paper { "succeeds" } else { "fails" }.to_string(),
+            range,
+        });
+    }
+    for c in &cfg.comparisons {
+        let find = |n: &String| -> Result<usize> {
+            cfg.experiments
+                .iter()
+                .position(|e: &Experiment| &e.name == n)
+                .with_context(|| format!("comparison '{}' names unknown experiment '{n}'", c.id))
+        };
+        let mut wanted = Vec::new();
+        for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
+            for n in names {
+                wanted.push((threshold(cfg, &outcomes[find(n)?]), want));
+            }
+        }
+        let range = LiftRange::all_of(wanted);
+        if let Some(r) = range {
+            ctx.explain(
+                &c.id,
+                &format!(
+                    "Over lift heights it holds for {} (each run's {} decides it; {study}).",
+                    r.describe(),
+                    measured(rule)
+                ),
+            );
+        }
+        ranged.push(Ranged {
+            id: c.id.clone(),
+            kind: "comparison",
+            paper: "holds".to_string(),
+            range,
+        });
+    }
+    write_table(ctx, &ranged, h0)?;
+    let paper: Vec<&Ranged> = ranged
+        .iter()
+        .filter(|r| r.kind == "paper experiment")
+        .collect();
+    let known: Vec<LiftRange> = paper.iter().filter_map(|r| r.range).collect();
+    if paper.is_empty() || known.len() < paper.len() {
+        return Ok(());
+    }
+    let comparisons: Vec<LiftRange> = ranged
+        .iter()
+        .filter(|r| r.kind == "comparison")
+        .filter_map(|r| r.range)
+        .collect();
+    write_figure(ctx, &known, &comparisons, h0)?;
+    let n = known.len();
+    let (top, at) = best(&known);
+    let here = known.iter().filter(|r| r.contains(h0)).count();
+    let segments: Vec<String> = at.iter().map(LiftRange::describe).collect();
+    let mut claim = Claim::new(
+        "tmsr_sim_lift_sweep",
+        "TMSR",
+        "one lift height reproduces every experiment outcome the paper reports (the failure \
+         rules' lift_height, which neither paper gives, swept exactly; each outcome at the \
+         paper's order where the file runs both)",
+        format!("all {n}"),
+        format!(
+            "at most {top} of {n}, for {}; {here} of {n} at the study's {}",
+            segments.join(" or "),
+            mm(h0)
+        ),
+        Verdict::from_bool(top == n),
+    )
+    .kind(ClaimKind::Derived)
+    .table("lift_sweep.csv")
+    .figure("lift_sweep.svg");
+    if top < n
+        && let Some(first) = at.first()
+    {
+        let missing: Vec<&str> = paper
+            .iter()
+            .filter(|r| r.range.is_some_and(|x| !x.contains(first.from)))
+            .map(|r| r.id.as_str())
+            .collect();
+        claim.explain(&format!(
+            "Where the most hold ({}{}), these do not: {}.",
+            first.describe(),
+            if at.len() > 1 {
+                ", the first such range"
+            } else {
+                ""
+            },
+            missing.join(", ")
+        ));
+    }
+    ctx.claim(claim);
+    Ok(())
+}
+
+/// `lift_sweep.csv`: each claim's range of lift heights.
+fn write_table(ctx: &mut StudyContext, ranged: &[Ranged], h0: f64) -> Result<()> {
+    let bound = |v: f64| {
+        if v.is_finite() {
+            Cell::from(v)
+        } else {
+            Cell::from("")
+        }
+    };
+    let rows: Vec<Vec<Cell>> = ranged
+        .iter()
+        .map(|r| {
+            let (some, from, below, here) = match r.range {
+                Some(x) if !x.is_empty() => (
+                    Cell::from(true),
+                    bound(x.from),
+                    bound(x.below),
+                    Cell::from(x.contains(h0)),
+                ),
+                Some(_) => (
+                    Cell::from(false),
+                    Cell::from(""),
+                    Cell::from(""),
+                    Cell::from(false),
+                ),
+                None => (
+                    Cell::from(""),
+                    Cell::from(""),
+                    Cell::from(""),
+                    Cell::from(""),
+                ),
+            };
+            vec![
+                Cell::from(r.id.as_str()),
+                Cell::from(r.kind),
+                Cell::from(r.paper.as_str()),
+                some,
+                from,
+                below,
+                here,
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        "lift_sweep.csv",
+        &[
+            "claim",
+            "kind",
+            "paper",
+            "holds_somewhere",
+            "holds_from_lift_height_m",
+            "holds_below_lift_height_m",
+            "holds_at_study_lift_height",
+        ],
+        &rows,
+    )
+}
+
+/// The count of claims that hold, as steps over a logarithmic lift-height axis (mm).
+fn steps(ranges: &[LiftRange], lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    for (seg, n) in coverage(ranges) {
+        let (a, b) = (seg.from.max(lo), seg.below.min(hi));
+        if a < b {
+            out.push((a * 1e3, n as f64));
+            out.push((b * 1e3, n as f64));
+        }
+    }
+    out
+}
+
+fn write_figure(
+    ctx: &mut StudyContext,
+    paper: &[LiftRange],
+    comparisons: &[LiftRange],
+    h0: f64,
+) -> Result<()> {
+    let cuts: Vec<f64> = paper
+        .iter()
+        .chain(comparisons)
+        .flat_map(|r| [r.from, r.below])
+        .chain([h0])
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    let lo = cuts.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+    let hi = cuts.iter().cloned().fold(0.0, f64::max) * 2.0;
+    let mut panel = Panel::new(
+        "Claims that hold against the failure rules' lift_height",
+        "lift_height (mm)",
+        "claims that hold",
+    )
+    .x_scale(Scale::Log10)
+    .x_range(lo * 1e3, hi * 1e3)
+    .integer_y()
+    .series(Series::line(
+        format!("experiment outcomes the paper reports (of {})", paper.len()),
+        steps(paper, lo, hi),
+    ))
+    .vline(h0 * 1e3, "study's lift_height")
+    .paper_hline(
+        paper.len() as f64,
+        format!("all {} experiment outcomes", paper.len()),
+    )
+    .legend_at(Corner::CenterRight);
+    if !comparisons.is_empty() {
+        panel = panel.series(Series::dashed(
+            format!("comparisons (of {})", comparisons.len()),
+            steps(comparisons, lo, hi),
+        ));
+    }
+    ctx.caption(
+        "lift_sweep.svg",
+        "How many of the experiments' paper outcomes (solid) and of the comparisons between \
+         experiments (dashed) hold at each lift_height of the failure rules. Every run was \
+         judged to its horizon, so the steps are exact: a run fails at a lift height below its \
+         highest lift and succeeds at or above it, unless a rule that does not depend on the \
+         height fails it anyway. The vertical line is the study's setting.",
+    );
+    ctx.write_figure("lift_sweep.svg", &Figure::single(panel))
+}
+
+/// A map claim's `why` over lift heights, and `file`: on how many cells the pattern holds
+/// at each height. `want` is the pattern as (series, succeeds) pairs; `thresholds[series][cell]`.
+pub(super) fn explain_map(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    claim: &mut Claim,
+    file: &str,
+    want: &[(usize, bool)],
+    thresholds: &[Vec<LiftThreshold>],
+) -> Result<()> {
+    let ncell = thresholds.first().map_or(0, Vec::len);
+    let cells: Option<Vec<LiftRange>> = (0..ncell)
+        .map(|c| LiftRange::all_of(want.iter().map(|&(s, ok)| (thresholds[s][c], ok))))
+        .collect();
+    let Some(cells) = cells else {
+        return Ok(());
+    };
+    let h0 = cfg.run.rules.lift_height;
+    let rows: Vec<Vec<Cell>> = coverage(&cells)
+        .into_iter()
+        .map(|(seg, n)| {
+            vec![
+                Cell::from(seg.from),
+                if seg.below.is_finite() {
+                    Cell::from(seg.below)
+                } else {
+                    Cell::from("")
+                },
+                Cell::from(n),
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        file,
+        &[
+            "lift_height_from_m",
+            "lift_height_below_m",
+            "cells_where_pattern_holds",
+        ],
+        &rows,
+    )?;
+    let (top, at) = best(&cells);
+    if top == 0 {
+        claim.explain(&format!(
+            "Nor does it at any other lift_height of the failure rules ({file})."
+        ));
+        return Ok(());
+    }
+    let here = cells.iter().filter(|r| r.contains(h0)).count();
+    claim.explain(&format!(
+        "Over lift heights (the study's is {}; neither paper gives one) the pattern holds on at \
+         most {top} of {ncell} cells, for {}; {here} at the study's ({file}).",
+        mm(h0),
+        at.iter()
+            .map(LiftRange::describe)
+            .collect::<Vec<_>>()
+            .join(" or ")
+    ));
+    Ok(())
+}
