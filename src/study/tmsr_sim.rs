@@ -11,7 +11,7 @@ use super::humanoid_common::{
 use super::sim_pictures::{self, RobotDrawing};
 use crate::humanoid::Robot;
 use crate::humanoid::closed_loop::{
-    ControllerKind, Failure, LiftThreshold, Outcome, Plant, RuleOutcome, RunSettings,
+    ControllerKind, Failure, LiftRule, LiftThreshold, Outcome, Plant, RuleOutcome, RunSettings,
     run_experiment,
 };
 use crate::humanoid::control::ReducedModel;
@@ -967,10 +967,18 @@ fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outc
         let what = |s: bool| if s { "succeeds" } else { "fails" };
         let ours = match (&o.failure, o.failure_time) {
             (Some(f), Some(t)) => format!("fails at {t:.2} s: {f}"),
+            // The lift the deciding rule measures, so that it reads against `lift_height`.
             _ => format!(
-                "succeeds (peak foot force {:.0} N, max lift {:.1} mm)",
+                "succeeds (peak foot force {:.0} N, max {} lift {:.1} mm)",
                 o.peak_foot_force,
-                o.max_lift * 1e3
+                match cfg.run.rules.lift_rule {
+                    LiftRule::Edge => "edge",
+                    LiftRule::Corner => "point",
+                },
+                match cfg.run.rules.lift_rule {
+                    LiftRule::Edge => o.max_edge_lift,
+                    LiftRule::Corner => o.max_lift,
+                } * 1e3
             ),
         };
         ctx.claim(
