@@ -115,7 +115,9 @@ pub struct RunSettings {
     /// A run that a lift failed goes on to the horizon, or until a rule that does not depend on
     /// `lift_height` breaks, so that every run reports the lift height its outcome turns at
     /// ([`RuleOutcome::lift_threshold`]). The outcome, trace and extremes are those of the run
-    /// without it: only the judging goes on.
+    /// without it: only the judging goes on. Set by the study (`tmsr_sim`'s `[lift_sweep]`),
+    /// not read from `[run]`; serialised, so that it is part of a cached run's key.
+    #[serde(skip_deserializing)]
     pub lift_sweep: bool,
 }
 

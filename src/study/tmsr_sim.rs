@@ -1135,20 +1135,21 @@ fn order_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models) {
 }
 
 /// The paper's statements that compare experiments.
+/// The experiment a comparison names.
+fn experiment_index(cfg: &Config, c: &Comparison, name: &str) -> Result<usize> {
+    cfg.experiments
+        .iter()
+        .position(|e| e.name == name)
+        .with_context(|| format!("comparison '{}' names unknown experiment '{name}'", c.id))
+}
+
 fn comparison_claims(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome]) -> Result<()> {
     for c in &cfg.comparisons {
         let mut ours = Vec::new();
         let mut holds = true;
         for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
             for n in names {
-                let k = cfg
-                    .experiments
-                    .iter()
-                    .position(|e| &e.name == n)
-                    .with_context(|| {
-                        format!("comparison '{}' names unknown experiment '{n}'", c.id)
-                    })?;
-                let ok = outcomes[k].success;
+                let ok = outcomes[experiment_index(cfg, c, n)?].success;
                 holds &= ok == want;
                 ours.push(format!("{n}: {}", if ok { "succeeds" } else { "fails" }));
             }

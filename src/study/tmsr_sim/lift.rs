@@ -3,12 +3,12 @@
 //! 5 mm is a convention). Every run is judged to its horizon, so its outcome at every height is
 //! known exactly (`humanoid::lift_sweep`), and each claim holds on one interval of heights.
 
-use super::{Config, Experiment, StudyContext, experiment_claim_kind};
+use super::{Config, StudyContext, experiment_claim_kind, experiment_index};
 use crate::humanoid::closed_loop::{LiftRule, LiftThreshold, Outcome, RunSettings};
 use crate::humanoid::lift_sweep::{LiftRange, best, coverage};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 /// `[lift_sweep]`.
@@ -89,11 +89,30 @@ fn reason(cfg: &Config, o: &Outcome) -> String {
     }
 }
 
+/// What a [`Ranged`] claim is.
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    /// An experiment the paper reports (counted by `tmsr_sim_lift_sweep`).
+    PaperExperiment,
+    /// The same experiment at MSR's order beside the paper's.
+    DerivedExperiment,
+    Comparison,
+}
+
+impl Kind {
+    fn name(self) -> &'static str {
+        match self {
+            Kind::PaperExperiment => "paper experiment",
+            Kind::DerivedExperiment => "derived experiment",
+            Kind::Comparison => "comparison",
+        }
+    }
+}
+
 /// One claim of the study as a function of the lift height.
 struct Ranged {
     id: String,
-    /// "paper experiment", "derived experiment" or "comparison".
-    kind: &'static str,
+    kind: Kind,
     /// What the paper says, in a few words.
     paper: String,
     range: Option<LiftRange>,
@@ -129,24 +148,21 @@ pub(super) fn report(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome])
         ranged.push(Ranged {
             id,
             kind: match experiment_claim_kind(cfg, e) {
-                ClaimKind::Paper => "paper experiment",
-                _ => "derived experiment",
+                ClaimKind::Paper => Kind::PaperExperiment,
+                _ => Kind::DerivedExperiment,
             },
             paper: if paper { "succeeds" } else { "fails" }.to_string(),
             range,
         });
     }
     for c in &cfg.comparisons {
-        let find = |n: &String| -> Result<usize> {
-            cfg.experiments
-                .iter()
-                .position(|e: &Experiment| &e.name == n)
-                .with_context(|| format!("comparison '{}' names unknown experiment '{n}'", c.id))
-        };
         let mut wanted = Vec::new();
         for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
             for n in names {
-                wanted.push((threshold(cfg, &outcomes[find(n)?]), want));
+                wanted.push((
+                    threshold(cfg, &outcomes[experiment_index(cfg, c, n)?]),
+                    want,
+                ));
             }
         }
         let range = LiftRange::all_of(wanted);
@@ -162,7 +178,7 @@ pub(super) fn report(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome])
         }
         ranged.push(Ranged {
             id: c.id.clone(),
-            kind: "comparison",
+            kind: Kind::Comparison,
             paper: "holds".to_string(),
             range,
         });
@@ -170,7 +186,7 @@ pub(super) fn report(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome])
     write_table(ctx, &ranged, h0)?;
     let paper: Vec<&Ranged> = ranged
         .iter()
-        .filter(|r| r.kind == "paper experiment")
+        .filter(|r| r.kind == Kind::PaperExperiment)
         .collect();
     let known: Vec<LiftRange> = paper.iter().filter_map(|r| r.range).collect();
     if paper.is_empty() || known.len() < paper.len() {
@@ -178,7 +194,7 @@ pub(super) fn report(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome])
     }
     let comparisons: Vec<LiftRange> = ranged
         .iter()
-        .filter(|r| r.kind == "comparison")
+        .filter(|r| r.kind == Kind::Comparison)
         .filter_map(|r| r.range)
         .collect();
     write_figure(ctx, &known, &comparisons, h0)?;
@@ -260,7 +276,7 @@ fn write_table(ctx: &mut StudyContext, ranged: &[Ranged], h0: f64) -> Result<()>
             };
             vec![
                 Cell::from(r.id.as_str()),
-                Cell::from(r.kind),
+                Cell::from(r.kind.name()),
                 Cell::from(r.paper.as_str()),
                 some,
                 from,
