@@ -6,12 +6,12 @@ use stance::humanoid::closed_loop::{ControllerKind, Outcome, Plant, RunSettings,
 use stance::humanoid::control::ReducedModel;
 use stance::humanoid::motions::MotionSpec;
 use stance::humanoid::sim::Integrator;
-use stance::humanoid::{LinearizeOptions, linearize, minimal_realization, task_output};
-use stance::linalg::to_na;
-use stance::lti::{MsrOptions, StateSpace, msr};
 
 #[path = "../benches/common/humanoid34.rs"]
 mod humanoid34;
+#[path = "common/humanoid34_control.rs"]
+mod humanoid34_control;
+use humanoid34_control::Setup;
 
 fn run(
     plant: &Plant,
@@ -40,21 +40,9 @@ fn run(
 
 #[test]
 fn the_implicit_1_ms_step_follows_the_explicit_0_1_ms_step_through_a_push() {
-    let robot = humanoid34::robot();
-    let lin = linearize(&robot, &LinearizeOptions::default()).unwrap();
-    let min = minimal_realization(&lin).unwrap();
-    let opts = MsrOptions {
-        pole_tol: 1e-8,
-        ..MsrOptions::default()
-    };
-    let tasks = humanoid34::tasks();
-    let reduced = |name: &str| {
-        let (_, spec) = tasks.iter().find(|(n, _)| *n == name).unwrap();
-        let out = task_output(&lin, name, spec).unwrap();
-        let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).unwrap();
-        ReducedModel::from_msr(&msr(&sys, &opts).unwrap(), &min.um)
-    };
-    let plant = Plant::new(&robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref())).unwrap();
+    let setup = Setup::new();
+    let reduced = |task: &str| setup.reduced(task);
+    let plant = setup.plant();
     // A mistyped step fails at once, naming the key, instead of running for hours.
     let mut tiny = RunSettings::default();
     tiny.sim.dt = 1e-9;

@@ -7,12 +7,12 @@ use stance::humanoid::closed_loop::{
 };
 use stance::humanoid::control::ReducedModel;
 use stance::humanoid::motions::MotionSpec;
-use stance::humanoid::{LinearizeOptions, linearize, minimal_realization, task_output};
-use stance::linalg::to_na;
-use stance::lti::{MsrOptions, StateSpace, msr};
 
 #[path = "../benches/common/humanoid34.rs"]
 mod humanoid34;
+#[path = "common/humanoid34_control.rs"]
+mod humanoid34_control;
+use humanoid34_control::Setup;
 
 fn run(plant: &Plant, model: &ReducedModel, force: f64, lift_height: f64, sweep: bool) -> Outcome {
     let mut s = RunSettings {
@@ -37,21 +37,9 @@ fn run(plant: &Plant, model: &ReducedModel, force: f64, lift_height: f64, sweep:
 
 #[test]
 fn a_run_judged_to_its_horizon_knows_its_outcome_at_every_lift_height() {
-    let robot = humanoid34::robot();
-    let lin = linearize(&robot, &LinearizeOptions::default()).unwrap();
-    let min = minimal_realization(&lin).unwrap();
-    let opts = MsrOptions {
-        pole_tol: 1e-8,
-        ..MsrOptions::default()
-    };
-    let (_, spec) = humanoid34::tasks()
-        .into_iter()
-        .find(|(n, _)| *n == "com")
-        .unwrap();
-    let out = task_output(&lin, "com", &spec).unwrap();
-    let sys = StateSpace::new(min.a.clone(), min.b.clone(), min.output(&out.c)).unwrap();
-    let model = ReducedModel::from_msr(&msr(&sys, &opts).unwrap(), &min.um);
-    let plant = Plant::new(&robot, &lin.tau0, &lin.fc0, &to_na(lin.jc.as_ref())).unwrap();
+    let setup = Setup::new();
+    let model = setup.reduced("com");
+    let plant = setup.plant();
     let h0 = 0.005;
     // 138 N: R1's direct control lifts a toe past 5 mm and recovers; 400 N: it falls.
     let mut thresholds = Vec::new();

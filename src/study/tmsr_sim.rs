@@ -1647,17 +1647,30 @@ fn success_maps(
                 Ok(MapResult { by_rule: o.by_rule })
             })?;
         let ncell = grid.cells.len();
-        // success[series][cell] under the study's lift rule.
+        // judged[series][cell]: the cell's run under the study's lift rule.
         let main = cfg.run.rules.lift_rule;
-        let success: Vec<Vec<bool>> = (0..series.len())
+        let judged: Vec<Vec<Option<&RuleOutcome>>> = (0..series.len())
             .map(|s| {
                 (0..ncell)
                     .map(|c| {
                         results[s * ncell + c]
                             .by_rule
                             .iter()
-                            .any(|r| r.rule == main && r.success)
+                            .find(|r| r.rule == main)
                     })
+                    .collect()
+            })
+            .collect();
+        let success: Vec<Vec<bool>> = judged
+            .iter()
+            .map(|cells| cells.iter().map(|r| r.is_some_and(|r| r.success)).collect())
+            .collect();
+        let thresholds: Vec<Vec<LiftThreshold>> = judged
+            .iter()
+            .map(|cells| {
+                cells
+                    .iter()
+                    .map(|r| r.map_or(LiftThreshold::Unknown, |r| r.lift_threshold))
                     .collect()
             })
             .collect();
@@ -1752,20 +1765,6 @@ fn success_maps(
                 panels,
             ),
         )?;
-        // threshold[series][cell] under the study's lift rule.
-        let thresholds: Vec<Vec<LiftThreshold>> = (0..series.len())
-            .map(|s| {
-                (0..ncell)
-                    .map(|c| {
-                        results[s * ncell + c]
-                            .by_rule
-                            .iter()
-                            .find(|r| r.rule == main)
-                            .map_or(LiftThreshold::Unknown, |r| r.lift_threshold)
-                    })
-                    .collect()
-            })
-            .collect();
         let pattern = map_claims(ctx, cfg, &grid, &series, &success, &thresholds)?;
         explain_by_map(ctx, cfg, &grid, &series, &success, &pattern);
     }
