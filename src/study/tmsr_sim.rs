@@ -968,18 +968,17 @@ fn experiment_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models, outc
         let ours = match (&o.failure, o.failure_time) {
             (Some(f), Some(t)) => format!("fails at {t:.2} s: {f}"),
             // The lift the deciding rule measures, so that it reads against `lift_height`.
-            _ => format!(
-                "succeeds (peak foot force {:.0} N, max {} lift {:.1} mm)",
-                o.peak_foot_force,
-                match cfg.run.rules.lift_rule {
-                    LiftRule::Edge => "edge",
-                    LiftRule::Corner => "point",
-                },
-                match cfg.run.rules.lift_rule {
-                    LiftRule::Edge => o.max_edge_lift,
-                    LiftRule::Corner => o.max_lift,
-                } * 1e3
-            ),
+            _ => {
+                let (what, lift) = match cfg.run.rules.lift_rule {
+                    LiftRule::Edge => ("edge", o.max_edge_lift),
+                    LiftRule::Corner => ("point", o.max_lift),
+                };
+                format!(
+                    "succeeds (peak foot force {:.0} N, max {what} lift {:.1} mm)",
+                    o.peak_foot_force,
+                    lift * 1e3
+                )
+            }
         };
         ctx.claim(
             Claim::new(
@@ -1134,7 +1133,6 @@ fn order_claims(ctx: &mut StudyContext, cfg: &Config, models: &Models) {
     }
 }
 
-/// The paper's statements that compare experiments.
 /// The experiment a comparison names.
 fn experiment_index(cfg: &Config, c: &Comparison, name: &str) -> Result<usize> {
     cfg.experiments
@@ -1143,6 +1141,7 @@ fn experiment_index(cfg: &Config, c: &Comparison, name: &str) -> Result<usize> {
         .with_context(|| format!("comparison '{}' names unknown experiment '{name}'", c.id))
 }
 
+/// The paper's statements that compare experiments.
 fn comparison_claims(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome]) -> Result<()> {
     for c in &cfg.comparisons {
         let mut ours = Vec::new();

@@ -50,11 +50,25 @@ fn mm(h: f64) -> String {
     format!("{:.1} mm", h * 1e3)
 }
 
-/// What the study's lift rule measures, for prose.
-fn measured(rule: LiftRule) -> &'static str {
+/// What the study's lift rule lifts, for prose.
+fn lifted(rule: LiftRule) -> &'static str {
     match rule {
-        LiftRule::Edge => "lift of a whole sole edge",
-        LiftRule::Corner => "lift of a contact point",
+        LiftRule::Edge => "a whole sole edge",
+        LiftRule::Corner => "a contact point",
+    }
+}
+
+/// What the study's lift rule measures, for prose.
+fn measured(rule: LiftRule) -> String {
+    format!("lift of {}", lifted(rule))
+}
+
+/// A bound of a range as a table cell: empty when unbounded.
+fn bound(v: f64) -> Cell {
+    if v.is_finite() {
+        Cell::from(v)
+    } else {
+        Cell::from("")
     }
 }
 
@@ -74,13 +88,7 @@ fn reason(cfg: &Config, o: &Outcome) -> String {
             measured(cfg.run.rules.lift_rule),
             mm(h)
         ),
-        LiftThreshold::From(_) => format!(
-            "it never lifts {}",
-            match cfg.run.rules.lift_rule {
-                LiftRule::Edge => "a whole sole edge",
-                LiftRule::Corner => "a contact point",
-            }
-        ),
+        LiftThreshold::From(_) => format!("it never lifts {}", lifted(cfg.run.rules.lift_rule)),
         LiftThreshold::Never => match &o.lift_independent_failure {
             Some((f, t)) => format!("it fails at every height: {f} at {t:.2} s"),
             None => "it fails at every height".to_string(),
@@ -244,13 +252,6 @@ pub(super) fn report(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome])
 
 /// `lift_sweep.csv`: each claim's range of lift heights.
 fn write_table(ctx: &mut StudyContext, ranged: &[Ranged], h0: f64) -> Result<()> {
-    let bound = |v: f64| {
-        if v.is_finite() {
-            Cell::from(v)
-        } else {
-            Cell::from("")
-        }
-    };
     let rows: Vec<Vec<Cell>> = ranged
         .iter()
         .map(|r| {
@@ -383,17 +384,7 @@ pub(super) fn explain_map(
     let h0 = cfg.run.rules.lift_height;
     let rows: Vec<Vec<Cell>> = coverage(&cells)
         .into_iter()
-        .map(|(seg, n)| {
-            vec![
-                Cell::from(seg.from),
-                if seg.below.is_finite() {
-                    Cell::from(seg.below)
-                } else {
-                    Cell::from("")
-                },
-                Cell::from(n),
-            ]
-        })
+        .map(|(seg, n)| vec![Cell::from(seg.from), bound(seg.below), Cell::from(n)])
         .collect();
     ctx.write_csv(
         file,
