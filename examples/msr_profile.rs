@@ -100,13 +100,23 @@ fn main() {
             }
         }
     }
-    let mut best = f64::INFINITY;
-    for _ in 0..reps {
-        let t = Instant::now();
-        for s in &systems {
-            std::hint::black_box(msr(s, &opts).expect("msr"));
-        }
-        best = best.min(t.elapsed().as_secs_f64());
-    }
-    eprintln!("{which}: fastest of {reps}: {:.2} ms", best * 1e3);
+    let mut times: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            for s in &systems {
+                std::hint::black_box(msr(s, &opts).expect("msr"));
+            }
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let (best, median) = (
+        times.first().copied().unwrap_or(f64::INFINITY),
+        times.get(reps / 2).copied().unwrap_or(f64::INFINITY),
+    );
+    eprintln!(
+        "{which}: fastest of {reps}: {:.2} ms (median {:.2} ms)",
+        best * 1e3,
+        median * 1e3
+    );
 }

@@ -78,8 +78,17 @@ pub(crate) fn balance_with(
     b: MatRef<'_, f64>,
     c: MatRef<'_, f64>,
 ) -> Result<Balancing, LtiError> {
-    let a = solver.a();
-    let n = a.nrows();
+    let (lp, lq) = gramian_factors(solver, b, c)?;
+    balance_from_factors(solver.a(), b, c, &lp, &lq)
+}
+
+/// The square-root factors `(Lp, Lq)` of the controllability and observability gramians of
+/// `{A, B, C}`, `A` factored in `solver`: the first half of [`balance_with`].
+pub(crate) fn gramian_factors(
+    solver: &LyapSolver,
+    b: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+) -> Result<(Mat, Mat), LtiError> {
     if !solver.is_hurwitz() {
         return Err(LtiError::NotStable {
             detail: "balanced truncation needs a stable system; this A is anti-stable".to_string(),
@@ -96,8 +105,20 @@ pub(crate) fn balance_with(
         || sqrt_factor(&p, "controllability"),
         || sqrt_factor(&q, "observability"),
     );
-    let (lp, lq) = (lp?, lq?);
-    let svd = (lq.transpose() * &lp)
+    Ok((lp?, lq?))
+}
+
+/// The second half of [`balance_with`]: the balancing of `{A, B, C}` from its gramians'
+/// square-root factors.
+pub(crate) fn balance_from_factors(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    lp: &Mat,
+    lq: &Mat,
+) -> Result<Balancing, LtiError> {
+    let n = a.nrows();
+    let svd = (lq.transpose() * lp)
         .svd()
         .map_err(|_| LtiError::NoConvergence {
             what: "SVD of Lq^T Lp".to_string(),
@@ -110,8 +131,8 @@ pub(crate) fn balance_with(
         .take_while(|&&s| s > HSV_ZERO_RTOL * smax && s > 0.0)
         .count();
     let (ub, vb) = (svd.U(), svd.V());
-    let lq_ub = &lq * ub.subcols(0, k);
-    let lp_vb = &lp * vb.subcols(0, k);
+    let lq_ub = lq * ub.subcols(0, k);
+    let lp_vb = lp * vb.subcols(0, k);
     let t1k = Mat::from_fn(n, k, |i, j| lq_ub[(i, j)] / hsv[j].sqrt());
     let t2k = Mat::from_fn(n, k, |i, j| lp_vb[(i, j)] / hsv[j].sqrt());
     let mut t2 = Mat::zeros(n, n);

@@ -56,7 +56,7 @@ pub fn care(
     r: MatRef<'_, f64>,
 ) -> Result<Mat, LtiError> {
     let g = check_and_gain_matrix(a, b, q, r)?;
-    Ok(care_g(a, g.as_ref(), q, Refine::Full, false)?.x)
+    Ok(care_g(a, g.as_ref(), q, Refine::Full)?.x)
 }
 
 /// Checks the CARE arguments and returns `G = B R^-1 B^T`.
@@ -127,33 +127,73 @@ fn residual(
     (symmetrise(r.as_ref()), scale)
 }
 
-/// The stabilising solution of [`care_g`] and what its Hurwitz test computed.
+/// The stabilising solution of [`care_g`] and the closed-loop poles its Hurwitz test computed
+/// (eigenvalues of `A - G X`).
 pub(crate) struct CareSolution {
     pub x: Mat,
-    /// The closed-loop poles, eigenvalues of `A - G X`.
     pub poles: Vec<C64>,
-    /// `A - G X` itself and its real Schur form (with `Z` when asked for: a Lyapunov solver of
-    /// the closed loop, since FBR balances exactly this matrix).
-    pub closed_loop: Mat,
-    pub schur: RealSchur,
 }
 
-/// The CARE with `G = B R^-1 B^T` given: `X`, the closed loop `A - G X`, its poles and its
-/// Schur form (with `Z` when `want_z`).
+/// The CARE with `G = B R^-1 B^T` given: `X` and the poles of the closed loop `A - G X`.
 pub(crate) fn care_g(
     a: MatRef<'_, f64>,
     g: MatRef<'_, f64>,
     q: MatRef<'_, f64>,
     refine: Refine,
-    want_z: bool,
 ) -> Result<CareSolution, LtiError> {
+    let Unchecked {
+        x,
+        closed_loop,
+        schur,
+    } = care_g_unchecked(a, g, q, refine, false)?;
+    Ok(CareSolution {
+        poles: stabilising_poles(closed_loop.as_ref(), &schur)?,
+        x,
+    })
+}
+
+/// [`care_g`]'s solution before its acceptance test, with the closed loop `A - G X` and its
+/// real Schur form (with `Z` when asked for: FBR balances exactly this matrix). The caller must
+/// pass the closed loop through [`stabilising_poles`] before it trusts X (FBR runs that test
+/// beside its balancing).
+pub(crate) struct Unchecked {
+    pub x: Mat,
+    pub closed_loop: Mat,
+    pub schur: RealSchur,
+}
+
+/// The acceptance test of a Riccati solution: the poles of the closed loop `A - G X` from its
+/// Schur form, an error unless every pole's error disc lies in the open left half-plane.
+pub(crate) fn stabilising_poles(
+    ac: MatRef<'_, f64>,
+    schur: &RealSchur,
+) -> Result<Vec<C64>, LtiError> {
+    let bounded = eig_bounded_from(ac, schur);
+    if let Some(p) = bounded.iter().find(|p| p.value.re + p.bound >= 0.0) {
+        return Err(LtiError::NoStabilisingSolution {
+            detail: format!(
+                "the closed loop A - G X has an eigenvalue with Re = {:.3e} (error bound {:.1e}), not provably < 0",
+                p.value.re, p.bound
+            ),
+        });
+    }
+    Ok(expand(&bounded))
+}
+
+/// [`care_g`] without the final Hurwitz test.
+pub(crate) fn care_g_unchecked(
+    a: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    q: MatRef<'_, f64>,
+    refine: Refine,
+    want_z: bool,
+) -> Result<Unchecked, LtiError> {
     let n = a.nrows();
     if n == 0 {
         let empty = Mat::zeros(0, 0);
-        return Ok(CareSolution {
+        return Ok(Unchecked {
             schur: real_schur(empty.as_ref(), want_z)?,
             x: empty.clone(),
-            poles: Vec::new(),
             closed_loop: empty,
         });
     }
@@ -204,14 +244,20 @@ pub(crate) fn care_g(
     let speculate = want_z && refine == Refine::Full && rayon::current_num_threads() > 1;
     let evaluate = |x: &Mat, chord: Option<&LyapSolver>| {
         if speculate {
-            let (((res, scale), step), form) = rayon::join(
-                || {
-                    let rs = residual(a, g, q, x.as_ref());
-                    let step = chord.and_then(|lyap| newton_step(lyap, g, &rs.0));
-                    (rs, step)
-                },
-                || factor(a, g, x),
-            );
+            let at_residual = || {
+                let rs = residual(a, g, q, x.as_ref());
+                let step = chord.and_then(|lyap| newton_step(lyap, g, &rs.0));
+                (rs, step)
+            };
+            let at_form = || factor(a, g, x);
+            // The calling thread takes the longer arm: a thread that waits for the other's
+            // arm may be put to sleep, and waking it costs tens of microseconds.
+            let (((res, scale), step), form) = if chord.is_some() {
+                rayon::join(at_residual, at_form)
+            } else {
+                let (form, rs) = rayon::join(at_form, at_residual);
+                (rs, form)
+            };
             AtX {
                 res,
                 scale,
@@ -321,19 +367,8 @@ pub(crate) fn care_g(
             (ac, schur)
         }
     };
-    let bounded = eig_bounded_from(ac.as_ref(), &schur);
-    // Hurwitz only when every pole's error disc lies in the open left half-plane.
-    if let Some(p) = bounded.iter().find(|p| p.value.re + p.bound >= 0.0) {
-        return Err(LtiError::NoStabilisingSolution {
-            detail: format!(
-                "the closed loop A - G X has an eigenvalue with Re = {:.3e} (error bound {:.1e}), not provably < 0",
-                p.value.re, p.bound
-            ),
-        });
-    }
-    Ok(CareSolution {
+    Ok(Unchecked {
         x,
-        poles: expand(&bounded),
         closed_loop: ac,
         schur,
     })
@@ -556,9 +591,11 @@ mod tests {
             // residual: the same solution and form either way.
             let [sol, two] = [0, 1].map(|p| {
                 pools[p].install(|| {
-                    care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true).unwrap()
+                    care_g_unchecked(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true)
+                        .unwrap()
                 })
             });
+            stabilising_poles(sol.closed_loop.as_ref(), &sol.schur).unwrap();
             assert_eq!(max_abs((&sol.x - &two.x).as_ref()), 0.0);
             assert_eq!(max_abs((&sol.schur.t - &two.schur.t).as_ref()), 0.0);
             let z2 = two.schur.z.as_ref().unwrap();
@@ -665,7 +702,7 @@ mod tests {
         let (r, _) =
             crate::lti::dd::care_residual_dd(a.as_ref(), g.as_ref(), q.as_ref(), x.as_ref());
         assert_eq!(crate::linalg::max_abs(r.as_ref()), 0.0, "X is exact");
-        let sol = care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, false).unwrap();
+        let sol = care_g(a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full).unwrap();
         let err = fro((&sol.x - &x).as_ref()) / fro(x.as_ref());
         assert!(
             err <= 8.0 * f64::EPSILON,

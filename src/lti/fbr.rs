@@ -3,8 +3,8 @@
 //! `A^T N + N A - N B B^T N + C^T C + eps I = 0`, `K = -B^T N`, balanced truncation of the
 //! stabilised `{A + B K, B, [C; K]}`, then `Ar = Abar_r - Br Kr`.
 
-use super::bt::{Balancing, balance_with, check_order};
-use super::care::{CareSolution, Refine, care_g};
+use super::bt::{Balancing, balance_from_factors, check_order, gramian_factors};
+use super::care::{Refine, Unchecked, care_g_unchecked, stabilising_poles};
 use super::error::LtiError;
 use super::lyap::LyapSolver;
 use super::statespace::StateSpace;
@@ -53,20 +53,39 @@ pub(crate) fn stabilise_and_balance(sys: &StateSpace, eps: f64) -> Result<FbrBal
         q[(i, i)] += eps;
     }
     let g = &sys.b * sys.b.transpose();
-    let CareSolution {
+    let Unchecked {
         x: nric,
         closed_loop: abar,
         schur,
-        ..
-    } = care_g(sys.a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true)?;
+    } = care_g_unchecked(sys.a.as_ref(), g.as_ref(), q.as_ref(), Refine::Full, true)?;
     let k = -(sys.b.transpose() * &nric);
-    // abar = A + B K = A - G N, the matrix whose Schur form the Riccati solver's Hurwitz test
-    // computed: the gramians reuse it.
+    // abar = A + B K = A - G N, the matrix whose Schur form the Riccati solver computed: the
+    // gramians reuse it.
     let mut cbar = Mat::zeros(p + sys.m(), n);
     cbar.as_mut().subrows_mut(0, p).copy_from(&sys.c);
     cbar.as_mut().subrows_mut(p, sys.m()).copy_from(&k);
-    let solver = LyapSolver::from_schur(abar, schur)?;
-    let bal = balance_with(&solver, sys.b.as_ref(), cbar.as_ref())?;
+    // The Riccati solver's acceptance test (is abar Hurwitz, by bounds?) is independent of the
+    // gramians: it runs beside the SVD that ends the balancing, where a second thread has
+    // nothing else to do. Its error comes first, as if it had run before the balancing.
+    let accepted = || stabilising_poles(abar.as_ref(), &schur).map(|_| ());
+    let factored = LyapSolver::from_schur(abar.clone(), schur.clone()).and_then(|solver| {
+        let (lp, lq) = gramian_factors(&solver, sys.b.as_ref(), cbar.as_ref())?;
+        Ok((solver, lp, lq))
+    });
+    let bal = match factored {
+        Err(e) => {
+            accepted()?;
+            return Err(e);
+        }
+        Ok((solver, lp, lq)) => {
+            let (bal, test) = rayon::join(
+                || balance_from_factors(solver.a(), sys.b.as_ref(), cbar.as_ref(), &lp, &lq),
+                accepted,
+            );
+            test?;
+            bal?
+        }
+    };
     Ok(FbrBalanced { k, bal, p })
 }
 
@@ -127,5 +146,30 @@ mod tests {
         let acl = &a + &b * &f.k;
         assert!(crate::lti::spectral_abscissa(acl.as_ref()).unwrap() < 0.0);
         assert!(f.hsv.windows(2).all(|w| w[0] >= w[1]));
+    }
+
+    /// The Riccati solver's acceptance test runs beside the balancing's SVD, and its error
+    /// still comes out, on one thread and on two. A mode that is neither controllable nor
+    /// observed at Re = -1e-17 stays in the closed loop, inside rounding's reach of the axis:
+    /// the Lyapunov solver accepts it (its Schur value is negative) and the bounds do not.
+    #[test]
+    fn a_closed_loop_not_provably_hurwitz_is_rejected_beside_the_balancing() {
+        let a = from_rows(&[&[-1e-17, 0.0], &[0.0, 0.5]]);
+        let b = from_rows(&[&[0.0], &[1.0]]);
+        let c = from_rows(&[&[0.0, 1.0]]);
+        let sys = StateSpace::new(a, b, c).unwrap();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let e = pool
+                .install(|| stabilise_and_balance(&sys, 0.0))
+                .unwrap_err();
+            assert!(
+                matches!(&e, LtiError::NoStabilisingSolution { detail } if detail.contains("not provably")),
+                "{threads} thread(s): {e}"
+            );
+        }
     }
 }

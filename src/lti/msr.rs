@@ -320,9 +320,11 @@ impl std::ops::Deref for OrderRef<'_> {
 
 impl Prepared {
     fn new(sys: StateSpace, q: &Mat, rw: &Mat, eps: f64, keep: bool) -> Result<Prepared, LtiError> {
-        // Independent: side by side when rayon has a second thread.
-        let (open_loop_poles, fb) =
-            rayon::join(|| sys.spectrum(), || stabilise_and_balance(&sys, eps));
+        // Independent: side by side when rayon has a second thread. The calling thread takes
+        // the longer arm, since a thread left waiting for the other's arm may be put to sleep,
+        // and waking it costs tens of microseconds.
+        let (fb, open_loop_poles) =
+            rayon::join(|| stabilise_and_balance(&sys, eps), || sys.spectrum());
         let (open_loop_poles, fb) = (open_loop_poles?, fb?);
         let tb = &fb.bal.tb;
         // Tr Q Tr^T for every r is the leading block of Tb Q Tb^T.

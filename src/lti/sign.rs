@@ -17,6 +17,8 @@ use super::statespace::StateSpace;
 use super::util::fro;
 use crate::linalg::Mat;
 use faer::MatRef;
+use std::sync::atomic::{AtomicU8, Ordering as AtomicOrdering};
+use std::sync::{Mutex, MutexGuard};
 
 /// Steps before the iteration gives up.
 pub(crate) const MAX_ITER: usize = 100;
@@ -42,6 +44,10 @@ pub(crate) struct Sign {
     /// Only the tests look (quadratic convergence takes a handful).
     #[cfg_attr(not(test), allow(dead_code))]
     pub steps: usize,
+    /// Steps whose second block a helper thread inverted (two blocks and two threads); only
+    /// the tests look.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub helped: usize,
 }
 
 /// Why the iteration found no sign. Callers word it for their problem (a Lyapunov operator, a
@@ -70,19 +76,21 @@ fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure>
         return Ok(Sign {
             value: a.to_owned(),
             steps: 0,
+            helped: 0,
         });
     }
     let Some(split) = Bipartition::of(a) else {
-        let (mut blocks, steps) = newton(vec![a.to_owned()], &[0], max_iter)?;
+        let (mut blocks, steps, helped) = newton(vec![a.to_owned()], &[0], max_iter)?;
         return Ok(Sign {
             value: blocks.pop().expect("one block"),
             steps,
+            helped,
         });
     };
     let (p, q) = (&split.first, &split.second);
     let x = Mat::from_fn(p.len(), q.len(), |i, j| a[(p[i], q[j])]);
     let y = Mat::from_fn(q.len(), p.len(), |i, j| a[(q[i], p[j])]);
-    let (blocks, steps) = newton(vec![x, y], &[1, 0], max_iter)?;
+    let (blocks, steps, helped) = newton(vec![x, y], &[1, 0], max_iter)?;
     let mut value = Mat::zeros(n, n);
     for (j, &qj) in q.iter().enumerate() {
         for (i, &pi) in p.iter().enumerate() {
@@ -90,7 +98,11 @@ fn sign_within(a: MatRef<'_, f64>, max_iter: usize) -> Result<Sign, SignFailure>
             value[(qj, pi)] = blocks[1][(j, i)];
         }
     }
-    Ok(Sign { value, steps })
+    Ok(Sign {
+        value,
+        steps,
+        helped,
+    })
 }
 
 /// A split of the indices into two classes of equal size such that every nonzero entry of the
@@ -142,11 +154,205 @@ impl Bipartition {
 
 /// The scaled Newton iteration on a matrix `Z` held as square blocks, block `i` of `Z^-1` being
 /// the inverse of block `partner[i]` (one block, its own partner: a dense `Z`; the two blocks
-/// of a [`Bipartition`], each the other's). Returns the blocks of the limit and the steps.
+/// of a [`Bipartition`], each the other's). Returns the blocks of the limit, the steps, and
+/// how many steps a helper thread took part in.
 fn newton(
+    blocks: Vec<Mat>,
+    partner: &[usize],
+    max_iter: usize,
+) -> Result<(Vec<Mat>, usize, usize), SignFailure> {
+    if blocks.len() != 2 || rayon::current_num_threads() < 2 {
+        let (blocks, steps) = newton_with(blocks, partner, max_iter, None)?;
+        return Ok((blocks, steps, 0));
+    }
+    // Two blocks and a second thread: the second block's inversion can run beside the first's
+    // on a helper (see [`Helper`]). The helper is one rayon task for the whole iteration, not
+    // one per step: a step's inversions take tens of microseconds, about what rayon takes to
+    // wake a sleeping thread, so a join per step cost more than it saved.
+    let helper = Helper::default();
+    let (result, helped) = rayon::join(
+        || {
+            let result = newton_with(blocks, partner, max_iter, Some(&helper));
+            helper.stop();
+            result
+        },
+        || helper.serve(),
+    );
+    let (blocks, steps) = result?;
+    Ok((blocks, steps, helped))
+}
+
+/// Inverts the second of two blocks beside the first, for [`newton`]. Each step the iteration
+/// posts the second block, inverts the first itself, and takes the second back: inverted, if
+/// the helper has done it; still posted, and then it inverts it itself (so it never waits for a
+/// helper that has not started, e.g. while the other thread finishes other work); or in the
+/// helper's hands, and then it waits, for less than one inversion. Between steps the helper
+/// spins, then yields its thread to the OS (on a machine with more threads than cores it must
+/// not hold a core the iteration needs). Each inversion is the same arithmetic on either
+/// thread, so the iterates are the same bits as on one.
+#[derive(Default)]
+struct Helper {
+    slot: Mutex<Slot>,
+    /// `slot`'s state ([`Slot::state`]), read without the lock while waiting.
+    state: AtomicU8,
+}
+
+const EMPTY: u8 = 0;
+const POSTED: u8 = 1;
+const TAKEN: u8 = 2;
+const DONE: u8 = 3;
+const STOP: u8 = 4;
+
+#[derive(Default)]
+enum Slot {
+    #[default]
+    Empty,
+    Posted(Job),
+    Taken,
+    Done(Job),
+    Stop,
+}
+
+impl Slot {
+    fn state(&self) -> u8 {
+        match self {
+            Slot::Empty => EMPTY,
+            Slot::Posted(_) => POSTED,
+            Slot::Taken => TAKEN,
+            Slot::Done(_) => DONE,
+            Slot::Stop => STOP,
+        }
+    }
+}
+
+/// A block, the buffer for its inverse, the LU's scratch, and `ln |det|` once inverted.
+struct Job {
+    block: Mat,
+    inv: Vec<f64>,
+    pivots: Vec<usize>,
+    log_det: Option<f64>,
+}
+
+impl Job {
+    fn run(&mut self) {
+        self.log_det =
+            crate::linalg::inverse_log_det(self.block.as_ref(), &mut self.inv, &mut self.pivots);
+    }
+}
+
+/// Busy-waits a little, then yields the thread.
+struct Backoff(u32);
+
+impl Backoff {
+    fn wait(&mut self) {
+        if self.0 < 64 {
+            self.0 += 1;
+            std::hint::spin_loop();
+        } else {
+            std::thread::yield_now();
+        }
+    }
+}
+
+impl Helper {
+    fn lock(&self) -> MutexGuard<'_, Slot> {
+        // Nothing panics while holding the lock, and a panic elsewhere propagates through
+        // rayon's join anyway.
+        self.slot.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn put(&self, slot: &mut Slot, to: Slot) {
+        self.state.store(to.state(), AtomicOrdering::Release);
+        *slot = to;
+    }
+
+    /// `ln |det|` of both blocks (None: singular), with their inverses in `invs`; `pivots`
+    /// are the two inversions' scratch.
+    fn invert_pair(
+        &self,
+        blocks: &mut [Mat],
+        invs: &mut [Vec<f64>],
+        pivots: &mut [Vec<usize>; 2],
+    ) -> [Option<f64>; 2] {
+        let job = Job {
+            block: std::mem::replace(&mut blocks[1], Mat::new()),
+            inv: std::mem::take(&mut invs[1]),
+            pivots: std::mem::take(&mut pivots[1]),
+            log_det: None,
+        };
+        self.put(&mut self.lock(), Slot::Posted(job));
+        let first =
+            crate::linalg::inverse_log_det(blocks[0].as_ref(), &mut invs[0], &mut pivots[0]);
+        let mut backoff = Backoff(0);
+        let job = loop {
+            let mut slot = self.lock();
+            match std::mem::take(&mut *slot) {
+                Slot::Posted(mut job) => {
+                    self.put(&mut slot, Slot::Empty);
+                    drop(slot);
+                    job.run();
+                    break job;
+                }
+                Slot::Done(job) => {
+                    self.put(&mut slot, Slot::Empty);
+                    break job;
+                }
+                taken => {
+                    *slot = taken;
+                    drop(slot);
+                    while self.state.load(AtomicOrdering::Acquire) == TAKEN {
+                        backoff.wait();
+                    }
+                }
+            }
+        };
+        blocks[1] = job.block;
+        invs[1] = job.inv;
+        pivots[1] = job.pivots;
+        [first, job.log_det]
+    }
+
+    /// The helper's side: inverts what is posted, until [`Helper::stop`]. Returns how many
+    /// blocks it inverted.
+    fn serve(&self) -> usize {
+        let mut backoff = Backoff(0);
+        let mut served = 0;
+        loop {
+            match self.state.load(AtomicOrdering::Acquire) {
+                POSTED => {
+                    let mut slot = self.lock();
+                    let mut job = match std::mem::take(&mut *slot) {
+                        Slot::Posted(job) => job,
+                        other => {
+                            // Taken back by the iteration in the meantime.
+                            *slot = other;
+                            continue;
+                        }
+                    };
+                    self.put(&mut slot, Slot::Taken);
+                    drop(slot);
+                    job.run();
+                    self.put(&mut self.lock(), Slot::Done(job));
+                    served += 1;
+                    backoff = Backoff(0);
+                }
+                STOP => return served,
+                _ => backoff.wait(),
+            }
+        }
+    }
+
+    fn stop(&self) {
+        self.put(&mut self.lock(), Slot::Stop);
+    }
+}
+
+/// [`newton`], the second of two blocks inverted by `helper` when there is one.
+fn newton_with(
     mut blocks: Vec<Mat>,
     partner: &[usize],
     max_iter: usize,
+    helper: Option<&Helper>,
 ) -> Result<(Vec<Mat>, usize), SignFailure> {
     let n: usize = blocks.iter().map(|b| b.nrows()).sum();
     let mut steps = 0;
@@ -158,15 +364,19 @@ fn newton(
     let mut converged_once = false;
     let mut previous_step = f64::INFINITY;
     let mut invs = vec![Vec::new(); blocks.len()];
-    let mut pivots = Vec::new();
+    let mut pivots = [Vec::new(), Vec::new()];
     for _ in 0..max_iter {
         // ln |det Z| is the sum over the blocks (a block permutation changes only the sign).
         let mut log_det = 0.0;
-        for (b, inv) in blocks.iter().zip(&mut invs) {
-            let Some(d) = crate::linalg::inverse_log_det(b.as_ref(), inv, &mut pivots) else {
-                return Err(SignFailure::Singular);
-            };
-            log_det += d;
+        if let Some(h) = helper {
+            for d in h.invert_pair(&mut blocks, &mut invs, &mut pivots) {
+                log_det += d.ok_or(SignFailure::Singular)?;
+            }
+        } else {
+            for (b, inv) in blocks.iter().zip(&mut invs) {
+                let d = crate::linalg::inverse_log_det(b.as_ref(), inv, &mut pivots[0]);
+                log_det += d.ok_or(SignFailure::Singular)?;
+            }
         }
         let c = if scaling {
             (log_det / n as f64).exp()
@@ -352,6 +562,81 @@ mod tests {
         )
     }
 
+    /// With a second thread a helper inverts the second block beside the first: the same
+    /// iterates, bit for bit, as on one thread, whether the helper takes part in every step, in
+    /// some (the other thread busy at first) or in none.
+    #[test]
+    fn the_helper_changes_no_bit_of_the_two_block_iteration() {
+        let pools = [1, 2].map(|t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+        });
+        let (z, _) = permuted_two_block(40, 5);
+        let one = pools[0].install(|| sign(z.as_ref()).unwrap());
+        assert_eq!(one.helped, 0);
+        let mut helped = 0;
+        for k in 0..30 {
+            let two = pools[1]
+                .install(|| {
+                    if k % 3 == 0 {
+                        // The other thread busy for the first steps.
+                        let busy = || std::thread::sleep(std::time::Duration::from_micros(300));
+                        rayon::join(busy, || sign(z.as_ref())).1
+                    } else {
+                        sign(z.as_ref())
+                    }
+                })
+                .unwrap();
+            assert_eq!(two.steps, one.steps);
+            assert!(two.helped <= two.steps);
+            let diff = max_abs((&two.value - &one.value).as_ref());
+            assert_eq!(
+                diff, 0.0,
+                "run {k}: helped in {} of {} steps",
+                two.helped, two.steps
+            );
+            helped += two.helped;
+        }
+        assert!(helped > 0, "the helper never took part");
+    }
+
+    /// A singular block is an error, whichever thread inverts it.
+    #[test]
+    fn a_singular_block_stops_the_helped_iteration() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let h = 6;
+        for singular in [0, 1] {
+            let mut next = crate::lti::util::uniform_stream(9);
+            let x = Mat::from_fn(h, h, |i, j| {
+                if singular == 0 && j == 2 {
+                    0.0
+                } else {
+                    next() + if i == j { 2.0 } else { 0.0 }
+                }
+            });
+            let y = Mat::from_fn(h, h, |i, j| {
+                if singular == 1 && i == 3 {
+                    0.0
+                } else {
+                    next() + if i == j { 2.0 } else { 0.0 }
+                }
+            });
+            let z = Mat::from_fn(2 * h, 2 * h, |i, j| match (i < h, j < h) {
+                (true, false) => x[(i, j - h)],
+                (false, true) => y[(i - h, j)],
+                _ => 0.0,
+            });
+            assert!(Bipartition::of(z.as_ref()).is_some());
+            let e = pool.install(|| sign(z.as_ref())).unwrap_err();
+            assert_eq!(e, SignFailure::Singular, "block {singular} singular");
+        }
+    }
+
     #[test]
     fn the_two_block_iteration_is_the_dense_one() {
         let h = 9;
@@ -365,7 +650,7 @@ mod tests {
         }
         assert_eq!(split, Bipartition { first, second });
         let fast = sign(z.as_ref()).unwrap();
-        let (mut dense, dense_steps) = newton(vec![z.clone()], &[0], MAX_ITER).unwrap();
+        let (mut dense, dense_steps, _) = newton(vec![z.clone()], &[0], MAX_ITER).unwrap();
         let dense = dense.pop().unwrap();
         let err = max_abs((&fast.value - &dense).as_ref()) / max_abs(dense.as_ref());
         assert!(err < 1e-13, "{err:e}");

@@ -56,7 +56,7 @@ pub(crate) fn lqr_checked(
     refine: Refine,
 ) -> Result<Lqr, LtiError> {
     let g = super::util::symmetrise((b * r_llt.solve(b.transpose())).as_ref());
-    let super::care::CareSolution { x: s, poles, .. } = care_g(a, g.as_ref(), q, refine, false)?;
+    let super::care::CareSolution { x: s, poles, .. } = care_g(a, g.as_ref(), q, refine)?;
     let k = r_llt.solve(b.transpose() * &s);
     Ok(Lqr { k, s, poles })
 }
