@@ -111,3 +111,138 @@ fn the_reported_thresholds_predict_the_outcomes_at_another_lift_height() {
     assert!(flipped > 0, "the new height changes some outcome");
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+/// The quick study with a push scan that lifts (20 N steps to 100 N, judged for 1 s), its
+/// `lift_height` replaced, run into `dir/out`; returns push_scan.csv's outcomes by push and
+/// push_scan_lift_sweep.csv's text.
+fn run_push_scan(dir: &Path, lift_height: Option<f64>) -> (BTreeMap<String, bool>, String) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
+    let urdf = root.join("studies/models/humanoid34.urdf");
+    text = text.replace(
+        "urdf = \"models/humanoid34.urdf\"",
+        &format!("urdf = {:?}", urdf.to_str().unwrap()),
+    );
+    let quick_scan = "max_force = 100.0, tolerance = 50.0, horizon = 0.3, scan_step = 50.0";
+    assert!(text.contains(quick_scan), "the quick push scan moved");
+    text = text.replace(
+        quick_scan,
+        "max_force = 100.0, tolerance = 50.0, horizon = 1.0, scan_step = 20.0",
+    );
+    if let Some(h) = lift_height {
+        text = text.replace("lift_height = 0.005 ", &format!("lift_height = {h:e} "));
+    }
+    std::fs::create_dir_all(dir).unwrap();
+    let file = dir.join("tmsr_sim.toml");
+    std::fs::write(&file, text).unwrap();
+    let opts = stance::study::RunOptions {
+        out: dir.join("out"),
+        quick: true,
+        jobs: Some(2),
+        fresh: true,
+        progress: false,
+    };
+    let outcomes = stance::study::run_files(&[file], &opts).unwrap();
+    assert!(outcomes[0].error.is_none(), "{:?}", outcomes[0].error);
+    let sim = dir.join("out/tmsr_sim");
+    let mut r = csv::Reader::from_path(sim.join("push_scan.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (push, outcome) = (col("push_N"), col("outcome"));
+    let pushes = r
+        .records()
+        .map(|x| x.unwrap())
+        .map(|rec| (rec[push].to_string(), &rec[outcome] == "success"))
+        .collect();
+    let table = std::fs::read_to_string(sim.join("push_scan_lift_sweep.csv")).unwrap();
+    (pushes, table)
+}
+
+/// One row of push_scan_lift_sweep.csv: the heights it covers and whether it says push `f`
+/// (N) is survived there.
+struct Segment {
+    from: f64,
+    below: f64,
+    first_failed: Option<f64>,
+    survived_above: Vec<f64>,
+}
+
+impl Segment {
+    fn survives(&self, f: f64) -> bool {
+        self.first_failed.is_none_or(|x| f < x) || self.survived_above.contains(&f)
+    }
+}
+
+fn segments(table: &str) -> Vec<Segment> {
+    let mut r = csv::Reader::from_reader(table.as_bytes());
+    let h = r.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (from, below, failed, above) = (
+        col("lift_height_from_m"),
+        col("lift_height_below_m"),
+        col("first_failed_push_N"),
+        col("survived_above_it_N"),
+    );
+    r.records()
+        .map(|x| x.unwrap())
+        .map(|rec| Segment {
+            from: rec[from].parse().unwrap(),
+            below: match &rec[below] {
+                "" => f64::INFINITY,
+                v => v.parse().unwrap(),
+            },
+            first_failed: (!rec[failed].is_empty()).then(|| rec[failed].parse().unwrap()),
+            survived_above: rec[above]
+                .split_whitespace()
+                .map(|v| v.parse().unwrap())
+                .collect(),
+        })
+        .collect()
+}
+
+#[test]
+fn the_push_scan_over_lift_heights_predicts_the_scan_at_another_height() {
+    let tmp = std::env::temp_dir().join(format!("stance-lift-push-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (at_study, table) = run_push_scan(&tmp.join("a"), None);
+    let segs = segments(&table);
+    // The table covers [0, inf) without gaps, and says at 5 mm what push_scan.csv shows.
+    assert_eq!(segs[0].from, 0.0);
+    assert!(segs.windows(2).all(|w| w[0].below == w[1].from));
+    assert_eq!(segs.last().unwrap().below, f64::INFINITY);
+    let seg_at = |h: f64| segs.iter().find(|s| s.from <= h && h < s.below).unwrap();
+    for (f, ok) in &at_study {
+        assert_eq!(
+            seg_at(0.005).survives(f.parse().unwrap()),
+            *ok,
+            "{f} N at 5 mm"
+        );
+    }
+    // Just below the highest segment boundary under 5 mm: some push flips.
+    let boundary = segs
+        .iter()
+        .map(|s| s.from)
+        .filter(|&h| h > 0.0 && h < 0.005)
+        .fold(0.0, f64::max);
+    assert!(
+        boundary > 0.0,
+        "some push lifts an edge, less than 5 mm: {table}"
+    );
+    let h1 = boundary * (1.0 - 1e-9);
+    let (again, table_again) = run_push_scan(&tmp.join("b"), Some(h1));
+    assert_eq!(
+        table_again, table,
+        "the thresholds do not depend on lift_height"
+    );
+    let mut flipped = 0;
+    for (f, ok) in &again {
+        assert_eq!(
+            seg_at(h1).survives(f.parse().unwrap()),
+            *ok,
+            "{f} N at {h1} m"
+        );
+        flipped += usize::from(*ok != at_study[f]);
+    }
+    assert!(flipped > 0, "the new height changes some push's outcome");
+    let _ = std::fs::remove_dir_all(&tmp);
+}

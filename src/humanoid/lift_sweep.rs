@@ -142,6 +142,38 @@ pub fn best(ranges: &[LiftRange]) -> (usize, Vec<LiftRange>) {
     )
 }
 
+/// Several runs' outcomes as functions of `lift_height`: consecutive segments that cover
+/// `[0, inf)`, on each of which every run's outcome is constant, with those outcomes (in the
+/// order of `thresholds`); neighbours with the same outcomes merged. None when a threshold is
+/// unknown.
+pub fn outcomes_over_heights(thresholds: &[LiftThreshold]) -> Option<Vec<(LiftRange, Vec<bool>)>> {
+    let mut cuts: Vec<f64> = vec![0.0];
+    for t in thresholds {
+        match t {
+            LiftThreshold::From(h) => cuts.push(*h),
+            LiftThreshold::Never => {}
+            LiftThreshold::Unknown => return None,
+        }
+    }
+    cuts.retain(|c| c.is_finite() && *c >= 0.0);
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup();
+    cuts.push(f64::INFINITY);
+    let mut out: Vec<(LiftRange, Vec<bool>)> = Vec::new();
+    for w in cuts.windows(2) {
+        let seg = LiftRange::new(w[0], w[1]);
+        let outcomes: Vec<bool> = thresholds
+            .iter()
+            .map(|t| t.success_at(seg.from) == Some(true))
+            .collect();
+        match out.last_mut() {
+            Some((last, o)) if *o == outcomes => last.below = seg.below,
+            _ => out.push((seg, outcomes)),
+        }
+    }
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -223,5 +255,40 @@ mod tests {
         let (top, at) = best(&ranges);
         assert_eq!((top, at), (3, vec![LiftRange::new(0.003, 0.004)]));
         assert_eq!(best(&[]), (0, vec![LiftRange::ALL]));
+    }
+
+    #[test]
+    fn outcomes_over_heights_are_each_runs_outcome_on_each_segment() {
+        use LiftThreshold::{From, Never, Unknown};
+        let t = [From(0.003), Never, From(0.0), From(0.001), From(0.003)];
+        let segs = outcomes_over_heights(&t).unwrap();
+        let ranges: Vec<LiftRange> = segs.iter().map(|s| s.0).collect();
+        assert_eq!(
+            ranges,
+            vec![
+                LiftRange::new(0.0, 0.001),
+                LiftRange::new(0.001, 0.003),
+                LiftRange::new(0.003, f64::INFINITY)
+            ]
+        );
+        // Every height of a segment gives its outcomes, the ends included.
+        for (seg, outcomes) in &segs {
+            for h in [
+                seg.from,
+                0.5 * (seg.from + seg.below.min(1.0)),
+                seg.below.min(1.0) * (1.0 - 1e-12),
+            ] {
+                let at: Vec<bool> = t.iter().map(|x| x.success_at(h).unwrap()).collect();
+                assert_eq!(&at, outcomes, "at {h}");
+            }
+        }
+        assert_eq!(segs[0].1, vec![false, false, true, false, false]);
+        // No lift at all: one segment.
+        assert_eq!(outcomes_over_heights(&[From(0.0), Never]).unwrap().len(), 1);
+        assert!(outcomes_over_heights(&[From(0.002), Unknown]).is_none());
+        assert_eq!(
+            outcomes_over_heights(&[]).unwrap(),
+            vec![(LiftRange::ALL, vec![])]
+        );
     }
 }

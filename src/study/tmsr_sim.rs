@@ -295,7 +295,13 @@ struct ScanResult {
     failure: Option<Failure>,
     failure_time: Option<f64>,
     max_lift: f64,
+    /// Under the study's lift rule; known when `[lift_sweep]` judged the push to its horizon.
+    #[serde(default)]
+    lift_threshold: LiftThreshold,
 }
+
+/// One setup's push scan as `(push, lift threshold)` pairs.
+type ScanGrid = Vec<(f64, LiftThreshold)>;
 
 /// The reduced models by (task, fixed order): `None` is MSR's r_min for the task.
 type Models<'a> = BTreeMap<(&'a str, Option<usize>), ReducedModel>;
@@ -1268,7 +1274,7 @@ fn push_bounds<'a>(
                 r.failed().map_or(Cell::from(""), Cell::from),
                 Cell::from(r.failure_text()),
             ];
-            if let Some(scans) = &scans {
+            if let Some((scans, _)) = &scans {
                 let sc = &scans[i];
                 row.push(Cell::from(
                     sc.first_failure.map_or(String::new(), |f| f.to_string()),
@@ -1297,8 +1303,8 @@ fn push_bounds<'a>(
         header.extend(["scan_first_failed_push_N", "scan_survived_above_it_N"]);
     }
     ctx.write_csv("push_bounds.csv", &header, &rows)?;
-    if let (Some(scans), Some(step)) = (&scans, b.scan_step) {
-        claim_push_interval(ctx, cfg, &setups, scans, step);
+    if let (Some((scans, grids)), Some(step)) = (&scans, b.scan_step) {
+        claim_push_interval(ctx, cfg, &setups, scans, grids, step)?;
     }
     Ok(setups
         .into_iter()
@@ -1307,7 +1313,7 @@ fn push_bounds<'a>(
         .map(|(i, (setup, bound))| Bounded {
             setup,
             bound,
-            interval: scans.as_ref().map(|s| s[i].succeeded_above.is_empty()),
+            interval: scans.as_ref().map(|s| s.0[i].succeeded_above.is_empty()),
         })
         .collect())
 }
@@ -1342,8 +1348,9 @@ fn claim_push_interval(
     cfg: &Config,
     setups: &[PushSetup],
     scans: &[IntervalBreaks],
+    grids: &[ScanGrid],
     step: f64,
-) {
+) -> Result<()> {
     let broken: Vec<String> = setups
         .iter()
         .zip(scans)
@@ -1362,24 +1369,30 @@ fn claim_push_interval(
             )
         })
         .collect();
-    ctx.claim(
-        Claim::new(
-            "tmsr_sim_push_interval",
-            "TMSR",
-            "the pushes each configuration survives form an interval [0, f*] (what the bisection \
+    let mut claim = Claim::new(
+        "tmsr_sim_push_interval",
+        "TMSR",
+        "the pushes each configuration survives form an interval [0, f*] (what the bisection \
          of push_bounds.csv assumes; an assumption of ours, not a claim of the paper)",
-            "-",
-            if broken.is_empty() {
-                format!("an interval on the {} N grid for every configuration", step)
-            } else {
-                broken.join("; ")
-            },
-            Verdict::from_bool(broken.is_empty()),
-        )
-        .kind(ClaimKind::Check)
-        .table("push_scan.csv")
-        .figure("push_scan.svg"),
-    );
+        "-",
+        if broken.is_empty() {
+            format!("an interval on the {} N grid for every configuration", step)
+        } else {
+            broken.join("; ")
+        },
+        Verdict::from_bool(broken.is_empty()),
+    )
+    .kind(ClaimKind::Check)
+    .table("push_scan.csv")
+    .figure("push_scan.svg");
+    if lift::sweeps(cfg, false) {
+        let names: Vec<(&str, &str, String)> = setups
+            .iter()
+            .map(|p| (controller_name(p.controller), p.task, cfg.label(p.task)))
+            .collect();
+        lift::explain_push_scan(ctx, cfg, &mut claim, &names, grids, step)?;
+    }
+    ctx.claim(claim);
     ctx.summary(
         "push_scan",
         serde_json::json!({
@@ -1388,6 +1401,7 @@ fn claim_push_interval(
             "not_an_interval": broken,
         }),
     );
+    Ok(())
 }
 
 /// Runs every multiple of `step` up to `max_force` for every push setup, writes
@@ -1400,11 +1414,19 @@ fn push_scan(
     setups: &[PushSetup],
     step: f64,
     (plant, models): (&Plant, &Models),
-) -> Result<Vec<IntervalBreaks>> {
+) -> Result<(Vec<IntervalBreaks>, Vec<ScanGrid>)> {
+    // With `[lift_sweep]` each push is judged to its horizon, so that its outcome is known at
+    // every lift height; its outcome at the study's height and every column of push_scan.csv
+    // are the same either way.
+    let judged = lift::judged(cfg, false);
+    let setups: Vec<PushSetup> = setups
+        .iter()
+        .map(|s| PushSetup { run: &judged, ..*s })
+        .collect();
     let mut scan_points = Vec::new();
     // Each setup's grid is one contiguous run of `scan_points`.
     let mut spans = Vec::new();
-    for setup in setups {
+    for setup in &setups {
         let forces = search::grid(step, b.max_force);
         spans.push(scan_points.len()..scan_points.len() + forces.len());
         scan_points.extend(forces.into_iter().map(|force| ScanPoint { setup, force }));
@@ -1413,9 +1435,10 @@ fn push_scan(
         let o = sp.setup.trial(plant, models).run(sp.force)?;
         Ok(ScanResult {
             success: o.success,
-            failure: o.failure,
+            failure: o.failure.clone(),
             failure_time: o.failure_time,
             max_lift: o.max_lift,
+            lift_threshold: lift::threshold(cfg, &o),
         })
     })?;
     let rows: Vec<ScanRow> = scan_points
@@ -1449,6 +1472,10 @@ fn push_scan(
             let grid: Vec<(f64, bool)> = own.iter().map(|(f, r)| (*f, r.success)).collect();
             interval_breaks(&grid)
         })
+        .collect();
+    let grids: Vec<ScanGrid> = owns
+        .iter()
+        .map(|own| own.iter().map(|(f, r)| (*f, r.lift_threshold)).collect())
         .collect();
     let mut panels = Vec::new();
     let mut controllers: Vec<ControllerKind> = setups.iter().map(|p| p.controller).collect();
@@ -1487,7 +1514,7 @@ fn push_scan(
             panels,
         ),
     )?;
-    Ok(scans)
+    Ok((scans, grids))
 }
 
 /// One cell of a success map: the QP with one task's model (at MSR's or the paper's order)

@@ -5,9 +5,10 @@
 
 use super::{Config, StudyContext, experiment_claim_kind, experiment_index};
 use crate::humanoid::closed_loop::{LiftRule, LiftThreshold, Outcome, RunSettings};
-use crate::humanoid::lift_sweep::{LiftRange, best, coverage};
+use crate::humanoid::lift_sweep::{LiftRange, best, coverage, outcomes_over_heights};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
+use crate::search::interval_breaks;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
@@ -15,6 +16,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LiftSweep {
+    /// Judge the experiments and the push scan (`[push_bounds] scan_step`) to their horizons.
     pub enabled: bool,
     /// Also judge every success-map cell to its horizon (a failed cell then simulates to the
     /// end), so that each map claim says on how many cells it holds at every height.
@@ -413,4 +415,207 @@ pub(super) fn explain_map(
             .join(" or ")
     ));
     Ok(())
+}
+
+/// One lift-height segment of one push setup's scan.
+struct ScanSegment {
+    range: LiftRange,
+    /// The largest grid push below the first that fails (None: the smallest fails).
+    largest_survived: Option<f64>,
+    first_failure: Option<f64>,
+    survived_above: Vec<f64>,
+}
+
+/// A push setup's scan over lift heights, from its grid `(push, threshold)`; None when a
+/// threshold is unknown.
+fn scan_segments(grid: &[(f64, LiftThreshold)]) -> Option<Vec<ScanSegment>> {
+    let thresholds: Vec<LiftThreshold> = grid.iter().map(|g| g.1).collect();
+    Some(
+        outcomes_over_heights(&thresholds)?
+            .into_iter()
+            .map(|(range, ok)| {
+                let at: Vec<(f64, bool)> = grid.iter().map(|g| g.0).zip(ok).collect();
+                let breaks = interval_breaks(&at);
+                let largest_survived = at.iter().take_while(|(_, ok)| *ok).map(|(f, _)| *f).last();
+                ScanSegment {
+                    range,
+                    largest_survived,
+                    first_failure: breaks.first_failure,
+                    survived_above: breaks.succeeded_above,
+                }
+            })
+            .collect(),
+    )
+}
+
+/// `push_scan_lift_sweep.csv` and `.svg`, each push setup's scan as a function of the lift
+/// height, and the interval claim's why: at which heights the survived pushes form an interval
+/// for every setup. `names` are each setup's (controller, task, model label); `grids` each
+/// setup's scan as `(push, threshold)`.
+pub(super) fn explain_push_scan(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    claim: &mut Claim,
+    names: &[(&str, &str, String)],
+    grids: &[super::ScanGrid],
+    step: f64,
+) -> Result<()> {
+    let Some(segments) = grids
+        .iter()
+        .map(|g| scan_segments(g))
+        .collect::<Option<Vec<Vec<ScanSegment>>>>()
+    else {
+        return Ok(());
+    };
+    let h0 = cfg.run.rules.lift_height;
+    let mut rows = Vec::new();
+    for ((controller, task, model), segs) in names.iter().zip(&segments) {
+        for seg in segs {
+            let list = |v: &[f64]| {
+                v.iter()
+                    .map(|f| f.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
+            rows.push(vec![
+                Cell::from(*controller),
+                Cell::from(*task),
+                Cell::from(model.as_str()),
+                Cell::from(seg.range.from),
+                bound(seg.range.below),
+                seg.largest_survived.map_or(Cell::from(""), Cell::from),
+                seg.first_failure.map_or(Cell::from(""), Cell::from),
+                Cell::from(list(&seg.survived_above)),
+                Cell::from(seg.survived_above.is_empty()),
+            ]);
+        }
+    }
+    let file = "push_scan_lift_sweep.csv";
+    ctx.write_csv(
+        file,
+        &[
+            "controller",
+            "task",
+            "model",
+            "lift_height_from_m",
+            "lift_height_below_m",
+            "largest_survived_push_N",
+            "first_failed_push_N",
+            "survived_above_it_N",
+            "interval",
+        ],
+        &rows,
+    )?;
+    // Where each setup's survived pushes form an interval: disjoint ranges per setup, so the
+    // coverage counts setups.
+    let intervals: Vec<LiftRange> = segments
+        .iter()
+        .flatten()
+        .filter(|s| s.survived_above.is_empty())
+        .map(|s| s.range)
+        .collect();
+    let n = names.len();
+    let (top, at) = best(&intervals);
+    let here = segments
+        .iter()
+        .filter(|segs| {
+            segs.iter()
+                .any(|s| s.range.contains(h0) && s.survived_above.is_empty())
+        })
+        .count();
+    let never: Vec<String> = names
+        .iter()
+        .zip(&segments)
+        .filter(|(_, segs)| segs.iter().all(|s| !s.survived_above.is_empty()))
+        .map(|((c, _, m), _)| format!("{c} {m}"))
+        .collect();
+    let ranges = at
+        .iter()
+        .map(LiftRange::describe)
+        .collect::<Vec<_>>()
+        .join(" or ");
+    let mut why = format!(
+        "Over lift heights (the study's is {}; neither paper gives one), on the {step} N grid ",
+        mm(h0)
+    );
+    if top == n {
+        why += &format!("every configuration's survived pushes form an interval for {ranges}");
+    } else {
+        why += &format!(
+            "they form an interval for at most {top} of {n} configurations at once, for {ranges}"
+        );
+    }
+    why += &format!("; {here} of {n} at the study's ({file}).");
+    if !never.is_empty() {
+        why += &format!(" Not an interval at any height: {}.", never.join(", "));
+    }
+    claim.explain(&why);
+    write_push_figure(ctx, names, &segments, h0)
+}
+
+/// `push_scan_lift_sweep.svg`: the largest push each setup survives on the grid below its first
+/// failure, against the lift height; one panel per controller.
+fn write_push_figure(
+    ctx: &mut StudyContext,
+    names: &[(&str, &str, String)],
+    segments: &[Vec<ScanSegment>],
+    h0: f64,
+) -> Result<()> {
+    let cuts: Vec<f64> = segments
+        .iter()
+        .flatten()
+        .flat_map(|s| [s.range.from, s.range.below])
+        .chain([h0])
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    let lo = cuts.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+    let hi = cuts.iter().cloned().fold(0.0, f64::max) * 2.0;
+    let mut controllers: Vec<&str> = names.iter().map(|n| n.0).collect();
+    controllers.dedup();
+    let mut tasks: Vec<&str> = names.iter().map(|n| n.1).collect();
+    tasks.sort();
+    tasks.dedup();
+    let mut panels = Vec::new();
+    for c in controllers {
+        let mut panel = Panel::new(c, "lift_height (mm)", "largest survived push (N)")
+            .x_scale(Scale::Log10)
+            .x_range(lo * 1e3, hi * 1e3)
+            .vline(h0 * 1e3, "study's lift_height")
+            .legend_at(Corner::Auto);
+        // The pushes the paper's Figs. 4-7 survive, as in push_scan.svg.
+        panel = match c {
+            "direct" => panel.paper_hline(138.0, "paper: R4 survives 138 N"),
+            "qp" => panel.paper_hline(143.0, "paper: R1 survives 143 N"),
+            _ => panel,
+        };
+        for ((_, task, model), segs) in names.iter().zip(segments).filter(|(n, _)| n.0 == c) {
+            let mut pts = Vec::new();
+            for s in segs {
+                let (a, b) = (s.range.from.max(lo), s.range.below.min(hi));
+                if a < b {
+                    let y = s.largest_survived.unwrap_or(0.0);
+                    pts.push((a * 1e3, y));
+                    pts.push((b * 1e3, y));
+                }
+            }
+            let colour = tasks.iter().position(|t| t == task).unwrap_or(0);
+            panel = panel.series(Series::line(model.as_str(), pts).color(colour));
+        }
+        panels.push(panel);
+    }
+    ctx.caption(
+        "push_scan_lift_sweep.svg",
+        &format!(
+            "The largest push on the scan's grid that each model survives, below its first \
+             failed push, against the failure rules' lift_height (every push judged to its \
+             horizon, so the steps are exact), one panel per controller. The vertical line is \
+             the study's setting ({}); black, the single pushes the paper's Figs. 4-7 survive. \
+             push_scan_lift_sweep.csv also lists the pushes survived above the first failure.",
+            mm(h0)
+        ),
+    );
+    ctx.write_figure(
+        "push_scan_lift_sweep.svg",
+        &Figure::grid("Largest survived push against lift_height", 2, panels),
+    )
 }
