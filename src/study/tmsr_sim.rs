@@ -1433,12 +1433,13 @@ fn push_scan(
     }
     let results: Vec<ScanResult> = ctx.sweep("push_scan", &scan_points, |sp| {
         let o = sp.setup.trial(plant, models).run(sp.force)?;
+        let lift_threshold = lift::threshold(cfg, &o);
         Ok(ScanResult {
             success: o.success,
-            failure: o.failure.clone(),
+            failure: o.failure,
             failure_time: o.failure_time,
             max_lift: o.max_lift,
-            lift_threshold: lift::threshold(cfg, &o),
+            lift_threshold,
         })
     })?;
     let rows: Vec<ScanRow> = scan_points

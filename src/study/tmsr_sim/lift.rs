@@ -1,7 +1,8 @@
-//! `[lift_sweep]`: the experiment, comparison and success-map claims as functions of the failure
-//! rules' `lift_height`, the one number of the rules that neither paper gives (the default
-//! 5 mm is a convention). Every run is judged to its horizon, so its outcome at every height is
-//! known exactly (`humanoid::lift_sweep`), and each claim holds on one interval of heights.
+//! `[lift_sweep]`: the experiment, comparison and success-map claims and the push scan as
+//! functions of the failure rules' `lift_height`, the one number of the rules that neither paper
+//! gives (the default 5 mm is a convention). Every run is judged to its horizon, so its outcome
+//! at every height is known exactly (`humanoid::lift_sweep`), and each claim holds on one
+//! interval of heights.
 
 use super::{Config, StudyContext, experiment_claim_kind, experiment_index};
 use crate::humanoid::closed_loop::{LiftRule, LiftThreshold, Outcome, RunSettings};
