@@ -1,13 +1,18 @@
 //! `tmsr_sim`'s `[lift_sweep]` end to end: each experiment's reported lift threshold predicts
-//! its outcome at another `lift_height`, and the study rerun at that height agrees, run by run.
+//! its outcome at another `lift_height`, and the study rerun at that height agrees, run by run;
+//! so does the push scan's table over lift heights, push by push.
 
 use stance::humanoid::closed_loop::LiftThreshold;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// The study file with its URDF made absolute and `lift_height` replaced, run quick into
-/// `dir/out`; returns experiments.csv's edge-rule rows by experiment: (outcome, threshold).
-fn run(dir: &Path, lift_height: Option<f64>) -> BTreeMap<String, (bool, LiftThreshold)> {
+/// The shipped study file with its URDF made absolute, `lift_height` replaced when given and
+/// `edit` applied, run quick into `dir/out`; returns the study's output folder.
+fn quick_study(
+    dir: &Path,
+    lift_height: Option<f64>,
+    edit: impl FnOnce(String) -> String,
+) -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
     let urdf = root.join("studies/models/humanoid34.urdf");
@@ -24,7 +29,7 @@ fn run(dir: &Path, lift_height: Option<f64>) -> BTreeMap<String, (bool, LiftThre
     }
     std::fs::create_dir_all(dir).unwrap();
     let file = dir.join("tmsr_sim.toml");
-    std::fs::write(&file, text).unwrap();
+    std::fs::write(&file, edit(text)).unwrap();
     let opts = stance::study::RunOptions {
         out: dir.join("out"),
         quick: true,
@@ -34,7 +39,13 @@ fn run(dir: &Path, lift_height: Option<f64>) -> BTreeMap<String, (bool, LiftThre
     };
     let outcomes = stance::study::run_files(&[file], &opts).unwrap();
     assert!(outcomes[0].error.is_none(), "{:?}", outcomes[0].error);
-    let sim = dir.join("out/tmsr_sim");
+    dir.join("out/tmsr_sim")
+}
+
+/// The quick study at `lift_height` (the file's when None) into `dir/out`; returns
+/// experiments.csv's edge-rule rows by experiment: (outcome, threshold).
+fn run(dir: &Path, lift_height: Option<f64>) -> BTreeMap<String, (bool, LiftThreshold)> {
+    let sim = quick_study(dir, lift_height, |t| t);
     let mut rows = BTreeMap::new();
     let mut r = csv::Reader::from_path(sim.join("experiments.csv")).unwrap();
     let h = r.headers().unwrap().clone();
@@ -116,35 +127,14 @@ fn the_reported_thresholds_predict_the_outcomes_at_another_lift_height() {
 /// `lift_height` replaced, run into `dir/out`; returns push_scan.csv's outcomes by push and
 /// push_scan_lift_sweep.csv's text.
 fn run_push_scan(dir: &Path, lift_height: Option<f64>) -> (BTreeMap<String, bool>, String) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
-    let urdf = root.join("studies/models/humanoid34.urdf");
-    text = text.replace(
-        "urdf = \"models/humanoid34.urdf\"",
-        &format!("urdf = {:?}", urdf.to_str().unwrap()),
-    );
-    let quick_scan = "max_force = 100.0, tolerance = 50.0, horizon = 0.3, scan_step = 50.0";
-    assert!(text.contains(quick_scan), "the quick push scan moved");
-    text = text.replace(
-        quick_scan,
-        "max_force = 100.0, tolerance = 50.0, horizon = 1.0, scan_step = 20.0",
-    );
-    if let Some(h) = lift_height {
-        text = text.replace("lift_height = 0.005 ", &format!("lift_height = {h:e} "));
-    }
-    std::fs::create_dir_all(dir).unwrap();
-    let file = dir.join("tmsr_sim.toml");
-    std::fs::write(&file, text).unwrap();
-    let opts = stance::study::RunOptions {
-        out: dir.join("out"),
-        quick: true,
-        jobs: Some(2),
-        fresh: true,
-        progress: false,
-    };
-    let outcomes = stance::study::run_files(&[file], &opts).unwrap();
-    assert!(outcomes[0].error.is_none(), "{:?}", outcomes[0].error);
-    let sim = dir.join("out/tmsr_sim");
+    let sim = quick_study(dir, lift_height, |text| {
+        let quick_scan = "max_force = 100.0, tolerance = 50.0, horizon = 0.3, scan_step = 50.0";
+        assert!(text.contains(quick_scan), "the quick push scan moved");
+        text.replace(
+            quick_scan,
+            "max_force = 100.0, tolerance = 50.0, horizon = 1.0, scan_step = 20.0",
+        )
+    });
     let mut r = csv::Reader::from_path(sim.join("push_scan.csv")).unwrap();
     let h = r.headers().unwrap().clone();
     let col = |name: &str| h.iter().position(|c| c == name).unwrap();
