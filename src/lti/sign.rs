@@ -298,6 +298,8 @@ impl Helper {
                     break job;
                 }
                 taken => {
+                    // Posted, the slot only moves to Taken (the helper) or back to Empty (here).
+                    debug_assert!(matches!(taken, Slot::Taken));
                     *slot = taken;
                     drop(slot);
                     while self.state.load(AtomicOrdering::Acquire) == TAKEN {
