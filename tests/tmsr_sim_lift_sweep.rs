@@ -6,6 +6,19 @@ use stance::humanoid::closed_loop::LiftThreshold;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// The positions of the named columns in a CSV file's header.
+fn columns<R: std::io::Read, const N: usize>(
+    r: &mut csv::Reader<R>,
+    names: [&str; N],
+) -> [usize; N] {
+    let h = r.headers().unwrap().clone();
+    names.map(|name| {
+        h.iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name} in {h:?}"))
+    })
+}
+
 /// The shipped study file with its URDF made absolute, `lift_height` replaced when given and
 /// `edit` applied, run quick into `dir/out`; returns the study's output folder.
 fn quick_study(
@@ -48,13 +61,14 @@ fn run(dir: &Path, lift_height: Option<f64>) -> BTreeMap<String, (bool, LiftThre
     let sim = quick_study(dir, lift_height, |t| t);
     let mut rows = BTreeMap::new();
     let mut r = csv::Reader::from_path(sim.join("experiments.csv")).unwrap();
-    let h = r.headers().unwrap().clone();
-    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
-    let (name, rule, outcome, from) = (
-        col("experiment"),
-        col("rule"),
-        col("outcome"),
-        col("succeeds_from_lift_height_m"),
+    let [name, rule, outcome, from] = columns(
+        &mut r,
+        [
+            "experiment",
+            "rule",
+            "outcome",
+            "succeeds_from_lift_height_m",
+        ],
     );
     for rec in r.records().map(|x| x.unwrap()) {
         if &rec[rule] != "edge" {
@@ -69,16 +83,17 @@ fn run(dir: &Path, lift_height: Option<f64>) -> BTreeMap<String, (bool, LiftThre
     }
     // lift_sweep.csv says at the study's height what experiments.csv shows.
     let mut r = csv::Reader::from_path(sim.join("lift_sweep.csv")).unwrap();
+    let [claim, paper, here] = columns(&mut r, ["claim", "paper", "holds_at_study_lift_height"]);
     let mut checked = 0;
     for rec in r.records().map(|x| x.unwrap()) {
-        let Some(e) = rec[0].strip_prefix("tmsr_sim_") else {
+        let Some(e) = rec[claim].strip_prefix("tmsr_sim_") else {
             continue;
         };
         let Some(&(success, _)) = rows.get(e) else {
             continue;
         };
-        let paper = &rec[2] == "succeeds";
-        assert_eq!(&rec[6] == "true", success == paper, "{e}: {rec:?}");
+        let paper = &rec[paper] == "succeeds";
+        assert_eq!(&rec[here] == "true", success == paper, "{e}: {rec:?}");
         checked += 1;
     }
     assert!(checked > 5, "lift_sweep.csv lists the experiments");
@@ -136,9 +151,7 @@ fn run_push_scan(dir: &Path, lift_height: Option<f64>) -> (BTreeMap<String, bool
         )
     });
     let mut r = csv::Reader::from_path(sim.join("push_scan.csv")).unwrap();
-    let h = r.headers().unwrap().clone();
-    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
-    let (push, outcome) = (col("push_N"), col("outcome"));
+    let [push, outcome] = columns(&mut r, ["push_N", "outcome"]);
     let pushes = r
         .records()
         .map(|x| x.unwrap())
@@ -165,13 +178,14 @@ impl Segment {
 
 fn segments(table: &str) -> Vec<Segment> {
     let mut r = csv::Reader::from_reader(table.as_bytes());
-    let h = r.headers().unwrap().clone();
-    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
-    let (from, below, failed, above) = (
-        col("lift_height_from_m"),
-        col("lift_height_below_m"),
-        col("first_failed_push_N"),
-        col("survived_above_it_N"),
+    let [from, below, failed, above] = columns(
+        &mut r,
+        [
+            "lift_height_from_m",
+            "lift_height_below_m",
+            "first_failed_push_N",
+            "survived_above_it_N",
+        ],
     );
     r.records()
         .map(|x| x.unwrap())
