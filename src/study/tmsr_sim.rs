@@ -347,6 +347,24 @@ fn motion_window(m: &MotionSpec) -> Option<(f64, f64, &'static str)> {
     }
 }
 
+/// The push the paper's Figs. 4-7 show a controller surviving: R4 direct 138 N, R1 with the QP
+/// 143 N, as the figures mark it.
+fn paper_push(c: ControllerKind) -> (f64, &'static str) {
+    match c {
+        ControllerKind::Direct => (138.0, "paper: R4 survives 138 N"),
+        ControllerKind::Qp => (143.0, "paper: R1 survives 143 N"),
+    }
+}
+
+/// Pushes (N) as a table cell's text, space-separated.
+fn push_list(pushes: &[f64]) -> String {
+    pushes
+        .iter()
+        .map(|f| f.to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 fn controller_name(c: ControllerKind) -> &'static str {
     match c {
         ControllerKind::Direct => "direct",
@@ -1279,13 +1297,7 @@ fn push_bounds<'a>(
                 row.push(Cell::from(
                     sc.first_failure.map_or(String::new(), |f| f.to_string()),
                 ));
-                row.push(Cell::from(
-                    sc.succeeded_above
-                        .iter()
-                        .map(|f| f.to_string())
-                        .collect::<Vec<_>>()
-                        .join(" "),
-                ));
+                row.push(Cell::from(push_list(&sc.succeeded_above)));
             }
             row
         })
@@ -1386,9 +1398,9 @@ fn claim_push_interval(
     .table("push_scan.csv")
     .figure("push_scan.svg");
     if lift::sweeps(cfg, false) {
-        let names: Vec<(&str, &str, String)> = setups
+        let names: Vec<(ControllerKind, &str, String)> = setups
             .iter()
-            .map(|p| (controller_name(p.controller), p.task, cfg.label(p.task)))
+            .map(|p| (p.controller, p.task, cfg.label(p.task)))
             .collect();
         lift::explain_push_scan(ctx, cfg, &mut claim, &names, grids, step)?;
     }
@@ -1484,11 +1496,8 @@ fn push_scan(
     for c in controllers {
         let mut panel = Panel::new(controller_name(c), "push (N)", "highest contact point (mm)")
             .hline(1e3 * cfg.run.rules.lift_height, "lift limit");
-        // The pushes the paper's Figs. 4-7 survive: R4 direct 138 N, R1 with the QP 143 N.
-        panel = match c {
-            ControllerKind::Direct => panel.paper_vline(138.0, "paper: R4 survives 138 N"),
-            ControllerKind::Qp => panel.paper_vline(143.0, "paper: R1 survives 143 N"),
-        };
+        let (push, label) = paper_push(c);
+        panel = panel.paper_vline(push, label);
         for (i, p) in setups.iter().enumerate().filter(|(_, p)| p.controller == c) {
             let pts = owns[i]
                 .iter()

@@ -4,8 +4,11 @@
 //! at every height is known exactly (`humanoid::lift_sweep`), and each claim holds on one
 //! interval of heights.
 
-use super::{Config, StudyContext, experiment_claim_kind, experiment_index};
-use crate::humanoid::closed_loop::{LiftRule, LiftThreshold, Outcome, RunSettings};
+use super::{
+    Config, StudyContext, controller_name, experiment_claim_kind, experiment_index, paper_push,
+    push_list,
+};
+use crate::humanoid::closed_loop::{ControllerKind, LiftRule, LiftThreshold, Outcome, RunSettings};
 use crate::humanoid::lift_sweep::{LiftRange, best, coverage, outcomes_over_heights};
 use crate::report::plot::{Corner, Figure, Panel, Scale, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
@@ -304,17 +307,40 @@ fn write_table(ctx: &mut StudyContext, ranged: &[Ranged], h0: f64) -> Result<()>
     )
 }
 
-/// The count of claims that hold, as steps over a logarithmic lift-height axis (mm).
-fn steps(ranges: &[LiftRange], lo: f64, hi: f64) -> Vec<(f64, f64)> {
+/// A value per range of heights, as steps over the lift-height axis (mm) from `lo` to `hi` (m).
+fn steps(values: impl IntoIterator<Item = (LiftRange, f64)>, lo: f64, hi: f64) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
-    for (seg, n) in coverage(ranges) {
+    for (seg, y) in values {
         let (a, b) = (seg.from.max(lo), seg.below.min(hi));
         if a < b {
-            out.push((a * 1e3, n as f64));
-            out.push((b * 1e3, n as f64));
+            out.push((a * 1e3, y));
+            out.push((b * 1e3, y));
         }
     }
     out
+}
+
+/// How many of `ranges` hold, as [`steps`].
+fn count_steps(ranges: &[LiftRange], lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    steps(
+        coverage(ranges).into_iter().map(|(seg, n)| (seg, n as f64)),
+        lo,
+        hi,
+    )
+}
+
+/// A logarithmic lift-height axis (m) around the ends of `ranges` and the study's `h0`: from
+/// half the smallest positive end to twice the largest finite one.
+fn log_span(ranges: impl IntoIterator<Item = LiftRange>, h0: f64) -> (f64, f64) {
+    let cuts: Vec<f64> = ranges
+        .into_iter()
+        .flat_map(|r| [r.from, r.below])
+        .chain([h0])
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    let lo = cuts.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+    let hi = cuts.iter().cloned().fold(0.0, f64::max) * 2.0;
+    (lo, hi)
 }
 
 fn write_figure(
@@ -323,15 +349,7 @@ fn write_figure(
     comparisons: &[LiftRange],
     h0: f64,
 ) -> Result<()> {
-    let cuts: Vec<f64> = paper
-        .iter()
-        .chain(comparisons)
-        .flat_map(|r| [r.from, r.below])
-        .chain([h0])
-        .filter(|v| v.is_finite() && *v > 0.0)
-        .collect();
-    let lo = cuts.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
-    let hi = cuts.iter().cloned().fold(0.0, f64::max) * 2.0;
+    let (lo, hi) = log_span(paper.iter().chain(comparisons).copied(), h0);
     let mut panel = Panel::new(
         "Claims that hold against the failure rules' lift_height",
         "lift_height (mm)",
@@ -342,7 +360,7 @@ fn write_figure(
     .integer_y()
     .series(Series::line(
         format!("experiment outcomes the paper reports (of {})", paper.len()),
-        steps(paper, lo, hi),
+        count_steps(paper, lo, hi),
     ))
     .vline(h0 * 1e3, "study's lift_height")
     .paper_hline(
@@ -353,7 +371,7 @@ fn write_figure(
     if !comparisons.is_empty() {
         panel = panel.series(Series::dashed(
             format!("comparisons (of {})", comparisons.len()),
-            steps(comparisons, lo, hi),
+            count_steps(comparisons, lo, hi),
         ));
     }
     ctx.caption(
@@ -457,7 +475,7 @@ pub(super) fn explain_push_scan(
     ctx: &mut StudyContext,
     cfg: &Config,
     claim: &mut Claim,
-    names: &[(&str, &str, String)],
+    names: &[(ControllerKind, &str, String)],
     grids: &[super::ScanGrid],
     step: f64,
 ) -> Result<()> {
@@ -472,21 +490,15 @@ pub(super) fn explain_push_scan(
     let mut rows = Vec::new();
     for ((controller, task, model), segs) in names.iter().zip(&segments) {
         for seg in segs {
-            let list = |v: &[f64]| {
-                v.iter()
-                    .map(|f| f.to_string())
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            };
             rows.push(vec![
-                Cell::from(*controller),
+                Cell::from(controller_name(*controller)),
                 Cell::from(*task),
                 Cell::from(model.as_str()),
                 Cell::from(seg.range.from),
                 bound(seg.range.below),
                 seg.largest_survived.map_or(Cell::from(""), Cell::from),
                 seg.first_failure.map_or(Cell::from(""), Cell::from),
-                Cell::from(list(&seg.survived_above)),
+                Cell::from(push_list(&seg.survived_above)),
                 Cell::from(seg.survived_above.is_empty()),
             ]);
         }
@@ -528,7 +540,7 @@ pub(super) fn explain_push_scan(
         .iter()
         .zip(&segments)
         .filter(|(_, segs)| segs.iter().all(|s| !s.survived_above.is_empty()))
-        .map(|((c, _, m), _)| format!("{c} {m}"))
+        .map(|((c, _, m), _)| format!("{} {m}", controller_name(*c)))
         .collect();
     let ranges = at
         .iter()
@@ -558,47 +570,41 @@ pub(super) fn explain_push_scan(
 /// failure, against the lift height; one panel per controller.
 fn write_push_figure(
     ctx: &mut StudyContext,
-    names: &[(&str, &str, String)],
+    names: &[(ControllerKind, &str, String)],
     segments: &[Vec<ScanSegment>],
     h0: f64,
 ) -> Result<()> {
-    let cuts: Vec<f64> = segments
-        .iter()
-        .flatten()
-        .flat_map(|s| [s.range.from, s.range.below])
-        .chain([h0])
-        .filter(|v| v.is_finite() && *v > 0.0)
-        .collect();
-    let lo = cuts.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
-    let hi = cuts.iter().cloned().fold(0.0, f64::max) * 2.0;
-    let mut controllers: Vec<&str> = names.iter().map(|n| n.0).collect();
+    let (lo, hi) = log_span(segments.iter().flatten().map(|s| s.range), h0);
+    let mut controllers: Vec<ControllerKind> = names.iter().map(|n| n.0).collect();
     controllers.dedup();
-    let mut tasks: Vec<&str> = names.iter().map(|n| n.1).collect();
-    tasks.sort();
-    tasks.dedup();
+    // A task keeps its colour across the panels, and the colour it has in push_scan.svg (the
+    // order of `[push_bounds] tasks`, which is the setups' order).
+    let mut tasks: Vec<&str> = Vec::new();
+    for (_, t, _) in names {
+        if !tasks.contains(t) {
+            tasks.push(t);
+        }
+    }
     let mut panels = Vec::new();
     for c in controllers {
-        let mut panel = Panel::new(c, "lift_height (mm)", "largest survived push (N)")
-            .x_scale(Scale::Log10)
-            .x_range(lo * 1e3, hi * 1e3)
-            .vline(h0 * 1e3, "study's lift_height")
-            .legend_at(Corner::Auto);
-        // The pushes the paper's Figs. 4-7 survive, as in push_scan.svg.
-        panel = match c {
-            "direct" => panel.paper_hline(138.0, "paper: R4 survives 138 N"),
-            "qp" => panel.paper_hline(143.0, "paper: R1 survives 143 N"),
-            _ => panel,
-        };
+        let (push, label) = paper_push(c);
+        let mut panel = Panel::new(
+            controller_name(c),
+            "lift_height (mm)",
+            "largest survived push (N)",
+        )
+        .x_scale(Scale::Log10)
+        .x_range(lo * 1e3, hi * 1e3)
+        .vline(h0 * 1e3, "study's lift_height")
+        .paper_hline(push, label)
+        .legend_at(Corner::Auto);
         for ((_, task, model), segs) in names.iter().zip(segments).filter(|(n, _)| n.0 == c) {
-            let mut pts = Vec::new();
-            for s in segs {
-                let (a, b) = (s.range.from.max(lo), s.range.below.min(hi));
-                if a < b {
-                    let y = s.largest_survived.unwrap_or(0.0);
-                    pts.push((a * 1e3, y));
-                    pts.push((b * 1e3, y));
-                }
-            }
+            let pts = steps(
+                segs.iter()
+                    .map(|s| (s.range, s.largest_survived.unwrap_or(0.0))),
+                lo,
+                hi,
+            );
             let colour = tasks.iter().position(|t| t == task).unwrap_or(0);
             panel = panel.series(Series::line(model.as_str(), pts).color(colour));
         }
