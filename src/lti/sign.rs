@@ -298,7 +298,7 @@ impl Helper {
                     break job;
                 }
                 taken => {
-                    // Posted, the slot only moves to Taken (the helper) or back to Empty (here).
+                    // Once posted, the slot only moves to Taken (the helper) or back to Empty (here).
                     debug_assert!(matches!(taken, Slot::Taken));
                     *slot = taken;
                     drop(slot);
