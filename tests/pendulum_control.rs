@@ -273,3 +273,59 @@ fn strategy_names_parse_and_reject() {
     let e = "mpc".parse::<Strategy>().unwrap_err().to_string();
     assert!(e.contains("mpc") && e.contains("lqr, atr, utr"), "{e}");
 }
+
+/// The two failure rules the paper does not state can each be switched off, and then only
+/// decide nothing they did not trigger: at 45 kg m/s ATR loses ground contact at this pose
+/// (the shank leaning far forward); with the foot held it falls past the link-angle limit a
+/// little later; without that limit too it fails by not converging. A run neither rule
+/// touched (40 kg m/s) is the same, bit for bit, under every combination.
+#[test]
+fn failure_rules_the_paper_does_not_state_can_be_switched_off() {
+    use stance::pendulum::Failure;
+    use stance::pendulum::settings::LiftOff;
+    let m = atlas();
+    let base = Settings::default();
+    let held = Settings {
+        lift_off: LiftOff::Ignored,
+        ..base.clone()
+    };
+    let paper = Settings {
+        link_angle_fails: false,
+        ..held.clone()
+    };
+    let run = |s: &Settings, p: f64| {
+        let atr = Controller::design(&m, &POSE, Strategy::Atr, s).unwrap();
+        run_impulse(&m, &atr, s, p, SimOptions::default()).unwrap()
+    };
+    let [a, b, c] = [&base, &held, &paper].map(|s| run(s, 45.0));
+    assert_eq!(a.failure, Some(Failure::GroundContactLost), "{a:?}");
+    assert_eq!(b.failure, Some(Failure::LinkAngle), "{b:?}");
+    assert!(b.t_end > a.t_end, "{} vs {}", b.t_end, a.t_end);
+    assert!(
+        matches!(c.failure, Some(Failure::NotConverged | Failure::NonFinite)),
+        "{c:?}"
+    );
+    let ok = [&base, &held, &paper].map(|s| run(s, 40.0));
+    for r in &ok {
+        assert!(r.success(), "{:?}", r.failure);
+        assert_eq!(r.effort_total.to_bits(), ok[0].effort_total.to_bits());
+        assert_eq!(r.max_abs_tau1.to_bits(), ok[0].max_abs_tau1.to_bits());
+    }
+}
+
+/// The names the claims print are the names the CSV tables write.
+#[test]
+fn failure_names_are_their_csv_spelling() {
+    use stance::pendulum::Failure;
+    for f in [
+        Failure::GroundContactLost,
+        Failure::CopOutsideRot,
+        Failure::AlphaOutOfRange,
+        Failure::Singular,
+        Failure::LinkAngle,
+        Failure::NotConverged,
+        Failure::NonFinite,
+    ] {
+        assert_eq!(serde_json::to_value(f).unwrap(), f.name(), "{f:?}");
+    }
+}

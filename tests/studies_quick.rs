@@ -192,17 +192,19 @@ fn variant_whys_match_the_verdicts(dir: &Path, summary: &serde_json::Value) {
         let held = variants.iter().filter(|v| **v == "reproduced").count();
         let expect = match (&row[1] == "reproduced", held) {
             (false, 0) if !variants.is_empty() => "Not reproduced under any",
-            (false, n) if n > 0 => "Reproduced under the reading",
+            (false, n) if n > 0 => "Reproduced under",
             (true, n) if n < variants.len() => "Holds under the baseline reading",
             _ => "",
         };
+        // A study may explain a claim from its own results first; the variants' sentence
+        // follows.
         assert!(
-            why.starts_with(expect),
+            why.contains(expect),
             "{}: {why:?}, expected {expect:?}",
             &row[0]
         );
         if expect.is_empty() {
-            assert!(claim["why"].is_null(), "{}: {why}", &row[0]);
+            assert!(!why.contains("[variants]"), "{}: {why}", &row[0]);
         }
     }
 }

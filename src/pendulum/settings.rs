@@ -33,9 +33,19 @@ pub struct Settings {
     /// Convergence at the horizon: `max|thetadot|` (rad/s).
     #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub thetadot_tol: f64,
-    /// Failure if any absolute link angle exceeds this in magnitude (rad).
+    /// Failure if any absolute link angle exceeds this in magnitude (rad), when
+    /// `link_angle_fails`; steady-state poses keep `pose.link_margin` inside it either way.
     #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub max_link_angle: f64,
+    /// Whether a link leaning past `max_link_angle` fails a run. The paper states no fall rule
+    /// (a fall then fails by not converging); this one is docs/conventions.md's.
+    pub link_angle_fails: bool,
+    /// Whether the foot losing contact (`fy <= 0` under ATR's or UTR's adapted torque) fails a
+    /// run. The paper "assume[s] the foot does not slide or lift off" and never tests it;
+    /// `ignored` reads that as a foot that holds. The switching law is the same either way
+    /// (with `fy <= 0` the default CoP is undefined, so the strategy adapts, and LQR alone
+    /// fails by `cop_outside_rot`).
+    pub lift_off: LiftOff,
     /// LQR state weight on angle deviations (`Q = diag(q_angle.., q_rate..)`).
     #[serde(deserialize_with = "crate::serde_checks::finite_nonneg")]
     pub q_angle: f64,
@@ -71,6 +81,17 @@ pub enum UtrScale {
     #[default]
     All,
     Feedback,
+}
+
+/// What `fy <= 0` (the ground would have to pull on the foot) does to a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LiftOff {
+    /// The run fails (`ground_contact_lost`): docs/conventions.md.
+    #[default]
+    Fails,
+    /// The foot holds: the paper's assumption taken literally.
+    Ignored,
 }
 
 /// The velocity jump of an impulse `p` at the CoM from rest.
@@ -156,6 +177,8 @@ impl Default for Settings {
             theta_tol: 0.01,
             thetadot_tol: 0.01,
             max_link_angle: std::f64::consts::FRAC_PI_2,
+            link_angle_fails: true,
+            lift_off: LiftOff::Fails,
             q_angle: 1.0,
             q_rate: 0.0,
             r: 0.1,

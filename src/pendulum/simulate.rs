@@ -26,6 +26,21 @@ pub enum Failure {
     NonFinite,
 }
 
+impl Failure {
+    /// The snake_case name the CSV tables use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Failure::GroundContactLost => "ground_contact_lost",
+            Failure::CopOutsideRot => "cop_outside_rot",
+            Failure::AlphaOutOfRange => "alpha_out_of_range",
+            Failure::Singular => "singular",
+            Failure::LinkAngle => "link_angle",
+            Failure::NotConverged => "not_converged",
+            Failure::NonFinite => "non_finite",
+        }
+    }
+}
+
 impl From<ControlFault> for Failure {
     fn from(f: ControlFault) -> Self {
         match f {
@@ -226,7 +241,7 @@ pub fn simulate_in(
         let mut acc = 0.0;
         for j in 0..n {
             acc += model.signs()[j] * ws.y[j];
-            if acc.abs() > settings.max_link_angle {
+            if settings.link_angle_fails && acc.abs() > settings.max_link_angle {
                 failure = Some(Failure::LinkAngle);
                 t_end = t + dt;
                 break 'steps;

@@ -17,7 +17,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::model::{Dynamics, Model};
-use super::settings::{Settings, UtrScale};
+use super::settings::{LiftOff, Settings, UtrScale};
 use super::{PendulumError, Result};
 use crate::linalg::{from_na, to_na};
 
@@ -111,6 +111,8 @@ pub struct Controller {
     pub rot: [f64; 2],
     /// What UTR scales.
     pub utr_scale: UtrScale,
+    /// Whether `fy <= 0` is a fault.
+    pub lift_off: LiftOff,
     /// Closed-loop poles of the linearisation (for reports and tests).
     pub poles: Vec<crate::linalg::C64>,
 }
@@ -175,6 +177,7 @@ impl Controller {
             k: kflat,
             rot: settings.rot,
             utr_scale: settings.utr_scale,
+            lift_off: settings.lift_off,
             poles: sol.poles,
         })
     }
@@ -215,8 +218,9 @@ impl Controller {
     ) -> ControlInfo {
         self.lqr_torque(theta, thetadot, tau);
         let fy_d = dy.fy(tau);
-        let cop_d = if fy_d > 0.0 { -tau[0] / fy_d } else { f64::NAN };
-        let inside = fy_d > 0.0 && cop_d >= self.rot[0] && cop_d <= self.rot[1];
+        let pressed = fy_d > 0.0;
+        let cop_d = if pressed { -tau[0] / fy_d } else { f64::NAN };
+        let inside = pressed && cop_d >= self.rot[0] && cop_d <= self.rot[1];
         let mut info = ControlInfo {
             mode: Mode::Default,
             fy: fy_d,
@@ -229,7 +233,7 @@ impl Controller {
             return info;
         }
         if self.strategy == Strategy::Lqr {
-            info.fault = Some(if fy_d > 0.0 {
+            info.fault = Some(if pressed || self.lift_off == LiftOff::Ignored {
                 ControlFault::CopOutsideRot
             } else {
                 ControlFault::GroundContactLost
@@ -238,7 +242,7 @@ impl Controller {
         }
         // The nearer edge to where the default CoP went; if the default `fy <= 0` the CoP is
         // undefined and the side is the one the default ankle torque pushes it to.
-        let front = if fy_d > 0.0 {
+        let front = if pressed {
             cop_d > self.rot[1]
         } else {
             -tau[0] >= 0.0
@@ -274,7 +278,10 @@ impl Controller {
         }
         info.fy = dy.fy(tau);
         info.cop = -tau[0] / info.fy;
-        if info.fault.is_none() && (info.fy.is_nan() || info.fy <= 0.0) {
+        // A foot that holds (the paper's assumption) keeps the switching law, whose CoP
+        // estimate needs `fy > 0`, and drops only this failure.
+        let holds = self.lift_off == LiftOff::Ignored;
+        if info.fault.is_none() && (info.fy.is_nan() || (info.fy <= 0.0 && !holds)) {
             info.fault = Some(ControlFault::GroundContactLost);
         }
         info

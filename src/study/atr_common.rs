@@ -222,46 +222,57 @@ pub fn write_variant_claims(
 
 /// What the variants (the readings the paper leaves open) say about the baseline's verdict of
 /// `c`: the readings under which a claim that does not hold in the baseline holds, or does not
-/// either; or those under which a claim that holds in the baseline does not. None: no variant
-/// ran it, or a reproduced claim holds under every reading.
+/// either; or those under which a claim that holds in the baseline does not. Each reading is
+/// named with its own value of the claim (its `ours`), so the reader sees how far each moves
+/// the number, not only that none moves the verdict. None: no variant ran it, or a reproduced
+/// claim holds under every reading.
 pub fn variant_why(c: &Claim, variants: &[(String, Vec<Claim>)]) -> Option<String> {
-    let verdict_of = |claims: &[Claim]| claims.iter().find(|x| x.id == c.id).map(|x| x.verdict);
     let (mut holds, mut not) = (Vec::new(), Vec::new());
     for (name, claims) in variants {
-        match verdict_of(claims) {
-            Some(Verdict::Reproduced) => holds.push(name.as_str()),
-            Some(_) => not.push(name.as_str()),
+        match claims.iter().find(|x| x.id == c.id) {
+            Some(x) if x.verdict == Verdict::Reproduced => holds.push((name.as_str(), &x.ours)),
+            Some(x) => not.push((name.as_str(), &x.ours)),
             None => {}
         }
     }
-    let list = |names: &[&str]| {
-        let plural = if names.len() == 1 { "" } else { "s" };
-        format!("reading{plural} {}", names.join(", "))
+    let values = |readings: &[(&str, &String)]| {
+        readings
+            .iter()
+            .map(|(n, ours)| format!("{n}: {ours}"))
+            .collect::<Vec<_>>()
+            .join("; ")
     };
+    let readings = |n: usize| if n == 1 { "a reading" } else { "readings" };
     match (
         c.verdict == Verdict::Reproduced,
         holds.is_empty(),
         not.is_empty(),
     ) {
         (false, false, true) => Some(format!(
-            "Reproduced under the {} of the study file's [variants], which the baseline does \
-             not take.",
-            list(&holds)
+            "Reproduced under {} of the study file's [variants] that the baseline does not \
+             take (baseline: {}): {}.",
+            readings(holds.len()),
+            c.ours,
+            values(&holds)
         )),
         (false, false, false) => Some(format!(
-            "Reproduced under the {} of the study file's [variants]; not under the {}.",
-            list(&holds),
-            list(&not)
+            "Reproduced under {} of the study file's [variants] (baseline: {}): {}; not under: \
+             {}.",
+            readings(holds.len()),
+            c.ours,
+            values(&holds),
+            values(&not)
         )),
         (false, true, false) => Some(format!(
-            "Not reproduced under any of the study file's [variants] either ({}): none of \
-             these choices explains it.",
-            not.join(", ")
+            "Not reproduced under any of the study file's [variants] either: {}. None of these \
+             choices explains it.",
+            values(&not)
         )),
         (true, _, false) => Some(format!(
-            "Holds under the baseline reading, but not under the {} of the study file's \
-             [variants].",
-            list(&not)
+            "Holds under the baseline reading, but not under {} of the study file's \
+             [variants]: {}.",
+            readings(not.len()),
+            values(&not)
         )),
         _ => None,
     }
@@ -374,33 +385,44 @@ mod tests {
         Claim::new(id, "ATR/UTR", "a claim", "1", "2", v)
     }
 
+    fn claim_of(id: &str, ours: &str, v: Verdict) -> Claim {
+        Claim::new(id, "ATR/UTR", "a claim", "1", ours, v)
+    }
+
     #[test]
     fn variants_explain_a_verdict_by_the_readings_under_which_it_holds() {
         let variants = vec![
             (
                 "utr_feedback".to_string(),
                 vec![
-                    claim("a", Verdict::Reproduced),
-                    claim("b", Verdict::Differs),
+                    claim_of("a", "3", Verdict::Reproduced),
+                    claim_of("b", "4", Verdict::Differs),
                 ],
             ),
             (
                 "long_horizon".to_string(),
-                vec![claim("a", Verdict::Differs), claim("b", Verdict::Differs)],
+                vec![
+                    claim_of("a", "5", Verdict::Differs),
+                    claim_of("b", "6", Verdict::Differs),
+                ],
             ),
         ];
         let why = |c: &Claim| variant_why(c, &variants);
         let a = why(&claim("a", Verdict::Differs)).unwrap();
         assert!(
-            a.starts_with("Reproduced under the reading utr_feedback"),
+            a.starts_with("Reproduced under a reading of the study file's [variants] (baseline: 2): utr_feedback: 3;"),
             "{a}"
         );
-        assert!(a.contains("not under the reading long_horizon"), "{a}");
+        assert!(a.ends_with("not under: long_horizon: 5."), "{a}");
         let b = why(&claim("b", Verdict::Differs)).unwrap();
-        assert!(b.contains("either (utr_feedback, long_horizon)"), "{b}");
+        // Each reading with its own value: a mutation that drops the values fails here.
+        assert!(
+            b.contains("either: utr_feedback: 4; long_horizon: 6."),
+            "{b}"
+        );
         let held = why(&claim("a", Verdict::Reproduced)).unwrap();
         assert!(
-            held.contains("not under the reading long_horizon"),
+            held.ends_with("not under a reading of the study file's [variants]: long_horizon: 5."),
             "{held}"
         );
         // Holding everywhere, or run by no variant: nothing to say.
@@ -412,6 +434,9 @@ mod tests {
         assert_eq!(why(&claim("absent", Verdict::Differs)), None);
         let only = vec![("v".to_string(), vec![claim("a", Verdict::Reproduced)])];
         let w = variant_why(&claim("a", Verdict::Undecided), &only).unwrap();
-        assert!(w.contains("which the baseline does not take"), "{w}");
+        assert!(
+            w.contains("that the baseline does not take (baseline: 2): v: 2."),
+            "{w}"
+        );
     }
 }

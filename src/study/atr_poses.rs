@@ -35,6 +35,65 @@ pub struct Sweep {
     /// Check the bisection's assumption on a grid of impulses (off when absent).
     #[serde(default)]
     pub interval_check: Option<IntervalCheck>,
+    /// Bisect the bounds again under the paper's failure rules alone (off when absent).
+    #[serde(default)]
+    pub failure_rule_check: Option<FailureRuleCheck>,
+}
+
+/// Bisects every bound at the poses of `families` again under other readings of the two
+/// failure rules the paper does not state, from the study's bound as the guess: with the foot
+/// held (`lift_off = "ignored"`; the paper "assume[s] the foot does not slide or lift off"),
+/// and with each of `max_link_angles` as the fall limit (the paper gives none). Whether those
+/// rules, which limit most ATR and UTR bounds, decide any, or only name a fall that would come
+/// anyway. (Without any fall rule a pendulum that swings over and back counts as recovered,
+/// so the recovered impulses stop being an interval: that reading is not offered.)
+#[derive(Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailureRuleCheck {
+    #[serde(deserialize_with = "super::config::value::nonempty")]
+    pub families: Vec<Criterion>,
+    /// Fall limits (rad) to bisect again with, each above the study's `max_link_angle`.
+    #[serde(deserialize_with = "super::config::value::nonempty_finite")]
+    pub max_link_angles: Vec<f64>,
+    /// A bound that moves by more than this share of itself (percent), and more than
+    /// `2 p_tol`, is decided by the rule.
+    #[serde(default = "one", deserialize_with = "super::config::value::positive")]
+    pub tolerance_percent: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// One reading of the rule check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+enum RuleReading {
+    /// `lift_off = "ignored"`.
+    FootHeld,
+    /// `max_link_angle` raised to this (rad).
+    MaxLinkAngle(f64),
+}
+
+impl RuleReading {
+    fn name(self) -> String {
+        match self {
+            RuleReading::FootHeld => "foot_held".to_string(),
+            RuleReading::MaxLinkAngle(a) => format!("max_link_angle_{a}"),
+        }
+    }
+
+    fn settings(self, base: &Settings) -> Settings {
+        match self {
+            RuleReading::FootHeld => Settings {
+                lift_off: crate::pendulum::settings::LiftOff::Ignored,
+                ..base.clone()
+            },
+            RuleReading::MaxLinkAngle(a) => Settings {
+                max_link_angle: a,
+                ..base.clone()
+            },
+        }
+    }
 }
 
 /// Runs every impulse `k step` up to `range * |bound|` at the poses of `families`, for every
@@ -322,6 +381,9 @@ pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     if cfg.sweep.interval_check.is_some() {
         stages.push(super::Stage::first("interval_check"));
     }
+    if cfg.sweep.failure_rule_check.is_some() {
+        stages.push(super::Stage::first("failure_rule_check"));
+    }
     for (i, (name, _)) in cfg.variants.settings(&cfg.settings)?.iter().enumerate() {
         stages.extend(
             COMPUTE
@@ -355,8 +417,14 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     for c in &baseline {
         ctx.claim(c.clone());
     }
+    if let Some(why) = peak_torque_why(&grid, m.total_mass() * m.g() * cfg.settings.rot[1]) {
+        ctx.explain("atr_peak_ankle_torque", &why);
+    }
     if let Some(ic) = &cfg.sweep.interval_check {
         interval_check(ctx, cfg, ic, &m, &grid)?;
+    }
+    if let Some(rc) = &cfg.sweep.failure_rule_check {
+        failure_rule_check(ctx, cfg, rc, &m, &grid)?;
     }
     let mut by_variant = Vec::new();
     for (name, vs) in &variants {
@@ -1143,6 +1211,288 @@ fn interval_claim(ic: &IntervalCheck, checked: usize, trials: usize, broken: &[S
     .table("bound_intervals.csv")
 }
 
+#[derive(Debug, Serialize)]
+struct RulePoint<'a> {
+    links: &'a str,
+    theta: &'a [f64],
+    strategy: Strategy,
+    guess: Bounds,
+    settings: &'a Settings,
+}
+
+#[derive(Serialize, Deserialize)]
+struct RuleRow {
+    reading: String,
+    pose_family: Criterion,
+    strategy: Strategy,
+    y_com_m: f64,
+    direction: &'static str,
+    bound_kgm_per_s: f64,
+    limit: Option<Failure>,
+    bound_again_kgm_per_s: f64,
+    limit_again: Option<Failure>,
+    shift_kgm_per_s: f64,
+}
+
+/// One bound of the rule check: where it moved, and what limited it before and after.
+struct RuleCase {
+    label: String,
+    bound: f64,
+    limit: Option<Failure>,
+    again: f64,
+    limit_again: Option<Failure>,
+}
+
+impl RuleCase {
+    fn shift(&self) -> f64 {
+        self.again - self.bound
+    }
+}
+
+/// The check of [`FailureRuleCheck`]: `failure_rules.csv` and one claims row per rule.
+fn failure_rule_check(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    rc: &FailureRuleCheck,
+    m: &Model,
+    grid: &Grid,
+) -> Result<()> {
+    if let Some(a) = rc
+        .max_link_angles
+        .iter()
+        .find(|a| **a <= cfg.settings.max_link_angle)
+    {
+        anyhow::bail!(
+            "sweep.failure_rule_check.max_link_angles: {a} rad is not above the study's \
+             max_link_angle ({} rad); expected only larger limits",
+            cfg.settings.max_link_angle
+        );
+    }
+    let mut readings = vec![RuleReading::FootHeld];
+    readings.extend(
+        rc.max_link_angles
+            .iter()
+            .map(|&a| RuleReading::MaxLinkAngle(a)),
+    );
+    let base = bound_settings(&cfg.settings);
+    // Per reading, per strategy in `Strategy::ALL` order.
+    let settings: Vec<Vec<Settings>> = readings
+        .iter()
+        .map(|r| {
+            let s = r.settings(&base);
+            Strategy::ALL.map(|st| strategy_settings(&s, st)).to_vec()
+        })
+        .collect();
+    let mut cells = Vec::new();
+    for (ri, _) in readings.iter().enumerate() {
+        for &c in &rc.families {
+            for y in 0..grid.ny() {
+                for (si, st) in Strategy::ALL.into_iter().enumerate() {
+                    if let Some(b) = grid.bound(c, y, st) {
+                        cells.push((ri, c, y, st, si, b));
+                    }
+                }
+            }
+        }
+    }
+    let points: Vec<RulePoint> = cells
+        .iter()
+        .map(|&(ri, c, y, st, si, b)| RulePoint {
+            links: &cfg.model.links,
+            theta: &grid.pose(c, y).theta,
+            strategy: st,
+            guess: b.bounds,
+            settings: &settings[ri][si],
+        })
+        .collect();
+    let outs: Vec<crate::pendulum::BoundsDetail> =
+        ctx.sweep("failure_rule_check", &points, |p| {
+            let ctrl = Controller::design(m, p.theta, p.strategy, p.settings)?;
+            Ok(bounds_detail(m, &ctrl, p.settings, Some(p.guess))?)
+        })?;
+    let mut rows = Vec::new();
+    let mut cases: Vec<Vec<RuleCase>> = readings.iter().map(|_| Vec::new()).collect();
+    for (&(ri, c, y, st, _, b), d) in cells.iter().zip(&outs) {
+        let sides = [
+            (
+                "forward",
+                "p+",
+                b.bounds.p_plus,
+                b.limit_plus,
+                d.bounds.p_plus,
+                d.limit_plus,
+            ),
+            (
+                "backward",
+                "p-",
+                b.bounds.p_minus,
+                b.limit_minus,
+                d.bounds.p_minus,
+                d.limit_minus,
+            ),
+        ];
+        for (direction, side, bound, limit, again, limit_again) in sides {
+            rows.push(RuleRow {
+                reading: readings[ri].name(),
+                pose_family: c,
+                strategy: st,
+                y_com_m: grid.ys[y],
+                direction,
+                bound_kgm_per_s: bound,
+                limit,
+                bound_again_kgm_per_s: again,
+                limit_again,
+                shift_kgm_per_s: again - bound,
+            });
+            cases[ri].push(RuleCase {
+                label: format!(
+                    "{} {side} at the {} poses, {:.2} m",
+                    st.name().to_uppercase(),
+                    label(c),
+                    grid.ys[y]
+                ),
+                bound,
+                limit,
+                again,
+                limit_again,
+            });
+        }
+    }
+    ctx.write_table("failure_rules.csv", &rows)?;
+    let tol = RuleTolerance {
+        percent: rc.tolerance_percent,
+        p_tol: cfg.settings.p_tol,
+    };
+    ctx.claim(lift_off_claim(&rc.families, tol, &cases[0]));
+    let by_angle: Vec<(f64, &[RuleCase])> = rc
+        .max_link_angles
+        .iter()
+        .zip(&cases[1..])
+        .map(|(&a, c)| (a, c.as_slice()))
+        .collect();
+    ctx.claim(link_angle_claim(
+        &rc.families,
+        tol,
+        cfg.settings.max_link_angle,
+        &by_angle,
+    ));
+    Ok(())
+}
+
+/// When a bound counts as moved: by more than `percent` of itself and more than `2 p_tol`.
+#[derive(Debug, Clone, Copy)]
+struct RuleTolerance {
+    percent: f64,
+    p_tol: f64,
+}
+
+impl RuleTolerance {
+    fn moved(self, k: &RuleCase) -> bool {
+        let d = k.shift().abs();
+        d > 2.0 * self.p_tol && d > self.percent / 100.0 * k.bound.abs()
+    }
+}
+
+/// How the bounds moved under one reading: how many moved, the first few, the largest shift.
+fn rule_moves(tol: RuleTolerance, cases: &[RuleCase]) -> (usize, String) {
+    let moved: Vec<&RuleCase> = cases.iter().filter(|k| tol.moved(k)).collect();
+    let largest = cases
+        .iter()
+        .max_by(|a, b| a.shift().abs().total_cmp(&b.shift().abs()))
+        .filter(|k| k.shift() != 0.0);
+    let Some(k) = largest else {
+        return (0, "every bound is the same number".to_string());
+    };
+    let name = |l: Option<Failure>| l.map_or("none (p_max recovered)", Failure::name);
+    let mut text = if moved.is_empty() {
+        format!("none moves by more than {}% (and 2 p_tol)", tol.percent)
+    } else {
+        format!(
+            "{} of {} move by more than {}% (and 2 p_tol)",
+            moved.len(),
+            cases.len(),
+            tol.percent
+        )
+    };
+    text.push_str(&format!(
+        "; the largest shift is {:+.3} kg m/s ({}: {:.2}, limited by {}, -> {:.2}, then by {})",
+        k.shift(),
+        k.label,
+        k.bound,
+        name(k.limit),
+        k.again,
+        name(k.limit_again)
+    ));
+    (moved.len(), text)
+}
+
+fn families_named(families: &[Criterion]) -> String {
+    families
+        .iter()
+        .map(|c| c.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn limited_by(cases: &[RuleCase], f: Failure) -> usize {
+    cases.iter().filter(|k| k.limit == Some(f)).count()
+}
+
+fn lift_off_claim(families: &[Criterion], tol: RuleTolerance, cases: &[RuleCase]) -> Claim {
+    let (moved, text) = rule_moves(tol, cases);
+    claim(
+        "atr_rule_lift_off",
+        "the rule that the feet keep contact (fy > 0; the paper assumes the foot does not lift \
+         off and states no test) decides no bound: with the foot held, the same bounds",
+        "-",
+        format!(
+            "{} of {} bounds at the {} poses end in lost contact; with the foot held {text}",
+            limited_by(cases, Failure::GroundContactLost),
+            cases.len(),
+            families_named(families)
+        ),
+        verdict(!cases.is_empty(), moved == 0),
+    )
+    .kind(ClaimKind::Check)
+    .table("failure_rules.csv")
+}
+
+fn link_angle_claim(
+    families: &[Criterion],
+    tol: RuleTolerance,
+    limit: f64,
+    by_angle: &[(f64, &[RuleCase])],
+) -> Claim {
+    let mut parts = Vec::new();
+    let mut any_moved = false;
+    let mut compared = false;
+    for (a, cases) in by_angle {
+        let (moved, text) = rule_moves(tol, cases);
+        any_moved |= moved > 0;
+        compared |= !cases.is_empty();
+        parts.push(format!("at {a} rad {text}"));
+    }
+    let first = by_angle.first().map_or(&[][..], |(_, c)| *c);
+    claim(
+        "atr_rule_link_angle",
+        &format!(
+            "the fall rule's link-angle limit ({limit:.4} rad; the paper gives none) decides no \
+             bound: with a larger limit, the same bounds"
+        ),
+        "-",
+        format!(
+            "{} of {} bounds at the {} poses end at the limit; {}",
+            limited_by(first, Failure::LinkAngle),
+            first.len(),
+            families_named(families),
+            parts.join("; ")
+        ),
+        verdict(compared, !any_moved),
+    )
+    .kind(ClaimKind::Check)
+    .table("failure_rules.csv")
+}
+
 /// The paper's robustness claims, in report order, then our checks.
 fn claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
     let mut out = gain_claims(grid, paper);
@@ -1584,10 +1934,88 @@ fn peak_torque_claim(grid: &Grid, paper: &Paper) -> Claim {
     .table("fig4a_poses.csv")
 }
 
+/// Where the largest ankle torques of [`peak_torque_claim`] come from: the largest per strategy
+/// (at which pose family and height), and per strategy at its own robust poses.
+fn peak_torque_why(grid: &Grid, weight_moment: f64) -> Option<String> {
+    let mut parts = Vec::new();
+    for st in Strategy::ALL {
+        let mut best: Option<(f64, Criterion, usize)> = None;
+        for (c, y) in Grid::cells(grid.ny()) {
+            if let Some(b) = grid.bound(c, y, st)
+                && best.is_none_or(|(p, _, _)| b.peak_tau1 > p)
+            {
+                best = Some((b.peak_tau1, c, y));
+            }
+        }
+        let (peak, c, y) = best?;
+        let own = Grid::cells(grid.ny())
+            .filter(|&(c, _)| c == Criterion::Robust(st))
+            .filter_map(|(c, y)| grid.bound(c, y, st).map(|b| b.peak_tau1))
+            .fold(f64::NAN, f64::max);
+        parts.push(format!(
+            "{} {peak:.0} N m (at the {} poses, {:.2} m; {own:.0} N m at its own robust poses)",
+            st.name().to_uppercase(),
+            label(c),
+            grid.ys[y]
+        ));
+    }
+    Some(format!(
+        "The largest |tau1| in the runs at the bounds, per strategy: {}. The CoP stays in the \
+         RoT (xi = -tau1 / fy), so a torque above m g x 0.18 m = {:.0} N m comes with fy above \
+         the body weight.",
+        parts.join("; "),
+        weight_moment
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::report::Verdict;
+
+    #[test]
+    fn a_bound_is_decided_by_a_rule_only_past_both_tolerances() {
+        let tol = RuleTolerance {
+            percent: 1.0,
+            p_tol: 0.01,
+        };
+        let fam = [Criterion::Sse];
+        let case = |bound: f64, again: f64, limit: Failure| RuleCase {
+            label: format!("case {bound}"),
+            bound,
+            limit: Some(limit),
+            again,
+            limit_again: Some(Failure::NotConverged),
+        };
+        assert_eq!(lift_off_claim(&fam, tol, &[]).verdict, Verdict::NotRun);
+        let same = lift_off_claim(&fam, tol, &[case(40.0, 40.0, Failure::GroundContactLost)]);
+        assert_eq!(same.verdict, Verdict::Reproduced);
+        assert!(
+            same.ours.starts_with("1 of 1 bounds") && same.ours.contains("the same number"),
+            "{}",
+            same.ours
+        );
+        // 0.3 kg m/s on 40 is under 1%; 0.015 on 1.0 is 1.5% but under 2 p_tol.
+        let small = [
+            case(40.0, 40.3, Failure::GroundContactLost),
+            case(1.0, 1.015, Failure::CopOutsideRot),
+        ];
+        let c = lift_off_claim(&fam, tol, &small);
+        assert_eq!(c.verdict, Verdict::Reproduced, "{}", c.ours);
+        assert!(c.ours.contains("largest shift is +0.300"), "{}", c.ours);
+        let moved = [
+            case(40.0, 41.0, Failure::LinkAngle),
+            case(-20.0, -20.0, Failure::LinkAngle),
+        ];
+        let c = link_angle_claim(&fam, tol, 1.5, &[(2.0, &small), (2.5, &moved)]);
+        assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
+        assert!(c.ours.starts_with("0 of 2 bounds"), "{}", c.ours);
+        assert!(
+            c.ours.contains("at 2.5 rad 1 of 2 move by more than 1%"),
+            "{}",
+            c.ours
+        );
+    }
 
     #[test]
     fn an_interval_check_over_zero_cases_is_not_run() {
@@ -1709,6 +2137,30 @@ mod tests {
             grid.set_bound(c, y, Strategy::Utr, bound(g + 1.0, -g));
         }
         grid
+    }
+
+    #[test]
+    fn the_peak_torque_why_names_each_strategy_s_largest_and_its_own_poses() {
+        let mut grid = synthetic([1.5, 1.6]);
+        let mut set = |c: Criterion, y: usize, st: Strategy, peak: f64| {
+            let mut b = grid.bound(c, y, st).unwrap().clone();
+            b.peak_tau1 = peak;
+            grid.set_bound(c, y, st, b);
+        };
+        set(Criterion::Robust(Strategy::Lqr), 1, Strategy::Utr, 390.0);
+        set(Criterion::Robust(Strategy::Utr), 0, Strategy::Utr, 300.0);
+        set(Criterion::Sse, 0, Strategy::Atr, 250.0);
+        let why = peak_torque_why(&grid, 155.0).unwrap();
+        assert!(
+            why.contains("UTR 390 N m (at the LQR-robust poses, 0.80 m; 300 N m at its own"),
+            "{why}"
+        );
+        assert!(
+            why.contains("ATR 250 N m (at the least effort (SSE) poses, 0.70 m; 180 N m"),
+            "{why}"
+        );
+        assert!(why.contains("LQR 180 N m"), "{why}");
+        assert!(why.contains("= 155 N m"), "{why}");
     }
 
     fn verdicts(grid: &Grid) -> Vec<(String, Verdict)> {

@@ -173,11 +173,18 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             ),
         );
     }
-    let handbacks = handback_runs(&m, &pose.theta, s, &cfg.response.impulses)?;
+    let fwd = ForwardBounds::at(&m, &pose.theta, s)?;
+    let handbacks = handback_runs_from(&m, &pose.theta, s, &cfg.response.impulses, fwd.both())?;
     ctx.write_table("fig5_handback.csv", &handback_rows(&handbacks))?;
     let baseline = claims(&results, &handbacks, cfg);
     for c in &baseline {
         ctx.claim(c.clone());
+    }
+    if baseline
+        .iter()
+        .any(|c| c.id == "atr_fig5_recovery" && c.verdict != crate::report::Verdict::Reproduced)
+    {
+        ctx.explain("atr_fig5_recovery", &recovery_why(&results, fwd, cfg));
     }
     let mut by_variant = Vec::new();
     for (name, vs) in &variants {
@@ -341,18 +348,54 @@ struct Handback {
     utr: Switching,
 }
 
-/// ATR and UTR at the largest forward impulse both recover from (bisected to `p_tol`), then at
-/// each of `impulses`, recorded at every RK4 step so every switch is seen.
+/// The forward bound (kg m/s, bisected to `p_tol`) of each strategy at the pose.
+#[derive(Debug, Clone, Copy)]
+struct ForwardBounds {
+    lqr: f64,
+    atr: f64,
+    utr: f64,
+}
+
+impl ForwardBounds {
+    fn at(m: &crate::pendulum::Model, theta: &[f64], s: &Settings) -> Result<Self> {
+        let of = |st: Strategy| -> Result<f64> {
+            let ctrl = Controller::design(m, theta, st, s)?;
+            Ok(crate::pendulum::bound(m, &ctrl, s, 1.0)?)
+        };
+        Ok(Self {
+            lqr: of(Strategy::Lqr)?,
+            atr: of(Strategy::Atr)?,
+            utr: of(Strategy::Utr)?,
+        })
+    }
+
+    /// The largest forward impulse both reduction strategies recover from.
+    fn both(&self) -> f64 {
+        self.atr.min(self.utr)
+    }
+}
+
+/// ATR and UTR at the largest forward impulse both recover from, then at each of `impulses`,
+/// recorded at every RK4 step so every switch is seen.
 fn handback_runs(
     m: &crate::pendulum::Model,
     theta: &[f64],
     s: &Settings,
     impulses: &[f64],
 ) -> Result<Vec<Handback>> {
+    let both = ForwardBounds::at(m, theta, s)?.both();
+    handback_runs_from(m, theta, s, impulses, both)
+}
+
+fn handback_runs_from(
+    m: &crate::pendulum::Model,
+    theta: &[f64],
+    s: &Settings,
+    impulses: &[f64],
+    both: f64,
+) -> Result<Vec<Handback>> {
     let atr = Controller::design(m, theta, Strategy::Atr, s)?;
     let utr = Controller::design(m, theta, Strategy::Utr, s)?;
-    let both =
-        crate::pendulum::bound(m, &atr, s, 1.0)?.min(crate::pendulum::bound(m, &utr, s, 1.0)?);
     let opts = SimOptions {
         record: true,
         record_every: 1,
@@ -521,6 +564,53 @@ fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
     out
 }
 
+/// Why `atr_fig5_recovery` does not hold: each strategy's forward bound at the pose against
+/// the paper's impulse, the range of impulses over which the claimed pattern (ATR and UTR
+/// recover, LQR fails) does hold, and how the runs at the paper's impulse end.
+fn recovery_why(results: &[Run], fwd: ForwardBounds, cfg: &Config) -> String {
+    let p0 = cfg.response.impulses.first().copied().unwrap_or(f64::NAN);
+    let end = |runs: &[Run], st: Strategy| {
+        runs.iter()
+            .find(|r| r.0 == p0 && r.1 == st)
+            .map_or("not run".to_string(), |r| match r.2.failure {
+                Some(f) => format!("fails by {} at {:.3} s", f.name(), r.2.t_end),
+                None => "recovers".to_string(),
+            })
+    };
+    let beside = |b: f64| {
+        let r = 100.0 * (p0 - b) / b;
+        format!(
+            "{:.1}% {}",
+            r.abs(),
+            if r >= 0.0 { "above" } else { "below" }
+        )
+    };
+    let pattern = if fwd.both() > fwd.lqr {
+        format!(
+            "the claimed pattern (ATR and UTR recover, LQR fails) holds at this pose for \
+             impulses above {:.2} and up to {:.2} kg m/s",
+            fwd.lqr,
+            fwd.both()
+        )
+    } else {
+        "the claimed pattern (ATR and UTR recover, LQR fails) holds at this pose for no \
+         impulse"
+            .to_string()
+    };
+    format!(
+        "Our forward bounds at this pose are LQR {:.2}, ATR {:.2} and UTR {:.2} kg m/s: the \
+         paper's {p0} kg m/s lies {} ATR's and {} UTR's, and {pattern}. At \
+         {p0} kg m/s ATR {} and UTR {}.",
+        fwd.lqr,
+        fwd.atr,
+        fwd.utr,
+        beside(fwd.atr),
+        beside(fwd.utr),
+        end(results, Strategy::Atr),
+        end(results, Strategy::Utr),
+    )
+}
+
 /// The largest distance of a run's CoP from the nearer RoT edge while it adapted (`None`: it
 /// never adapted, or was not recorded). When it adapted is [`Switching`]'s job.
 fn edge_error_while_adapting(r: &SimResult, rot: [f64; 2]) -> Option<f64> {
@@ -595,6 +685,39 @@ mod tests {
             trajectory: Some(trajectory),
         };
         (45.0, st, result)
+    }
+
+    #[test]
+    fn the_recovery_why_gives_the_bounds_and_where_the_pattern_holds() {
+        let cfg = config();
+        let runs = [
+            run(Strategy::Atr, false, 0.18, 0.3),
+            run(Strategy::Utr, false, 0.18, 0.3),
+        ];
+        let fwd = ForwardBounds {
+            lqr: 25.0,
+            atr: 44.0,
+            utr: 40.0,
+        };
+        let why = recovery_why(&runs, fwd, &cfg);
+        assert!(why.contains("LQR 25.00, ATR 44.00 and UTR 40.00"), "{why}");
+        // 45 against 44 and 40.
+        assert!(
+            why.contains("lies 2.3% above ATR's and 12.5% above UTR's"),
+            "{why}"
+        );
+        assert!(
+            why.contains("for impulses above 25.00 and up to 40.00 kg m/s"),
+            "{why}"
+        );
+        assert!(
+            why.contains("ATR fails by cop_outside_rot at 1.000 s"),
+            "{why}"
+        );
+        let none = ForwardBounds { lqr: 41.0, ..fwd };
+        assert!(recovery_why(&runs, none, &cfg).contains("for no impulse"));
+        let above = ForwardBounds { atr: 50.0, ..fwd };
+        assert!(recovery_why(&runs, above, &cfg).contains("10.0% below ATR's"));
     }
 
     #[test]
