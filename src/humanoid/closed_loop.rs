@@ -292,6 +292,14 @@ pub struct RuleOutcome {
     pub lift_threshold: LiftThreshold,
 }
 
+impl RuleOutcome {
+    /// The outcome under `rule` in a list kept in `LiftRule::ALL` order (`None` if the list is
+    /// not: an outcome read from elsewhere).
+    pub fn under(by_rule: &[RuleOutcome], rule: LiftRule) -> Option<&RuleOutcome> {
+        by_rule.get(rule.index()).filter(|r| r.rule == rule)
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Outcome {
     /// Under the study's `lift_rule`.
@@ -322,6 +330,13 @@ pub struct Outcome {
     pub trace: Trace,
     /// Wall-clock time of the run (s).
     pub seconds: f64,
+}
+
+impl Outcome {
+    /// The same run judged under `rule`.
+    pub fn under(&self, rule: LiftRule) -> Option<&RuleOutcome> {
+        RuleOutcome::under(&self.by_rule, rule)
+    }
 }
 
 /// What a controller needs besides the reduced model.
@@ -927,6 +942,23 @@ impl Trace {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_outcome_is_read_under_its_rule_and_not_from_a_list_out_of_order() {
+        let of = |rule: LiftRule, success: bool| RuleOutcome {
+            rule,
+            success,
+            failure: None,
+            failure_time: None,
+            lift_threshold: Default::default(),
+        };
+        let list = [of(LiftRule::Edge, true), of(LiftRule::Corner, false)];
+        assert!(RuleOutcome::under(&list, LiftRule::Edge).unwrap().success);
+        assert!(!RuleOutcome::under(&list, LiftRule::Corner).unwrap().success);
+        let swapped = [of(LiftRule::Corner, false), of(LiftRule::Edge, true)];
+        assert!(RuleOutcome::under(&swapped, LiftRule::Edge).is_none());
+        assert!(RuleOutcome::under(&list[..1], LiftRule::Corner).is_none());
+    }
 
     #[test]
     fn a_failure_is_written_and_read_back_as_its_sentence() {

@@ -1688,12 +1688,7 @@ fn success_maps(
         let judged: Vec<Vec<Option<&RuleOutcome>>> = (0..series.len())
             .map(|s| {
                 (0..ncell)
-                    .map(|c| {
-                        results[s * ncell + c]
-                            .by_rule
-                            .iter()
-                            .find(|r| r.rule == main)
-                    })
+                    .map(|c| RuleOutcome::under(&results[s * ncell + c].by_rule, main))
                     .collect()
             })
             .collect();

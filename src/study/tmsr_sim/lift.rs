@@ -80,9 +80,7 @@ fn bound(v: f64) -> Cell {
 
 /// A run's threshold under the study's lift rule.
 pub(super) fn threshold(cfg: &Config, o: &Outcome) -> LiftThreshold {
-    o.by_rule
-        .iter()
-        .find(|r| r.rule == cfg.run.rules.lift_rule)
+    o.under(cfg.run.rules.lift_rule)
         .map_or(LiftThreshold::Unknown, |r| r.lift_threshold)
 }
 
