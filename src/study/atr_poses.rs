@@ -420,6 +420,21 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     if let Some(why) = peak_torque_why(&grid, m.total_mass() * m.g() * cfg.settings.rot[1]) {
         ctx.explain("atr_peak_ankle_torque", &why);
     }
+    if let Some(why) = equal_pose_why(&grid, cfg.paper.agreement.equal_pose_dx_m) {
+        ctx.explain("atr_poses_equal_lqr", &why);
+    }
+    let lqr_pose = Criterion::Robust(Strategy::Lqr);
+    let utr_pose = Criterion::Robust(Strategy::Utr);
+    for (id, families) in [
+        ("atr_gain_sse", &[Criterion::Sse][..]),
+        ("atr_gain_lqr_pose", &[lqr_pose][..]),
+        ("atr_gain_utr_pose_max", &[utr_pose][..]),
+        ("atr_gain_range", &Criterion::ALL[..]),
+    ] {
+        if let Some(why) = gain_extremes(&grid, families) {
+            ctx.explain(id, &why);
+        }
+    }
     if let Some(ic) = &cfg.sweep.interval_check {
         interval_check(ctx, cfg, ic, &m, &grid)?;
     }
@@ -1533,6 +1548,65 @@ fn gains(grid: &Grid, families: &[Criterion]) -> (Vec<f64>, usize, usize) {
     (gains, worse, compared)
 }
 
+/// One gain of ATR or UTR over LQR: where, and the two bounds (magnitudes, kg m/s).
+struct GainAt {
+    percent: f64,
+    family: Criterion,
+    y: usize,
+    strategy: Strategy,
+    side: &'static str,
+    bound: f64,
+    lqr: f64,
+}
+
+/// Where the smallest and the largest gain of `families` are: strategy, direction, pose
+/// family, height and the two bounds, for the Why of a gain claim.
+fn gain_extremes(grid: &Grid, families: &[Criterion]) -> Option<String> {
+    let mut all = Vec::new();
+    for (c, y) in Grid::cells(grid.ny()).filter(|(c, _)| families.contains(c)) {
+        let Some(l) = grid.bounds_at(c, y, Strategy::Lqr) else {
+            continue;
+        };
+        for st in [Strategy::Atr, Strategy::Utr] {
+            let Some(b) = grid.bounds_at(c, y, st) else {
+                continue;
+            };
+            for (side, a, r) in [("p+", b.p_plus, l.p_plus), ("p-", -b.p_minus, -l.p_minus)] {
+                if r > 0.0 {
+                    all.push(GainAt {
+                        percent: gain_percent(a, r),
+                        family: c,
+                        y,
+                        strategy: st,
+                        side,
+                        bound: a,
+                        lqr: r,
+                    });
+                }
+            }
+        }
+    }
+    let lo = all.iter().min_by(|a, b| a.percent.total_cmp(&b.percent))?;
+    let hi = all.iter().max_by(|a, b| a.percent.total_cmp(&b.percent))?;
+    let at = |g: &GainAt| {
+        format!(
+            "{:.0}% ({} {} at the {} poses, {:.2} m: {:.2} against LQR's {:.2} kg m/s)",
+            g.percent,
+            g.strategy.name().to_uppercase(),
+            g.side,
+            label(g.family),
+            grid.ys[g.y],
+            g.bound,
+            g.lqr
+        )
+    };
+    Some(format!(
+        "The smallest gain is {}, the largest {}.",
+        at(lo),
+        at(hi)
+    ))
+}
+
 /// The paper's gains per figure (Figs. 4d, 4e, 4f) and "better than LQR everywhere".
 fn gain_claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
     let tol = paper.agreement.gain_points;
@@ -1849,6 +1923,34 @@ fn equal_pose_claim(grid: &Grid, paper: &Paper) -> Claim {
     .table("fig4a_poses.csv")
 }
 
+/// Where ATR's and LQR's robust CoM locations part: at how many heights they agree within the
+/// tolerance, and the height of the largest difference.
+fn equal_pose_why(grid: &Grid, tol: f64) -> Option<String> {
+    let (atr, lqr) = (
+        Criterion::Robust(Strategy::Atr),
+        Criterion::Robust(Strategy::Lqr),
+    );
+    let both: Vec<(usize, f64, f64)> = (0..grid.ny())
+        .filter_map(|y| {
+            let (a, l) = (grid.pose(atr, y), grid.pose(lqr, y));
+            (a.error.is_none() && l.error.is_none()).then_some((y, a.x_com, l.x_com))
+        })
+        .collect();
+    let &(y, a, l) = both
+        .iter()
+        .max_by(|p, q| (p.1 - p.2).abs().total_cmp(&(q.1 - q.2).abs()))?;
+    let within = both.iter().filter(|p| (p.1 - p.2).abs() <= tol).count();
+    Some(format!(
+        "Within {} mm at {within} of {} heights; the largest difference at {:.2} m (ATR's x_com \
+         {:.1} mm, LQR's {:.1} mm).",
+        1e3 * tol,
+        both.len(),
+        grid.ys[y],
+        1e3 * a,
+        1e3 * l
+    ))
+}
+
 /// Effort / robustness trade-off (ATR strategy): the least-effort pose costs less and is less
 /// robust than the ATR-robust one.
 fn tradeoff_claim(grid: &Grid, paper: &Paper) -> Claim {
@@ -2161,6 +2263,41 @@ mod tests {
         );
         assert!(why.contains("LQR 180 N m"), "{why}");
         assert!(why.contains("= 155 N m"), "{why}");
+    }
+
+    #[test]
+    fn the_gain_why_names_where_the_smallest_and_largest_gains_are() {
+        // LQR 20 / -20; ATR 30 / -31 at 0.7 m and 32 / -33 at 0.8 m; UTR one more forward (a
+        // tie at 65%, ATR p- and UTR p+: the later one in table order is named).
+        let grid = synthetic([1.5, 1.6]);
+        let why = gain_extremes(&grid, &[Criterion::Sse]).unwrap();
+        assert!(
+            why.starts_with(
+                "The smallest gain is 50% (ATR p+ at the least effort (SSE) poses, 0.70 m: 30.00 \
+                 against LQR's 20.00 kg m/s)"
+            ),
+            "{why}"
+        );
+        assert!(why.ends_with("the largest 65% (UTR p+ at the least effort (SSE) poses, 0.80 m: 33.00 against LQR's 20.00 kg m/s)."), "{why}");
+        let empty = Grid::new(vec![0.7], Grid::cells(1).map(|_| pose(0.0, 0.0)).collect());
+        assert_eq!(gain_extremes(&empty, &Criterion::ALL), None);
+    }
+
+    #[test]
+    fn the_equal_pose_why_counts_heights_within_the_tolerance() {
+        // ATR's and LQR's robust x_com 2 mm apart at both heights.
+        let grid = synthetic([1.5, 1.6]);
+        let why = equal_pose_why(&grid, 0.005).unwrap();
+        assert!(why.starts_with("Within 5 mm at 2 of 2 heights"), "{why}");
+        assert!(
+            why.contains("(ATR's x_com 52.0 mm, LQR's 50.0 mm)"),
+            "{why}"
+        );
+        assert!(
+            equal_pose_why(&grid, 0.001)
+                .unwrap()
+                .starts_with("Within 1 mm at 0 of 2")
+        );
     }
 
     fn verdicts(grid: &Grid) -> Vec<(String, Verdict)> {
