@@ -1521,36 +1521,9 @@ fn claims(grid: &Grid, paper: &Paper) -> Vec<Claim> {
     out
 }
 
-/// Gains of ATR and UTR over LQR at the same pose, both directions, at the poses of
-/// `families`; and how many comparisons were worse than LQR, of how many.
-fn gains(grid: &Grid, families: &[Criterion]) -> (Vec<f64>, usize, usize) {
-    let mut gains = Vec::new();
-    let (mut worse, mut compared) = (0usize, 0usize);
-    for (c, y) in Grid::cells(grid.ny()).filter(|(c, _)| families.contains(c)) {
-        let Some(l) = grid.bounds_at(c, y, Strategy::Lqr) else {
-            continue;
-        };
-        for st in [Strategy::Atr, Strategy::Utr] {
-            let Some(b) = grid.bounds_at(c, y, st) else {
-                continue;
-            };
-            for (a, r) in [(b.p_plus, l.p_plus), (-b.p_minus, -l.p_minus)] {
-                compared += 1;
-                if a < r {
-                    worse += 1;
-                }
-                if r > 0.0 {
-                    gains.push(gain_percent(a, r));
-                }
-            }
-        }
-    }
-    (gains, worse, compared)
-}
-
-/// One gain of ATR or UTR over LQR: where, and the two bounds (magnitudes, kg m/s).
+/// One comparison of ATR or UTR with LQR at the same pose and direction: where, and the two
+/// bounds (magnitudes, kg m/s).
 struct GainAt {
-    percent: f64,
     family: Criterion,
     y: usize,
     strategy: Strategy,
@@ -1559,10 +1532,16 @@ struct GainAt {
     lqr: f64,
 }
 
-/// Where the smallest and the largest gain of `families` are: strategy, direction, pose
-/// family, height and the two bounds, for the Why of a gain claim.
-fn gain_extremes(grid: &Grid, families: &[Criterion]) -> Option<String> {
-    let mut all = Vec::new();
+impl GainAt {
+    /// The gain over LQR (percent); defined where LQR's bound is positive.
+    fn percent(&self) -> Option<f64> {
+        (self.lqr > 0.0).then(|| gain_percent(self.bound, self.lqr))
+    }
+}
+
+/// Every comparison of ATR and UTR with LQR at the poses of `families`, in table order.
+fn comparisons(grid: &Grid, families: &[Criterion]) -> Vec<GainAt> {
+    let mut out = Vec::new();
     for (c, y) in Grid::cells(grid.ny()).filter(|(c, _)| families.contains(c)) {
         let Some(l) = grid.bounds_at(c, y, Strategy::Lqr) else {
             continue;
@@ -1571,27 +1550,42 @@ fn gain_extremes(grid: &Grid, families: &[Criterion]) -> Option<String> {
             let Some(b) = grid.bounds_at(c, y, st) else {
                 continue;
             };
-            for (side, a, r) in [("p+", b.p_plus, l.p_plus), ("p-", -b.p_minus, -l.p_minus)] {
-                if r > 0.0 {
-                    all.push(GainAt {
-                        percent: gain_percent(a, r),
-                        family: c,
-                        y,
-                        strategy: st,
-                        side,
-                        bound: a,
-                        lqr: r,
-                    });
-                }
+            for (side, bound, lqr) in [("p+", b.p_plus, l.p_plus), ("p-", -b.p_minus, -l.p_minus)] {
+                out.push(GainAt {
+                    family: c,
+                    y,
+                    strategy: st,
+                    side,
+                    bound,
+                    lqr,
+                });
             }
         }
     }
-    let lo = all.iter().min_by(|a, b| a.percent.total_cmp(&b.percent))?;
-    let hi = all.iter().max_by(|a, b| a.percent.total_cmp(&b.percent))?;
-    let at = |g: &GainAt| {
+    out
+}
+
+/// Gains of ATR and UTR over LQR at the same pose, both directions, at the poses of
+/// `families`; and how many comparisons were worse than LQR, of how many.
+fn gains(grid: &Grid, families: &[Criterion]) -> (Vec<f64>, usize, usize) {
+    let all = comparisons(grid, families);
+    let worse = all.iter().filter(|g| g.bound < g.lqr).count();
+    let gains = all.iter().filter_map(GainAt::percent).collect();
+    (gains, worse, all.len())
+}
+
+/// Where the smallest and the largest gain of `families` are: strategy, direction, pose
+/// family, height and the two bounds, for the Why of a gain claim.
+fn gain_extremes(grid: &Grid, families: &[Criterion]) -> Option<String> {
+    let all: Vec<(f64, GainAt)> = comparisons(grid, families)
+        .into_iter()
+        .filter_map(|g| g.percent().map(|p| (p, g)))
+        .collect();
+    let lo = all.iter().min_by(|a, b| a.0.total_cmp(&b.0))?;
+    let hi = all.iter().max_by(|a, b| a.0.total_cmp(&b.0))?;
+    let at = |(percent, g): &(f64, GainAt)| {
         format!(
-            "{:.0}% ({} {} at the {} poses, {:.2} m: {:.2} against LQR's {:.2} kg m/s)",
-            g.percent,
+            "{percent:.0}% ({} {} at the {} poses, {:.2} m: {:.2} against LQR's {:.2} kg m/s)",
             g.strategy.name().to_uppercase(),
             g.side,
             label(g.family),
