@@ -35,7 +35,8 @@ pub struct Sweep {
     /// Check the bisection's assumption on a grid of impulses (off when absent).
     #[serde(default)]
     pub interval_check: Option<IntervalCheck>,
-    /// Bisect the bounds again under the paper's failure rules alone (off when absent).
+    /// Bisect the bounds again with the foot held and with larger fall limits (off when
+    /// absent).
     #[serde(default)]
     pub failure_rule_check: Option<FailureRuleCheck>,
 }
@@ -367,6 +368,18 @@ fn check_scan_size(ic: &IntervalCheck, s: &Settings) -> Result<()> {
     Ok(())
 }
 
+/// Refuses fall limits that would not loosen the study's, before anything runs.
+fn check_rule_limits(rc: &FailureRuleCheck, s: &Settings) -> Result<()> {
+    if let Some(a) = rc.max_link_angles.iter().find(|a| **a <= s.max_link_angle) {
+        anyhow::bail!(
+            "sweep.failure_rule_check.max_link_angles: {a} rad is not above the study's \
+             max_link_angle ({} rad); expected only larger limits",
+            s.max_link_angle
+        );
+    }
+    Ok(())
+}
+
 /// `compute`'s five sweeps for the baseline, the interval check, then `compute`'s sweeps for
 /// each variant: the order `run` makes them in (see [`super::stage`]).
 pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
@@ -399,6 +412,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     let variants = cfg.variants.settings(&cfg.settings)?;
     if let Some(ic) = &cfg.sweep.interval_check {
         check_scan_size(ic, &cfg.settings)?;
+    }
+    if let Some(rc) = &cfg.sweep.failure_rule_check {
+        check_rule_limits(rc, &cfg.settings)?;
     }
     let ys = cfg.sweep.heights.values()?;
     for s in std::iter::once(&cfg.settings).chain(variants.iter().map(|v| &v.1)) {
@@ -1272,17 +1288,6 @@ fn failure_rule_check(
     m: &Model,
     grid: &Grid,
 ) -> Result<()> {
-    if let Some(a) = rc
-        .max_link_angles
-        .iter()
-        .find(|a| **a <= cfg.settings.max_link_angle)
-    {
-        anyhow::bail!(
-            "sweep.failure_rule_check.max_link_angles: {a} rad is not above the study's \
-             max_link_angle ({} rad); expected only larger limits",
-            cfg.settings.max_link_angle
-        );
-    }
     let mut readings = vec![RuleReading::FootHeld];
     readings.extend(
         rc.max_link_angles
@@ -2048,8 +2053,13 @@ fn peak_torque_why(grid: &Grid, weight_moment: f64) -> Option<String> {
             .filter(|&(c, _)| c == Criterion::Robust(st))
             .filter_map(|(c, y)| grid.bound(c, y, st).map(|b| b.peak_tau1))
             .fold(f64::NAN, f64::max);
+        let own = if own.is_nan() {
+            "no bound".to_string()
+        } else {
+            format!("{own:.0} N m")
+        };
         parts.push(format!(
-            "{} {peak:.0} N m (at the {} poses, {:.2} m; {own:.0} N m at its own robust poses)",
+            "{} {peak:.0} N m (at the {} poses, {:.2} m; {own} at its own robust poses)",
             st.name().to_uppercase(),
             label(c),
             grid.ys[y]
@@ -2068,6 +2078,24 @@ fn peak_torque_why(grid: &Grid, weight_moment: f64) -> Option<String> {
 mod tests {
     use super::*;
     use crate::report::Verdict;
+
+    #[test]
+    fn a_fall_limit_that_does_not_loosen_the_study_s_is_refused() {
+        let rc: FailureRuleCheck =
+            toml::from_str("families = [\"sse\"]\nmax_link_angles = [2.2, 1.5]").unwrap();
+        assert_eq!(rc.tolerance_percent, 1.0);
+        let err = check_rule_limits(&rc, &Settings::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("max_link_angles: 1.5 rad") && err.contains("max_link_angle (1.57"),
+            "{err}"
+        );
+        let ok: FailureRuleCheck =
+            toml::from_str("families = [\"sse\"]\nmax_link_angles = [1.8]").unwrap();
+        assert!(check_rule_limits(&ok, &Settings::default()).is_ok());
+        assert!(toml::from_str::<FailureRuleCheck>("families = [\"sse\"]").is_err());
+    }
 
     #[test]
     fn a_bound_is_decided_by_a_rule_only_past_both_tolerances() {

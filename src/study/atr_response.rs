@@ -578,6 +578,9 @@ fn recovery_why(results: &[Run], fwd: ForwardBounds, cfg: &Config) -> String {
             })
     };
     let beside = |b: f64| {
+        if b <= 0.0 {
+            return "above".to_string();
+        }
         let r = 100.0 * (p0 - b) / b;
         format!(
             "{:.1}% {}",
@@ -718,6 +721,9 @@ mod tests {
         assert!(recovery_why(&runs, none, &cfg).contains("for no impulse"));
         let above = ForwardBounds { atr: 50.0, ..fwd };
         assert!(recovery_why(&runs, above, &cfg).contains("10.0% below ATR's"));
+        // A pose that fails unpushed has bound 0: no percentage of it.
+        let zero = ForwardBounds { atr: 0.0, ..fwd };
+        assert!(recovery_why(&runs, zero, &cfg).contains("lies above ATR's"));
     }
 
     #[test]
