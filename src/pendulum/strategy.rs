@@ -219,6 +219,9 @@ impl Controller {
         self.lqr_torque(theta, thetadot, tau);
         let fy_d = dy.fy(tau);
         let pressed = fy_d > 0.0;
+        // A foot that holds (the paper's assumption) keeps the switching law, whose CoP
+        // estimate needs `fy > 0`, and drops only the lost-contact failure.
+        let holds = self.lift_off == LiftOff::Ignored;
         let cop_d = if pressed { -tau[0] / fy_d } else { f64::NAN };
         let inside = pressed && cop_d >= self.rot[0] && cop_d <= self.rot[1];
         let mut info = ControlInfo {
@@ -233,7 +236,7 @@ impl Controller {
             return info;
         }
         if self.strategy == Strategy::Lqr {
-            info.fault = Some(if pressed || self.lift_off == LiftOff::Ignored {
+            info.fault = Some(if pressed || holds {
                 ControlFault::CopOutsideRot
             } else {
                 ControlFault::GroundContactLost
@@ -278,9 +281,6 @@ impl Controller {
         }
         info.fy = dy.fy(tau);
         info.cop = -tau[0] / info.fy;
-        // A foot that holds (the paper's assumption) keeps the switching law, whose CoP
-        // estimate needs `fy > 0`, and drops only this failure.
-        let holds = self.lift_off == LiftOff::Ignored;
         if info.fault.is_none() && (info.fy.is_nan() || (info.fy <= 0.0 && !holds)) {
             info.fault = Some(ControlFault::GroundContactLost);
         }

@@ -1265,18 +1265,24 @@ struct RuleRow {
     shift_kgm_per_s: f64,
 }
 
-/// One bound of the rule check: where it moved, and what limited it before and after.
-struct RuleCase {
-    label: String,
-    bound: f64,
-    limit: Option<Failure>,
-    again: f64,
-    limit_again: Option<Failure>,
-}
-
-impl RuleCase {
+impl RuleRow {
     fn shift(&self) -> f64 {
-        self.again - self.bound
+        self.shift_kgm_per_s
+    }
+
+    /// "UTR p+ at the least effort (SSE) poses, 0.56 m", for the claims.
+    fn label(&self) -> String {
+        let side = if self.direction == "forward" {
+            "p+"
+        } else {
+            "p-"
+        };
+        format!(
+            "{} {side} at the {} poses, {:.2} m",
+            self.strategy.name().to_uppercase(),
+            label(self.pose_family),
+            self.y_com_m
+        )
     }
 }
 
@@ -1330,65 +1336,57 @@ fn failure_rule_check(
             let ctrl = Controller::design(m, p.theta, p.strategy, p.settings)?;
             Ok(bounds_detail(m, &ctrl, p.settings, Some(p.guess))?)
         })?;
+    // Rows reading by reading (the order of `cells`), each reading's a contiguous span.
     let mut rows = Vec::new();
-    let mut cases: Vec<Vec<RuleCase>> = readings.iter().map(|_| Vec::new()).collect();
-    for (&(ri, c, y, st, _, b), d) in cells.iter().zip(&outs) {
-        let sides = [
-            (
-                "forward",
-                "p+",
-                b.bounds.p_plus,
-                b.limit_plus,
-                d.bounds.p_plus,
-                d.limit_plus,
-            ),
-            (
-                "backward",
-                "p-",
-                b.bounds.p_minus,
-                b.limit_minus,
-                d.bounds.p_minus,
-                d.limit_minus,
-            ),
-        ];
-        for (direction, side, bound, limit, again, limit_again) in sides {
-            rows.push(RuleRow {
-                reading: readings[ri].name(),
-                pose_family: c,
-                strategy: st,
-                y_com_m: grid.ys[y],
-                direction,
-                bound_kgm_per_s: bound,
-                limit,
-                bound_again_kgm_per_s: again,
-                limit_again,
-                shift_kgm_per_s: again - bound,
-            });
-            cases[ri].push(RuleCase {
-                label: format!(
-                    "{} {side} at the {} poses, {:.2} m",
-                    st.name().to_uppercase(),
-                    label(c),
-                    grid.ys[y]
+    let mut spans = Vec::new();
+    for (ri, reading) in readings.iter().enumerate() {
+        let name = reading.name();
+        let start = rows.len();
+        for (&(_, c, y, st, _, b), d) in cells.iter().zip(&outs).filter(|(k, _)| k.0 == ri) {
+            let sides = [
+                (
+                    "forward",
+                    b.bounds.p_plus,
+                    b.limit_plus,
+                    d.bounds.p_plus,
+                    d.limit_plus,
                 ),
-                bound,
-                limit,
-                again,
-                limit_again,
-            });
+                (
+                    "backward",
+                    b.bounds.p_minus,
+                    b.limit_minus,
+                    d.bounds.p_minus,
+                    d.limit_minus,
+                ),
+            ];
+            for (direction, bound, limit, again, limit_again) in sides {
+                rows.push(RuleRow {
+                    reading: name.clone(),
+                    pose_family: c,
+                    strategy: st,
+                    y_com_m: grid.ys[y],
+                    direction,
+                    bound_kgm_per_s: bound,
+                    limit,
+                    bound_again_kgm_per_s: again,
+                    limit_again,
+                    shift_kgm_per_s: again - bound,
+                });
+            }
         }
+        spans.push(start..rows.len());
     }
     ctx.write_table("failure_rules.csv", &rows)?;
     let tol = RuleTolerance {
         percent: rc.tolerance_percent,
         p_tol: cfg.settings.p_tol,
     };
-    ctx.claim(lift_off_claim(&rc.families, tol, &cases[0]));
-    let by_angle: Vec<(f64, &[RuleCase])> = rc
+    ctx.claim(lift_off_claim(&rc.families, tol, &rows[spans[0].clone()]));
+    let by_angle: Vec<(f64, &[RuleRow])> = rc
         .max_link_angles
         .iter()
-        .zip(&cases[1..])
-        .map(|(&a, c)| (a, c.as_slice()))
+        .zip(&spans[1..])
+        .map(|(&a, span)| (a, &rows[span.clone()]))
         .collect();
     ctx.claim(link_angle_claim(
         &rc.families,
@@ -1407,15 +1405,15 @@ struct RuleTolerance {
 }
 
 impl RuleTolerance {
-    fn moved(self, k: &RuleCase) -> bool {
+    fn moved(self, k: &RuleRow) -> bool {
         let d = k.shift().abs();
-        d > 2.0 * self.p_tol && d > self.percent / 100.0 * k.bound.abs()
+        d > 2.0 * self.p_tol && d > self.percent / 100.0 * k.bound_kgm_per_s.abs()
     }
 }
 
 /// How the bounds moved under one reading: how many moved, the first few, the largest shift.
-fn rule_moves(tol: RuleTolerance, cases: &[RuleCase]) -> (usize, String) {
-    let moved: Vec<&RuleCase> = cases.iter().filter(|k| tol.moved(k)).collect();
+fn rule_moves(tol: RuleTolerance, cases: &[RuleRow]) -> (usize, String) {
+    let moved: Vec<&RuleRow> = cases.iter().filter(|k| tol.moved(k)).collect();
     let largest = cases
         .iter()
         .max_by(|a, b| a.shift().abs().total_cmp(&b.shift().abs()))
@@ -1437,10 +1435,10 @@ fn rule_moves(tol: RuleTolerance, cases: &[RuleCase]) -> (usize, String) {
     text.push_str(&format!(
         "; the largest shift is {:+.3} kg m/s ({}: {:.2}, limited by {}, -> {:.2}, then by {})",
         k.shift(),
-        k.label,
-        k.bound,
+        k.label(),
+        k.bound_kgm_per_s,
         name(k.limit),
-        k.again,
+        k.bound_again_kgm_per_s,
         name(k.limit_again)
     ));
     (moved.len(), text)
@@ -1454,11 +1452,11 @@ fn families_named(families: &[Criterion]) -> String {
         .join(", ")
 }
 
-fn limited_by(cases: &[RuleCase], f: Failure) -> usize {
+fn limited_by(cases: &[RuleRow], f: Failure) -> usize {
     cases.iter().filter(|k| k.limit == Some(f)).count()
 }
 
-fn lift_off_claim(families: &[Criterion], tol: RuleTolerance, cases: &[RuleCase]) -> Claim {
+fn lift_off_claim(families: &[Criterion], tol: RuleTolerance, cases: &[RuleRow]) -> Claim {
     let (moved, text) = rule_moves(tol, cases);
     claim(
         "atr_rule_lift_off",
@@ -1481,7 +1479,7 @@ fn link_angle_claim(
     families: &[Criterion],
     tol: RuleTolerance,
     limit: f64,
-    by_angle: &[(f64, &[RuleCase])],
+    by_angle: &[(f64, &[RuleRow])],
 ) -> Claim {
     let mut parts = Vec::new();
     let mut any_moved = false;
@@ -2104,12 +2102,17 @@ mod tests {
             p_tol: 0.01,
         };
         let fam = [Criterion::Sse];
-        let case = |bound: f64, again: f64, limit: Failure| RuleCase {
-            label: format!("case {bound}"),
-            bound,
+        let case = |bound: f64, again: f64, limit: Failure| RuleRow {
+            reading: "foot_held".to_string(),
+            pose_family: Criterion::Sse,
+            strategy: Strategy::Atr,
+            y_com_m: 0.7,
+            direction: "forward",
+            bound_kgm_per_s: bound,
             limit: Some(limit),
-            again,
+            bound_again_kgm_per_s: again,
             limit_again: Some(Failure::NotConverged),
+            shift_kgm_per_s: again - bound,
         };
         assert_eq!(lift_off_claim(&fam, tol, &[]).verdict, Verdict::NotRun);
         let same = lift_off_claim(&fam, tol, &[case(40.0, 40.0, Failure::GroundContactLost)]);
@@ -2127,6 +2130,14 @@ mod tests {
         let c = lift_off_claim(&fam, tol, &small);
         assert_eq!(c.verdict, Verdict::Reproduced, "{}", c.ours);
         assert!(c.ours.contains("largest shift is +0.300"), "{}", c.ours);
+        assert!(
+            c.ours.contains(
+                "(ATR p+ at the least effort (SSE) poses, 0.70 m: 40.00, limited by \
+                 ground_contact_lost, -> 40.30, then by not_converged)"
+            ),
+            "{}",
+            c.ours
+        );
         let moved = [
             case(40.0, 41.0, Failure::LinkAngle),
             case(-20.0, -20.0, Failure::LinkAngle),

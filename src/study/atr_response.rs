@@ -174,7 +174,7 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
         );
     }
     let fwd = ForwardBounds::at(&m, &pose.theta, s)?;
-    let handbacks = handback_runs_from(&m, &pose.theta, s, &cfg.response.impulses, fwd.both())?;
+    let handbacks = handback_runs(&m, &pose.theta, s, &cfg.response.impulses, fwd.both())?;
     ctx.write_table("fig5_handback.csv", &handback_rows(&handbacks))?;
     let baseline = claims(&results, &handbacks, cfg);
     for c in &baseline {
@@ -190,7 +190,8 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     for (name, vs) in &variants {
         let pose = effort_pose(&m, cfg.response.y_com, vs)?;
         let results = responses(&m, &pose.theta, vs, cfg)?;
-        let handbacks = handback_runs(&m, &pose.theta, vs, &cfg.response.impulses)?;
+        let both = ForwardBounds::at(&m, &pose.theta, vs)?.both();
+        let handbacks = handback_runs(&m, &pose.theta, vs, &cfg.response.impulses, both)?;
         by_variant.push((name.clone(), claims(&results, &handbacks, cfg)));
     }
     super::atr_common::write_variant_claims(ctx, &baseline, &by_variant)?;
@@ -375,19 +376,9 @@ impl ForwardBounds {
     }
 }
 
-/// ATR and UTR at the largest forward impulse both recover from, then at each of `impulses`,
-/// recorded at every RK4 step so every switch is seen.
+/// ATR and UTR at `both`, the largest forward impulse both recover from, then at each of
+/// `impulses`, recorded at every RK4 step so every switch is seen.
 fn handback_runs(
-    m: &crate::pendulum::Model,
-    theta: &[f64],
-    s: &Settings,
-    impulses: &[f64],
-) -> Result<Vec<Handback>> {
-    let both = ForwardBounds::at(m, theta, s)?.both();
-    handback_runs_from(m, theta, s, impulses, both)
-}
-
-fn handback_runs_from(
     m: &crate::pendulum::Model,
     theta: &[f64],
     s: &Settings,
@@ -569,8 +560,9 @@ fn claims(results: &[Run], handbacks: &[Handback], cfg: &Config) -> Vec<Claim> {
 /// recover, LQR fails) does hold, and how the runs at the paper's impulse end.
 fn recovery_why(results: &[Run], fwd: ForwardBounds, cfg: &Config) -> String {
     let p0 = cfg.response.impulses.first().copied().unwrap_or(f64::NAN);
-    let end = |runs: &[Run], st: Strategy| {
-        runs.iter()
+    let end = |st: Strategy| {
+        results
+            .iter()
             .find(|r| r.0 == p0 && r.1 == st)
             .map_or("not run".to_string(), |r| match r.2.failure {
                 Some(f) => format!("fails by {} at {:.3} s", f.name(), r.2.t_end),
@@ -609,8 +601,8 @@ fn recovery_why(results: &[Run], fwd: ForwardBounds, cfg: &Config) -> String {
         fwd.utr,
         beside(fwd.atr),
         beside(fwd.utr),
-        end(results, Strategy::Atr),
-        end(results, Strategy::Utr),
+        end(Strategy::Atr),
+        end(Strategy::Utr),
     )
 }
 
