@@ -313,6 +313,63 @@ fn failure_rules_the_paper_does_not_state_can_be_switched_off() {
     }
 }
 
+/// The body-on-ground fall rule, in the least-effort pose at 0.56 m (the thigh 0.15 rad from
+/// the link-angle limit): UTR's forward push of 44 kg m/s fails at the limit, yet the body never
+/// touches the ground and the run recovers under the ground rule; a harder push ends with the
+/// body on the ground, one step after a state whose lowest point is just above it. A run no
+/// fall rule touches is the same, bit for bit, under either.
+#[test]
+fn the_body_on_ground_rule_fails_a_run_where_the_body_meets_the_ground() {
+    use stance::pendulum::Failure;
+    let m = atlas();
+    let crouch = [0.43222215895436655, 1.8527298966844292, 2.3032927587502705];
+    let angle = Settings::default();
+    let ground = Settings {
+        link_angle_fails: false,
+        ground_fails: true,
+        ..angle.clone()
+    };
+    let record = SimOptions {
+        record: true,
+        record_every: 1,
+    };
+    let run = |s: &Settings, p: f64| {
+        let utr = Controller::design(&m, &crouch, Strategy::Utr, s).unwrap();
+        run_impulse(&m, &utr, s, p, record).unwrap()
+    };
+    let lowest = |theta: &[f64]| {
+        m.joint_positions(theta).unwrap()[1..]
+            .iter()
+            .map(|p| p.y)
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert_eq!(run(&angle, 44.0).failure, Some(Failure::LinkAngle));
+    let held_up = run(&ground, 44.0);
+    assert!(held_up.success(), "{:?}", held_up.failure);
+    let tr = held_up.trajectory.as_ref().unwrap();
+    let min = tr
+        .theta
+        .iter()
+        .map(|t| lowest(t))
+        .fold(f64::INFINITY, f64::min);
+    assert!(min > 0.05, "lowest point {min} m");
+    let fell = run(&ground, 60.0);
+    assert_eq!(fell.failure, Some(Failure::BodyOnGround), "{fell:?}");
+    let last = fell
+        .trajectory
+        .as_ref()
+        .unwrap()
+        .theta
+        .last()
+        .unwrap()
+        .clone();
+    let above = lowest(&last);
+    assert!(above > 0.0 && above < 0.02, "one step before: {above} m");
+    let [a, b] = [&angle, &ground].map(|s| run(s, 30.0));
+    assert!(a.success() && b.success());
+    assert_eq!(a.effort_total.to_bits(), b.effort_total.to_bits());
+}
+
 /// The names the claims print are the names the CSV tables write.
 #[test]
 fn failure_names_are_their_csv_spelling() {
@@ -323,6 +380,7 @@ fn failure_names_are_their_csv_spelling() {
         Failure::AlphaOutOfRange,
         Failure::Singular,
         Failure::LinkAngle,
+        Failure::BodyOnGround,
         Failure::NotConverged,
         Failure::NonFinite,
     ] {

@@ -40,6 +40,12 @@ pub struct Settings {
     /// Whether a link leaning past `max_link_angle` fails a run. The paper states no fall rule
     /// (a fall then fails by not converging); this one is docs/conventions.md's.
     pub link_angle_fails: bool,
+    /// Whether the body reaching the ground fails a run: a joint above the ankle, or the top
+    /// of the last link, at or below the ankle's height (`y <= 0`; the foot is massless and
+    /// flat, so the ankle is at ground level, as the CoP formula takes it). Off by default
+    /// (docs/conventions.md fixes the link-angle rule); with `link_angle_fails = false` it is a
+    /// fall rule that lets a crouched thigh pass the horizontal.
+    pub ground_fails: bool,
     /// Whether the foot losing contact (`fy <= 0` under ATR's or UTR's adapted torque) fails a
     /// run. The paper "assume[s] the foot does not slide or lift off" and never tests it;
     /// `ignored` reads that as a foot that holds. The switching law is the same either way
@@ -178,6 +184,7 @@ impl Default for Settings {
             thetadot_tol: 0.01,
             max_link_angle: std::f64::consts::FRAC_PI_2,
             link_angle_fails: true,
+            ground_fails: false,
             lift_off: LiftOff::Fails,
             q_angle: 1.0,
             q_rate: 0.0,

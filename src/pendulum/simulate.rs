@@ -22,6 +22,7 @@ pub enum Failure {
     AlphaOutOfRange,
     Singular,
     LinkAngle,
+    BodyOnGround,
     NotConverged,
     NonFinite,
 }
@@ -35,6 +36,7 @@ impl Failure {
             Failure::AlphaOutOfRange => "alpha_out_of_range",
             Failure::Singular => "singular",
             Failure::LinkAngle => "link_angle",
+            Failure::BodyOnGround => "body_on_ground",
             Failure::NotConverged => "not_converged",
             Failure::NonFinite => "non_finite",
         }
@@ -239,12 +241,21 @@ pub fn simulate_in(
             break;
         }
         let mut acc = 0.0;
+        let mut height = 0.0;
         for j in 0..n {
             acc += model.signs()[j] * ws.y[j];
             if settings.link_angle_fails && acc.abs() > settings.max_link_angle {
                 failure = Some(Failure::LinkAngle);
                 t_end = t + dt;
                 break 'steps;
+            }
+            if settings.ground_fails {
+                height += model.links()[j].length * acc.cos();
+                if height <= 0.0 {
+                    failure = Some(Failure::BodyOnGround);
+                    t_end = t + dt;
+                    break 'steps;
+                }
             }
         }
         if outside(&ws.y) {

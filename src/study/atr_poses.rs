@@ -60,6 +60,12 @@ pub struct FailureRuleCheck {
     /// `2 p_tol`, is decided by the rule.
     #[serde(default = "one", deserialize_with = "super::config::value::positive")]
     pub tolerance_percent: f64,
+    /// Also bisect with the body-on-ground fall rule in place of the link-angle limit
+    /// (`ground_fails`, `link_angle_fails = false`), once with the study's contact rule and
+    /// once with the foot held too: the paper's assumption with a fall where the body meets
+    /// the ground.
+    #[serde(default)]
+    pub body_on_ground: bool,
 }
 
 fn one() -> f64 {
@@ -73,6 +79,10 @@ enum RuleReading {
     FootHeld,
     /// `max_link_angle` raised to this (rad).
     MaxLinkAngle(f64),
+    /// The body-on-ground fall rule instead of the link-angle limit.
+    OnGround,
+    /// The foot held and the body-on-ground fall rule.
+    FootHeldOnGround,
 }
 
 impl RuleReading {
@@ -80,18 +90,31 @@ impl RuleReading {
         match self {
             RuleReading::FootHeld => "foot_held".to_string(),
             RuleReading::MaxLinkAngle(a) => format!("max_link_angle_{a}"),
+            RuleReading::OnGround => "body_on_ground".to_string(),
+            RuleReading::FootHeldOnGround => "foot_held_body_on_ground".to_string(),
         }
     }
 
     fn settings(self, base: &Settings) -> Settings {
+        let held = crate::pendulum::settings::LiftOff::Ignored;
+        let on_ground = Settings {
+            link_angle_fails: false,
+            ground_fails: true,
+            ..base.clone()
+        };
         match self {
             RuleReading::FootHeld => Settings {
-                lift_off: crate::pendulum::settings::LiftOff::Ignored,
+                lift_off: held,
                 ..base.clone()
             },
             RuleReading::MaxLinkAngle(a) => Settings {
                 max_link_angle: a,
                 ..base.clone()
+            },
+            RuleReading::OnGround => on_ground,
+            RuleReading::FootHeldOnGround => Settings {
+                lift_off: held,
+                ..on_ground
             },
         }
     }
@@ -1300,6 +1323,9 @@ fn failure_rule_check(
             .iter()
             .map(|&a| RuleReading::MaxLinkAngle(a)),
     );
+    if rc.body_on_ground {
+        readings.extend([RuleReading::OnGround, RuleReading::FootHeldOnGround]);
+    }
     let base = bound_settings(&cfg.settings);
     // Per reading, per strategy in `Strategy::ALL` order.
     let settings: Vec<Vec<Settings>> = readings
@@ -1377,24 +1403,93 @@ fn failure_rule_check(
         spans.push(start..rows.len());
     }
     ctx.write_table("failure_rules.csv", &rows)?;
+    let names: Vec<String> = readings.iter().map(|r| r.name()).collect();
+    write_rule_shifts(ctx, &names, &rows)?;
     let tol = RuleTolerance {
         percent: rc.tolerance_percent,
         p_tol: cfg.settings.p_tol,
     };
     ctx.claim(lift_off_claim(&rc.families, tol, &rows[spans[0].clone()]));
-    let by_angle: Vec<(f64, &[RuleRow])> = rc
+    let mut by_rule: Vec<(String, &[RuleRow])> = rc
         .max_link_angles
         .iter()
         .zip(&spans[1..])
-        .map(|(&a, span)| (a, &rows[span.clone()]))
+        .map(|(&a, span)| (format!("at {a} rad"), &rows[span.clone()]))
         .collect();
+    let ground = (rc.body_on_ground).then(|| {
+        let n = spans.len();
+        (&rows[spans[n - 2].clone()], &rows[spans[n - 1].clone()])
+    });
+    if let Some((on_ground, _)) = ground {
+        by_rule.push((
+            "with the body-on-ground rule instead".to_string(),
+            on_ground,
+        ));
+    }
     ctx.claim(link_angle_claim(
         &rc.families,
         tol,
         cfg.settings.max_link_angle,
-        &by_angle,
+        &by_rule,
     ));
+    if let Some((_, both)) = ground {
+        ctx.claim(both_rules_claim(tol, both));
+    }
     Ok(())
+}
+
+/// `failure_rules.svg`: how far each bound moves under each reading, one panel per strategy and
+/// direction, one point per pose family and height.
+fn write_rule_shifts(ctx: &mut StudyContext, readings: &[String], rows: &[RuleRow]) -> Result<()> {
+    let mut panels = Vec::new();
+    for st in Strategy::ALL {
+        for (direction, side) in [("forward", "p+"), ("backward", "p-")] {
+            let mut panel = Panel::new(
+                format!("{} {side}", st.name().to_uppercase()),
+                "y_com (m)",
+                "shift of the bound (kg m/s)",
+            );
+            for (k, reading) in readings.iter().enumerate() {
+                let points = rows
+                    .iter()
+                    .filter(|r| {
+                        &r.reading == reading && r.strategy == st && r.direction == direction
+                    })
+                    .map(|r| (r.y_com_m, r.shift()))
+                    .collect();
+                // Readings often move a bound alike: shapes keep coinciding points apart.
+                let shape = [
+                    Marker::Circle,
+                    Marker::Square,
+                    Marker::Triangle,
+                    Marker::Diamond,
+                    Marker::Cross,
+                ][k % 5];
+                panel = panel.series(
+                    Series::points(reading.as_str(), points)
+                        .color(k)
+                        .marker(shape),
+                );
+            }
+            panels.push(panel.hline(0.0, ""));
+        }
+    }
+    ctx.caption(
+        "failure_rules.svg",
+        "How far each impulse bound moves when it is bisected again under another reading of \
+         the failure rules the paper does not state (failure_rules.csv): the foot held, a later \
+         link-angle limit, a fall only where the body meets the ground. One point per pose \
+         family and CoM height; at zero the study's rule does not decide the bound. A shift of \
+         the backward bound p- below zero is a larger backward push recovered.",
+    );
+    ctx.write_figure(
+        "failure_rules.svg",
+        &Figure::grid(
+            "Failure rules: the shift of each bound under other readings",
+            2,
+            panels,
+        ),
+    )
 }
 
 /// When a bound counts as moved: by more than `percent` of itself and more than `2 p_tol`.
@@ -1473,24 +1568,26 @@ fn lift_off_claim(families: &[Criterion], tol: RuleTolerance, cases: &[RuleRow])
     )
     .kind(ClaimKind::Check)
     .table("failure_rules.csv")
+    .figure("failure_rules.svg")
 }
 
+/// `by_rule`: each other fall rule's rows, after the words that name it.
 fn link_angle_claim(
     families: &[Criterion],
     tol: RuleTolerance,
     limit: f64,
-    by_angle: &[(f64, &[RuleRow])],
+    by_rule: &[(String, &[RuleRow])],
 ) -> Claim {
     let mut parts = Vec::new();
     let mut any_moved = false;
     let mut compared = false;
-    for (a, cases) in by_angle {
+    for (rule, cases) in by_rule {
         let (moved, text) = rule_moves(tol, cases);
         any_moved |= moved > 0;
         compared |= !cases.is_empty();
-        parts.push(format!("at {a} rad {text}"));
+        parts.push(format!("{rule} {text}"));
     }
-    let first = by_angle.first().map_or(&[][..], |(_, c)| *c);
+    let first = by_rule.first().map_or(&[][..], |(_, c)| *c);
     claim(
         "atr_rule_link_angle",
         &format!(
@@ -1509,6 +1606,39 @@ fn link_angle_claim(
     )
     .kind(ClaimKind::Check)
     .table("failure_rules.csv")
+    .figure("failure_rules.svg")
+}
+
+/// Both rules at once in the reading closest to the paper's words: the foot holds, and a run
+/// fails (besides the CoP leaving the RoT) only when it falls, the body meeting the ground.
+fn both_rules_claim(tol: RuleTolerance, cases: &[RuleRow]) -> Claim {
+    let (moved, text) = rule_moves(tol, cases);
+    claim(
+        "atr_rule_paper_reading",
+        "the two failure rules the paper does not state decide no bound together: with the foot \
+         held and a fall only where the body meets the ground, the same bounds",
+        "-",
+        format!(
+            "{} of {} bounds end in lost contact or at the link-angle limit; with the foot held \
+             and the body-on-ground rule {text}; {} then end on the ground",
+            cases
+                .iter()
+                .filter(|k| matches!(
+                    k.limit,
+                    Some(Failure::GroundContactLost | Failure::LinkAngle)
+                ))
+                .count(),
+            cases.len(),
+            cases
+                .iter()
+                .filter(|k| k.limit_again == Some(Failure::BodyOnGround))
+                .count()
+        ),
+        verdict(!cases.is_empty(), moved == 0),
+    )
+    .kind(ClaimKind::Check)
+    .table("failure_rules.csv")
+    .figure("failure_rules.svg")
 }
 
 /// The paper's robustness claims, in report order, then our checks.
@@ -2142,7 +2272,15 @@ mod tests {
             case(40.0, 41.0, Failure::LinkAngle),
             case(-20.0, -20.0, Failure::LinkAngle),
         ];
-        let c = link_angle_claim(&fam, tol, 1.5, &[(2.0, &small), (2.5, &moved)]);
+        let c = link_angle_claim(
+            &fam,
+            tol,
+            1.5,
+            &[
+                ("at 2 rad".to_string(), &small),
+                ("at 2.5 rad".to_string(), &moved),
+            ],
+        );
         assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
         assert!(c.ours.starts_with("0 of 2 bounds"), "{}", c.ours);
         assert!(
@@ -2150,6 +2288,29 @@ mod tests {
             "{}",
             c.ours
         );
+        // Both rules at once: one bound ended by each unstated rule, one of them moves, and
+        // the one left ending on the ground is counted as such.
+        let mut both = [
+            case(40.0, 41.0, Failure::LinkAngle),
+            case(-20.0, -20.0, Failure::GroundContactLost),
+            case(10.0, 10.0, Failure::CopOutsideRot),
+        ];
+        both[0].limit_again = Some(Failure::BodyOnGround);
+        let c = both_rules_claim(tol, &both);
+        assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
+        assert!(
+            c.ours
+                .starts_with("2 of 3 bounds end in lost contact or at the link-angle limit")
+                && c.ours.contains("1 of 3 move by more than 1%")
+                && c.ours.ends_with("; 1 then end on the ground"),
+            "{}",
+            c.ours
+        );
+        assert_eq!(
+            both_rules_claim(tol, &both[1..]).verdict,
+            Verdict::Reproduced
+        );
+        assert_eq!(both_rules_claim(tol, &[]).verdict, Verdict::NotRun);
     }
 
     #[test]
