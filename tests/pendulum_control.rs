@@ -370,6 +370,54 @@ fn the_body_on_ground_rule_fails_a_run_where_the_body_meets_the_ground() {
     assert_eq!(a.effort_total.to_bits(), b.effort_total.to_bits());
 }
 
+/// Why the paper's assumption needs a fall rule, and why the body-on-ground one serves: in the
+/// ATR-robust pose at 0.96 m, with the foot held and no fall rule, ATR "recovers" from
+/// 38 kg m/s after a link turns through more than 2 pi (the body passing 1.5 m below the
+/// ground), while 37.5 and 38.5 fail, so the recovered impulses are no interval and bisection
+/// is wrong. With the body-on-ground rule they are an interval again: every push up to the
+/// bisected bound recovers and none above it, in 1 kg m/s steps to twice the bound, for ATR
+/// there and for UTR in the least-effort crouch at 0.56 m.
+#[test]
+fn with_the_foot_held_the_body_on_ground_rule_keeps_the_recovered_impulses_an_interval() {
+    use stance::pendulum::settings::LiftOff;
+    let m = atlas();
+    let upright = [
+        0.16513591559745314,
+        0.23813268545149238,
+        0.11373238575033112,
+    ];
+    let crouch = [0.43222215895436655, 1.8527298966844292, 2.3032927587502705];
+    let held = Settings {
+        lift_off: LiftOff::Ignored,
+        link_angle_fails: false,
+        ..Settings::default()
+    };
+    let on_ground = Settings {
+        ground_fails: true,
+        ..held.clone()
+    };
+    let atr = Controller::design(&m, &upright, Strategy::Atr, &held).unwrap();
+    let ok = |s: &Settings, c: &Controller, p: f64| {
+        run_impulse(&m, c, s, p, SimOptions::default())
+            .unwrap()
+            .success()
+    };
+    assert_eq!(
+        [37.5, 38.0, 38.5].map(|p| ok(&held, &atr, p)),
+        [false, true, false],
+        "the island without a fall rule"
+    );
+    for (pose, st) in [(upright, Strategy::Atr), (crouch, Strategy::Utr)] {
+        let c = Controller::design(&m, &pose, st, &on_ground).unwrap();
+        let b = bound(&m, &c, &on_ground, 1.0).unwrap();
+        assert!(b > 25.0, "{st:?}: {b}");
+        for k in 1..=(2.0 * b) as usize {
+            let p = k as f64;
+            assert_eq!(ok(&on_ground, &c, p), p <= b, "{st:?} at {p} (bound {b})");
+        }
+    }
+}
+
 /// The names the claims print are the names the CSV tables write.
 #[test]
 fn failure_names_are_their_csv_spelling() {

@@ -1416,7 +1416,7 @@ fn failure_rule_check(
         .zip(&spans[1..])
         .map(|(&a, span)| (format!("at {a} rad"), &rows[span.clone()]))
         .collect();
-    let ground = (rc.body_on_ground).then(|| {
+    let ground = rc.body_on_ground.then(|| {
         let n = spans.len();
         (&rows[spans[n - 2].clone()], &rows[spans[n - 1].clone()])
     });
