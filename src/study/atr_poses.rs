@@ -1449,6 +1449,16 @@ fn write_rule_shifts(ctx: &mut StudyContext, readings: &[String], rows: &[RuleRo
                 "y_com (m)",
                 "shift of the bound (kg m/s)",
             );
+            // At least +-1 kg m/s, so shifts of bisection-tolerance size sit on zero instead of
+            // filling a panel of their own.
+            let (lo, hi) = rows
+                .iter()
+                .filter(|r| r.strategy == st && r.direction == direction)
+                .map(|r| r.shift())
+                .filter(|d| d.is_finite())
+                .fold((-1.0_f64, 1.0_f64), |(lo, hi), d| (lo.min(d), hi.max(d)));
+            let pad = 0.05 * (hi - lo);
+            panel = panel.y_range(lo - pad, hi + pad);
             for (k, reading) in readings.iter().enumerate() {
                 let points = rows
                     .iter()
@@ -1479,8 +1489,9 @@ fn write_rule_shifts(ctx: &mut StudyContext, readings: &[String], rows: &[RuleRo
         "How far each impulse bound moves when it is bisected again under another reading of \
          the failure rules the paper does not state (failure_rules.csv): the foot held, a later \
          link-angle limit, a fall only where the body meets the ground. One point per pose \
-         family and CoM height; at zero the study's rule does not decide the bound. A shift of \
-         the backward bound p- below zero is a larger backward push recovered.",
+         family and CoM height; at zero the study's rule does not decide the bound (each axis \
+         spans at least +-1 kg m/s, so shifts of the bisection tolerance's size sit on zero). A \
+         shift of the backward bound p- below zero is a larger backward push recovered.",
     );
     ctx.write_figure(
         "failure_rules.svg",
