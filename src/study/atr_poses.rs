@@ -39,6 +39,24 @@ pub struct Sweep {
     /// absent).
     #[serde(default)]
     pub failure_rule_check: Option<FailureRuleCheck>,
+    /// ATR against UTR on smaller and larger feet (off when absent).
+    #[serde(default)]
+    pub foot_size_check: Option<FootSizeCheck>,
+}
+
+/// The paper's Sec. VI: "for a small base of support, the strategy of adapting only the ankle
+/// torque (ATR) outperforms the strategy of reducing all joint torques uniformly. In contrast,
+/// UTR results in a bigger robustness margin than ATR if the base of support is rather large."
+/// It shows no numbers. At the least-effort poses (which do not depend on the foot), the
+/// support polygon `foot` and the Region of Trust `rot` are scaled about the ankle by each of
+/// `scales`, and ATR's and UTR's bounds bisected again; the robustness margin compared is the
+/// range of impulses recovered, `p+ - p-`.
+#[derive(Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FootSizeCheck {
+    /// Factors on the study's `foot` and `rot` (the paper's foot is 1).
+    #[serde(deserialize_with = "super::config::value::nonempty_nonneg")]
+    pub scales: Vec<f64>,
 }
 
 /// Bisects every bound at the poses of `families` again under other readings of the two
@@ -420,6 +438,9 @@ pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     if cfg.sweep.failure_rule_check.is_some() {
         stages.push(super::Stage::first("failure_rule_check"));
     }
+    if cfg.sweep.foot_size_check.is_some() {
+        stages.push(super::Stage::first("foot_size_check"));
+    }
     for (i, (name, _)) in cfg.variants.settings(&cfg.settings)?.iter().enumerate() {
         stages.extend(
             COMPUTE
@@ -438,6 +459,13 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     }
     if let Some(rc) = &cfg.sweep.failure_rule_check {
         check_rule_limits(rc, &cfg.settings)?;
+    }
+    if let Some(fc) = &cfg.sweep.foot_size_check {
+        for &k in &fc.scales {
+            scaled_foot(&cfg.settings, k).validate().map_err(|e| {
+                anyhow::anyhow!("sweep.foot_size_check.scales: {k} gives no valid foot: {e}")
+            })?;
+        }
     }
     let ys = cfg.sweep.heights.values()?;
     for s in std::iter::once(&cfg.settings).chain(variants.iter().map(|v| &v.1)) {
@@ -479,6 +507,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     }
     if let Some(rc) = &cfg.sweep.failure_rule_check {
         failure_rule_check(ctx, cfg, rc, &m, &grid)?;
+    }
+    if let Some(fc) = &cfg.sweep.foot_size_check {
+        foot_size_check(ctx, cfg, fc, &m, &grid)?;
     }
     let mut by_variant = Vec::new();
     for (name, vs) in &variants {
@@ -1503,6 +1534,323 @@ fn write_rule_shifts(ctx: &mut StudyContext, readings: &[String], rows: &[RuleRo
     )
 }
 
+/// `settings` with the foot and the Region of Trust scaled about the ankle by `k`.
+fn scaled_foot(settings: &Settings, k: f64) -> Settings {
+    Settings {
+        foot: settings.foot.map(|x| k * x),
+        rot: settings.rot.map(|x| k * x),
+        ..settings.clone()
+    }
+}
+
+#[derive(Serialize)]
+struct FootPoint<'a> {
+    links: &'a str,
+    theta: &'a [f64],
+    strategy: Strategy,
+    settings: &'a Settings,
+}
+
+/// One row of `foot_size.csv`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct FootRow {
+    scale: f64,
+    rot_min_m: f64,
+    rot_max_m: f64,
+    y_com_m: f64,
+    x_com_m: f64,
+    strategy: Strategy,
+    p_plus_kgm_per_s: f64,
+    p_minus_kgm_per_s: f64,
+    range_kgm_per_s: f64,
+}
+
+/// The check of [`FootSizeCheck`]: `foot_size.csv`, `foot_size.svg` and the claim
+/// `atr_foot_size`.
+fn foot_size_check(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    fc: &FootSizeCheck,
+    m: &Model,
+    grid: &Grid,
+) -> Result<()> {
+    let base = bound_settings(&cfg.settings);
+    // Per scale, per strategy in `Strategy::ALL` order.
+    let settings: Vec<Vec<Settings>> = fc
+        .scales
+        .iter()
+        .map(|&k| {
+            let s = scaled_foot(&base, k);
+            Strategy::ALL.map(|st| strategy_settings(&s, st)).to_vec()
+        })
+        .collect();
+    // A pose whose CoM lies outside the scaled RoT cannot stand still there: left out.
+    let mut cells = Vec::new();
+    for (ki, s) in settings.iter().enumerate() {
+        for y in 0..grid.ny() {
+            let pose = grid.pose(Criterion::Sse, y);
+            let [lo, hi] = s[0].rot;
+            if pose.error.is_none() && pose.x_com > lo && pose.x_com < hi {
+                for (si, st) in Strategy::ALL.into_iter().enumerate() {
+                    cells.push((ki, y, si, st));
+                }
+            }
+        }
+    }
+    let points: Vec<FootPoint> = cells
+        .iter()
+        .map(|&(ki, y, si, st)| FootPoint {
+            links: &cfg.model.links,
+            theta: &grid.pose(Criterion::Sse, y).theta,
+            strategy: st,
+            settings: &settings[ki][si],
+        })
+        .collect();
+    let outs: Vec<Bounds> = ctx.sweep("foot_size_check", &points, |p| {
+        let ctrl = Controller::design(m, p.theta, p.strategy, p.settings)?;
+        Ok(bounds_detail(m, &ctrl, p.settings, None)?.bounds)
+    })?;
+    let rows: Vec<FootRow> = cells
+        .iter()
+        .zip(&outs)
+        .map(|(&(ki, y, si, st), b)| {
+            let [lo, hi] = settings[ki][si].rot;
+            FootRow {
+                scale: fc.scales[ki],
+                rot_min_m: lo,
+                rot_max_m: hi,
+                y_com_m: grid.ys[y],
+                x_com_m: grid.pose(Criterion::Sse, y).x_com,
+                strategy: st,
+                p_plus_kgm_per_s: b.p_plus,
+                p_minus_kgm_per_s: b.p_minus,
+                range_kgm_per_s: b.p_plus - b.p_minus,
+            }
+        })
+        .collect();
+    ctx.write_table("foot_size.csv", &rows)?;
+    let cmp = foot_comparisons(&fc.scales, &rows);
+    write_foot_size(ctx, &cmp, &rows)?;
+    ctx.claim(foot_size_claim(&cmp));
+    if let Some(why) = foot_size_why(&cmp, &rows) {
+        ctx.explain("atr_foot_size", &why);
+    }
+    Ok(())
+}
+
+/// Where UTR's range is the larger, scale by scale, as runs of neighbouring heights: the
+/// crossing depends on the height.
+fn foot_size_why(cmp: &[FootComparison], rows: &[FootRow]) -> Option<String> {
+    let range = |k: f64, st: Strategy, y: f64| {
+        rows.iter()
+            .find(|r| r.scale == k && r.strategy == st && r.y_com_m == y)
+            .map(|r| r.range_kgm_per_s)
+    };
+    let mut ys: Vec<f64> = rows.iter().map(|r| r.y_com_m).collect();
+    ys.sort_by(f64::total_cmp);
+    ys.dedup();
+    let parts: Vec<String> = cmp
+        .iter()
+        .filter(|c| c.heights > 0)
+        .map(|c| {
+            // Runs of consecutive heights (in the swept order) where UTR's range is larger.
+            let mut runs: Vec<(f64, f64)> = Vec::new();
+            let mut open = false;
+            for &y in &ys {
+                let utr = match (
+                    range(c.scale, Strategy::Atr, y),
+                    range(c.scale, Strategy::Utr, y),
+                ) {
+                    (Some(a), Some(u)) => u > a,
+                    _ => false,
+                };
+                match (utr, open, runs.last_mut()) {
+                    (true, true, Some(last)) => last.1 = y,
+                    (true, _, _) => runs.push((y, y)),
+                    _ => {}
+                }
+                open = utr;
+            }
+            let at = if runs.is_empty() {
+                "nowhere".to_string()
+            } else {
+                runs.iter()
+                    .map(|&(a, b)| {
+                        if a == b {
+                            format!("{a:.2} m")
+                        } else {
+                            format!("{a:.2}-{b:.2} m")
+                        }
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            format!("x{}: {at}", c.scale)
+        })
+        .collect();
+    (!parts.is_empty()).then(|| {
+        format!(
+            "Where UTR's range is the larger, by the scale of the foot: {}. The upright poses \
+             cross first: the claim's scale is a matter of the height, and the paper names \
+             neither.",
+            parts.join("; ")
+        )
+    })
+}
+
+/// At one scale: at how many heights ATR's range beats UTR's and the reverse (ties counted in
+/// neither), out of how many heights both were run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FootComparison {
+    scale: f64,
+    atr_larger: usize,
+    utr_larger: usize,
+    heights: usize,
+}
+
+fn foot_comparisons(scales: &[f64], rows: &[FootRow]) -> Vec<FootComparison> {
+    let mut sorted: Vec<f64> = scales.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    sorted
+        .into_iter()
+        .map(|k| {
+            let at = |st: Strategy| {
+                rows.iter()
+                    .filter(move |r| r.scale == k && r.strategy == st)
+                    .map(|r| (r.y_com_m.to_bits(), r.range_kgm_per_s))
+            };
+            let utr: std::collections::HashMap<u64, f64> = at(Strategy::Utr).collect();
+            let (mut a, mut u, mut n) = (0, 0, 0);
+            for (y, ra) in at(Strategy::Atr) {
+                if let Some(&ru) = utr.get(&y) {
+                    n += 1;
+                    a += usize::from(ra > ru);
+                    u += usize::from(ru > ra);
+                }
+            }
+            FootComparison {
+                scale: k,
+                atr_larger: a,
+                utr_larger: u,
+                heights: n,
+            }
+        })
+        .collect()
+}
+
+/// `foot_size.svg`: at how many heights each strategy's range is the larger, against the
+/// foot's scale, and ATR's and UTR's ranges at every height.
+fn write_foot_size(ctx: &mut StudyContext, cmp: &[FootComparison], rows: &[FootRow]) -> Result<()> {
+    let share = |f: fn(&FootComparison) -> usize| {
+        cmp.iter()
+            .filter(|c| c.heights > 0)
+            .map(|c| (c.scale, 100.0 * f(c) as f64 / c.heights as f64))
+            .collect()
+    };
+    let counts = Panel::new(
+        "Which strategy recovers the wider range of impulses",
+        "scale of the foot and the RoT (the paper's = 1)",
+        "heights where it is larger (%)",
+    )
+    .series(Series::line_points("ATR larger", share(|c| c.atr_larger)).color(1))
+    .series(Series::line_points("UTR larger", share(|c| c.utr_larger)).color(2))
+    .vline(1.0, "the paper's foot")
+    .y_range(0.0, 100.0);
+    let mut ranges = Panel::new(
+        "Range p+ - p- at the least-effort poses",
+        "scale of the foot and the RoT (the paper's = 1)",
+        "range of impulses recovered (kg m/s)",
+    );
+    for (k, st) in Strategy::ALL.into_iter().enumerate() {
+        let mut ys: Vec<f64> = rows.iter().map(|r| r.y_com_m).collect();
+        ys.sort_by(f64::total_cmp);
+        ys.dedup();
+        // Three heights (lowest, middle, highest) keep the panel readable; the CSV has all.
+        let picks: Vec<f64> = match ys.len() {
+            0 => Vec::new(),
+            n => {
+                let mut p = vec![ys[0], ys[n / 2], ys[n - 1]];
+                p.dedup();
+                p
+            }
+        };
+        for (j, &y) in picks.iter().enumerate() {
+            let points = rows
+                .iter()
+                .filter(|r| r.strategy == st && r.y_com_m == y)
+                .map(|r| (r.scale, r.range_kgm_per_s))
+                .collect();
+            let name = format!("{} at {y:.2} m", st.name().to_uppercase());
+            let style = [Style::Line, Style::Dashed, Style::LinePoints][j % 3];
+            ranges = ranges.series(Series::new(name, points, style).color(k));
+        }
+    }
+    ctx.caption(
+        "foot_size.svg",
+        "The paper's Sec. VI: ATR outperforms UTR on a small base of support, UTR has the \
+         bigger robustness margin on a large one. The foot and the Region of Trust are scaled \
+         about the ankle; at the least-effort poses (which do not depend on the foot) the \
+         range of impulses recovered, p+ - p-, is bisected again for every strategy \
+         (foot_size.csv). Left: the share of heights at which each strategy's range is the \
+         larger; right: the ranges at the lowest, middle and highest height.",
+    );
+    ctx.write_figure(
+        "foot_size.svg",
+        &Figure::grid(
+            "Sec. VI: ATR against UTR on smaller and larger feet",
+            2,
+            vec![counts, ranges],
+        ),
+    )
+}
+
+/// "ATR outperforms UTR for a small base of support, UTR for a large one": at the smallest
+/// scale ATR's range is the larger at more than half of the heights, and at the largest UTR's.
+fn foot_size_claim(cmp: &[FootComparison]) -> Claim {
+    let run: Vec<&FootComparison> = cmp.iter().filter(|c| c.heights > 0).collect();
+    let text = |c: &FootComparison| {
+        format!(
+            "x{}: ATR larger at {} of {} heights, UTR at {}",
+            c.scale, c.atr_larger, c.heights, c.utr_larger
+        )
+    };
+    let (ours, holds) = match (run.first(), run.last()) {
+        (Some(small), Some(large)) if run.len() >= 2 => {
+            let holds =
+                2 * small.atr_larger > small.heights && 2 * large.utr_larger > large.heights;
+            let cross = run.iter().find(|c| 2 * c.utr_larger > c.heights).map_or(
+                "UTR's range is the larger at no scale".to_string(),
+                |c| {
+                    format!(
+                        "UTR's range is the larger at most heights from x{}",
+                        c.scale
+                    )
+                },
+            );
+            (
+                format!(
+                    "{}; {cross}",
+                    run.iter().map(|c| text(c)).collect::<Vec<_>>().join("; ")
+                ),
+                Some(holds),
+            )
+        }
+        _ => ("fewer than two scales run".to_string(), None),
+    };
+    claim(
+        "atr_foot_size",
+        "Sec. VI: ATR outperforms UTR for a small base of support; UTR has the bigger \
+         robustness margin (range p+ - p- at the least-effort poses) for a large one (each at \
+         more than half of the heights, at the smallest and the largest scale swept)",
+        "ATR on small feet, UTR on large",
+        ours,
+        verdict(holds.is_some(), holds.unwrap_or(false)),
+    )
+    .table("foot_size.csv")
+    .figure("foot_size.svg")
+}
+
 /// When a bound counts as moved: by more than `percent` of itself and more than `2 p_tol`.
 #[derive(Debug, Clone, Copy)]
 struct RuleTolerance {
@@ -2322,6 +2670,81 @@ mod tests {
             Verdict::Reproduced
         );
         assert_eq!(both_rules_claim(tol, &[]).verdict, Verdict::NotRun);
+    }
+
+    #[test]
+    fn the_foot_size_claim_compares_the_ranges_at_the_smallest_and_largest_scale() {
+        let row = |scale: f64, y: f64, st: Strategy, range: f64| FootRow {
+            scale,
+            rot_min_m: -0.04 * scale,
+            rot_max_m: 0.18 * scale,
+            y_com_m: y,
+            x_com_m: 0.01,
+            strategy: st,
+            p_plus_kgm_per_s: range / 2.0,
+            p_minus_kgm_per_s: -range / 2.0,
+            range_kgm_per_s: range,
+        };
+        let (a, u) = (Strategy::Atr, Strategy::Utr);
+        // Small foot: ATR wins at both heights; large foot: UTR wins at 0.9 m only, a tie at
+        // 0.6 m (counted for neither), so UTR is not the larger at more than half.
+        let mut rows = vec![
+            row(0.5, 0.6, a, 30.0),
+            row(0.5, 0.6, u, 20.0),
+            row(0.5, 0.9, a, 25.0),
+            row(0.5, 0.9, u, 24.0),
+            row(2.0, 0.6, a, 50.0),
+            row(2.0, 0.6, u, 50.0),
+            row(2.0, 0.9, a, 40.0),
+            row(2.0, 0.9, u, 45.0),
+        ];
+        let cmp = foot_comparisons(&[2.0, 0.5], &rows);
+        assert_eq!(
+            cmp,
+            vec![
+                FootComparison {
+                    scale: 0.5,
+                    atr_larger: 2,
+                    utr_larger: 0,
+                    heights: 2
+                },
+                FootComparison {
+                    scale: 2.0,
+                    atr_larger: 0,
+                    utr_larger: 1,
+                    heights: 2
+                },
+            ]
+        );
+        let c = foot_size_claim(&cmp);
+        assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
+        assert!(
+            c.ours.ends_with("UTR's range is the larger at no scale"),
+            "{}",
+            c.ours
+        );
+        assert_eq!(
+            foot_size_why(&cmp, &rows).unwrap(),
+            "Where UTR's range is the larger, by the scale of the foot: x0.5: nowhere; x2: \
+             0.90 m. The upright poses cross first: the claim's scale is a matter of the \
+             height, and the paper names neither."
+        );
+        rows[5].range_kgm_per_s = 51.0;
+        let cmp = foot_comparisons(&[0.5, 2.0], &rows);
+        let c = foot_size_claim(&cmp);
+        assert_eq!(c.verdict, Verdict::Reproduced, "{}", c.ours);
+        assert!(c.ours.contains("at most heights from x2"), "{}", c.ours);
+        assert!(
+            foot_size_why(&cmp, &rows)
+                .unwrap()
+                .contains("x2: 0.60-0.90 m")
+        );
+        assert_eq!(foot_size_claim(&cmp[..1]).verdict, Verdict::NotRun);
+        let s = Settings::default();
+        let big = scaled_foot(&s, 2.0);
+        assert_eq!((big.foot, big.rot), ([-0.1, 0.4], [-0.08, 0.36]));
+        assert!(big.validate().is_ok());
+        assert!(scaled_foot(&s, 0.0).validate().is_err());
     }
 
     #[test]
