@@ -279,7 +279,9 @@ pub enum Marker {
     Ring,
 }
 
-const MARKERS: [Marker; 5] = [
+/// The filled shapes, in the order a panel takes them once its colours are used up; a figure
+/// that tells its series apart by shape as well as colour takes them in this order too.
+pub const MARKERS: [Marker; 5] = [
     Marker::Circle,
     Marker::Square,
     Marker::Triangle,

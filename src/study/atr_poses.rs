@@ -19,7 +19,7 @@ use crate::pendulum::robust::{
 use crate::pendulum::{
     Bounds, Controller, Failure, Model, Settings, SimOptions, Strategy, bounds_detail,
 };
-use crate::report::plot::{Figure, Marker, Panel, Series, Style};
+use crate::report::plot::{Figure, MARKERS, Marker, Panel, Series, Style};
 use crate::report::{Claim, ClaimKind};
 use crate::search::{IntervalBreaks, interval_breaks};
 
@@ -1440,18 +1440,29 @@ fn failure_rule_check(
         percent: rc.tolerance_percent,
         p_tol: cfg.settings.p_tol,
     };
-    ctx.claim(lift_off_claim(&rc.families, tol, &rows[spans[0].clone()]));
+    // A reading's rows, found by the reading (each was bisected once, so once in `readings`).
+    let rows_of = |r: RuleReading| {
+        readings
+            .iter()
+            .position(|x| *x == r)
+            .map(|i| &rows[spans[i].clone()])
+    };
+    ctx.claim(lift_off_claim(
+        &rc.families,
+        tol,
+        rows_of(RuleReading::FootHeld).unwrap_or_default(),
+    ));
     let mut by_rule: Vec<(String, &[RuleRow])> = rc
         .max_link_angles
         .iter()
-        .zip(&spans[1..])
-        .map(|(&a, span)| (format!("at {a} rad"), &rows[span.clone()]))
+        .filter_map(|&a| {
+            Some((
+                format!("at {a} rad"),
+                rows_of(RuleReading::MaxLinkAngle(a))?,
+            ))
+        })
         .collect();
-    let ground = rc.body_on_ground.then(|| {
-        let n = spans.len();
-        (&rows[spans[n - 2].clone()], &rows[spans[n - 1].clone()])
-    });
-    if let Some((on_ground, _)) = ground {
+    if let Some(on_ground) = rows_of(RuleReading::OnGround) {
         by_rule.push((
             "with the body-on-ground rule instead".to_string(),
             on_ground,
@@ -1463,7 +1474,7 @@ fn failure_rule_check(
         cfg.settings.max_link_angle,
         &by_rule,
     ));
-    if let Some((_, both)) = ground {
+    if let Some(both) = rows_of(RuleReading::FootHeldOnGround) {
         ctx.claim(both_rules_claim(tol, both));
     }
     Ok(())
@@ -1499,13 +1510,7 @@ fn write_rule_shifts(ctx: &mut StudyContext, readings: &[String], rows: &[RuleRo
                     .map(|r| (r.y_com_m, r.shift()))
                     .collect();
                 // Readings often move a bound alike: shapes keep coinciding points apart.
-                let shape = [
-                    Marker::Circle,
-                    Marker::Square,
-                    Marker::Triangle,
-                    Marker::Diamond,
-                    Marker::Cross,
-                ][k % 5];
+                let shape = MARKERS[k % MARKERS.len()];
                 panel = panel.series(
                     Series::points(reading.as_str(), points)
                         .color(k)
@@ -1638,17 +1643,18 @@ fn foot_size_check(
     Ok(())
 }
 
-/// Where UTR's range is the larger, scale by scale, as runs of neighbouring heights: the
-/// crossing depends on the height.
-fn foot_size_why(cmp: &[FootComparison], rows: &[FootRow]) -> Option<String> {
-    let range = |k: f64, st: Strategy, y: f64| {
-        rows.iter()
-            .find(|r| r.scale == k && r.strategy == st && r.y_com_m == y)
-            .map(|r| r.range_kgm_per_s)
-    };
+/// The heights of `rows`, ascending, each once.
+fn foot_heights(rows: &[FootRow]) -> Vec<f64> {
     let mut ys: Vec<f64> = rows.iter().map(|r| r.y_com_m).collect();
     ys.sort_by(f64::total_cmp);
     ys.dedup();
+    ys
+}
+
+/// Where UTR's range is the larger, scale by scale, as runs of neighbouring heights: the
+/// crossing depends on the height.
+fn foot_size_why(cmp: &[FootComparison], rows: &[FootRow]) -> Option<String> {
+    let ys = foot_heights(rows);
     let parts: Vec<String> = cmp
         .iter()
         .filter(|c| c.heights > 0)
@@ -1657,13 +1663,7 @@ fn foot_size_why(cmp: &[FootComparison], rows: &[FootRow]) -> Option<String> {
             let mut runs: Vec<(f64, f64)> = Vec::new();
             let mut open = false;
             for &y in &ys {
-                let utr = match (
-                    range(c.scale, Strategy::Atr, y),
-                    range(c.scale, Strategy::Utr, y),
-                ) {
-                    (Some(a), Some(u)) => u > a,
-                    _ => false,
-                };
+                let utr = c.utr_larger_at.contains(&y);
                 match (utr, open, runs.last_mut()) {
                     (true, true, Some(last)) => last.1 = y,
                     (true, _, _) => runs.push((y, y)),
@@ -1698,14 +1698,20 @@ fn foot_size_why(cmp: &[FootComparison], rows: &[FootRow]) -> Option<String> {
     })
 }
 
-/// At one scale: at how many heights ATR's range beats UTR's and the reverse (ties counted in
-/// neither), out of how many heights both were run.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// At one scale: at how many heights ATR's range beats UTR's and at which UTR's beats ATR's
+/// (ties counted in neither), out of how many heights both were run.
+#[derive(Debug, Clone, PartialEq)]
 struct FootComparison {
     scale: f64,
     atr_larger: usize,
-    utr_larger: usize,
+    utr_larger_at: Vec<f64>,
     heights: usize,
+}
+
+impl FootComparison {
+    fn utr_larger(&self) -> usize {
+        self.utr_larger_at.len()
+    }
 }
 
 fn foot_comparisons(scales: &[f64], rows: &[FootRow]) -> Vec<FootComparison> {
@@ -1721,18 +1727,20 @@ fn foot_comparisons(scales: &[f64], rows: &[FootRow]) -> Vec<FootComparison> {
                     .map(|r| (r.y_com_m.to_bits(), r.range_kgm_per_s))
             };
             let utr: std::collections::HashMap<u64, f64> = at(Strategy::Utr).collect();
-            let (mut a, mut u, mut n) = (0, 0, 0);
+            let (mut a, mut u, mut n) = (0, Vec::new(), 0);
             for (y, ra) in at(Strategy::Atr) {
                 if let Some(&ru) = utr.get(&y) {
                     n += 1;
                     a += usize::from(ra > ru);
-                    u += usize::from(ru > ra);
+                    if ru > ra {
+                        u.push(f64::from_bits(y));
+                    }
                 }
             }
             FootComparison {
                 scale: k,
                 atr_larger: a,
-                utr_larger: u,
+                utr_larger_at: u,
                 heights: n,
             }
         })
@@ -1754,7 +1762,7 @@ fn write_foot_size(ctx: &mut StudyContext, cmp: &[FootComparison], rows: &[FootR
         "heights where it is larger (%)",
     )
     .series(Series::line_points("ATR larger", share(|c| c.atr_larger)).color(1))
-    .series(Series::line_points("UTR larger", share(|c| c.utr_larger)).color(2))
+    .series(Series::line_points("UTR larger", share(FootComparison::utr_larger)).color(2))
     .vline(1.0, "the paper's foot")
     .y_range(0.0, 100.0);
     let mut ranges = Panel::new(
@@ -1762,19 +1770,17 @@ fn write_foot_size(ctx: &mut StudyContext, cmp: &[FootComparison], rows: &[FootR
         "scale of the foot and the RoT (the paper's = 1)",
         "range of impulses recovered (kg m/s)",
     );
+    // Three heights (lowest, middle, highest) keep the panel readable; the CSV has all.
+    let ys = foot_heights(rows);
+    let picks: Vec<f64> = match ys.len() {
+        0 => Vec::new(),
+        n => {
+            let mut p = vec![ys[0], ys[n / 2], ys[n - 1]];
+            p.dedup();
+            p
+        }
+    };
     for (k, st) in Strategy::ALL.into_iter().enumerate() {
-        let mut ys: Vec<f64> = rows.iter().map(|r| r.y_com_m).collect();
-        ys.sort_by(f64::total_cmp);
-        ys.dedup();
-        // Three heights (lowest, middle, highest) keep the panel readable; the CSV has all.
-        let picks: Vec<f64> = match ys.len() {
-            0 => Vec::new(),
-            n => {
-                let mut p = vec![ys[0], ys[n / 2], ys[n - 1]];
-                p.dedup();
-                p
-            }
-        };
         for (j, &y) in picks.iter().enumerate() {
             let points = rows
                 .iter()
@@ -1812,14 +1818,17 @@ fn foot_size_claim(cmp: &[FootComparison]) -> Claim {
     let text = |c: &FootComparison| {
         format!(
             "x{}: ATR larger at {} of {} heights, UTR at {}",
-            c.scale, c.atr_larger, c.heights, c.utr_larger
+            c.scale,
+            c.atr_larger,
+            c.heights,
+            c.utr_larger()
         )
     };
     let (ours, holds) = match (run.first(), run.last()) {
         (Some(small), Some(large)) if run.len() >= 2 => {
             let holds =
-                2 * small.atr_larger > small.heights && 2 * large.utr_larger > large.heights;
-            let cross = run.iter().find(|c| 2 * c.utr_larger > c.heights).map_or(
+                2 * small.atr_larger > small.heights && 2 * large.utr_larger() > large.heights;
+            let cross = run.iter().find(|c| 2 * c.utr_larger() > c.heights).map_or(
                 "UTR's range is the larger at no scale".to_string(),
                 |c| {
                     format!(
@@ -2705,13 +2714,13 @@ mod tests {
                 FootComparison {
                     scale: 0.5,
                     atr_larger: 2,
-                    utr_larger: 0,
+                    utr_larger_at: vec![],
                     heights: 2
                 },
                 FootComparison {
                     scale: 2.0,
                     atr_larger: 0,
-                    utr_larger: 1,
+                    utr_larger_at: vec![0.9],
                     heights: 2
                 },
             ]
