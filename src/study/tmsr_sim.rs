@@ -30,7 +30,9 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+mod contact;
 mod lift;
+pub use contact::ContactSweep;
 pub use lift::LiftSweep;
 
 /// One experiment: a controller with a task's reduced model through a motion.
@@ -196,6 +198,8 @@ pub struct Config {
     pub integrator_check: Option<IntegratorCheck>,
     #[serde(default)]
     pub lift_sweep: Option<LiftSweep>,
+    #[serde(default)]
+    pub contact_sweep: Option<ContactSweep>,
     #[serde(default)]
     pub limits: Limits,
     #[serde(default)]
@@ -393,6 +397,9 @@ pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
             stages.push(super::Stage::first("integrator_check_push_bounds"));
         }
     }
+    if cfg.contact_sweep.as_ref().is_some_and(|c| c.enabled) {
+        stages.push(super::Stage::first("contact_sweep"));
+    }
     Ok(stages)
 }
 
@@ -447,6 +454,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
             bounds: bounds.as_deref(),
         };
         integrator_check(ctx, cfg, c, (&plant, &models), study)?;
+    }
+    if let Some(c) = cfg.contact_sweep.as_ref().filter(|c| c.enabled) {
+        contact::contact_sweep(ctx, cfg, c, (&plant, &models), &points)?;
     }
     Ok(())
 }

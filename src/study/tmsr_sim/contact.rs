@@ -1,0 +1,943 @@
+//! `[contact_sweep]`: every experiment again on a grid of the compliant contact's parameters
+//! (spring stiffness, damping, friction), which the paper does not give: the study's values are
+//! docs/conventions.md's. Says on which settings each paper outcome, each comparison and all
+//! paper outcomes at once hold, at the study's `lift_height` and, when `[lift_sweep]` judged the
+//! runs to their horizons, at any lift height.
+
+use super::{
+    Config, Experiment, Point, StudyContext, controller_name, experiment_claim_kind,
+    experiment_index, lift, motion_window, outcome_word, run_experiments,
+};
+use crate::humanoid::closed_loop::{Failure, LiftThreshold, Outcome, Plant, RunSettings};
+use crate::humanoid::lift_sweep::{LiftRange, best};
+use crate::humanoid::sim::ContactSettings;
+use crate::report::plot::{Corner, Figure, MARKERS, Panel, Scale, Series};
+use crate::report::{Cell, Claim, ClaimKind, Verdict};
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// `[contact_sweep]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSweep {
+    pub enabled: bool,
+    /// Factors on every contact spring, normal and tangential. The dampers follow by the
+    /// factor's square root, so that each point's damping ratio stays (default `[1.0]`).
+    #[serde(
+        default = "unit",
+        deserialize_with = "crate::serde_checks::nonempty_positive"
+    )]
+    pub stiffness_scales: Vec<f64>,
+    /// Factors on every damper, on top of the stiffness's square root (default `[1.0]`).
+    #[serde(
+        default = "unit",
+        deserialize_with = "crate::serde_checks::nonempty_nonneg"
+    )]
+    pub damping_scales: Vec<f64>,
+    /// Coulomb friction coefficients (default: the study's alone).
+    #[serde(default, deserialize_with = "crate::serde_checks::list_nonneg")]
+    pub friction: Vec<f64>,
+}
+
+fn unit() -> Vec<f64> {
+    vec![1.0]
+}
+
+/// One point of the grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Setting {
+    pub stiffness_scale: f64,
+    pub damping_scale: f64,
+    pub friction: f64,
+}
+
+impl Setting {
+    /// `base` at this setting.
+    pub fn apply(&self, base: &ContactSettings) -> ContactSettings {
+        let damping = self.damping_scale * self.stiffness_scale.sqrt();
+        ContactSettings {
+            normal_stiffness: base.normal_stiffness * self.stiffness_scale,
+            tangential_stiffness: base.tangential_stiffness * self.stiffness_scale,
+            normal_damping: base.normal_damping * damping,
+            tangential_damping: base.tangential_damping * damping,
+            friction: self.friction,
+            ..base.clone()
+        }
+    }
+
+    /// Whether this is the study's own contact (`friction0` its coefficient).
+    fn is_study(&self, friction0: f64) -> bool {
+        self.stiffness_scale == 1.0 && self.damping_scale == 1.0 && self.friction == friction0
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "stiffness x{}, damping x{}, friction {}",
+            self.stiffness_scale, self.damping_scale, self.friction
+        )
+    }
+}
+
+impl ContactSweep {
+    /// The grid, stiffness slowest and friction fastest; `friction0` is the study's coefficient.
+    pub(super) fn settings(&self, friction0: f64) -> Vec<Setting> {
+        let friction = if self.friction.is_empty() {
+            vec![friction0]
+        } else {
+            self.friction.clone()
+        };
+        let mut out = Vec::new();
+        for &stiffness_scale in &self.stiffness_scales {
+            for &damping_scale in &self.damping_scales {
+                for &friction in &friction {
+                    out.push(Setting {
+                        stiffness_scale,
+                        damping_scale,
+                        friction,
+                    });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Whether a run failed before its motion started: standing on the contact under its
+/// controller alone.
+fn fails_before_motion(e: &Experiment, o: &Outcome) -> bool {
+    match (o.failure_time, motion_window(&e.motion)) {
+        (Some(t), Some((start, _, _))) => t < start,
+        _ => false,
+    }
+}
+
+/// A failure's kind, for prose.
+fn failure_kind(f: &Failure) -> &'static str {
+    match f {
+        Failure::Diverged(_) => "the step diverged",
+        Failure::EdgeLift { .. } => "a sole edge lifted",
+        Failure::Lift { .. } => "a contact point lifted",
+        Failure::FootForce { .. } => "a foot's normal force above its limit",
+        Failure::ComDrop { .. } => "the CoM dropped",
+    }
+}
+
+/// Per stiffness scale with any, the runs that fail before their motion starts, as prose.
+fn standing_failures(
+    cfg: &Config,
+    settings: &[Setting],
+    per_setting: &[&[Outcome]],
+) -> Vec<String> {
+    let mut out = Vec::new();
+    for sc in stiffness_scales(settings) {
+        let (mut n, mut latest) = (0, 0.0f64);
+        let mut kinds = BTreeSet::new();
+        // Per controller: (failed standing, runs).
+        let mut by_controller: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
+        for k in (0..settings.len()).filter(|&k| settings[k].stiffness_scale == sc) {
+            for (e, o) in cfg.experiments.iter().zip(per_setting[k].iter()) {
+                let c = by_controller
+                    .entry(controller_name(e.controller))
+                    .or_default();
+                c.1 += 1;
+                if let (true, Some(f), Some(t)) =
+                    (fails_before_motion(e, o), &o.failure, o.failure_time)
+                {
+                    n += 1;
+                    c.0 += 1;
+                    latest = latest.max(t);
+                    kinds.insert(failure_kind(f));
+                }
+            }
+        }
+        if n == 0 {
+            continue;
+        }
+        let total: usize = by_controller.values().map(|c| c.1).sum();
+        let split: Vec<String> = by_controller
+            .iter()
+            .map(|(name, (f, t))| format!("{name} {f} of {t}"))
+            .collect();
+        out.push(format!(
+            "at stiffness x{sc}, {n} of {total} runs ({}), all by {:.0} ms ({})",
+            split.join(", "),
+            latest * 1e3,
+            kinds.into_iter().collect::<Vec<_>>().join(", ")
+        ));
+    }
+    out
+}
+
+/// One run of the sweep as the tally reads it: whether it succeeded at the study's lift height
+/// and its lift threshold (Unknown when it was not judged to its horizon).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Run {
+    pub success: bool,
+    pub threshold: LiftThreshold,
+}
+
+/// What one setting reproduces.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Tally {
+    /// Paper outcomes that hold at the study's lift height, by index into the paper list.
+    pub paper_holding: Vec<usize>,
+    /// Comparisons that hold at the study's lift height, by index.
+    pub comparisons_holding: Vec<usize>,
+    /// The most paper outcomes that hold at one lift height, and the heights where they do
+    /// (None: some threshold unknown).
+    pub over_lift: Option<(usize, Vec<LiftRange>)>,
+}
+
+/// `paper`: (run index, the paper's outcome) of each paper experiment; `comparisons`: per
+/// comparison, (run index, wanted outcome) pairs; `runs`: one setting's runs, in the study's
+/// experiment order.
+pub(super) fn tally(
+    paper: &[(usize, bool)],
+    comparisons: &[Vec<(usize, bool)>],
+    runs: &[Run],
+) -> Tally {
+    let paper_holding = paper
+        .iter()
+        .enumerate()
+        .filter(|(_, (i, want))| runs[*i].success == *want)
+        .map(|(k, _)| k)
+        .collect();
+    let comparisons_holding = comparisons
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.iter().all(|(i, want)| runs[*i].success == *want))
+        .map(|(k, _)| k)
+        .collect();
+    let ranges: Option<Vec<LiftRange>> = paper
+        .iter()
+        .map(|(i, want)| runs[*i].threshold.range(*want))
+        .collect();
+    Tally {
+        paper_holding,
+        comparisons_holding,
+        over_lift: ranges.map(|r| best(&r)),
+    }
+}
+
+/// A subset of the grid (`at`, indices into `settings`) as prose, by stiffness scale: the
+/// scales where it is every damping and friction, those where it is some (listed when few),
+/// and those where it is none.
+fn subset_text(settings: &[Setting], at: &[usize]) -> String {
+    const LISTED: usize = 4;
+    let scales = stiffness_scales(settings);
+    let varies = |f: fn(&Setting) -> f64| settings.iter().any(|s| f(s) != f(&settings[0]));
+    let (vary_d, vary_f) = (varies(|s| s.damping_scale), varies(|s| s.friction));
+    let pair = |s: &Setting| match (vary_d, vary_f) {
+        (true, true) => format!("damping x{} and friction {}", s.damping_scale, s.friction),
+        (true, false) => format!("damping x{}", s.damping_scale),
+        _ => format!("friction {}", s.friction),
+    };
+    let every = match (vary_d, vary_f) {
+        (true, true) => " with every damping and friction",
+        (true, false) => " with every damping",
+        (false, true) => " with every friction",
+        (false, false) => "",
+    };
+    let (mut all, mut some, mut none) = (Vec::new(), Vec::new(), Vec::new());
+    for &sc in &scales {
+        let of_scale: Vec<usize> = (0..settings.len())
+            .filter(|&k| settings[k].stiffness_scale == sc)
+            .collect();
+        let held: Vec<usize> = of_scale
+            .iter()
+            .copied()
+            .filter(|k| at.contains(k))
+            .collect();
+        if held.is_empty() {
+            none.push(format!("x{sc}"));
+        } else if held.len() == of_scale.len() {
+            all.push(format!("x{sc}"));
+        } else if held.len() <= LISTED {
+            let pairs: Vec<String> = held.iter().map(|&k| pair(&settings[k])).collect();
+            some.push(format!("x{sc} with {}", pairs.join(" or ")));
+        } else {
+            some.push(format!("x{sc} at {} of its {}", held.len(), of_scale.len()));
+        }
+    }
+    let mut parts = Vec::new();
+    if !all.is_empty() {
+        parts.push(format!("stiffness {}{every}", all.join(", ")));
+    }
+    if !some.is_empty() {
+        parts.push(format!("stiffness {}", some.join("; ")));
+    }
+    let mut text = parts.join("; ");
+    if !none.is_empty() && !parts.is_empty() {
+        text.push_str(&format!(" (none at stiffness {})", none.join(", ")));
+    }
+    text
+}
+
+/// The grid's extent, for prose.
+fn grid_text(sweep: &ContactSweep, settings: &[Setting]) -> String {
+    let span = |v: &[f64]| {
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        if lo == hi {
+            format!("{lo}")
+        } else {
+            format!("{lo}-{hi}")
+        }
+    };
+    let friction: Vec<f64> = settings.iter().map(|s| s.friction).collect();
+    format!(
+        "{} contact settings: stiffness x{}, damping x{} (on top of the stiffness's square \
+         root), friction {}",
+        settings.len(),
+        span(&sweep.stiffness_scales),
+        span(&sweep.damping_scales),
+        span(&friction)
+    )
+}
+
+/// Runs the sweep and writes `contact_sweep.csv`, `contact_sweep_settings.csv`,
+/// `contact_sweep.svg`, the claim `tmsr_sim_contact_sweep` and a line in each experiment's and
+/// comparison's Why.
+pub(super) fn contact_sweep(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    sweep: &ContactSweep,
+    (plant, models): (&Plant, &super::Models),
+    points: &[Point],
+) -> Result<()> {
+    let base = lift::judged(cfg, false);
+    let friction0 = base.sim.contact.friction;
+    let settings = sweep.settings(friction0);
+    let runs: Vec<RunSettings> = settings
+        .iter()
+        .map(|s| {
+            let mut run = base.clone();
+            run.sim.contact = s.apply(&base.sim.contact);
+            run
+        })
+        .collect();
+    let swept: Vec<Point> = runs
+        .iter()
+        .flat_map(|run| points.iter().map(move |p| Point { run, ..*p }))
+        .collect();
+    let results = run_experiments(ctx, "contact_sweep", &swept, plant, models)?;
+    let ne = cfg.experiments.len();
+    let per_setting: Vec<&[Outcome]> = results.chunks(ne).collect();
+
+    // The paper experiments (each outcome at the paper's order where the file runs both) and
+    // the comparisons, as run indices.
+    let paper: Vec<(usize, bool)> = cfg
+        .experiments
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| experiment_claim_kind(cfg, e) == ClaimKind::Paper)
+        .filter_map(|(i, e)| e.paper_success.map(|p| (i, p)))
+        .collect();
+    let mut comparisons = Vec::new();
+    for c in &cfg.comparisons {
+        let mut wanted = Vec::new();
+        for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
+            for n in names {
+                wanted.push((experiment_index(cfg, c, n)?, want));
+            }
+        }
+        comparisons.push(wanted);
+    }
+    let as_runs = |os: &[Outcome]| -> Vec<Run> {
+        os.iter()
+            .map(|o| Run {
+                success: o.success,
+                threshold: lift::threshold(cfg, o),
+            })
+            .collect()
+    };
+    let tallies: Vec<Tally> = per_setting
+        .iter()
+        .map(|os| tally(&paper, &comparisons, &as_runs(os)))
+        .collect();
+
+    write_runs(ctx, cfg, &settings, &runs, &per_setting)?;
+    write_settings(
+        ctx,
+        &settings,
+        &runs,
+        &tallies,
+        paper.len(),
+        comparisons.len(),
+    )?;
+    write_figure(ctx, cfg, &settings, &tallies, &per_setting, paper.len())?;
+
+    let grid = grid_text(sweep, &settings);
+    let n_set = settings.len();
+    // Each experiment's and comparison's Why: on how many settings it holds.
+    for (i, e) in cfg.experiments.iter().enumerate() {
+        let Some(want) = e.paper_success else {
+            continue;
+        };
+        let at: Vec<usize> = (0..n_set)
+            .filter(|&k| per_setting[k][i].success == want)
+            .collect();
+        ctx.explain(
+            &format!("tmsr_sim_{}", e.name),
+            &holds_text("the paper's outcome", &settings, &at, &grid),
+        );
+    }
+    for (c, wanted) in cfg.comparisons.iter().zip(&comparisons) {
+        let at: Vec<usize> = (0..n_set)
+            .filter(|&k| wanted.iter().all(|(i, w)| per_setting[k][*i].success == *w))
+            .collect();
+        ctx.explain(&c.id, &holds_text("it", &settings, &at, &grid));
+    }
+    if paper.is_empty() {
+        return Ok(());
+    }
+    let n = paper.len();
+    let top = tallies
+        .iter()
+        .map(|t| t.paper_holding.len())
+        .max()
+        .unwrap_or(0);
+    let at_top: Vec<usize> = (0..n_set)
+        .filter(|&k| tallies[k].paper_holding.len() == top)
+        .collect();
+    let study = settings.iter().position(|s| s.is_study(friction0));
+    let here = match study {
+        Some(k) => format!(
+            "; {} of {n} at the study's own contact",
+            tallies[k].paper_holding.len()
+        ),
+        None => String::new(),
+    };
+    let h0 = cfg.run.rules.lift_height;
+    let mut claim = Claim::new(
+        "tmsr_sim_contact_sweep",
+        "TMSR",
+        &format!(
+            "one contact setting reproduces every experiment outcome the paper reports (the \
+             compliant contact's stiffness, damping and friction, which the paper does not \
+             give, swept over {n_set} settings; at the study's lift_height of {:.1} mm; each \
+             outcome at the paper's order where the file runs both)",
+            h0 * 1e3
+        ),
+        format!("all {n}"),
+        format!(
+            "at most {top} of {n}, at {}{here}",
+            if at_top.len() == n_set {
+                "every setting".to_string()
+            } else {
+                subset_text(&settings, &at_top)
+            }
+        ),
+        Verdict::from_bool(top == n),
+    )
+    .kind(ClaimKind::Derived)
+    .table("contact_sweep_settings.csv")
+    .figure("contact_sweep.svg");
+    claim.explain(&format!("The grid: {grid}."));
+    for (what, same) in [
+        (
+            "the damping scale",
+            insensitive(&settings, &per_setting, |a, b| {
+                a.stiffness_scale == b.stiffness_scale && a.friction == b.friction
+            }),
+        ),
+        (
+            "the friction coefficient",
+            insensitive(&settings, &per_setting, |a, b| {
+                a.stiffness_scale == b.stiffness_scale && a.damping_scale == b.damping_scale
+            }),
+        ),
+    ] {
+        if let Some(true) = same {
+            claim.explain(&format!(
+                "No run's outcome changes with {what} alone, at any point of the grid."
+            ));
+        }
+    }
+    // The paper experiments no setting reproduces.
+    let never: Vec<&str> = paper
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| tallies.iter().all(|t| !t.paper_holding.contains(k)))
+        .map(|(_, (i, _))| cfg.experiments[*i].name.as_str())
+        .collect();
+    if !never.is_empty() {
+        claim.explain(&format!(
+            "No setting reproduces the paper's outcome of {}.",
+            never.join(", ")
+        ));
+    }
+    let standing = standing_failures(cfg, &settings, &per_setting);
+    if !standing.is_empty() {
+        claim.explain(&format!(
+            "Some runs fail before their motion starts, standing on the contact under their \
+             controller alone: {}. The controllers are designed on rigid feet; these are \
+             failures to stand on so compliant a contact, not to recover from the push, swing \
+             or rock (fails_before_motion in contact_sweep.csv).",
+            standing.join("; ")
+        ));
+    }
+    // With every run judged to its horizon, the best a setting and a lift height do together.
+    let over: Option<Vec<(usize, &[LiftRange])>> = tallies
+        .iter()
+        .map(|t| t.over_lift.as_ref().map(|(m, r)| (*m, r.as_slice())))
+        .collect();
+    if let Some(over) = over {
+        let most = over.iter().map(|o| o.0).max().unwrap_or(0);
+        let at_most: Vec<usize> = (0..n_set).filter(|&k| over[k].0 == most).collect();
+        // The lowest lift height from which the most hold, and at which setting.
+        let lowest = at_most
+            .iter()
+            .flat_map(|&k| over[k].1.iter().map(move |r| (r.from, k)))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let from = match lowest {
+            Some((h, k)) => format!(
+                "; the lowest lift height they hold at is {:.1} mm ({})",
+                h * 1e3,
+                settings[k].describe()
+            ),
+            None => String::new(),
+        };
+        claim.explain(&format!(
+            "With the lift height free as well (every run judged to its horizon), at most \
+             {most} of {n} hold together, at {}{from} (contact_sweep_settings.csv).",
+            if at_most.len() == n_set {
+                "every setting".to_string()
+            } else {
+                subset_text(&settings, &at_most)
+            }
+        ));
+    }
+    ctx.claim(claim);
+    ctx.summary(
+        "contact_sweep",
+        serde_json::json!({
+            "settings": n_set,
+            "paper_outcomes": n,
+            "most_paper_outcomes_holding": top,
+            "study_setting_paper_outcomes_holding": study.map(|k| tallies[k].paper_holding.len()),
+        }),
+    );
+    Ok(())
+}
+
+/// Whether every run's outcome is the same at any two settings that `same` pairs (None: the
+/// grid pairs none, so there is nothing to tell).
+fn insensitive(
+    settings: &[Setting],
+    per_setting: &[&[Outcome]],
+    same: impl Fn(&Setting, &Setting) -> bool,
+) -> Option<bool> {
+    let mut paired = false;
+    for a in 0..settings.len() {
+        for b in a + 1..settings.len() {
+            if same(&settings[a], &settings[b]) {
+                paired = true;
+                let equal = per_setting[a]
+                    .iter()
+                    .zip(per_setting[b])
+                    .all(|(x, y)| x.success == y.success);
+                if !equal {
+                    return Some(false);
+                }
+            }
+        }
+    }
+    paired.then_some(true)
+}
+
+/// "<what> holds at k of N contact settings: <where>".
+fn holds_text(what: &str, settings: &[Setting], at: &[usize], grid: &str) -> String {
+    let n = settings.len();
+    let detail = if at.is_empty() || at.len() == n {
+        String::new()
+    } else {
+        format!(": {}", subset_text(settings, at))
+    };
+    format!(
+        "Over the contact model's parameters, {what} holds at {} of {n}{detail} ({grid}; the \
+         paper gives none).",
+        at.len()
+    )
+}
+
+/// `contact_sweep.csv`: one row per setting and experiment.
+fn write_runs(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    settings: &[Setting],
+    runs: &[RunSettings],
+    per_setting: &[&[Outcome]],
+) -> Result<()> {
+    let mut rows = Vec::new();
+    for ((s, run), os) in settings.iter().zip(runs).zip(per_setting) {
+        let c = &run.sim.contact;
+        for (e, o) in cfg.experiments.iter().zip(os.iter()) {
+            rows.push(vec![
+                Cell::from(s.stiffness_scale),
+                Cell::from(s.damping_scale),
+                Cell::from(s.friction),
+                Cell::from(c.normal_stiffness),
+                Cell::from(c.normal_damping),
+                Cell::from(e.name.as_str()),
+                Cell::from(match experiment_claim_kind(cfg, e) {
+                    ClaimKind::Paper => "paper",
+                    _ => "derived",
+                }),
+                Cell::from(e.paper_success.map_or("", outcome_word)),
+                Cell::from(outcome_word(o.success)),
+                Cell::from(super::failure_text(o.failure.as_ref())),
+                o.failure_time.map_or(Cell::from(""), Cell::from),
+                Cell::from(o.peak_foot_force),
+                Cell::from(lift::threshold_text(lift::threshold(cfg, o))),
+                e.paper_success
+                    .map_or(Cell::from(""), |p| Cell::from(p == o.success)),
+                Cell::from(fails_before_motion(e, o)),
+            ]);
+        }
+    }
+    ctx.write_csv(
+        "contact_sweep.csv",
+        &[
+            "stiffness_scale",
+            "damping_scale",
+            "friction",
+            "normal_stiffness_N_per_m",
+            "normal_damping_N_s_per_m",
+            "experiment",
+            "claim_kind",
+            "paper_outcome",
+            "outcome",
+            "failure",
+            "failure_time_s",
+            "peak_foot_force_N",
+            "succeeds_from_lift_height_m",
+            "paper_outcome_holds",
+            "fails_before_motion",
+        ],
+        &rows,
+    )
+}
+
+/// `contact_sweep_settings.csv`: one row per setting.
+fn write_settings(
+    ctx: &mut StudyContext,
+    settings: &[Setting],
+    runs: &[RunSettings],
+    tallies: &[Tally],
+    n_paper: usize,
+    n_comparisons: usize,
+) -> Result<()> {
+    let rows: Vec<Vec<Cell>> = settings
+        .iter()
+        .zip(runs)
+        .zip(tallies)
+        .map(|((s, run), t)| {
+            let c = &run.sim.contact;
+            let (most, at) = match &t.over_lift {
+                Some((m, r)) => (
+                    Cell::from(*m),
+                    Cell::from(
+                        r.iter()
+                            .map(LiftRange::describe)
+                            .collect::<Vec<_>>()
+                            .join(" or "),
+                    ),
+                ),
+                None => (Cell::from(""), Cell::from("")),
+            };
+            vec![
+                Cell::from(s.stiffness_scale),
+                Cell::from(s.damping_scale),
+                Cell::from(s.friction),
+                Cell::from(c.normal_stiffness),
+                Cell::from(c.normal_damping),
+                Cell::from(t.paper_holding.len()),
+                Cell::from(n_paper),
+                Cell::from(t.comparisons_holding.len()),
+                Cell::from(n_comparisons),
+                most,
+                at,
+            ]
+        })
+        .collect();
+    ctx.write_csv(
+        "contact_sweep_settings.csv",
+        &[
+            "stiffness_scale",
+            "damping_scale",
+            "friction",
+            "normal_stiffness_N_per_m",
+            "normal_damping_N_s_per_m",
+            "paper_outcomes_holding",
+            "paper_outcomes",
+            "comparisons_holding",
+            "comparisons",
+            "most_paper_outcomes_over_lift_heights",
+            "at_lift_heights",
+        ],
+        &rows,
+    )
+}
+
+/// The stiffness scales of the grid, in its order.
+fn stiffness_scales(settings: &[Setting]) -> Vec<f64> {
+    let mut scales: Vec<f64> = Vec::new();
+    for s in settings {
+        if !scales.contains(&s.stiffness_scale) {
+            scales.push(s.stiffness_scale);
+        }
+    }
+    scales
+}
+
+/// `contact_sweep.svg`, against the stiffness scale: how many paper outcomes hold (the fewest and
+/// the most over the damping and friction settings at each stiffness; with the lift height free
+/// too), and for each experiment whose outcome moves somewhere on the grid, the share of the
+/// damping and friction settings at which the paper's outcome holds.
+fn write_figure(
+    ctx: &mut StudyContext,
+    cfg: &Config,
+    settings: &[Setting],
+    tallies: &[Tally],
+    per_setting: &[&[Outcome]],
+    n_paper: usize,
+) -> Result<()> {
+    let scales = stiffness_scales(settings);
+    let of_scale = |sc: f64| -> Vec<usize> {
+        (0..settings.len())
+            .filter(|&k| settings[k].stiffness_scale == sc)
+            .collect()
+    };
+    let (lo, hi) = scales
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &s| (l.min(s), h.max(s)));
+    let per_scale = |f: &dyn Fn(&[usize]) -> Option<f64>| -> Vec<(f64, f64)> {
+        scales
+            .iter()
+            .filter_map(|&sc| f(&of_scale(sc)).map(|y| (sc, y)))
+            .collect()
+    };
+    let count = |k: usize| tallies[k].paper_holding.len() as f64;
+    let fewest = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::min));
+    let most = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::max));
+    let free = per_scale(&|ks| {
+        ks.iter()
+            .map(|&k| tallies[k].over_lift.as_ref().map(|o| o.0 as f64))
+            .collect::<Option<Vec<f64>>>()?
+            .into_iter()
+            .reduce(f64::max)
+    });
+    let h0 = cfg.run.rules.lift_height;
+    let mut counts = Panel::new(
+        "Paper outcomes that hold",
+        "contact stiffness scale (dampers by its square root)",
+        "paper outcomes that hold",
+    )
+    .x_scale(Scale::Log10)
+    .x_range(lo / 1.5, hi * 1.5)
+    .y_range(0.0, n_paper as f64 + 0.5)
+    .integer_y()
+    .vline(1.0, "study's contact")
+    .paper_hline(n_paper as f64, format!("all {n_paper}"))
+    .legend_at(Corner::Auto)
+    .series(
+        Series::line_points(format!("most, at lift_height {:.1} mm", h0 * 1e3), most)
+            .color(0)
+            .marker(MARKERS[0]),
+    )
+    .series(
+        Series::line_points(format!("fewest, at lift_height {:.1} mm", h0 * 1e3), fewest)
+            .color(1)
+            .marker(MARKERS[1]),
+    );
+    if !free.is_empty() {
+        counts = counts.series(
+            Series::dashed("most, at any lift_height", free)
+                .color(2)
+                .marker(MARKERS[2]),
+        );
+    }
+    let mut shares = Panel::new(
+        "Experiments whose outcome moves",
+        "contact stiffness scale (dampers by its square root)",
+        "share of settings where the paper's outcome holds",
+    )
+    .x_scale(Scale::Log10)
+    .x_range(lo / 1.5, hi * 1.5)
+    .y_range(-0.05, 1.05)
+    .vline(1.0, "study's contact")
+    .legend_at(Corner::Outside);
+    let mut moving = 0;
+    for (i, e) in cfg.experiments.iter().enumerate() {
+        let Some(want) = e.paper_success else {
+            continue;
+        };
+        let holds = |k: usize| per_setting[k][i].success == want;
+        if (0..settings.len()).all(holds) || !(0..settings.len()).any(holds) {
+            continue;
+        }
+        let pts = per_scale(&|ks| {
+            Some(ks.iter().filter(|&&k| holds(k)).count() as f64 / ks.len() as f64)
+        });
+        shares = shares.series(
+            Series::line_points(e.name.clone(), pts)
+                .color(moving)
+                .marker(MARKERS[moving % MARKERS.len()]),
+        );
+        moving += 1;
+    }
+    ctx.caption(
+        "contact_sweep.svg",
+        "Left: how many of the experiment outcomes the paper reports hold when the compliant \
+         contact's springs are scaled (x axis; the dampers follow by the square root, keeping \
+         the damping ratio), at the fewest and the most of the damping and friction settings \
+         swept at each stiffness (where the two coincide, damping and friction change no \
+         count), and with the failure rules' lift_height free as well (dashed). Right: each \
+         experiment whose outcome changes somewhere on the grid, as the share of the damping \
+         and friction settings at each stiffness at which the paper's outcome holds. The paper gives none of \
+         these parameters; the vertical line is the study's contact.",
+    );
+    let panels = if moving > 0 {
+        vec![counts, shares]
+    } else {
+        vec![counts]
+    };
+    let cols = panels.len();
+    // The second panel's legend sits outside it: room for the names.
+    let width = 560 + 760 * (cols as u32 - 1);
+    ctx.write_figure(
+        "contact_sweep.svg",
+        &Figure::grid(
+            "Paper outcomes against the contact model's parameters",
+            cols,
+            panels,
+        )
+        .size(width, 460),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(success: bool, threshold: LiftThreshold) -> Run {
+        Run { success, threshold }
+    }
+
+    #[test]
+    fn the_grid_scales_springs_and_dampers_and_keeps_the_damping_ratio() {
+        let sweep = ContactSweep {
+            enabled: true,
+            stiffness_scales: vec![0.25, 4.0],
+            damping_scales: vec![1.0, 2.0],
+            friction: vec![],
+        };
+        let grid = sweep.settings(0.8);
+        assert_eq!(grid.len(), 4);
+        assert!(grid.iter().all(|s| s.friction == 0.8));
+        let base = ContactSettings::default();
+        let c = grid[3].apply(&base);
+        assert_eq!(c.normal_stiffness, 4.0 * base.normal_stiffness);
+        assert_eq!(c.tangential_stiffness, 4.0 * base.tangential_stiffness);
+        assert_eq!(c.normal_damping, 2.0 * 2.0 * base.normal_damping);
+        // zeta = c / (2 sqrt(k m)): unchanged at damping scale 1.
+        let c1 = grid[2].apply(&base);
+        let zeta = |k: f64, d: f64| d / k.sqrt();
+        let z0 = zeta(base.normal_stiffness, base.normal_damping);
+        assert!((zeta(c1.normal_stiffness, c1.normal_damping) - z0).abs() < 1e-12 * z0);
+        assert_eq!(
+            (c.sole_front, c.points_along),
+            (base.sole_front, base.points_along)
+        );
+        // The study's own point is recognised, and an explicit friction list replaces it.
+        let own = ContactSweep {
+            friction: vec![0.5, 0.8],
+            stiffness_scales: vec![1.0],
+            ..sweep
+        };
+        let grid = own.settings(0.8);
+        assert_eq!(grid.len(), 4);
+        assert_eq!(
+            grid.iter().filter(|s| s.is_study(0.8)).count(),
+            1,
+            "{grid:?}"
+        );
+        assert_eq!(grid[1].apply(&base), base);
+    }
+
+    #[test]
+    fn the_tally_counts_paper_outcomes_and_comparisons() {
+        use LiftThreshold::{From, Never, Unknown};
+        // Three paper experiments: 0 succeeds, 1 fails, 2 succeeds; one comparison wants
+        // 0 to succeed and 1 to fail.
+        let paper = [(0, true), (1, false), (2, true)];
+        let comparisons = vec![vec![(0, true), (1, false)]];
+        let runs = [
+            run(true, From(0.004)),
+            run(true, From(0.003)),
+            run(false, From(0.008)),
+        ];
+        let t = tally(&paper, &comparisons, &runs);
+        assert_eq!(t.paper_holding, vec![0]);
+        assert!(t.comparisons_holding.is_empty());
+        // Over heights the three hold from 4 mm, below 3 mm and from 8 mm: at most two
+        // together (0 and 2), from 8 mm.
+        let (most, at) = t.over_lift.unwrap();
+        assert_eq!(most, 2);
+        assert_eq!(at, vec![LiftRange::new(0.008, f64::INFINITY)]);
+        // An outcome that fails at every height, and an unknown threshold.
+        let runs = [run(true, From(0.0)), run(false, Never), run(true, Unknown)];
+        let t = tally(&paper, &comparisons, &runs);
+        assert_eq!(t.paper_holding, vec![0, 1, 2]);
+        assert_eq!(t.comparisons_holding, vec![0]);
+        assert!(t.over_lift.is_none());
+    }
+
+    #[test]
+    fn whys_describe_a_subset_by_stiffness() {
+        let sweep = ContactSweep {
+            enabled: true,
+            stiffness_scales: vec![0.1, 1.0, 10.0],
+            damping_scales: vec![1.0],
+            friction: vec![0.5, 0.8, 1.2],
+        };
+        let s = sweep.settings(0.8);
+        let grid = grid_text(&sweep, &s);
+        assert!(
+            grid.starts_with("9 contact settings: stiffness x0.1-10, damping x1 "),
+            "{grid}"
+        );
+        // Indices 0-2 are stiffness x0.1, 3-5 x1, 6-8 x10 (friction fastest).
+        let text = holds_text("it", &s, &[3, 4, 5, 6, 7, 8], &grid);
+        assert!(
+            text.contains(
+                "it holds at 6 of 9: stiffness x1, x10 with every friction (none at stiffness \
+                 x0.1) ("
+            ),
+            "{text}"
+        );
+        let text = holds_text("it", &s, &[0, 4, 5], &grid);
+        assert!(
+            text.contains(
+                "holds at 3 of 9: stiffness x0.1 with friction 0.5; x1 with friction 0.8 or \
+                 friction 1.2 (none at stiffness x10) ("
+            ),
+            "{text}"
+        );
+        let all: Vec<usize> = (0..9).collect();
+        assert!(holds_text("it", &s, &all, &grid).contains("holds at 9 of 9 ("));
+        assert!(holds_text("it", &s, &[], &grid).contains("holds at 0 of 9 ("));
+        // One setting per stiffness: no "with every ...".
+        let one = ContactSweep {
+            friction: vec![],
+            ..sweep
+        };
+        let s = one.settings(0.8);
+        assert_eq!(
+            subset_text(&s, &[1, 2]),
+            "stiffness x1, x10 (none at stiffness x0.1)"
+        );
+    }
+}

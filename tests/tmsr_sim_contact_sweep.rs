@@ -1,0 +1,224 @@
+//! `tmsr_sim`'s `[contact_sweep]` end to end: at the study's own contact it repeats the
+//! experiments run for run; at another setting it gives what the study gives with those springs
+//! and dampers written into `[run.sim.contact]`; its tally agrees with the claims; and a bad
+//! grid is an error that names the key before anything is written.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The shipped study file with its URDF made absolute and `edit` applied, run quick into
+/// `dir/out`; returns the study's output folder.
+fn quick_study(dir: &Path, edit: impl FnOnce(String) -> String) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
+    let urdf = root.join("studies/models/humanoid34.urdf");
+    text = text.replace(
+        "urdf = \"models/humanoid34.urdf\"",
+        &format!("urdf = {:?}", urdf.to_str().unwrap()),
+    );
+    std::fs::create_dir_all(dir).unwrap();
+    let file = dir.join("tmsr_sim.toml");
+    std::fs::write(&file, edit(text)).unwrap();
+    let opts = stance::study::RunOptions {
+        out: dir.join("out"),
+        quick: true,
+        jobs: Some(2),
+        fresh: true,
+        progress: false,
+    };
+    let outcomes = stance::study::run_files(&[file], &opts).unwrap();
+    assert!(outcomes[0].error.is_none(), "{:?}", outcomes[0].error);
+    dir.join("out/tmsr_sim")
+}
+
+/// A CSV file's rows as column -> value maps.
+fn rows(file: &Path) -> Vec<BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(file).unwrap();
+    let h = r.headers().unwrap().clone();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            h.iter()
+                .zip(rec.iter())
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+/// What a run is compared by: outcome, failure, its time, peak foot force, lift threshold.
+fn run_key(row: &BTreeMap<String, String>) -> [String; 5] {
+    [
+        "outcome",
+        "failure",
+        "failure_time_s",
+        "peak_foot_force_N",
+        "succeeds_from_lift_height_m",
+    ]
+    .map(|k| row[k].clone())
+}
+
+/// experiments.csv's rows under the study's (edge) rule, by experiment.
+fn experiments(sim: &Path) -> BTreeMap<String, [String; 5]> {
+    rows(&sim.join("experiments.csv"))
+        .into_iter()
+        .filter(|r| r["rule"] == "edge")
+        .map(|r| (r["experiment"].clone(), run_key(&r)))
+        .collect()
+}
+
+/// contact_sweep.csv's rows at one stiffness scale (damping x1, friction 0.8), by experiment.
+fn swept(sim: &Path, stiffness_scale: &str) -> BTreeMap<String, [String; 5]> {
+    rows(&sim.join("contact_sweep.csv"))
+        .into_iter()
+        .filter(|r| {
+            r["stiffness_scale"] == stiffness_scale
+                && r["damping_scale"] == "1.0"
+                && r["friction"] == "0.8"
+        })
+        .map(|r| (r["experiment"].clone(), run_key(&r)))
+        .collect()
+}
+
+#[test]
+fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
+    let tmp = std::env::temp_dir().join(format!("stance-contact-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    // The shipped quick grid: stiffness x0.3, x1 and x3, damping x1, friction 0.8.
+    let sim = quick_study(&tmp.join("a"), |t| t);
+    let ours = experiments(&sim);
+    assert_eq!(ours.len(), 15, "{ours:?}");
+    assert_eq!(swept(&sim, "1.0"), ours, "the study's own contact");
+    let at3 = swept(&sim, "3.0");
+    assert_eq!(at3.len(), 15);
+    assert_ne!(at3, ours, "three times stiffer springs change some run");
+
+    // The tally at the study's contact counts the paper claims that reproduce.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sim.join("summary.json")).unwrap()).unwrap();
+    let claims = summary["claims"].as_array().unwrap();
+    let names: Vec<String> = rows(&sim.join("contact_sweep.csv"))
+        .into_iter()
+        .filter(|r| r["stiffness_scale"] == "1.0" && r["claim_kind"] == "paper")
+        .map(|r| r["experiment"].clone())
+        .collect();
+    let reproduced = names
+        .iter()
+        .filter(|n| {
+            claims.iter().any(|c| {
+                c["id"] == format!("tmsr_sim_{n}").as_str() && c["verdict"] == "reproduced"
+            })
+        })
+        .count();
+    let settings = rows(&sim.join("contact_sweep_settings.csv"));
+    let own = settings
+        .iter()
+        .find(|r| r["stiffness_scale"] == "1.0")
+        .unwrap();
+    assert_eq!(own["paper_outcomes"], names.len().to_string());
+    assert_eq!(own["paper_outcomes_holding"], reproduced.to_string());
+    let claim = claims
+        .iter()
+        .find(|c| c["id"] == "tmsr_sim_contact_sweep")
+        .expect("the sweep's claim");
+    assert!(
+        claim["ours"].as_str().unwrap().ends_with(&format!(
+            "; {reproduced} of {} at the study's own contact",
+            names.len()
+        )),
+        "{claim}"
+    );
+
+    // A run that fails before its motion starts (every motion starts at 0.1 s) is flagged, and
+    // the claim says so exactly when some run is.
+    let all = rows(&sim.join("contact_sweep.csv"));
+    let mut standing = 0;
+    for r in &all {
+        let early = r["failure_time_s"]
+            .parse::<f64>()
+            .is_ok_and(|t| t < 0.1 && r["outcome"] == "failure");
+        assert_eq!(r["fails_before_motion"] == "true", early, "{r:?}");
+        standing += usize::from(early);
+    }
+    let why = claim["why"].as_str().unwrap();
+    assert_eq!(
+        why.contains("fail before their motion starts"),
+        standing > 0,
+        "{standing} runs fail standing: {why}"
+    );
+
+    // The x3 setting is the study with those springs and dampers in [run.sim.contact].
+    let damping = 400.0 * 3.0f64.sqrt();
+    let sim3 = quick_study(&tmp.join("b"), |t| {
+        let t = t
+            .replace("normal_stiffness = 1.0e5 ", "normal_stiffness = 3.0e5 ")
+            .replace(
+                "tangential_stiffness = 1.0e5",
+                "tangential_stiffness = 3.0e5",
+            )
+            .replace(
+                "normal_damping = 400.0 ",
+                &format!("normal_damping = {damping:?} "),
+            )
+            .replace(
+                "tangential_damping = 400.0",
+                &format!("tangential_damping = {damping:?}"),
+            )
+            .replace(
+                "[contact_sweep]\nenabled = true",
+                "[contact_sweep]\nenabled = false",
+            );
+        assert_eq!(t.matches("3.0e5").count(), 2, "the contact keys moved");
+        t
+    });
+    assert!(!sim3.join("contact_sweep.csv").exists());
+    assert_eq!(experiments(&sim3), at3);
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
+fn a_bad_grid_names_its_key_and_writes_nothing() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
+    let tmp = std::env::temp_dir().join(format!("stance-contact-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).unwrap();
+    for (bad, expected) in [
+        ("stiffness_scales = []", "non-empty list"),
+        ("stiffness_scales = [1.0, 0.0]", "finite numbers > 0"),
+        ("damping_scales = [-1.0]", "finite numbers >= 0"),
+        ("friction = [0.8, -0.1]", "finite numbers >= 0"),
+    ] {
+        let key = bad.split(' ').next().unwrap();
+        // The key inside [contact_sweep] (`friction` is a [run.sim.contact] key too).
+        let at = text.find("\n[contact_sweep]\n").unwrap();
+        let line = text[at..]
+            .lines()
+            .find(|l| l.starts_with(key))
+            .unwrap_or_else(|| panic!("the shipped [contact_sweep] sets {key}"));
+        let edited = format!("{}{}", &text[..at], text[at..].replacen(line, bad, 1));
+        let file = tmp.join("tmsr_sim.toml");
+        std::fs::write(&file, edited).unwrap();
+        let out = tmp.join("out");
+        let opts = stance::study::RunOptions {
+            out: out.clone(),
+            quick: false,
+            jobs: Some(1),
+            fresh: true,
+            progress: false,
+        };
+        let err = format!(
+            "{:#}",
+            stance::study::run_files(&[file], &opts).unwrap_err()
+        );
+        assert!(
+            err.contains("tmsr_sim.toml")
+                && err.contains("line")
+                && err.contains(key)
+                && err.contains(expected),
+            "{bad}: {err}"
+        );
+        assert!(!out.exists(), "{bad}: nothing may be written");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
