@@ -94,3 +94,49 @@ fn the_implicit_1_ms_step_follows_the_explicit_0_1_ms_step_through_a_push() {
         );
     }
 }
+
+/// A controller that cannot compute its torques ends the run as a simulator that cannot step
+/// does: the run fails as diverged, at once, with the reason; the study goes on. (A contact
+/// sweep's very soft contact once blew a QP run up in the 0.2 s simulated after its failure,
+/// and the Cholesky factorisation of the QP's Hessian, failing on that state, stopped the
+/// whole study.) With every QP weight zero the Hessian is singular at the first step.
+#[test]
+fn a_controller_that_cannot_compute_its_torques_fails_the_run_as_diverged() {
+    let setup = Setup::new();
+    let plant = setup.plant();
+    let model = setup.reduced("com");
+    for integrator in [Integrator::Implicit, Integrator::Explicit] {
+        let mut settings = RunSettings::default();
+        settings.sim.integrator = integrator;
+        settings.sim.dt = if integrator == Integrator::Implicit {
+            1e-3
+        } else {
+            1e-4
+        };
+        settings.horizon = 0.05;
+        settings.qp.w_u = 0.0;
+        settings.qp.w_q_joint = 0.0;
+        settings.qp.w_c = 0.0;
+        settings.qp.w_tau = 0.0;
+        settings.qp.w_f = 0.0;
+        let out = run_experiment(
+            &plant,
+            &model,
+            ControllerKind::Qp,
+            &MotionSpec::Stand,
+            &settings,
+        )
+        .expect("a run, not an error");
+        assert!(!out.success, "{integrator:?}");
+        let failure = out.failure.as_ref().unwrap().to_string();
+        assert!(
+            failure.starts_with("diverged: numerics: QP Hessian is not positive definite"),
+            "{integrator:?}: {failure}"
+        );
+        assert!(
+            out.failure_time.unwrap() <= settings.sim.dt,
+            "{integrator:?}"
+        );
+        assert!(out.lift_independent_failure.is_some(), "{integrator:?}");
+    }
+}

@@ -478,11 +478,18 @@ pub fn run_experiment(
         let control_now = implicit || k % steps_per_control == 0;
         let mut stepped = if control_now { sim.prepare() } else { Ok(()) };
         if stepped.is_ok() {
-            if implicit {
-                ctl.update_implicit(&motion, &sim, t + dt, dt, &settings.qp)?;
+            // A controller that cannot compute its torques (a QP Hessian whose Cholesky
+            // factorisation fails on a state the simulation has already blown up) ends the run
+            // as the simulator's own failure does: the run diverged.
+            stepped = if implicit {
+                ctl.update_implicit(&motion, &sim, t + dt, dt, &settings.qp)
             } else if control_now {
-                ctl.update(&motion, &sim, t, &settings.qp)?;
-            }
+                ctl.update(&motion, &sim, t, &settings.qp)
+            } else {
+                Ok(())
+            };
+        }
+        if stepped.is_ok() {
             stepped = sim.advance(&ctl.tau, ctl.jacobian(), &motion.external(t));
             if implicit && stepped.is_ok() {
                 ctl.commit(&motion, &sim, sim.t);

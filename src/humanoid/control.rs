@@ -448,7 +448,9 @@ pub fn qp_solve(
         b[(i, 0)] += w.w_f * fc0[i - na];
     }
     let hessian = a.llt(faer::Side::Lower).map_err(|_| {
-        HumanoidError::Numerics("QP Hessian is not positive definite (all weights zero?)".into())
+        HumanoidError::Numerics(
+            "QP Hessian is not positive definite (a non-finite state, or all weights zero)".into(),
+        )
     })?;
     hessian.solve_in_place(b.as_mut());
     let z = b;
