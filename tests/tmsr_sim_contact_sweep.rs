@@ -67,12 +67,14 @@ fn experiments(sim: &Path) -> BTreeMap<String, [String; 5]> {
         .collect()
 }
 
-/// contact_sweep.csv's rows at one stiffness scale (damping x1, friction 0.8), by experiment.
-fn swept(sim: &Path, stiffness_scale: &str) -> BTreeMap<String, [String; 5]> {
+/// contact_sweep.csv's rows at one sole and stiffness scale (damping x1, friction 0.8), by
+/// experiment.
+fn swept(sim: &Path, sole_scale: &str, stiffness_scale: &str) -> BTreeMap<String, [String; 5]> {
     rows(&sim.join("contact_sweep.csv"))
         .into_iter()
         .filter(|r| {
-            r["stiffness_scale"] == stiffness_scale
+            r["sole_scale"] == sole_scale
+                && r["stiffness_scale"] == stiffness_scale
                 && r["damping_scale"] == "1.0"
                 && r["friction"] == "0.8"
         })
@@ -84,14 +86,18 @@ fn swept(sim: &Path, stiffness_scale: &str) -> BTreeMap<String, [String; 5]> {
 fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
     let tmp = std::env::temp_dir().join(format!("stance-contact-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    // The shipped quick grid: stiffness x0.3, x1 and x3, damping x1, friction 0.8.
+    // The shipped quick grid: sole x1 and x1.5, stiffness x0.3, x1 and x3, damping x1,
+    // friction 0.8.
     let sim = quick_study(&tmp.join("a"), |t| t);
     let ours = experiments(&sim);
     assert_eq!(ours.len(), 15, "{ours:?}");
-    assert_eq!(swept(&sim, "1.0"), ours, "the study's own contact");
-    let at3 = swept(&sim, "3.0");
+    assert_eq!(swept(&sim, "1.0", "1.0"), ours, "the study's own contact");
+    let at3 = swept(&sim, "1.5", "3.0");
     assert_eq!(at3.len(), 15);
-    assert_ne!(at3, ours, "three times stiffer springs change some run");
+    assert_ne!(
+        at3, ours,
+        "a larger sole on stiffer springs changes some run"
+    );
 
     // The tally at the study's contact counts the paper claims that reproduce.
     let summary: serde_json::Value =
@@ -99,7 +105,9 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
     let claims = summary["claims"].as_array().unwrap();
     let names: Vec<String> = rows(&sim.join("contact_sweep.csv"))
         .into_iter()
-        .filter(|r| r["stiffness_scale"] == "1.0" && r["claim_kind"] == "paper")
+        .filter(|r| {
+            r["sole_scale"] == "1.0" && r["stiffness_scale"] == "1.0" && r["claim_kind"] == "paper"
+        })
         .map(|r| r["experiment"].clone())
         .collect();
     let reproduced = names
@@ -113,7 +121,7 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
     let settings = rows(&sim.join("contact_sweep_settings.csv"));
     let own = settings
         .iter()
-        .find(|r| r["stiffness_scale"] == "1.0")
+        .find(|r| r["sole_scale"] == "1.0" && r["stiffness_scale"] == "1.0")
         .unwrap();
     assert_eq!(own["paper_outcomes"], names.len().to_string());
     assert_eq!(own["paper_outcomes_holding"], reproduced.to_string());
@@ -147,10 +155,23 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
         "{standing} runs fail standing: {why}"
     );
 
-    // The x3 setting is the study with those springs and dampers in [run.sim.contact].
+    // The (sole x1.5, stiffness x3) setting is the study with that sole, those springs and
+    // those dampers in [run.sim.contact].
     let damping = 400.0 * 3.0f64.sqrt();
     let sim3 = quick_study(&tmp.join("b"), |t| {
         let t = t
+            .replace(
+                "sole_front = 0.16 ",
+                &format!("sole_front = {:?} ", 0.16 * 1.5),
+            )
+            .replace(
+                "sole_back = -0.06 ",
+                &format!("sole_back = {:?} ", -0.06 * 1.5),
+            )
+            .replace(
+                "sole_half_width = 0.05\n",
+                &format!("sole_half_width = {:?}\n", 0.05 * 1.5),
+            )
             .replace("normal_stiffness = 1.0e5 ", "normal_stiffness = 3.0e5 ")
             .replace(
                 "tangential_stiffness = 1.0e5",
@@ -169,6 +190,7 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
                 "[contact_sweep]\nenabled = false",
             );
         assert_eq!(t.matches("3.0e5").count(), 2, "the contact keys moved");
+        assert!(!t.contains("sole_front = 0.16 ") && !t.contains("sole_half_width = 0.05\n"));
         t
     });
     assert!(!sim3.join("contact_sweep.csv").exists());
@@ -188,6 +210,7 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
         ("stiffness_scales = [1.0, 0.0]", "finite numbers > 0"),
         ("damping_scales = [-1.0]", "finite numbers >= 0"),
         ("friction = [0.8, -0.1]", "finite numbers >= 0"),
+        ("sole_scales = [0.0]", "finite numbers > 0"),
     ] {
         let key = bad.split(' ').next().unwrap();
         // The key inside [contact_sweep] (`friction` is a [run.sim.contact] key too).

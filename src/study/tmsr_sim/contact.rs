@@ -38,6 +38,14 @@ pub struct ContactSweep {
     /// Coulomb friction coefficients (default: the study's alone).
     #[serde(default, deserialize_with = "crate::serde_checks::list_nonneg")]
     pub friction: Vec<f64>,
+    /// Factors on the sole rectangle (`sole_front`, `sole_back`, `sole_half_width`), about the
+    /// sole frame (default `[1.0]`). The controllers do not see the sole: only the simulated
+    /// contact points move.
+    #[serde(
+        default = "unit",
+        deserialize_with = "crate::serde_checks::nonempty_positive"
+    )]
+    pub sole_scales: Vec<f64>,
 }
 
 fn unit() -> Vec<f64> {
@@ -47,6 +55,7 @@ fn unit() -> Vec<f64> {
 /// One point of the grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Setting {
+    pub sole_scale: f64,
     pub stiffness_scale: f64,
     pub damping_scale: f64,
     pub friction: f64,
@@ -62,25 +71,32 @@ impl Setting {
             normal_damping: base.normal_damping * damping,
             tangential_damping: base.tangential_damping * damping,
             friction: self.friction,
+            sole_front: base.sole_front * self.sole_scale,
+            sole_back: base.sole_back * self.sole_scale,
+            sole_half_width: base.sole_half_width * self.sole_scale,
             ..base.clone()
         }
     }
 
     /// Whether this is the study's own contact (`friction0` its coefficient).
     fn is_study(&self, friction0: f64) -> bool {
-        self.stiffness_scale == 1.0 && self.damping_scale == 1.0 && self.friction == friction0
+        self.sole_scale == 1.0
+            && self.stiffness_scale == 1.0
+            && self.damping_scale == 1.0
+            && self.friction == friction0
     }
 
     fn describe(&self) -> String {
         format!(
-            "stiffness x{}, damping x{}, friction {}",
-            self.stiffness_scale, self.damping_scale, self.friction
+            "sole x{}, stiffness x{}, damping x{}, friction {}",
+            self.sole_scale, self.stiffness_scale, self.damping_scale, self.friction
         )
     }
 }
 
 impl ContactSweep {
-    /// The grid, stiffness slowest and friction fastest; `friction0` is the study's coefficient.
+    /// The grid, the sole slowest, then stiffness and damping, friction fastest; `friction0` is
+    /// the study's coefficient.
     pub(super) fn settings(&self, friction0: f64) -> Vec<Setting> {
         let friction = if self.friction.is_empty() {
             vec![friction0]
@@ -88,14 +104,17 @@ impl ContactSweep {
             self.friction.clone()
         };
         let mut out = Vec::new();
-        for &stiffness_scale in &self.stiffness_scales {
-            for &damping_scale in &self.damping_scales {
-                for &friction in &friction {
-                    out.push(Setting {
-                        stiffness_scale,
-                        damping_scale,
-                        friction,
-                    });
+        for &sole_scale in &self.sole_scales {
+            for &stiffness_scale in &self.stiffness_scales {
+                for &damping_scale in &self.damping_scales {
+                    for &friction in &friction {
+                        out.push(Setting {
+                            sole_scale,
+                            stiffness_scale,
+                            damping_scale,
+                            friction,
+                        });
+                    }
                 }
             }
         }
@@ -220,10 +239,52 @@ pub(super) fn tally(
     }
 }
 
-/// A subset of the grid (`at`, indices into `settings`) as prose, by stiffness scale: the
-/// scales where it is every damping and friction, those where it is some (listed when few),
-/// and those where it is none.
+/// The distinct values of one parameter over the grid, in its order.
+fn distinct(settings: &[Setting], f: fn(&Setting) -> f64) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    for s in settings {
+        if !out.contains(&f(s)) {
+            out.push(f(s));
+        }
+    }
+    out
+}
+
+/// A subset of the grid (`at`, indices into `settings`) as prose: per sole scale (when the
+/// grid has several), by stiffness scale, as in [`stiffness_text`].
 fn subset_text(settings: &[Setting], at: &[usize]) -> String {
+    let soles = distinct(settings, |s| s.sole_scale);
+    if soles.len() == 1 {
+        return stiffness_text(settings, at, &(0..settings.len()).collect::<Vec<_>>());
+    }
+    let (mut parts, mut none) = (Vec::new(), Vec::new());
+    for &sole in &soles {
+        let of_sole: Vec<usize> = (0..settings.len())
+            .filter(|&k| settings[k].sole_scale == sole)
+            .collect();
+        let held = of_sole.iter().filter(|k| at.contains(k)).count();
+        if held == 0 {
+            none.push(format!("x{sole}"));
+        } else if held == of_sole.len() {
+            parts.push(format!("sole x{sole}: every setting"));
+        } else {
+            parts.push(format!(
+                "sole x{sole}: {}",
+                stiffness_text(settings, at, &of_sole)
+            ));
+        }
+    }
+    let mut text = parts.join("; ");
+    if !none.is_empty() && !parts.is_empty() {
+        text.push_str(&format!(" (none with sole {})", none.join(", ")));
+    }
+    text
+}
+
+/// The part of `at` among the settings `within`, as prose by stiffness scale: the scales where
+/// it is every damping and friction, those where it is some (listed when few), and those
+/// where it is none.
+fn stiffness_text(settings: &[Setting], at: &[usize], within: &[usize]) -> String {
     const LISTED: usize = 4;
     let scales = stiffness_scales(settings);
     let varies = |f: fn(&Setting) -> f64| settings.iter().any(|s| f(s) != f(&settings[0]));
@@ -241,7 +302,9 @@ fn subset_text(settings: &[Setting], at: &[usize]) -> String {
     };
     let (mut all, mut some, mut none) = (Vec::new(), Vec::new(), Vec::new());
     for &sc in &scales {
-        let of_scale: Vec<usize> = (0..settings.len())
+        let of_scale: Vec<usize> = within
+            .iter()
+            .copied()
             .filter(|&k| settings[k].stiffness_scale == sc)
             .collect();
         let held: Vec<usize> = of_scale
@@ -253,9 +316,10 @@ fn subset_text(settings: &[Setting], at: &[usize]) -> String {
             none.push(format!("x{sc}"));
         } else if held.len() == of_scale.len() {
             all.push(format!("x{sc}"));
-        } else if held.len() <= LISTED {
-            let pairs: Vec<String> = held.iter().map(|&k| pair(&settings[k])).collect();
-            some.push(format!("x{sc} with {}", pairs.join(" or ")));
+        } else if let Some(items) = some_pairs(settings, &of_scale, &held, vary_f, &pair)
+            .filter(|items| items.len() <= LISTED)
+        {
+            some.push(format!("x{sc} with {}", items.join(" or ")));
         } else {
             some.push(format!("x{sc} at {} of its {}", held.len(), of_scale.len()));
         }
@@ -274,6 +338,35 @@ fn subset_text(settings: &[Setting], at: &[usize]) -> String {
     text
 }
 
+/// The `held` settings among `of_scale` (one stiffness) as prose items: a damping scale at
+/// which every friction holds as one item, the rest pair by pair (`pair`). None: nothing held.
+fn some_pairs(
+    settings: &[Setting],
+    of_scale: &[usize],
+    held: &[usize],
+    vary_f: bool,
+    pair: &dyn Fn(&Setting) -> String,
+) -> Option<Vec<String>> {
+    let mut items = Vec::new();
+    for d in distinct(settings, |s| s.damping_scale) {
+        let all: Vec<usize> = of_scale
+            .iter()
+            .copied()
+            .filter(|&k| settings[k].damping_scale == d)
+            .collect();
+        let got: Vec<usize> = all.iter().copied().filter(|k| held.contains(k)).collect();
+        if got.is_empty() {
+            continue;
+        }
+        if vary_f && got.len() == all.len() && all.len() > 1 {
+            items.push(format!("damping x{d} (every friction)"));
+        } else {
+            items.extend(got.iter().map(|&k| pair(&settings[k])));
+        }
+    }
+    (!items.is_empty()).then_some(items)
+}
+
 /// The grid's extent, for prose.
 fn grid_text(sweep: &ContactSweep, settings: &[Setting]) -> String {
     let span = |v: &[f64]| {
@@ -287,9 +380,10 @@ fn grid_text(sweep: &ContactSweep, settings: &[Setting]) -> String {
     };
     let friction: Vec<f64> = settings.iter().map(|s| s.friction).collect();
     format!(
-        "{} contact settings: stiffness x{}, damping x{} (on top of the stiffness's square \
-         root), friction {}",
+        "{} contact settings: sole x{}, stiffness x{}, damping x{} (on top of the stiffness's \
+         square root), friction {}",
         settings.len(),
+        span(&sweep.sole_scales),
         span(&sweep.stiffness_scales),
         span(&sweep.damping_scales),
         span(&friction)
@@ -415,8 +509,8 @@ pub(super) fn contact_sweep(
         "TMSR",
         &format!(
             "one contact setting reproduces every experiment outcome the paper reports (the \
-             compliant contact's stiffness, damping and friction, which the paper does not \
-             give, swept over {n_set} settings; at the study's lift_height of {:.1} mm; each \
+             compliant contact's stiffness, damping and friction and the sole's size, which \
+             the paper does not give, swept over {n_set} settings; at the study's lift_height of {:.1} mm; each \
              outcome at the paper's order where the file runs both)",
             h0 * 1e3
         ),
@@ -439,13 +533,17 @@ pub(super) fn contact_sweep(
         (
             "the damping scale",
             insensitive(&settings, &per_setting, |a, b| {
-                a.stiffness_scale == b.stiffness_scale && a.friction == b.friction
+                a.sole_scale == b.sole_scale
+                    && a.stiffness_scale == b.stiffness_scale
+                    && a.friction == b.friction
             }),
         ),
         (
             "the friction coefficient",
             insensitive(&settings, &per_setting, |a, b| {
-                a.stiffness_scale == b.stiffness_scale && a.damping_scale == b.damping_scale
+                a.sole_scale == b.sole_scale
+                    && a.stiffness_scale == b.stiffness_scale
+                    && a.damping_scale == b.damping_scale
             }),
         ),
     ] {
@@ -575,6 +673,7 @@ fn write_runs(
         let c = &run.sim.contact;
         for (e, o) in cfg.experiments.iter().zip(os.iter()) {
             rows.push(vec![
+                Cell::from(s.sole_scale),
                 Cell::from(s.stiffness_scale),
                 Cell::from(s.damping_scale),
                 Cell::from(s.friction),
@@ -600,6 +699,7 @@ fn write_runs(
     ctx.write_csv(
         "contact_sweep.csv",
         &[
+            "sole_scale",
             "stiffness_scale",
             "damping_scale",
             "friction",
@@ -648,6 +748,7 @@ fn write_settings(
                 None => (Cell::from(""), Cell::from("")),
             };
             vec![
+                Cell::from(s.sole_scale),
                 Cell::from(s.stiffness_scale),
                 Cell::from(s.damping_scale),
                 Cell::from(s.friction),
@@ -665,6 +766,7 @@ fn write_settings(
     ctx.write_csv(
         "contact_sweep_settings.csv",
         &[
+            "sole_scale",
             "stiffness_scale",
             "damping_scale",
             "friction",
@@ -683,19 +785,14 @@ fn write_settings(
 
 /// The stiffness scales of the grid, in its order.
 fn stiffness_scales(settings: &[Setting]) -> Vec<f64> {
-    let mut scales: Vec<f64> = Vec::new();
-    for s in settings {
-        if !scales.contains(&s.stiffness_scale) {
-            scales.push(s.stiffness_scale);
-        }
-    }
-    scales
+    distinct(settings, |s| s.stiffness_scale)
 }
 
-/// `contact_sweep.svg`, against the stiffness scale: how many paper outcomes hold (the fewest and
-/// the most over the damping and friction settings at each stiffness; with the lift height free
-/// too), and for each experiment whose outcome moves somewhere on the grid, the share of the
-/// damping and friction settings at which the paper's outcome holds.
+/// `contact_sweep.svg`, against the stiffness scale, one column per sole scale: how many paper
+/// outcomes hold (the fewest and the most over the damping and friction settings at each
+/// stiffness; with the lift height free too), and below, for each experiment whose outcome
+/// moves somewhere on that sole's grid, the share of the damping and friction settings at which
+/// the paper's outcome holds.
 fn write_figure(
     ctx: &mut StudyContext,
     cfg: &Config,
@@ -705,108 +802,139 @@ fn write_figure(
     n_paper: usize,
 ) -> Result<()> {
     let scales = stiffness_scales(settings);
-    let of_scale = |sc: f64| -> Vec<usize> {
-        (0..settings.len())
-            .filter(|&k| settings[k].stiffness_scale == sc)
-            .collect()
-    };
+    let soles = distinct(settings, |s| s.sole_scale);
     let (lo, hi) = scales
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(l, h), &s| (l.min(s), h.max(s)));
-    let per_scale = |f: &dyn Fn(&[usize]) -> Option<f64>| -> Vec<(f64, f64)> {
-        scales
-            .iter()
-            .filter_map(|&sc| f(&of_scale(sc)).map(|y| (sc, y)))
-            .collect()
-    };
-    let count = |k: usize| tallies[k].paper_holding.len() as f64;
-    let fewest = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::min));
-    let most = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::max));
-    let free = per_scale(&|ks| {
-        ks.iter()
-            .map(|&k| tallies[k].over_lift.as_ref().map(|o| o.0 as f64))
-            .collect::<Option<Vec<f64>>>()?
-            .into_iter()
-            .reduce(f64::max)
-    });
     let h0 = cfg.run.rules.lift_height;
-    let mut counts = Panel::new(
-        "Paper outcomes that hold",
-        "contact stiffness scale (dampers by its square root)",
-        "paper outcomes that hold",
-    )
-    .x_scale(Scale::Log10)
-    .x_range(lo / 1.5, hi * 1.5)
-    .y_range(0.0, n_paper as f64 + 0.5)
-    .integer_y()
-    .vline(1.0, "study's contact")
-    .paper_hline(n_paper as f64, format!("all {n_paper}"))
-    .legend_at(Corner::Auto)
-    .series(
-        Series::line_points(format!("most, at lift_height {:.1} mm", h0 * 1e3), most)
-            .color(0)
-            .marker(MARKERS[0]),
-    )
-    .series(
-        Series::line_points(format!("fewest, at lift_height {:.1} mm", h0 * 1e3), fewest)
-            .color(1)
-            .marker(MARKERS[1]),
-    );
-    if !free.is_empty() {
-        counts = counts.series(
-            Series::dashed("most, at any lift_height", free)
-                .color(2)
-                .marker(MARKERS[2]),
-        );
-    }
-    let mut shares = Panel::new(
-        "Experiments whose outcome moves",
-        "contact stiffness scale (dampers by its square root)",
-        "share of settings where the paper's outcome holds",
-    )
-    .x_scale(Scale::Log10)
-    .x_range(lo / 1.5, hi * 1.5)
-    .y_range(-0.05, 1.05)
-    .vline(1.0, "study's contact")
-    .legend_at(Corner::Outside);
-    let mut moving = 0;
-    for (i, e) in cfg.experiments.iter().enumerate() {
-        let Some(want) = e.paper_success else {
-            continue;
+    let x_label = "contact stiffness scale (dampers by its square root)";
+    let mut counts = Vec::new();
+    let mut shares = Vec::new();
+    for &sole in &soles {
+        let of = |sc: f64| -> Vec<usize> {
+            (0..settings.len())
+                .filter(|&k| settings[k].sole_scale == sole && settings[k].stiffness_scale == sc)
+                .collect()
         };
-        let holds = |k: usize| per_setting[k][i].success == want;
-        if (0..settings.len()).all(holds) || !(0..settings.len()).any(holds) {
-            continue;
-        }
-        let pts = per_scale(&|ks| {
-            Some(ks.iter().filter(|&&k| holds(k)).count() as f64 / ks.len() as f64)
+        let per_scale = |f: &dyn Fn(&[usize]) -> Option<f64>| -> Vec<(f64, f64)> {
+            scales
+                .iter()
+                .filter_map(|&sc| f(&of(sc)).map(|y| (sc, y)))
+                .collect()
+        };
+        let count = |k: usize| tallies[k].paper_holding.len() as f64;
+        let fewest = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::min));
+        let most = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::max));
+        let free = per_scale(&|ks| {
+            ks.iter()
+                .map(|&k| tallies[k].over_lift.as_ref().map(|o| o.0 as f64))
+                .collect::<Option<Vec<f64>>>()?
+                .into_iter()
+                .reduce(f64::max)
         });
-        shares = shares.series(
-            Series::line_points(e.name.clone(), pts)
-                .color(moving)
-                .marker(MARKERS[moving % MARKERS.len()]),
-        );
-        moving += 1;
+        let title = if soles.len() > 1 {
+            format!(
+                "Sole x{sole}{}: paper outcomes that hold",
+                if sole == 1.0 { " (the study's)" } else { "" }
+            )
+        } else {
+            "Paper outcomes that hold".to_string()
+        };
+        let mut panel = Panel::new(title, x_label, "paper outcomes that hold")
+            .x_scale(Scale::Log10)
+            .x_range(lo / 1.5, hi * 1.5)
+            .y_range(0.0, n_paper as f64 + 0.5)
+            .integer_y()
+            .vline(1.0, "study's contact")
+            .paper_hline(n_paper as f64, format!("all {n_paper}"))
+            .legend_at(Corner::Auto)
+            .series(
+                Series::line_points(format!("most, at lift_height {:.1} mm", h0 * 1e3), most)
+                    .color(0)
+                    .marker(MARKERS[0]),
+            )
+            .series(
+                Series::line_points(format!("fewest, at lift_height {:.1} mm", h0 * 1e3), fewest)
+                    .color(1)
+                    .marker(MARKERS[1]),
+            );
+        if !free.is_empty() {
+            panel = panel.series(
+                Series::dashed("most, at any lift_height", free)
+                    .color(2)
+                    .marker(MARKERS[2]),
+            );
+        }
+        counts.push(panel);
+        let mut panel = Panel::new(
+            if soles.len() > 1 {
+                format!("Sole x{sole}: experiments whose outcome moves")
+            } else {
+                "Experiments whose outcome moves".to_string()
+            },
+            x_label,
+            "share of settings where the paper's outcome holds",
+        )
+        .x_scale(Scale::Log10)
+        .x_range(lo / 1.5, hi * 1.5)
+        .y_range(-0.05, 1.05)
+        .vline(1.0, "study's contact")
+        .legend_at(Corner::Outside);
+        let mut moving = 0;
+        // Each experiment keeps its colour and shape in every column.
+        for (ordinal, (i, e)) in cfg
+            .experiments
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| e.paper_success.is_some())
+            .enumerate()
+        {
+            let Some(want) = e.paper_success else {
+                continue;
+            };
+            let holds = |k: usize| per_setting[k][i].success == want;
+            let of_sole: Vec<usize> = (0..settings.len())
+                .filter(|&k| settings[k].sole_scale == sole)
+                .collect();
+            if of_sole.iter().all(|&k| holds(k)) || !of_sole.iter().any(|&k| holds(k)) {
+                continue;
+            }
+            let pts = per_scale(&|ks| {
+                Some(ks.iter().filter(|&&k| holds(k)).count() as f64 / ks.len() as f64)
+            });
+            panel = panel.series(
+                Series::line_points(e.name.clone(), pts)
+                    .color(ordinal)
+                    .marker(MARKERS[ordinal % MARKERS.len()]),
+            );
+            moving += 1;
+        }
+        shares.push((panel, moving > 0));
     }
     ctx.caption(
         "contact_sweep.svg",
-        "Left: how many of the experiment outcomes the paper reports hold when the compliant \
+        "Top: how many of the experiment outcomes the paper reports hold when the compliant \
          contact's springs are scaled (x axis; the dampers follow by the square root, keeping \
          the damping ratio), at the fewest and the most of the damping and friction settings \
          swept at each stiffness (where the two coincide, damping and friction change no \
-         count), and with the failure rules' lift_height free as well (dashed). Right: each \
-         experiment whose outcome changes somewhere on the grid, as the share of the damping \
-         and friction settings at each stiffness at which the paper's outcome holds. The paper gives none of \
-         these parameters; the vertical line is the study's contact.",
+         count), and with the failure rules' lift_height free as well (dashed); one column per \
+         sole size when several are swept. Below: each experiment whose outcome changes \
+         somewhere on that sole's grid, as the share of the damping and friction settings at \
+         each stiffness at which the paper's outcome holds. The paper gives none of these \
+         parameters; the vertical line is the study's contact.",
     );
-    let panels = if moving > 0 {
-        vec![counts, shares]
+    let cols = soles.len();
+    let with_shares = shares.iter().any(|s| s.1);
+    let mut panels = counts;
+    if with_shares {
+        panels.extend(shares.into_iter().map(|s| s.0));
+    }
+    // The shares' legends sit outside their panels: room for the names.
+    let (width, rows) = if with_shares {
+        (760 * cols as u32, 2)
     } else {
-        vec![counts]
+        (560 * cols as u32, 1)
     };
-    let cols = panels.len();
-    // The second panel's legend sits outside it: room for the names.
-    let width = 560 + 760 * (cols as u32 - 1);
     ctx.write_figure(
         "contact_sweep.svg",
         &Figure::grid(
@@ -814,7 +942,7 @@ fn write_figure(
             cols,
             panels,
         )
-        .size(width, 460),
+        .size(width, 440 * rows + 40),
     )
 }
 
@@ -833,6 +961,7 @@ mod tests {
             stiffness_scales: vec![0.25, 4.0],
             damping_scales: vec![1.0, 2.0],
             friction: vec![],
+            sole_scales: vec![1.0],
         };
         let grid = sweep.settings(0.8);
         assert_eq!(grid.len(), 4);
@@ -902,11 +1031,12 @@ mod tests {
             stiffness_scales: vec![0.1, 1.0, 10.0],
             damping_scales: vec![1.0],
             friction: vec![0.5, 0.8, 1.2],
+            sole_scales: vec![1.0],
         };
         let s = sweep.settings(0.8);
         let grid = grid_text(&sweep, &s);
         assert!(
-            grid.starts_with("9 contact settings: stiffness x0.1-10, damping x1 "),
+            grid.starts_with("9 contact settings: sole x1, stiffness x0.1-10, damping x1 "),
             "{grid}"
         );
         // Indices 0-2 are stiffness x0.1, 3-5 x1, 6-8 x10 (friction fastest).
@@ -938,6 +1068,57 @@ mod tests {
         assert_eq!(
             subset_text(&s, &[1, 2]),
             "stiffness x1, x10 (none at stiffness x0.1)"
+        );
+    }
+
+    #[test]
+    fn the_sole_scales_about_its_frame_and_groups_the_prose() {
+        let sweep = ContactSweep {
+            enabled: true,
+            stiffness_scales: vec![0.3, 1.0],
+            damping_scales: vec![1.0],
+            friction: vec![],
+            sole_scales: vec![1.0, 1.5],
+        };
+        let grid = sweep.settings(0.8);
+        assert_eq!(grid.len(), 4);
+        let base = ContactSettings::default();
+        let c = grid[2].apply(&base);
+        assert_eq!(grid[2].sole_scale, 1.5);
+        assert_eq!(c.sole_front, 1.5 * base.sole_front);
+        assert_eq!(c.sole_back, 1.5 * base.sole_back);
+        assert_eq!(c.sole_half_width, 1.5 * base.sole_half_width);
+        assert_eq!(c.normal_stiffness, 0.3 * base.normal_stiffness);
+        assert_eq!(
+            grid.iter().filter(|s| s.is_study(0.8)).count(),
+            1,
+            "only sole x1 at stiffness x1"
+        );
+        // Settings: 0 (sole 1, x0.3), 1 (sole 1, x1), 2 (sole 1.5, x0.3), 3 (sole 1.5, x1).
+        assert_eq!(
+            subset_text(&grid, &[1, 2, 3]),
+            "sole x1: stiffness x1 (none at stiffness x0.3); sole x1.5: every setting"
+        );
+        assert_eq!(
+            subset_text(&grid, &[2]),
+            "sole x1.5: stiffness x0.3 (none at stiffness x1) (none with sole x1)"
+        );
+        // A damping scale at which every friction holds is one item.
+        let pairs = ContactSweep {
+            enabled: true,
+            stiffness_scales: vec![1.0],
+            damping_scales: vec![1.0, 2.0],
+            friction: vec![0.5, 0.8],
+            sole_scales: vec![1.0],
+        };
+        let grid = pairs.settings(0.8);
+        assert_eq!(
+            subset_text(&grid, &[2, 3]),
+            "stiffness x1 with damping x2 (every friction)"
+        );
+        assert_eq!(
+            subset_text(&grid, &[0, 2, 3]),
+            "stiffness x1 with damping x1 and friction 0.5 or damping x2 (every friction)"
         );
     }
 }
