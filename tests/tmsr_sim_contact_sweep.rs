@@ -4,32 +4,11 @@
 //! grid is an error that names the key before anything is written.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// The shipped study file with its URDF made absolute and `edit` applied, run quick into
-/// `dir/out`; returns the study's output folder.
-fn quick_study(dir: &Path, edit: impl FnOnce(String) -> String) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
-    let urdf = root.join("studies/models/humanoid34.urdf");
-    text = text.replace(
-        "urdf = \"models/humanoid34.urdf\"",
-        &format!("urdf = {:?}", urdf.to_str().unwrap()),
-    );
-    std::fs::create_dir_all(dir).unwrap();
-    let file = dir.join("tmsr_sim.toml");
-    std::fs::write(&file, edit(text)).unwrap();
-    let opts = stance::study::RunOptions {
-        out: dir.join("out"),
-        quick: true,
-        jobs: Some(2),
-        fresh: true,
-        progress: false,
-    };
-    let outcomes = stance::study::run_files(&[file], &opts).unwrap();
-    assert!(outcomes[0].error.is_none(), "{:?}", outcomes[0].error);
-    dir.join("out/tmsr_sim")
-}
+#[path = "common/tmsr_sim_quick.rs"]
+mod tmsr_sim_quick;
+use tmsr_sim_quick::quick_study;
 
 /// A CSV file's rows as column -> value maps.
 fn rows(file: &Path) -> Vec<BTreeMap<String, String>> {

@@ -6,6 +6,9 @@ use stance::humanoid::closed_loop::LiftThreshold;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+#[path = "common/tmsr_sim_quick.rs"]
+mod tmsr_sim_quick;
+
 /// The positions of the named columns in a CSV file's header.
 fn columns<R: std::io::Read, const N: usize>(
     r: &mut csv::Reader<R>,
@@ -19,40 +22,23 @@ fn columns<R: std::io::Read, const N: usize>(
     })
 }
 
-/// The shipped study file with its URDF made absolute, `lift_height` replaced when given and
-/// `edit` applied, run quick into `dir/out`; returns the study's output folder.
+/// The shipped study file with `lift_height` replaced when given and `edit` applied, run quick
+/// into `dir/out`; returns the study's output folder.
 fn quick_study(
     dir: &Path,
     lift_height: Option<f64>,
     edit: impl FnOnce(String) -> String,
 ) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
-    let urdf = root.join("studies/models/humanoid34.urdf");
-    text = text.replace(
-        "urdf = \"models/humanoid34.urdf\"",
-        &format!("urdf = {:?}", urdf.to_str().unwrap()),
-    );
-    assert!(
-        text.contains("lift_height = 0.005 "),
-        "the study's lift height moved"
-    );
-    if let Some(h) = lift_height {
-        text = text.replace("lift_height = 0.005 ", &format!("lift_height = {h:e} "));
-    }
-    std::fs::create_dir_all(dir).unwrap();
-    let file = dir.join("tmsr_sim.toml");
-    std::fs::write(&file, edit(text)).unwrap();
-    let opts = stance::study::RunOptions {
-        out: dir.join("out"),
-        quick: true,
-        jobs: Some(2),
-        fresh: true,
-        progress: false,
-    };
-    let outcomes = stance::study::run_files(&[file], &opts).unwrap();
-    assert!(outcomes[0].error.is_none(), "{:?}", outcomes[0].error);
-    dir.join("out/tmsr_sim")
+    tmsr_sim_quick::quick_study(dir, |mut text| {
+        assert!(
+            text.contains("lift_height = 0.005 "),
+            "the study's lift height moved"
+        );
+        if let Some(h) = lift_height {
+            text = text.replace("lift_height = 0.005 ", &format!("lift_height = {h:e} "));
+        }
+        edit(text)
+    })
 }
 
 /// The quick study at `lift_height` (the file's when None) into `dir/out`; returns

@@ -660,6 +660,28 @@ fn holds_text(what: &str, settings: &[Setting], at: &[usize], grid: &str) -> Str
     )
 }
 
+/// The columns that name a setting, first in both tables.
+const SETTING_COLUMNS: [&str; 6] = [
+    "sole_scale",
+    "stiffness_scale",
+    "damping_scale",
+    "friction",
+    "normal_stiffness_N_per_m",
+    "normal_damping_N_s_per_m",
+];
+
+/// A setting's [`SETTING_COLUMNS`]; `c` is the contact it gives.
+fn setting_cells(s: &Setting, c: &ContactSettings) -> Vec<Cell> {
+    vec![
+        Cell::from(s.sole_scale),
+        Cell::from(s.stiffness_scale),
+        Cell::from(s.damping_scale),
+        Cell::from(s.friction),
+        Cell::from(c.normal_stiffness),
+        Cell::from(c.normal_damping),
+    ]
+}
+
 /// `contact_sweep.csv`: one row per setting and experiment.
 fn write_runs(
     ctx: &mut StudyContext,
@@ -672,13 +694,8 @@ fn write_runs(
     for ((s, run), os) in settings.iter().zip(runs).zip(per_setting) {
         let c = &run.sim.contact;
         for (e, o) in cfg.experiments.iter().zip(os.iter()) {
-            rows.push(vec![
-                Cell::from(s.sole_scale),
-                Cell::from(s.stiffness_scale),
-                Cell::from(s.damping_scale),
-                Cell::from(s.friction),
-                Cell::from(c.normal_stiffness),
-                Cell::from(c.normal_damping),
+            let mut row = setting_cells(s, c);
+            row.extend([
                 Cell::from(e.name.as_str()),
                 Cell::from(match experiment_claim_kind(cfg, e) {
                     ClaimKind::Paper => "paper",
@@ -694,28 +711,27 @@ fn write_runs(
                     .map_or(Cell::from(""), |p| Cell::from(p == o.success)),
                 Cell::from(fails_before_motion(e, o)),
             ]);
+            rows.push(row);
         }
     }
     ctx.write_csv(
         "contact_sweep.csv",
         &[
-            "sole_scale",
-            "stiffness_scale",
-            "damping_scale",
-            "friction",
-            "normal_stiffness_N_per_m",
-            "normal_damping_N_s_per_m",
-            "experiment",
-            "claim_kind",
-            "paper_outcome",
-            "outcome",
-            "failure",
-            "failure_time_s",
-            "peak_foot_force_N",
-            "succeeds_from_lift_height_m",
-            "paper_outcome_holds",
-            "fails_before_motion",
-        ],
+            SETTING_COLUMNS.as_slice(),
+            &[
+                "experiment",
+                "claim_kind",
+                "paper_outcome",
+                "outcome",
+                "failure",
+                "failure_time_s",
+                "peak_foot_force_N",
+                "succeeds_from_lift_height_m",
+                "paper_outcome_holds",
+                "fails_before_motion",
+            ],
+        ]
+        .concat(),
         &rows,
     )
 }
@@ -747,38 +763,32 @@ fn write_settings(
                 ),
                 None => (Cell::from(""), Cell::from("")),
             };
-            vec![
-                Cell::from(s.sole_scale),
-                Cell::from(s.stiffness_scale),
-                Cell::from(s.damping_scale),
-                Cell::from(s.friction),
-                Cell::from(c.normal_stiffness),
-                Cell::from(c.normal_damping),
+            let mut row = setting_cells(s, c);
+            row.extend([
                 Cell::from(t.paper_holding.len()),
                 Cell::from(n_paper),
                 Cell::from(t.comparisons_holding.len()),
                 Cell::from(n_comparisons),
                 most,
                 at,
-            ]
+            ]);
+            row
         })
         .collect();
     ctx.write_csv(
         "contact_sweep_settings.csv",
         &[
-            "sole_scale",
-            "stiffness_scale",
-            "damping_scale",
-            "friction",
-            "normal_stiffness_N_per_m",
-            "normal_damping_N_s_per_m",
-            "paper_outcomes_holding",
-            "paper_outcomes",
-            "comparisons_holding",
-            "comparisons",
-            "most_paper_outcomes_over_lift_heights",
-            "at_lift_heights",
-        ],
+            SETTING_COLUMNS.as_slice(),
+            &[
+                "paper_outcomes_holding",
+                "paper_outcomes",
+                "comparisons_holding",
+                "comparisons",
+                "most_paper_outcomes_over_lift_heights",
+                "at_lift_heights",
+            ],
+        ]
+        .concat(),
         &rows,
     )
 }
