@@ -410,6 +410,9 @@ pub fn run(ctx: &mut StudyContext, cfg: &Config) -> Result<()> {
     }
     check_names(cfg)?;
     check_snapshots(cfg)?;
+    if let Some(c) = cfg.contact_sweep.as_ref().filter(|c| c.enabled) {
+        c.check(cfg.experiments.len())?;
+    }
     let loaded = load_model(&urdf, &cfg.model, &cfg.linearize)?;
     let models = reduced_models(cfg, &loaded)?;
     let (robot, lin) = (&loaded.robot, &loaded.lin);

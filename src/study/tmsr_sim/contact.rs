@@ -52,6 +52,9 @@ fn unit() -> Vec<f64> {
     vec![1.0]
 }
 
+/// More runs than this in one sweep is a mistyped grid, not a study (the shipped one is 2700).
+const MAX_RUNS: usize = 100_000;
+
 /// One point of the grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Setting {
@@ -95,6 +98,23 @@ impl Setting {
 }
 
 impl ContactSweep {
+    /// Refuses a grid of more than [`MAX_RUNS`] runs of `experiments` experiments, before any
+    /// run.
+    pub(super) fn check(&self, experiments: usize) -> Result<()> {
+        let n = self.sole_scales.len()
+            * self.stiffness_scales.len()
+            * self.damping_scales.len()
+            * self.friction.len().max(1);
+        if n.saturating_mul(experiments) > MAX_RUNS {
+            anyhow::bail!(
+                "[contact_sweep]: {n} settings x {experiments} experiments is more than \
+                 {MAX_RUNS} runs; shorten sole_scales, stiffness_scales, damping_scales or \
+                 friction"
+            );
+        }
+        Ok(())
+    }
+
     /// The grid, the sole slowest, then stiffness and damping, friction fastest; `friction0` is
     /// the study's coefficient.
     pub(super) fn settings(&self, friction0: f64) -> Vec<Setting> {
@@ -510,8 +530,8 @@ pub(super) fn contact_sweep(
         &format!(
             "one contact setting reproduces every experiment outcome the paper reports (the \
              compliant contact's stiffness, damping and friction and the sole's size, which \
-             the paper does not give, swept over {n_set} settings; at the study's lift_height of {:.1} mm; each \
-             outcome at the paper's order where the file runs both)",
+             the paper does not give, swept over {n_set} settings; at the study's lift_height \
+             of {:.1} mm; each outcome at the paper's order where the file runs both)",
             h0 * 1e3
         ),
         format!("all {n}"),
@@ -1129,6 +1149,25 @@ mod tests {
         assert_eq!(
             subset_text(&grid, &[0, 2, 3]),
             "stiffness x1 with damping x1 and friction 0.5 or damping x2 (every friction)"
+        );
+    }
+
+    #[test]
+    fn a_grid_of_more_runs_than_the_cap_is_refused() {
+        let grid = |n: usize| ContactSweep {
+            enabled: true,
+            stiffness_scales: vec![1.0; n],
+            damping_scales: vec![1.0; 10],
+            friction: vec![],
+            sole_scales: vec![1.0; 10],
+        };
+        // 100 n settings of 15 experiments.
+        assert!(grid(66).check(15).is_ok());
+        let err = grid(67).check(15).unwrap_err().to_string();
+        assert!(
+            err.contains("[contact_sweep]: 6700 settings x 15 experiments")
+                && err.contains("stiffness_scales"),
+            "{err}"
         );
     }
 }
