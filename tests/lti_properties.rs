@@ -402,7 +402,8 @@ fn tmsr_with_a_task_output_iterates_until_the_full_loop_is_stable() {
 
 /// Issue 12, item 7: MSR on random stabilisable systems of 400 and 600 states, with a quarter
 /// as many inputs as states and a tenth as many outputs (about half the poles unstable). In
-/// release this takes one to five minutes per system, so it is not part of `make test`:
+/// release the two take about two minutes with the rounding check's reruns (106 s on
+/// 2026-12-22), so it is not part of `make test`:
 /// `cargo test --release --test lti_properties -- --ignored`.
 #[test]
 #[ignore = "minutes: run with --release -- --ignored"]
