@@ -449,7 +449,7 @@ pub fn qp_solve(
     }
     let hessian = a.llt(faer::Side::Lower).map_err(|_| {
         HumanoidError::Numerics(
-            "QP Hessian is not positive definite (a non-finite state, or all weights zero)".into(),
+            "QP Hessian is not positive definite (a blown-up state, or all weights zero)".into(),
         )
     })?;
     hessian.solve_in_place(b.as_mut());

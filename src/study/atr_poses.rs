@@ -55,7 +55,7 @@ pub struct Sweep {
 #[serde(deny_unknown_fields)]
 pub struct FootSizeCheck {
     /// Factors on the study's `foot` and `rot` (the paper's foot is 1).
-    #[serde(deserialize_with = "super::config::value::nonempty_nonneg")]
+    #[serde(deserialize_with = "super::config::value::nonempty_positive")]
     pub scales: Vec<f64>,
 }
 
@@ -2754,6 +2754,11 @@ mod tests {
         assert_eq!((big.foot, big.rot), ([-0.1, 0.4], [-0.08, 0.36]));
         assert!(big.validate().is_ok());
         assert!(scaled_foot(&s, 0.0).validate().is_err());
+        // A scale of 0 or below is refused where it is read, so the error names its line.
+        for bad in ["scales = [1.0, 0.0]", "scales = [-1.0]", "scales = []"] {
+            assert!(toml::from_str::<FootSizeCheck>(bad).is_err(), "{bad}");
+        }
+        assert!(toml::from_str::<FootSizeCheck>("scales = [0.5, 4.0]").is_ok());
     }
 
     #[test]

@@ -1178,17 +1178,30 @@ fn experiment_index(cfg: &Config, c: &Comparison, name: &str) -> Result<usize> {
         .with_context(|| format!("comparison '{}' names unknown experiment '{name}'", c.id))
 }
 
+/// A comparison's experiments as (index into `cfg.experiments`, the outcome it wants): those
+/// that must succeed, then those that must fail.
+fn comparison_wants(cfg: &Config, c: &Comparison) -> Result<Vec<(usize, bool)>> {
+    let succeed = c.succeed.iter().map(|n| (n, true));
+    let fail = c.fail.iter().map(|n| (n, false));
+    succeed
+        .chain(fail)
+        .map(|(n, want)| Ok((experiment_index(cfg, c, n)?, want)))
+        .collect()
+}
+
 /// The paper's statements that compare experiments.
 fn comparison_claims(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome]) -> Result<()> {
     for c in &cfg.comparisons {
         let mut ours = Vec::new();
         let mut holds = true;
-        for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
-            for n in names {
-                let ok = outcomes[experiment_index(cfg, c, n)?].success;
-                holds &= ok == want;
-                ours.push(format!("{n}: {}", if ok { "succeeds" } else { "fails" }));
-            }
+        for (i, want) in comparison_wants(cfg, c)? {
+            let ok = outcomes[i].success;
+            holds &= ok == want;
+            ours.push(format!(
+                "{}: {}",
+                cfg.experiments[i].name,
+                if ok { "succeeds" } else { "fails" }
+            ));
         }
         let paper: Vec<String> = c
             .succeed

@@ -1,12 +1,12 @@
 //! `[contact_sweep]`: every experiment again on a grid of the compliant contact's parameters
-//! (spring stiffness, damping, friction), which the paper does not give: the study's values are
-//! docs/conventions.md's. Says on which settings each paper outcome, each comparison and all
+//! (sole size, spring stiffness, damping, friction), which the paper does not give: the study's
+//! values are docs/conventions.md's. Says on which settings each paper outcome, each comparison and all
 //! paper outcomes at once hold, at the study's `lift_height` and, when `[lift_sweep]` judged the
 //! runs to their horizons, at any lift height.
 
 use super::{
-    Config, Experiment, Point, StudyContext, controller_name, experiment_claim_kind,
-    experiment_index, lift, motion_window, outcome_word, run_experiments,
+    Config, Experiment, Point, StudyContext, comparison_wants, controller_name,
+    experiment_claim_kind, lift, motion_window, outcome_word, run_experiments,
 };
 use crate::humanoid::closed_loop::{Failure, LiftThreshold, Outcome, Plant, RunSettings};
 use crate::humanoid::lift_sweep::{LiftRange, best};
@@ -448,16 +448,11 @@ pub(super) fn contact_sweep(
         .filter(|(_, e)| experiment_claim_kind(cfg, e) == ClaimKind::Paper)
         .filter_map(|(i, e)| e.paper_success.map(|p| (i, p)))
         .collect();
-    let mut comparisons = Vec::new();
-    for c in &cfg.comparisons {
-        let mut wanted = Vec::new();
-        for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
-            for n in names {
-                wanted.push((experiment_index(cfg, c, n)?, want));
-            }
-        }
-        comparisons.push(wanted);
-    }
+    let comparisons = cfg
+        .comparisons
+        .iter()
+        .map(|c| comparison_wants(cfg, c))
+        .collect::<Result<Vec<_>>>()?;
     let as_runs = |os: &[Outcome]| -> Vec<Run> {
         os.iter()
             .map(|o| Run {

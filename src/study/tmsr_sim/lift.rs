@@ -5,7 +5,7 @@
 //! interval of heights.
 
 use super::{
-    Config, StudyContext, controller_name, experiment_claim_kind, experiment_index, paper_push,
+    Config, StudyContext, comparison_wants, controller_name, experiment_claim_kind, paper_push,
     push_list,
 };
 use crate::humanoid::closed_loop::{ControllerKind, LiftRule, LiftThreshold, Outcome, RunSettings};
@@ -168,15 +168,9 @@ pub(super) fn report(ctx: &mut StudyContext, cfg: &Config, outcomes: &[Outcome])
         });
     }
     for c in &cfg.comparisons {
-        let mut wanted = Vec::new();
-        for (names, want) in [(&c.succeed, true), (&c.fail, false)] {
-            for n in names {
-                wanted.push((
-                    threshold(cfg, &outcomes[experiment_index(cfg, c, n)?]),
-                    want,
-                ));
-            }
-        }
+        let wanted = comparison_wants(cfg, c)?
+            .into_iter()
+            .map(|(i, want)| (threshold(cfg, &outcomes[i]), want));
         let range = LiftRange::all_of(wanted);
         if let Some(r) = range {
             ctx.explain(
