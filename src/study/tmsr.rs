@@ -773,35 +773,48 @@ fn tols_of(r: &TaskResult) -> &[Criterion] {
 /// Our r_min as the claims show it: the number when decided, otherwise "undecided" with the
 /// r_min of the smallest pole tolerance (else stability margin) that decides this task.
 fn shown_r_min(r: &TaskResult, tol: f64) -> String {
+    match undecided_r_min(r) {
+        None => r.r_min.map_or("none".to_string(), |k| k.to_string()),
+        Some((why, alt)) => format!("undecided at pole_tol = {} ({why}); {alt}", sci(tol)),
+    }
+}
+
+/// The same answer in a list of tasks (the tolerance named once for the whole list): the
+/// number when decided, else `undecided (why; what decides it)`.
+fn shown_r_min_short(r: &TaskResult) -> String {
+    match undecided_r_min(r) {
+        None => r.r_min.map_or("none".to_string(), |k| k.to_string()),
+        Some((why, alt)) => format!("undecided ({why}; {alt})"),
+    }
+}
+
+/// For an r_min that is found but not decided: why not, and which configured pole_tol or
+/// stability margin decides it (the smallest that does).
+fn undecided_r_min(r: &TaskResult) -> Option<(String, String)> {
     let smallest = |list: &[Criterion]| {
         list.iter()
             .filter(|c| c.settled())
             .min_by(|x, y| x.value.total_cmp(&y.value))
             .map(|c| (c.value, c.r_min.unwrap_or(0)))
     };
-    match (r.r_min, r.decided) {
-        (None, _) => "none".to_string(),
-        (Some(k), true) => k.to_string(),
-        (Some(k), false) => {
-            let alt = if let Some((t, rm)) = smallest(&r.tols) {
-                format!("r_min = {rm} at pole_tol = {} (decided)", sci(t))
-            } else if let Some((m, rm)) = smallest(&r.margins) {
-                format!("r_min = {rm} at stability margin {} (decided)", sci(m))
-            } else {
-                "no configured pole_tol or margin decides it".to_string()
-            };
-            let why = if r.decided_by_bounds {
-                format!(
-                    "its bounds prove {k}, but reruns on rounding-level perturbations of A give \
-                     {} ('?': not decided by the rerun's own bounds)",
-                    reruns_cell(&r.reruns)
-                )
-            } else {
-                format!("rounding picks {k}")
-            };
-            format!("undecided at pole_tol = {} ({why}); {alt}", sci(tol))
-        }
-    }
+    let k = r.r_min.filter(|_| !r.decided)?;
+    let alt = if let Some((t, rm)) = smallest(&r.tols) {
+        format!("r_min = {rm} at pole_tol = {} (decided)", sci(t))
+    } else if let Some((m, rm)) = smallest(&r.margins) {
+        format!("r_min = {rm} at stability margin {} (decided)", sci(m))
+    } else {
+        "no configured pole_tol or margin decides it".to_string()
+    };
+    let why = if r.decided_by_bounds {
+        format!(
+            "its bounds prove {k}, but reruns on rounding-level perturbations of A give {} \
+             ('?': not decided by the rerun's own bounds)",
+            reruns_cell(&r.reruns)
+        )
+    } else {
+        format!("rounding picks {k}")
+    };
+    Some((why, alt))
 }
 
 fn add_claims(
@@ -1021,10 +1034,20 @@ fn add_paper_claims(
                 .map(|t| paper.r_min.get(t).map_or("?".into(), |v| v.to_string()))
                 .collect::<Vec<_>>()
                 .join(" < "),
-            seq.iter()
-                .map(|r| r.map_or("not run".to_string(), |r| shown_r_min(r, tol)))
-                .collect::<Vec<_>>()
-                .join(", "),
+            format!(
+                "at pole_tol = {}: {}",
+                sci(tol),
+                paper
+                    .order
+                    .iter()
+                    .zip(&seq)
+                    .map(|(t, r)| format!(
+                        "{t} {}",
+                        r.map_or("not run".to_string(), |r| shown_r_min_short(r))
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             if all_decided {
                 Verdict::from_bool(increasing)
             } else {
@@ -1175,5 +1198,61 @@ mod tests {
             "14 14?"
         );
         assert_eq!(reruns_cell(&[rerun(None, false)]), "none");
+    }
+
+    #[test]
+    fn an_undecided_r_min_names_what_decides_it_in_both_forms() {
+        let criterion = |value, r_min, decided| Criterion {
+            value,
+            r_min,
+            decided,
+            reruns: Vec::new(),
+        };
+        let mut r = TaskResult {
+            task: "com".into(),
+            outputs: 3,
+            r_min: Some(27),
+            error: None,
+            hsv: Vec::new(),
+            abscissa: Vec::new(),
+            abscissa_bound: Vec::new(),
+            decided: false,
+            decided_by_bounds: false,
+            reruns: Vec::new(),
+            at_r_min: None,
+            below_r_min: None,
+            margins: vec![criterion(1e-6, Some(15), true)],
+            // The smallest settled tolerance is the one named; an undecided one is skipped.
+            tols: vec![
+                criterion(3e-9, Some(20), false),
+                criterion(1e-7, Some(14), true),
+                criterion(1e-8, Some(14), true),
+            ],
+            seconds: 0.0,
+        };
+        assert_eq!(
+            shown_r_min(&r, 1e-9),
+            "undecided at pole_tol = 1e-9 (rounding picks 27); r_min = 14 at pole_tol = 1e-8 \
+             (decided)"
+        );
+        assert_eq!(
+            shown_r_min_short(&r),
+            "undecided (rounding picks 27; r_min = 14 at pole_tol = 1e-8 (decided))"
+        );
+        r.tols.clear();
+        assert_eq!(
+            shown_r_min_short(&r),
+            "undecided (rounding picks 27; r_min = 15 at stability margin 1e-6 (decided))"
+        );
+        r.margins.clear();
+        assert_eq!(
+            shown_r_min_short(&r),
+            "undecided (rounding picks 27; no configured pole_tol or margin decides it)"
+        );
+        r.decided = true;
+        assert_eq!(shown_r_min(&r, 1e-9), "27");
+        assert_eq!(shown_r_min_short(&r), "27");
+        r.r_min = None;
+        assert_eq!(shown_r_min_short(&r), "none");
     }
 }
