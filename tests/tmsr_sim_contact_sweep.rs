@@ -1,7 +1,8 @@
 //! `tmsr_sim`'s `[contact_sweep]` end to end: at the study's own contact it repeats the
 //! experiments run for run; at another setting it gives what the study gives with those springs
-//! and dampers written into `[run.sim.contact]`; its tally agrees with the claims; and a bad
-//! grid is an error that names the key before anything is written.
+//! and dampers written into `[run.sim.contact]`; its tally agrees with the claims; its
+//! integrator check reruns the study's reference runs at the study's contact; and a bad grid is
+//! an error that names the key before anything is written.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -134,6 +135,91 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
         "{standing} runs fail standing: {why}"
     );
 
+    // The integrator check reruns each sole and stiffness once (damping x1, friction 0.8) under
+    // the explicit 0.1 ms step. At the study's own contact those are [integrator_check]'s
+    // reference runs, run for run, and its study-step columns are the sweep's own runs.
+    let check = rows(&sim.join("contact_sweep_integrator_check.csv"));
+    assert_eq!(
+        check.len(),
+        6 * 15,
+        "two soles x three stiffnesses x 15 experiments"
+    );
+    let reference: BTreeMap<String, [String; 2]> =
+        rows(&sim.join("integrator_check_experiments.csv"))
+            .into_iter()
+            .filter(|r| r["rule"] == "edge")
+            .map(|r| {
+                let key = [
+                    r["reference_outcome"].clone(),
+                    r["reference_failure_time_s"].clone(),
+                ];
+                (r["experiment"].clone(), key)
+            })
+            .collect();
+    let at_own: BTreeMap<String, [String; 2]> = check
+        .iter()
+        .filter(|r| r["sole_scale"] == "1.0" && r["stiffness_scale"] == "1.0")
+        .map(|r| {
+            let key = [
+                r["reference_outcome"].clone(),
+                r["reference_failure_time_s"].clone(),
+            ];
+            (r["experiment"].clone(), key)
+        })
+        .collect();
+    assert_eq!(
+        at_own, reference,
+        "the study's contact under the reference step"
+    );
+    for r in &check {
+        let swept_run = all
+            .iter()
+            .find(|a| {
+                [
+                    "sole_scale",
+                    "stiffness_scale",
+                    "damping_scale",
+                    "friction",
+                    "experiment",
+                ]
+                .iter()
+                .all(|k| a[*k] == r[*k])
+            })
+            .expect("every checked run is a run of the sweep");
+        assert_eq!(r["outcome"], swept_run["outcome"], "{r:?}");
+        assert_eq!(r["fails_before_motion"], swept_run["fails_before_motion"]);
+        assert_eq!(
+            r["same_outcome"] == "true",
+            r["outcome"] == r["reference_outcome"]
+        );
+    }
+    let differ = check
+        .iter()
+        .filter(|r| r["same_outcome"] == "false")
+        .count();
+    let check_claim = claims
+        .iter()
+        .find(|c| c["id"] == "tmsr_sim_contact_sweep_integrator")
+        .expect("the check's claim");
+    assert_eq!(
+        check_claim["verdict"] == "reproduced",
+        differ == 0,
+        "{check_claim}"
+    );
+    if differ > 0 {
+        assert!(
+            check_claim["ours"]
+                .as_str()
+                .unwrap()
+                .starts_with(&format!("{differ} of 90 differ")),
+            "{check_claim}"
+        );
+        assert!(
+            why.contains("there an outcome is the integrator's"),
+            "{why}"
+        );
+    }
+
     // The (sole x1.5, stiffness x3) setting is the study with that sole, those springs and
     // those dampers in [run.sim.contact].
     let damping = 400.0 * 3.0f64.sqrt();
@@ -190,6 +276,14 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
         ("damping_scales = [-1.0]", "finite numbers >= 0"),
         ("friction = [0.8, -0.1]", "finite numbers >= 0"),
         ("sole_scales = [0.0]", "finite numbers > 0"),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 0.0 }",
+            "expected a finite number > 0",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\" }",
+            "missing field `dt`",
+        ),
     ] {
         let key = bad.split(' ').next().unwrap();
         // The key inside [contact_sweep] (`friction` is a [run.sim.contact] key too).

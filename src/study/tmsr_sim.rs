@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 mod contact;
+mod contact_check;
 mod lift;
 pub use contact::ContactSweep;
 pub use lift::LiftSweep;
@@ -397,8 +398,11 @@ pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
             stages.push(super::Stage::first("integrator_check_push_bounds"));
         }
     }
-    if cfg.contact_sweep.as_ref().is_some_and(|c| c.enabled) {
+    if let Some(c) = cfg.contact_sweep.as_ref().filter(|c| c.enabled) {
         stages.push(super::Stage::first("contact_sweep"));
+        if c.integrator_check.is_some() {
+            stages.push(super::Stage::first("contact_sweep_integrator_check"));
+        }
     }
     Ok(stages)
 }

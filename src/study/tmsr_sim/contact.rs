@@ -5,12 +5,12 @@
 //! runs to their horizons, at any lift height.
 
 use super::{
-    Config, Experiment, Point, StudyContext, comparison_wants, controller_name,
+    Config, Experiment, Point, StudyContext, comparison_wants, contact_check, controller_name,
     experiment_claim_kind, lift, motion_window, outcome_word, run_experiments,
 };
 use crate::humanoid::closed_loop::{Failure, LiftThreshold, Outcome, Plant, RunSettings};
 use crate::humanoid::lift_sweep::{LiftRange, best};
-use crate::humanoid::sim::ContactSettings;
+use crate::humanoid::sim::{ContactSettings, Integrator};
 use crate::report::plot::{Corner, Figure, MARKERS, Panel, Scale, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use anyhow::Result;
@@ -46,6 +46,21 @@ pub struct ContactSweep {
         deserialize_with = "crate::serde_checks::nonempty_positive"
     )]
     pub sole_scales: Vec<f64>,
+    /// Every sole and stiffness of the grid again under this reference integrator and step,
+    /// at damping x1 and the study's friction (each the grid's first when the grid lacks it):
+    /// `[integrator_check]` checks the study's step at the study's own contact only.
+    #[serde(default)]
+    pub integrator_check: Option<StepReference>,
+}
+
+/// `integrator_check = { integrator = "explicit", dt = 1e-4 }`: the reference step.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepReference {
+    pub integrator: Integrator,
+    /// The reference's step (s).
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
+    pub dt: f64,
 }
 
 fn unit() -> Vec<f64> {
@@ -144,7 +159,7 @@ impl ContactSweep {
 
 /// Whether a run failed before its motion started: standing on the contact under its
 /// controller alone.
-fn fails_before_motion(e: &Experiment, o: &Outcome) -> bool {
+pub(super) fn fails_before_motion(e: &Experiment, o: &Outcome) -> bool {
     match (o.failure_time, motion_window(&e.motion)) {
         (Some(t), Some((start, _, _))) => t < start,
         _ => false,
@@ -476,6 +491,20 @@ pub(super) fn contact_sweep(
         comparisons.len(),
     )?;
     write_figure(ctx, cfg, &settings, &tallies, &per_setting, paper.len())?;
+    let checked = match &sweep.integrator_check {
+        Some(reference) => Some(contact_check::run(
+            ctx,
+            cfg,
+            reference,
+            &settings,
+            &runs,
+            &per_setting,
+            points,
+            (plant, models),
+            friction0,
+        )?),
+        None => None,
+    };
 
     let grid = grid_text(sweep, &settings);
     let n_set = settings.len();
@@ -583,12 +612,56 @@ pub(super) fn contact_sweep(
     }
     let standing = standing_failures(cfg, &settings, &per_setting);
     if !standing.is_empty() {
+        let reference = match &checked {
+            Some(c) if c.standing.0 > 0 => format!(
+                " Under the reference step ({}), {} of the {} such runs it reran fail before \
+                 their motion too (tmsr_sim_contact_sweep_integrator).",
+                c.reference, c.standing.1, c.standing.0
+            ),
+            _ => String::new(),
+        };
         claim.explain(&format!(
             "Some runs fail before their motion starts, standing on the contact under their \
-             controller alone: {}. The controllers are designed on rigid feet; these are \
-             failures to stand on so compliant a contact, not to recover from the push, swing \
-             or rock (fails_before_motion in contact_sweep.csv).",
+             controller alone: {}. These are failures to stand, not to recover from the push, \
+             swing or rock (fails_before_motion in contact_sweep.csv).{reference}",
             standing.join("; ")
+        ));
+    }
+    if let Some(c) = checked
+        .as_ref()
+        .filter(|c| c.pairs.iter().any(|p| p.differ > 0))
+    {
+        let trusted: Vec<usize> = (0..n_set).filter(|&k| c.trusted(&settings[k])).collect();
+        let best = trusted
+            .iter()
+            .map(|&k| tallies[k].paper_holding.len())
+            .max();
+        let over = match best {
+            Some(b) => {
+                let at: Vec<usize> = trusted
+                    .iter()
+                    .copied()
+                    .filter(|&k| tallies[k].paper_holding.len() == b)
+                    .collect();
+                format!(
+                    "On the {} settings whose sole and stiffness pass the check, at most {b} of \
+                     {n} hold together, at {}.",
+                    trusted.len(),
+                    if at.len() == trusted.len() {
+                        "every one of them".to_string()
+                    } else {
+                        subset_text(&settings, &at)
+                    }
+                )
+            }
+            None => "No setting's sole and stiffness pass the check.".to_string(),
+        };
+        claim.explain(&format!(
+            "The study's step and the reference ({}) end runs differently at {}: there an \
+             outcome is the integrator's, not the contact's \
+             (contact_sweep_integrator_check.csv). {over}",
+            c.reference,
+            contact_check::disagreement_text(&c.pairs)
         ));
     }
     // With every run judged to its horizon, the best a setting and a lift height do together.
@@ -676,7 +749,7 @@ fn holds_text(what: &str, settings: &[Setting], at: &[usize], grid: &str) -> Str
 }
 
 /// The columns that name a setting, first in both tables.
-const SETTING_COLUMNS: [&str; 6] = [
+pub(super) const SETTING_COLUMNS: [&str; 6] = [
     "sole_scale",
     "stiffness_scale",
     "damping_scale",
@@ -686,7 +759,7 @@ const SETTING_COLUMNS: [&str; 6] = [
 ];
 
 /// A setting's [`SETTING_COLUMNS`]; `c` is the contact it gives.
-fn setting_cells(s: &Setting, c: &ContactSettings) -> Vec<Cell> {
+pub(super) fn setting_cells(s: &Setting, c: &ContactSettings) -> Vec<Cell> {
     vec![
         Cell::from(s.sole_scale),
         Cell::from(s.stiffness_scale),
@@ -987,6 +1060,7 @@ mod tests {
             damping_scales: vec![1.0, 2.0],
             friction: vec![],
             sole_scales: vec![1.0],
+            integrator_check: None,
         };
         let grid = sweep.settings(0.8);
         assert_eq!(grid.len(), 4);
@@ -1057,6 +1131,7 @@ mod tests {
             damping_scales: vec![1.0],
             friction: vec![0.5, 0.8, 1.2],
             sole_scales: vec![1.0],
+            integrator_check: None,
         };
         let s = sweep.settings(0.8);
         let grid = grid_text(&sweep, &s);
@@ -1104,6 +1179,7 @@ mod tests {
             damping_scales: vec![1.0],
             friction: vec![],
             sole_scales: vec![1.0, 1.5],
+            integrator_check: None,
         };
         let grid = sweep.settings(0.8);
         assert_eq!(grid.len(), 4);
@@ -1135,6 +1211,7 @@ mod tests {
             damping_scales: vec![1.0, 2.0],
             friction: vec![0.5, 0.8],
             sole_scales: vec![1.0],
+            integrator_check: None,
         };
         let grid = pairs.settings(0.8);
         assert_eq!(
@@ -1155,6 +1232,7 @@ mod tests {
             damping_scales: vec![1.0; 10],
             friction: vec![],
             sole_scales: vec![1.0; 10],
+            integrator_check: None,
         };
         // 100 n settings of 15 experiments.
         assert!(grid(66).check(15).is_ok());
