@@ -144,28 +144,20 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
         6 * 15,
         "two soles x three stiffnesses x 15 experiments"
     );
+    let under_reference = |r: &BTreeMap<String, String>| {
+        let key = ["reference_outcome", "reference_failure_time_s"].map(|k| r[k].clone());
+        (r["experiment"].clone(), key)
+    };
     let reference: BTreeMap<String, [String; 2]> =
         rows(&sim.join("integrator_check_experiments.csv"))
-            .into_iter()
+            .iter()
             .filter(|r| r["rule"] == "edge")
-            .map(|r| {
-                let key = [
-                    r["reference_outcome"].clone(),
-                    r["reference_failure_time_s"].clone(),
-                ];
-                (r["experiment"].clone(), key)
-            })
+            .map(under_reference)
             .collect();
     let at_own: BTreeMap<String, [String; 2]> = check
         .iter()
         .filter(|r| r["sole_scale"] == "1.0" && r["stiffness_scale"] == "1.0")
-        .map(|r| {
-            let key = [
-                r["reference_outcome"].clone(),
-                r["reference_failure_time_s"].clone(),
-            ];
-            (r["experiment"].clone(), key)
-        })
+        .map(under_reference)
         .collect();
     assert_eq!(
         at_own, reference,

@@ -200,6 +200,29 @@ pub struct TaskResult {
     pub seconds: f64,
 }
 
+impl TaskResult {
+    /// A task with no answer yet.
+    fn new(task: &str, outputs: usize) -> Self {
+        TaskResult {
+            task: task.to_string(),
+            outputs,
+            r_min: None,
+            error: None,
+            hsv: Vec::new(),
+            abscissa: Vec::new(),
+            abscissa_bound: Vec::new(),
+            decided: false,
+            decided_by_bounds: false,
+            reruns: Vec::new(),
+            at_r_min: None,
+            below_r_min: None,
+            margins: Vec::new(),
+            tols: Vec::new(),
+            seconds: 0.0,
+        }
+    }
+}
+
 #[derive(Serialize)]
 struct Point<'a> {
     task: &'a str,
@@ -250,23 +273,7 @@ pub fn run_task(
             .and_then(|s| s.run(pole_tol, margin, all))
     };
     let main = run(cfg.pole_tol, cfg.stability_margin, scan_all);
-    let mut res = TaskResult {
-        task: name.to_string(),
-        outputs: sys.p(),
-        r_min: None,
-        error: None,
-        hsv: Vec::new(),
-        abscissa: Vec::new(),
-        abscissa_bound: Vec::new(),
-        decided: false,
-        decided_by_bounds: false,
-        reruns: Vec::new(),
-        at_r_min: None,
-        below_r_min: None,
-        margins: Vec::new(),
-        tols: Vec::new(),
-        seconds: 0.0,
-    };
+    let mut res = TaskResult::new(name, sys.p());
     match main {
         Ok(r) => {
             let pair = |k: usize| r.check_at(k).map(|s| (s.abscissa, s.abscissa_bound));
@@ -1209,18 +1216,7 @@ mod tests {
             reruns: Vec::new(),
         };
         let mut r = TaskResult {
-            task: "com".into(),
-            outputs: 3,
             r_min: Some(27),
-            error: None,
-            hsv: Vec::new(),
-            abscissa: Vec::new(),
-            abscissa_bound: Vec::new(),
-            decided: false,
-            decided_by_bounds: false,
-            reruns: Vec::new(),
-            at_r_min: None,
-            below_r_min: None,
             margins: vec![criterion(1e-6, Some(15), true)],
             // The smallest settled tolerance is the one named; an undecided one is skipped.
             tols: vec![
@@ -1228,7 +1224,7 @@ mod tests {
                 criterion(1e-7, Some(14), true),
                 criterion(1e-8, Some(14), true),
             ],
-            seconds: 0.0,
+            ..TaskResult::new("com", 3)
         };
         assert_eq!(
             shown_r_min(&r, 1e-9),
