@@ -512,6 +512,29 @@ struct Bounded<'a> {
 }
 
 /// A run's integrator and step, as the tables print it.
+/// The columns of [`compared_cells`]: one run under the study's step beside the same run under
+/// a reference step, in both integrator-check tables.
+const COMPARED_COLUMNS: [&str; 6] = [
+    "outcome",
+    "reference_outcome",
+    "failure_time_s",
+    "reference_failure_time_s",
+    "failure",
+    "reference_failure",
+];
+
+/// Run `a` (the study's step) beside run `b` (the reference): outcomes, failure times, failures.
+fn compared_cells(a: &Outcome, b: &Outcome) -> [Cell; 6] {
+    [
+        Cell::from(outcome_word(a.success)),
+        Cell::from(outcome_word(b.success)),
+        a.failure_time.map_or(Cell::from(""), Cell::from),
+        b.failure_time.map_or(Cell::from(""), Cell::from),
+        Cell::from(failure_text(a.failure.as_ref())),
+        Cell::from(failure_text(b.failure.as_ref())),
+    ]
+}
+
 fn integrator_text(run: &RunSettings) -> String {
     format!("{} {} ms", run.sim.integrator.name(), run.sim.dt * 1e3)
 }
@@ -570,39 +593,31 @@ fn integrator_check(
             _ if la != lb => lift_apart.push(e.name.as_str()),
             _ => {}
         }
-        rows.push(vec![
-            Cell::from(e.name.as_str()),
-            Cell::from(rule.name()),
-            Cell::from(outcome_word(a.success)),
-            Cell::from(outcome_word(b.success)),
-            a.failure_time.map_or(Cell::from(""), Cell::from),
-            b.failure_time.map_or(Cell::from(""), Cell::from),
-            Cell::from(failure_text(a.failure.as_ref())),
-            Cell::from(failure_text(b.failure.as_ref())),
+        let mut row = vec![Cell::from(e.name.as_str()), Cell::from(rule.name())];
+        row.extend(compared_cells(a, b));
+        row.extend([
             Cell::from(a.peak_foot_force),
             Cell::from(b.peak_foot_force),
             Cell::from(same),
             Cell::from(lift::threshold_text(la)),
             Cell::from(lift::threshold_text(lb)),
         ]);
+        rows.push(row);
     }
     ctx.write_csv(
         "integrator_check_experiments.csv",
         &[
-            "experiment",
-            "rule",
-            "outcome",
-            "reference_outcome",
-            "failure_time_s",
-            "reference_failure_time_s",
-            "failure",
-            "reference_failure",
-            "peak_foot_force_N",
-            "reference_peak_foot_force_N",
-            "same_outcome",
-            "succeeds_from_lift_height_m",
-            "reference_succeeds_from_lift_height_m",
-        ],
+            ["experiment", "rule"].as_slice(),
+            &COMPARED_COLUMNS,
+            &[
+                "peak_foot_force_N",
+                "reference_peak_foot_force_N",
+                "same_outcome",
+                "succeeds_from_lift_height_m",
+                "reference_succeeds_from_lift_height_m",
+            ],
+        ]
+        .concat(),
         &rows,
     )?;
     let n = rows.len();

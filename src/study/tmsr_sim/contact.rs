@@ -157,6 +157,37 @@ impl ContactSweep {
     }
 }
 
+/// Every experiment of `points` under each of `runs`, the run slowest.
+pub(super) fn at_runs<'a>(runs: &'a [RunSettings], points: &[Point<'a>]) -> Vec<Point<'a>> {
+    runs.iter()
+        .flat_map(|run| points.iter().map(move |p| Point { run, ..*p }))
+        .collect()
+}
+
+/// The most paper outcomes that hold at one of the settings `among`, and the settings where
+/// that many do (None when `among` is empty).
+fn most_holding(tallies: &[Tally], among: &[usize]) -> Option<(usize, Vec<usize>)> {
+    let most = among
+        .iter()
+        .map(|&k| tallies[k].paper_holding.len())
+        .max()?;
+    let at = among
+        .iter()
+        .copied()
+        .filter(|&k| tallies[k].paper_holding.len() == most)
+        .collect();
+    Some((most, at))
+}
+
+/// Where `at` lies among `of` settings: `every` when it is all of them.
+fn where_text(settings: &[Setting], at: &[usize], of: usize, every: &str) -> String {
+    if at.len() == of {
+        every.to_string()
+    } else {
+        subset_text(settings, at)
+    }
+}
+
 /// Whether a run failed before its motion started: standing on the contact under its
 /// controller alone.
 pub(super) fn fails_before_motion(e: &Experiment, o: &Outcome) -> bool {
@@ -446,11 +477,7 @@ pub(super) fn contact_sweep(
             run
         })
         .collect();
-    let swept: Vec<Point> = runs
-        .iter()
-        .flat_map(|run| points.iter().map(move |p| Point { run, ..*p }))
-        .collect();
-    let results = run_experiments(ctx, "contact_sweep", &swept, plant, models)?;
+    let results = run_experiments(ctx, "contact_sweep", &at_runs(&runs, points), plant, models)?;
     let ne = cfg.experiments.len();
     let per_setting: Vec<&[Outcome]> = results.chunks(ne).collect();
 
@@ -531,14 +558,8 @@ pub(super) fn contact_sweep(
         return Ok(());
     }
     let n = paper.len();
-    let top = tallies
-        .iter()
-        .map(|t| t.paper_holding.len())
-        .max()
-        .unwrap_or(0);
-    let at_top: Vec<usize> = (0..n_set)
-        .filter(|&k| tallies[k].paper_holding.len() == top)
-        .collect();
+    let all: Vec<usize> = (0..n_set).collect();
+    let (top, at_top) = most_holding(&tallies, &all).unwrap_or_default();
     let study = settings.iter().position(|s| s.is_study(friction0));
     let here = match study {
         Some(k) => format!(
@@ -561,11 +582,7 @@ pub(super) fn contact_sweep(
         format!("all {n}"),
         format!(
             "at most {top} of {n}, at {}{here}",
-            if at_top.len() == n_set {
-                "every setting".to_string()
-            } else {
-                subset_text(&settings, &at_top)
-            }
+            where_text(&settings, &at_top, n_set, "every setting")
         ),
         Verdict::from_bool(top == n),
     )
@@ -632,28 +649,13 @@ pub(super) fn contact_sweep(
         .filter(|c| c.pairs.iter().any(|p| p.differ > 0))
     {
         let trusted: Vec<usize> = (0..n_set).filter(|&k| c.trusted(&settings[k])).collect();
-        let best = trusted
-            .iter()
-            .map(|&k| tallies[k].paper_holding.len())
-            .max();
-        let over = match best {
-            Some(b) => {
-                let at: Vec<usize> = trusted
-                    .iter()
-                    .copied()
-                    .filter(|&k| tallies[k].paper_holding.len() == b)
-                    .collect();
-                format!(
-                    "On the {} settings whose sole and stiffness pass the check, at most {b} of \
-                     {n} hold together, at {}.",
-                    trusted.len(),
-                    if at.len() == trusted.len() {
-                        "every one of them".to_string()
-                    } else {
-                        subset_text(&settings, &at)
-                    }
-                )
-            }
+        let over = match most_holding(&tallies, &trusted) {
+            Some((b, at)) => format!(
+                "On the {} settings whose sole and stiffness pass the check, at most {b} of {n} \
+                 hold together, at {}.",
+                trusted.len(),
+                where_text(&settings, &at, trusted.len(), "every one of them")
+            ),
             None => "No setting's sole and stiffness pass the check.".to_string(),
         };
         claim.explain(&format!(

@@ -5,9 +5,11 @@
 //! and one friction, and the report says where the two steps disagree: there a run's outcome
 //! is the step's, not the contact's.
 
-use super::contact::{SETTING_COLUMNS, Setting, StepReference, fails_before_motion, setting_cells};
+use super::contact::{
+    SETTING_COLUMNS, Setting, StepReference, at_runs, fails_before_motion, setting_cells,
+};
 use super::{
-    Config, Point, StudyContext, failure_text, integrator_text, outcome_word, run_experiments,
+    COMPARED_COLUMNS, Config, Point, StudyContext, compared_cells, integrator_text, run_experiments,
 };
 use crate::humanoid::closed_loop::{Outcome, Plant, RunSettings};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
@@ -71,43 +73,26 @@ pub(super) fn check_point(settings: &[Setting], friction0: f64) -> (f64, f64) {
     (damping, friction)
 }
 
-/// Per sole and stiffness: the checked runs and the disagreements. `success[j]` holds, for the
-/// setting `at[j]`, each experiment's success under the study's step and under the reference.
-pub(super) fn pairs(
-    settings: &[Setting],
-    at: &[usize],
-    success: &[Vec<(bool, bool)>],
-) -> Vec<Pair> {
-    let mut out: Vec<Pair> = Vec::new();
-    for (j, &k) in at.iter().enumerate() {
-        let s = &settings[k];
-        let i = match out
-            .iter()
-            .position(|p| p.sole_scale == s.sole_scale && p.stiffness_scale == s.stiffness_scale)
-        {
-            Some(i) => i,
-            None => {
-                out.push(Pair {
-                    sole_scale: s.sole_scale,
-                    stiffness_scale: s.stiffness_scale,
-                    runs: 0,
-                    differ: 0,
-                    only_ours_fail: 0,
-                });
-                out.len() - 1
-            }
-        };
-        for &(a, b) in &success[j] {
-            out[i].runs += 1;
-            if a != b {
-                out[i].differ += 1;
-                if b {
-                    out[i].only_ours_fail += 1;
-                }
+/// One checked setting's sole and stiffness, with each experiment's success under the study's
+/// step and under the reference (`success`).
+pub(super) fn pair(s: &Setting, success: impl IntoIterator<Item = (bool, bool)>) -> Pair {
+    let mut p = Pair {
+        sole_scale: s.sole_scale,
+        stiffness_scale: s.stiffness_scale,
+        runs: 0,
+        differ: 0,
+        only_ours_fail: 0,
+    };
+    for (a, b) in success {
+        p.runs += 1;
+        if a != b {
+            p.differ += 1;
+            if b {
+                p.only_ours_fail += 1;
             }
         }
     }
-    out
+    p
 }
 
 /// The disagreements as prose, grouped by stiffness: "stiffness x0.3: sole x1 5 of 15, ...".
@@ -163,18 +148,29 @@ pub(super) fn run(
             run
         })
         .collect();
-    let swept: Vec<Point> = refs
-        .iter()
-        .flat_map(|run| points.iter().map(move |p| Point { run, ..*p }))
-        .collect();
-    let results = run_experiments(ctx, "contact_sweep_integrator_check", &swept, plant, models)?;
+    let results = run_experiments(
+        ctx,
+        "contact_sweep_integrator_check",
+        &at_runs(&refs, points),
+        plant,
+        models,
+    )?;
     let theirs: Vec<&[Outcome]> = results.chunks(cfg.experiments.len()).collect();
     let ours: Vec<&[Outcome]> = at.iter().map(|&k| per_setting[k]).collect();
 
     let mut rows = Vec::new();
     let mut standing = (0, 0);
+    // One damping and one friction: each checked setting is its own sole and stiffness.
+    let mut pairs = Vec::with_capacity(at.len());
     for (j, &k) in at.iter().enumerate() {
         let c = &runs[k].sim.contact;
+        pairs.push(pair(
+            &settings[k],
+            ours[j]
+                .iter()
+                .zip(theirs[j])
+                .map(|(a, b)| (a.success, b.success)),
+        ));
         for ((e, a), b) in cfg.experiments.iter().zip(ours[j]).zip(theirs[j]) {
             let (fa, fb) = (fails_before_motion(e, a), fails_before_motion(e, b));
             if fa {
@@ -184,14 +180,9 @@ pub(super) fn run(
                 }
             }
             let mut row = setting_cells(&settings[k], c);
+            row.push(Cell::from(e.name.as_str()));
+            row.extend(compared_cells(a, b));
             row.extend([
-                Cell::from(e.name.as_str()),
-                Cell::from(outcome_word(a.success)),
-                Cell::from(outcome_word(b.success)),
-                a.failure_time.map_or(Cell::from(""), Cell::from),
-                b.failure_time.map_or(Cell::from(""), Cell::from),
-                Cell::from(failure_text(a.failure.as_ref())),
-                Cell::from(failure_text(b.failure.as_ref())),
                 Cell::from(a.success == b.success),
                 Cell::from(fa),
                 Cell::from(fb),
@@ -203,14 +194,9 @@ pub(super) fn run(
         "contact_sweep_integrator_check.csv",
         &[
             SETTING_COLUMNS.as_slice(),
+            &["experiment"],
+            &COMPARED_COLUMNS,
             &[
-                "experiment",
-                "outcome",
-                "reference_outcome",
-                "failure_time_s",
-                "reference_failure_time_s",
-                "failure",
-                "reference_failure",
                 "same_outcome",
                 "fails_before_motion",
                 "reference_fails_before_motion",
@@ -220,17 +206,6 @@ pub(super) fn run(
         &rows,
     )?;
 
-    let success: Vec<Vec<(bool, bool)>> = ours
-        .iter()
-        .zip(&theirs)
-        .map(|(a, b)| {
-            a.iter()
-                .zip(b.iter())
-                .map(|(a, b)| (a.success, b.success))
-                .collect()
-        })
-        .collect();
-    let pairs = pairs(settings, &at, &success);
     let (ours_text, theirs_text) = (integrator_text(&cfg.run), integrator_text(&refs[0]));
     let n: usize = pairs.iter().map(|p| p.runs).sum();
     let d: usize = pairs.iter().map(|p| p.differ).sum();
@@ -337,19 +312,21 @@ mod tests {
 
     #[test]
     fn disagreements_are_counted_per_sole_and_stiffness_with_their_direction() {
-        let settings = [
-            setting(1.0, 0.3, 1.0),
-            setting(1.0, 1.0, 1.0),
-            setting(1.5, 0.3, 1.0),
-        ];
-        let at = [0, 1, 2];
         // (study's step, reference) per experiment.
-        let success = [
-            vec![(false, true), (false, false), (true, true)],
-            vec![(true, true), (false, false), (true, true)],
-            vec![(false, true), (true, true), (true, false)],
+        let p = vec![
+            pair(
+                &setting(1.0, 0.3, 1.0),
+                [(false, true), (false, false), (true, true)],
+            ),
+            pair(
+                &setting(1.0, 1.0, 1.0),
+                [(true, true), (false, false), (true, true)],
+            ),
+            pair(
+                &setting(1.5, 0.3, 1.0),
+                [(false, true), (true, true), (true, false)],
+            ),
         ];
-        let p = pairs(&settings, &at, &success);
         assert_eq!(p.len(), 3);
         assert_eq!((p[0].runs, p[0].differ, p[0].only_ours_fail), (3, 1, 1));
         assert_eq!((p[1].differ, p[1].only_ours_fail), (0, 0));
