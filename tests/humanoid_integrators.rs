@@ -140,3 +140,65 @@ fn a_controller_that_cannot_compute_its_torques_fails_the_run_as_diverged() {
         assert!(out.lift_independent_failure.is_some(), "{integrator:?}");
     }
 }
+
+/// On a soft contact (springs x0.3, dampers x0.3^0.5, the contact sweep's scaling) the reduced
+/// LQR asks for more than the 300 N m limits when it takes over from `tau0`, because the feet
+/// have sunk 4 mm. The 1 ms implicit step must then hold a joint at its limit only where its
+/// torque at the step's end passes it: held for the whole step whenever the command at the
+/// step's start passed it, the torques went bang-bang at the step's period and rocked the feet
+/// off the ground within 12 ms, where the 0.1 ms reference stands (README, contact sweep).
+#[test]
+fn on_a_soft_contact_the_1_ms_step_stands_through_saturated_torques_as_the_reference_does() {
+    let setup = Setup::new();
+    let plant = setup.plant();
+    let model = setup.reduced("whole");
+    let stand = |integrator: Integrator, dt: f64| {
+        let mut settings = RunSettings::default();
+        settings.sim.integrator = integrator;
+        settings.sim.dt = dt;
+        settings.horizon = 0.3;
+        settings.observer.max_rate = 150.0;
+        let c = &mut settings.sim.contact;
+        c.normal_stiffness *= 0.3;
+        c.tangential_stiffness *= 0.3;
+        c.normal_damping *= 0.3f64.sqrt();
+        c.tangential_damping *= 0.3f64.sqrt();
+        run_experiment(
+            &plant,
+            &model,
+            ControllerKind::Direct,
+            &MotionSpec::Stand,
+            &settings,
+        )
+        .unwrap()
+    };
+    let reference = stand(Integrator::Explicit, 1e-4);
+    let implicit = stand(Integrator::Implicit, 1e-3);
+    let half = stand(Integrator::Implicit, 5e-4);
+    for (name, out) in [
+        ("reference", &reference),
+        ("1 ms", &implicit),
+        ("0.5 ms", &half),
+    ] {
+        assert!(
+            out.success,
+            "{name}: {:?} at {:?}",
+            out.failure, out.failure_time
+        );
+    }
+    // Not vacuous: the limits bind when the controller starts (the 1 ms step's first step
+    // may end with every joint back inside its limits, so the reference's 0.1 ms steps show it).
+    assert!(reference.trace.saturated[0] > 0, "no joint saturated");
+    // The start's transient is where the first-order implicit step is least accurate: it damps
+    // the peak foot force (409 N at 1 ms against 557 N; 558 N at an explicit 0.05 ms), and
+    // comes closer as the step shrinks.
+    let (r, one, half) = (
+        reference.peak_foot_force,
+        implicit.peak_foot_force,
+        half.peak_foot_force,
+    );
+    assert!(
+        one < half && half < r && r - one < 0.35 * r,
+        "peak foot forces: 1 ms {one} N, 0.5 ms {half} N, reference {r} N"
+    );
+}

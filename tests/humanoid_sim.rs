@@ -486,3 +486,120 @@ fn the_qp_feedback_is_the_derivative_of_its_torques() {
     let err = (&moved.tau - &predicted).amax() / (&moved.tau - &base.tau).amax();
     assert!(err < 1e-8, "relative error of the QP's feedback {err:e}");
 }
+
+/// The implicit 1 ms step at the state the explicit default step reaches in 0.5 s of the stiff
+/// hold (the hold's explicit gains want the explicit step's 0.1 ms).
+fn settled_implicit(robot: &Robot) -> Simulator {
+    let tau_eq = tau0(robot);
+    let mut settle = Simulator::new(robot, &SimSettings::default()).unwrap();
+    for _ in 0..(0.5 / settle.settings.dt) as usize {
+        let tau = hold(robot, &tau_eq, &settle);
+        settle.step(&tau, &[]).unwrap();
+    }
+    let settings = SimSettings {
+        integrator: Integrator::Implicit,
+        dt: 1e-3,
+        ..SimSettings::default()
+    };
+    let mut sim = Simulator::new(robot, &settings).unwrap();
+    sim.set_state(settle.q.clone(), settle.v.clone()).unwrap();
+    sim
+}
+
+#[test]
+fn the_implicit_step_holds_a_joint_at_its_limit_only_where_its_end_torque_passes_it() {
+    // Commands far beyond the 300 N m limit, with a stiff damping feedback on every joint: at
+    // the step's end the feedback has taken most of each command back, so a joint held at its
+    // limit for the whole step (decided by the command at the step's start) would be wrong.
+    let robot = robot();
+    let (na, nv) = (robot.na(), robot.nv());
+    let mut sim = settled_implicit(&robot);
+    let kd = 1e5;
+    let mut x = DMatrix::zeros(na, nv);
+    for (i, &iv) in robot.actuated.iter().enumerate() {
+        x[(i, iv)] = -kd;
+    }
+    let tau = DVector::from_fn(na, |i, _| 2000.0 * (i as f64 * 0.7).sin());
+    let v0 = sim.v.clone();
+    sim.advance(&tau, Some(&x), &[]).unwrap();
+    let dv = &sim.v - &v0;
+    let end = &tau + &x * &dv;
+    let mut held = 0;
+    for i in 0..na {
+        let limit = robot.effort_limits[i];
+        let want = end[i].clamp(-limit, limit);
+        held += usize::from(end[i].abs() > limit);
+        assert!(
+            (sim.applied[i] - want).abs() < 1e-6 * limit,
+            "joint {i}: delivered {} N m, the step's end asks clamp({}) = {want}",
+            sim.applied[i],
+            end[i]
+        );
+    }
+    assert_eq!(sim.saturated, held, "held joints are those past a limit");
+    // Not vacuous: the commands pass the limits, and the feedback takes them back inside.
+    assert!(tau.iter().filter(|t| t.abs() > 300.0).count() > na / 2);
+    assert!(
+        held < na / 2,
+        "{held} of {na} joints still held at the step's end"
+    );
+}
+
+#[test]
+fn the_implicit_step_never_pulls_a_foot_that_leaves_the_ground() {
+    // The standing robot is lifted and tilted so that every contact point rises at 225 times
+    // its sink d: it still presses at the step's start (k d > c zdot, k / c = 250 1/s), but
+    // its spring-damper at the step's end, k d - (dt k + c) zdot+, pulls (k / (dt k + c) =
+    // 200 1/s). The ground never pulls, so over the step the contacts' total vertical force
+    // is >= 0: the robot rises at least as a body in free fall would.
+    let robot = robot();
+    let mut sim = settled_implicit(&robot);
+    let weight = robot.model.mass() * 9.81;
+    sim.observe_contacts();
+    let q = sim.q.clone();
+    let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[6], q[3], q[4], q[5],
+    ))
+    .to_rotation_matrix()
+    .into_inner();
+    let root = Vector3::new(q[0], q[1], q[2]);
+    // Rigid-body rates (world) with zdot(p) = u + wx ry - wy rx = 225 d(p), least squares.
+    let n = sim.points.len();
+    let a = DMatrix::from_fn(n, 3, |k, j| {
+        let r = sim.points[k].position - root;
+        [1.0, r.y, -r.x][j]
+    });
+    let b = DVector::from_fn(n, |k, _| -225.0 * sim.points[k].position.z);
+    let rates = a.svd(true, true).solve(&b, 1e-12).unwrap();
+    let mut v = DVector::zeros(robot.nv());
+    let lin = rot.transpose() * Vector3::new(0.0, 0.0, rates[0]);
+    let ang = rot.transpose() * Vector3::new(rates[1], rates[2], 0.0);
+    v.rows_mut(0, 3).copy_from(&lin);
+    v.rows_mut(3, 3).copy_from(&ang);
+    sim.set_state(q, v.clone()).unwrap();
+    sim.observe_contacts();
+    let (c, dt) = (&sim.settings.contact, sim.settings.dt);
+    for p in &sim.points {
+        let d = -p.position.z;
+        assert!(
+            d > 0.0
+                && c.normal_stiffness * d > c.normal_damping * p.velocity.z
+                && c.normal_stiffness * d
+                    < (dt * c.normal_stiffness + c.normal_damping) * p.velocity.z,
+            "a point sunk {d} m rising at {} m/s presses at the start and pulls at the end",
+            p.velocity.z
+        );
+    }
+    sim.prepare().unwrap();
+    let m = sim.mass_matrix().clone();
+    let bias = sim.start().unwrap().bias.clone();
+    let tau = tau0(&robot);
+    sim.advance(&tau, None, &[]).unwrap();
+    // Root rows of M dv = dt (J^T f - h): the contacts' wrench on the root, LOCAL.
+    let wrench = (m * (&sim.v - &v) / dt + bias).rows(0, 3).into_owned();
+    let fz = (rot * Vector3::new(wrench[0], wrench[1], wrench[2])).z;
+    assert!(
+        fz > -1e-6 * weight,
+        "the contacts pulled the robot down with {fz} N over the step"
+    );
+}

@@ -15,13 +15,60 @@
 //!   joint damping and a controller's feedback (given as its Jacobian `dtau/dv+`) are taken at
 //!   the step's end through their first-order expansion, `(M - dt dF/dv+) (v+ - v) = dt F(q, v)`,
 //!   as MuJoCo's implicit damping and Tan, Liu and Turk's stable PD do. The rigid-body terms stay
-//!   explicit. Stable for millisecond steps; first order, like the explicit step.
+//!   explicit. The two clippings, a contact that only pushes and an actuator's effort limit, are
+//!   decided by the forces at the step's end (active sets). Stable for millisecond steps; first
+//!   order, like the explicit step.
 
 use super::HumanoidError;
 use super::robot::Robot;
 use crate::rbd::{self, Data, JointKind, Motion, SE3};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix3x6, Matrix6, Vector3};
 use serde::{Deserialize, Serialize};
+
+/// One penetrating contact point in the implicit step (LOCAL coordinates of its foot frame).
+struct ContactTerm {
+    foot: usize,
+    /// Its force at the step's start with the springs' `dt`-ahead part.
+    force: Vector3<f64>,
+    /// `d force / d (point velocity)`, negated: the dampers and `dt` times the springs.
+    damping: Matrix3<f64>,
+    /// The world's vertical.
+    up: Vector3<f64>,
+    /// The foot's twist to the point's velocity, `[I  -[offset]x]`.
+    map: Matrix3x6<f64>,
+    /// Whether it takes part in the step (its normal force at the step's end pushes).
+    active: bool,
+}
+
+/// A joint's place in the implicit step's torque-limit active set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Limit {
+    Free,
+    Lower,
+    Upper,
+}
+
+impl Limit {
+    fn of(torque: f64, limit: f64) -> Self {
+        if torque > limit {
+            Limit::Upper
+        } else if torque < -limit {
+            Limit::Lower
+        } else {
+            Limit::Free
+        }
+    }
+
+    /// The torque on the step's right-hand side: the limit when held, else the command at
+    /// `dv = 0` (its feedback part goes into the matrix).
+    fn torque(self, command: f64, limit: f64) -> f64 {
+        match self {
+            Limit::Free => command,
+            Limit::Lower => -limit,
+            Limit::Upper => limit,
+        }
+    }
+}
 
 /// Ground contact settings. The default sole suits `studies/models/humanoid34.urdf`, whose
 /// sole frame lies under the ankle and whose foot (CoM 6.4 cm ahead of the ankle) reaches
@@ -508,48 +555,69 @@ impl Simulator {
             self.generalized[iv] = applied - self.settings.joint_damping * self.v[iv];
         }
         let c = &self.settings.contact;
-        // Per foot, the implicit contact terms' 6 x 6 LOCAL stiffness-damping matrix.
-        let mut foot_w = vec![Matrix6::<f64>::zeros(); self.robot.feet.len()];
-        for (foot, w_foot) in foot_w.iter_mut().enumerate() {
+        // The implicit step's contact terms, one per penetrating point; the explicit step
+        // applies the forces of the step's start.
+        let mut terms = Vec::new();
+        for foot in 0..self.robot.feet.len() {
             let frame = self.robot.feet[foot];
             let rot = rbd::frame_placement(&self.robot.model, &self.data, frame).rotation;
             let mut wrench = Motion::ZERO;
             let mut any = false;
             for (k, p) in self.points.iter().enumerate() {
-                if p.foot != foot || p.force == Vector3::zeros() {
+                if p.foot != foot {
                     continue;
                 }
-                any = true;
-                let mut f = p.force;
-                if implicit && self.pressing[k] {
-                    // The springs at the step's end position p + dt pdot+: the part of it that
-                    // the current velocity gives goes to the right-hand side, the rest into
-                    // the matrix with the dampers.
-                    // A sliding point's tangential force is the capped one, not a spring's.
-                    let (kt, ct) = if self.sticking[k] {
-                        (c.tangential_stiffness, c.tangential_damping)
-                    } else {
-                        (0.0, 0.0)
-                    };
-                    let kn = c.normal_stiffness;
-                    f -= dt * Vector3::new(kt * p.velocity.x, kt * p.velocity.y, kn * p.velocity.z);
-                    let cw = Matrix3::from_diagonal(&Vector3::new(
-                        dt * kt + ct,
-                        dt * kt + ct,
-                        dt * kn + c.normal_damping,
-                    ));
-                    let cl = rot.transpose() * cw * rot;
-                    let o = p.offset;
-                    let e = Matrix3x6::new(
+                if !implicit {
+                    if p.force != Vector3::zeros() {
+                        any = true;
+                        let fl = rot.transpose() * p.force;
+                        wrench.linear += fl;
+                        wrench.angular += p.offset.cross(&fl);
+                    }
+                    continue;
+                }
+                let depth = -p.position.z;
+                if depth <= 0.0 {
+                    continue;
+                }
+                // The springs at the step's end position p + dt pdot+: the part of it that the
+                // current velocity gives goes to the right-hand side, the rest into the matrix
+                // with the dampers. A sliding point's tangential force is the capped one, not
+                // a spring's; a point that does not press at the step's start (its damper pulls
+                // harder than its spring pushes) starts from its unclipped normal force and no
+                // tangential one, and joins the step only if its force at the step's end
+                // pushes (`solve_implicit`).
+                let (kt, ct) = if self.sticking[k] {
+                    (c.tangential_stiffness, c.tangential_damping)
+                } else {
+                    (0.0, 0.0)
+                };
+                let kn = c.normal_stiffness;
+                let start = if self.pressing[k] {
+                    p.force
+                } else {
+                    Vector3::new(0.0, 0.0, kn * depth - c.normal_damping * p.velocity.z)
+                };
+                let f = start
+                    - dt * Vector3::new(kt * p.velocity.x, kt * p.velocity.y, kn * p.velocity.z);
+                let cw = Matrix3::from_diagonal(&Vector3::new(
+                    dt * kt + ct,
+                    dt * kt + ct,
+                    dt * kn + c.normal_damping,
+                ));
+                let o = p.offset;
+                terms.push(ContactTerm {
+                    foot,
+                    force: rot.transpose() * f,
+                    damping: rot.transpose() * cw * rot,
+                    up: rot.transpose() * Vector3::z(),
+                    map: Matrix3x6::new(
                         1.0, 0.0, 0.0, 0.0, o.z, -o.y, //
                         0.0, 1.0, 0.0, -o.z, 0.0, o.x, //
                         0.0, 0.0, 1.0, o.y, -o.x, 0.0,
-                    );
-                    *w_foot += e.transpose() * cl * e;
-                }
-                let fl = rot.transpose() * f;
-                wrench.linear += fl;
-                wrench.angular += p.offset.cross(&fl);
+                    ),
+                    active: self.pressing[k],
+                });
             }
             if any {
                 Self::add_wrench(
@@ -567,7 +635,7 @@ impl Simulator {
         }
         let mut rhs = &self.generalized - &self.start.bias;
         if implicit {
-            self.solve_implicit(tau, feedback, &foot_w, &mut rhs)?;
+            self.solve_implicit(tau, feedback, &mut terms, &mut rhs)?;
             self.v += rhs;
         } else {
             let chol = self.data.m.clone().cholesky().ok_or_else(|| {
@@ -592,95 +660,153 @@ impl Simulator {
     }
 
     /// Solves the implicit step for `dv = v+ - v` in place of `force` (the explicit forces
-    /// `F`, with the springs' `dt`-ahead part): `(M + dt Dj + dt sum Jf^T Wf Jf - dt S^T X) dv
-    /// = dt F`. A joint whose torque `tau + X dv` passes its limit is held at the limit (its
-    /// row of `X` dropped) and the step solved again, at most once per joint.
+    /// `F` without the contacts): `(M + dt Dj + dt sum Jp^T Wp Jp - dt S^T X) dv = dt (F +
+    /// sum Jp^T fp)`, `Jp` a contact point's Jacobian, `fp` its force with the springs'
+    /// `dt`-ahead part and `Wp` its stiffness-damping matrix.
+    ///
+    /// Two active sets make the step's end consistent with the forces' clipping. A contact
+    /// point takes part when its normal force at the step's end pushes: a point that pressed
+    /// at the start but would pull at the end leaves the step, and a penetrating point that did
+    /// not press but would at the end joins it. A joint is free (its feedback row `X` in the
+    /// matrix) or held at one of its effort limits (a constant torque): a free joint whose
+    /// torque `tau + X dv` passes a limit is held there, a held one whose torque came back
+    /// inside (or crossed to the other limit) is released. Deciding either set at the step's
+    /// start instead, and keeping it for the step, applies a force for the whole step that the
+    /// state at its end no longer gives: a bang-bang force at the step's period, which at 1 ms
+    /// rocks a foot held by saturated ankles off a soft contact (README, contact sweep).
     fn solve_implicit(
         &mut self,
         tau: &DVector<f64>,
         feedback: Option<&DMatrix<f64>>,
-        foot_w: &[Matrix6<f64>],
+        terms: &mut [ContactTerm],
         force: &mut DVector<f64>,
     ) -> Result<(), HumanoidError> {
         let nv = self.robot.model.nv;
+        let na = self.robot.na();
         let dt = self.settings.dt;
         // Column-major, as nalgebra stores `M`.
         let mut base: Vec<f64> = self.data.m.as_slice().to_vec();
         for &iv in &self.robot.actuated {
             base[iv * nv + iv] += dt * self.settings.joint_damping;
         }
-        for (foot, w) in foot_w.iter().enumerate() {
-            if w.iter().all(|&x| x == 0.0) {
-                continue;
-            }
-            let jf = self.start.jc.rows(6 * foot, 6);
-            let cols = &self.foot_cols[foot];
-            let wj: Vec<nalgebra::Vector6<f64>> = cols
-                .iter()
-                .map(|&j| w * nalgebra::Vector6::from_fn(|r, _| jf[(r, j)]))
-                .collect();
-            for &ja in cols {
-                for (b, &jb) in cols.iter().enumerate() {
-                    let mut s = 0.0;
-                    for r in 0..6 {
-                        s += jf[(r, ja)] * wj[b][r];
-                    }
-                    base[jb * nv + ja] += dt * s;
-                }
+        let limits = &self.robot.effort_limits;
+        let mut state: Vec<Limit> = (0..na).map(|i| Limit::of(tau[i], limits[i])).collect();
+        if feedback.is_some() {
+            for (i, &iv) in self.robot.actuated.iter().enumerate() {
+                // `advance` put the clamped command on the right-hand side; a free joint's is
+                // the unclamped one, its feedback part in the matrix.
+                let explicit = state[i].torque(tau[i], limits[i]);
+                force[iv] += explicit - self.applied[i];
+                self.applied[i] = explicit;
             }
         }
-        let solve =
-            |mut m: Vec<f64>, force: &DVector<f64>| -> Result<DVector<f64>, HumanoidError> {
-                let mut x: Vec<f64> = force.iter().map(|f| dt * f).collect();
-                if crate::linalg::lu_solve_in_place(&mut m, nv, &mut x) {
-                    Ok(DVector::from_vec(x))
-                } else {
-                    Err(HumanoidError::Numerics(
-                        "implicit step matrix is singular".into(),
-                    ))
-                }
-            };
-        let Some(x) = feedback else {
-            let dv = solve(base, force)?;
-            force.copy_from(&dv);
-            return Ok(());
-        };
-        let na = self.robot.na();
-        let limits = &self.robot.effort_limits;
-        // Joints already beyond their limits at dv = 0 are held there from the start; each
-        // pass holds at least one more joint or ends.
-        let mut held: Vec<bool> = (0..na).map(|i| tau[i].abs() > limits[i]).collect();
-        let xs = x.as_slice();
+        let feet = self.robot.feet.len();
+        let mut passes = 0;
         loop {
+            passes += 1;
             let mut lhs = base.clone();
-            for j in 0..nv {
-                let (col, xcol) = (&mut lhs[j * nv..(j + 1) * nv], &xs[j * na..(j + 1) * na]);
-                for (i, &iv) in self.robot.actuated.iter().enumerate() {
-                    if !held[i] {
-                        col[iv] -= dt * xcol[i];
+            let mut rhs = force.clone();
+            let mut foot_w = vec![Matrix6::<f64>::zeros(); feet];
+            let mut wrench = vec![Motion::ZERO; feet];
+            for t in terms.iter().filter(|t| t.active) {
+                foot_w[t.foot] += t.map.transpose() * t.damping * t.map;
+                // `map^T f`: the force and its moment `offset x f` about the foot frame.
+                let w = t.map.transpose() * t.force;
+                wrench[t.foot].linear += w.fixed_rows::<3>(0);
+                wrench[t.foot].angular += w.fixed_rows::<3>(3);
+            }
+            for foot in 0..feet {
+                let jf = self.start.jc.rows(6 * foot, 6);
+                Self::add_wrench(&mut rhs, jf, &wrench[foot]);
+                let w = &foot_w[foot];
+                if w.iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                let cols = &self.foot_cols[foot];
+                let wj: Vec<nalgebra::Vector6<f64>> = cols
+                    .iter()
+                    .map(|&j| w * nalgebra::Vector6::from_fn(|r, _| jf[(r, j)]))
+                    .collect();
+                for &ja in cols {
+                    for (b, &jb) in cols.iter().enumerate() {
+                        let mut s = 0.0;
+                        for r in 0..6 {
+                            s += jf[(r, ja)] * wj[b][r];
+                        }
+                        lhs[jb * nv + ja] += dt * s;
                     }
                 }
             }
-            let dv = solve(lhs, force)?;
-            let torque = tau + x * &dv;
+            if let Some(x) = feedback {
+                let xs = x.as_slice();
+                for j in 0..nv {
+                    let (col, xcol) = (&mut lhs[j * nv..(j + 1) * nv], &xs[j * na..(j + 1) * na]);
+                    for (i, &iv) in self.robot.actuated.iter().enumerate() {
+                        if state[i] == Limit::Free {
+                            col[iv] -= dt * xcol[i];
+                        }
+                    }
+                }
+            }
+            let mut x_rhs: Vec<f64> = rhs.iter().map(|f| dt * f).collect();
+            if !crate::linalg::lu_solve_in_place(&mut lhs, nv, &mut x_rhs) {
+                return Err(HumanoidError::Numerics(
+                    "implicit step matrix is singular".into(),
+                ));
+            }
+            let dv = DVector::from_vec(x_rhs);
+            // After `2 (na + points)` passes (a cycling set) the contacts stay as they are, a
+            // held joint too, and only free joints are held: each pass then holds one more
+            // joint or ends.
+            let frozen = passes > 2 * (na + terms.len());
             let mut changed = false;
-            for (i, &iv) in self.robot.actuated.iter().enumerate() {
-                if !held[i] && torque[i].abs() > limits[i] {
-                    // Held at its limit from now on: the explicit part carries it.
-                    held[i] = true;
+            if !frozen {
+                for t in terms.iter_mut() {
+                    let jf = self.start.jc.rows(6 * t.foot, 6);
+                    let twist = nalgebra::Vector6::from_fn(|r, _| {
+                        self.foot_cols[t.foot]
+                            .iter()
+                            .map(|&j| jf[(r, j)] * dv[j])
+                            .sum()
+                    });
+                    let end = t.force - t.damping * (t.map * twist);
+                    let pushes = t.up.dot(&end) > 0.0;
+                    if pushes != t.active {
+                        t.active = pushes;
+                        changed = true;
+                    }
+                }
+            }
+            let torque = feedback.map(|x| tau + x * &dv);
+            if let Some(torque) = &torque {
+                for (i, &iv) in self.robot.actuated.iter().enumerate() {
+                    // A held joint whose torque left its limit is released, never moved to
+                    // the other limit in one pass: the feedback is stiff, and a joint thrown
+                    // from one limit to the other would only be thrown back.
+                    let want = match (state[i], Limit::of(torque[i], limits[i])) {
+                        (Limit::Free, w) => w,
+                        (held, w) if w == held => held,
+                        _ => Limit::Free,
+                    };
+                    if want == state[i] || (frozen && state[i] != Limit::Free) {
+                        continue;
+                    }
                     changed = true;
-                    let t = torque[i].clamp(-limits[i], limits[i]);
-                    force[iv] += t - self.applied[i];
-                    self.applied[i] = t;
+                    state[i] = want;
+                    let explicit = want.torque(tau[i], limits[i]);
+                    force[iv] += explicit - self.applied[i];
+                    self.applied[i] = explicit;
                 }
             }
             if !changed {
-                for i in 0..na {
-                    if !held[i] {
-                        self.applied[i] = torque[i];
+                if let Some(torque) = &torque {
+                    for i in 0..na {
+                        if state[i] == Limit::Free {
+                            self.applied[i] = torque[i];
+                        }
                     }
+                    self.saturated = state.iter().filter(|&&h| h != Limit::Free).count();
                 }
-                self.saturated = held.iter().filter(|&&h| h).count();
                 force.copy_from(&dv);
                 return Ok(());
             }
