@@ -189,14 +189,34 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
         .iter()
         .filter(|r| r["same_outcome"] == "false")
         .count();
+    // The shipped check's finer step (confirm_dt) reruns exactly the runs the two steps end
+    // differently; a disagreement it settles for the study's step is the reference's.
+    let mut reference_wrong = 0;
+    for r in &check {
+        assert_eq!(
+            r["finer_outcome"].is_empty(),
+            r["same_outcome"] == "true",
+            "{r:?}"
+        );
+        reference_wrong +=
+            usize::from(r["same_outcome"] == "false" && r["finer_outcome"] == r["outcome"]);
+    }
     let check_claim = claims
         .iter()
         .find(|c| c["id"] == "tmsr_sim_contact_sweep_integrator")
         .expect("the check's claim");
     assert_eq!(
         check_claim["verdict"] == "reproduced",
-        differ == 0,
+        differ == reference_wrong,
         "{check_claim}"
+    );
+    // The figure rings the soles and stiffnesses where the reference, confirmed by the finer
+    // step, ends runs otherwise, and only there.
+    let svg = std::fs::read_to_string(sim.join("contact_sweep.svg")).unwrap();
+    assert_eq!(
+        svg.contains("integrator check: the reference ends runs otherwise"),
+        differ > reference_wrong,
+        "{differ} checked runs differ, {reference_wrong} of them the reference's error"
     );
     if differ > 0 {
         assert!(
@@ -207,9 +227,13 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
             "{check_claim}"
         );
         assert!(
-            why.contains("there an outcome is the integrator's"),
-            "{why}"
+            check_claim["ours"].as_str().unwrap().contains(&format!(
+                "at explicit 0.05 ms, {reference_wrong} of the {differ} end as under the \
+                 study's step"
+            )),
+            "{check_claim}"
         );
+        assert!(why.contains("an outcome is the integrator's"), "{why}");
     }
 
     // The (sole x1.5, stiffness x3) setting is the study with that sole, those springs and
@@ -275,6 +299,14 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
         (
             "integrator_check = { integrator = \"explicit\" }",
             "missing field `dt`",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = 1e-4 }",
+            "must be below dt",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = -1e-5 }",
+            "expected a finite number > 0",
         ),
     ] {
         let key = bad.split(' ').next().unwrap();

@@ -400,8 +400,11 @@ pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
     }
     if let Some(c) = cfg.contact_sweep.as_ref().filter(|c| c.enabled) {
         stages.push(super::Stage::first("contact_sweep"));
-        if c.integrator_check.is_some() {
+        if let Some(check) = &c.integrator_check {
             stages.push(super::Stage::first("contact_sweep_integrator_check"));
+            if check.confirm_dt.is_some() {
+                stages.push(super::Stage::first("contact_sweep_integrator_confirm"));
+            }
         }
     }
     Ok(stages)

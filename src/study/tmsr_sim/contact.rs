@@ -11,7 +11,7 @@ use super::{
 use crate::humanoid::closed_loop::{Failure, LiftThreshold, Outcome, Plant, RunSettings};
 use crate::humanoid::lift_sweep::{LiftRange, best};
 use crate::humanoid::sim::{ContactSettings, Integrator};
-use crate::report::plot::{Corner, Figure, MARKERS, Panel, Scale, Series};
+use crate::report::plot::{Corner, Figure, MARKERS, Marker, Panel, Scale, Series};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -53,14 +53,50 @@ pub struct ContactSweep {
     pub integrator_check: Option<StepReference>,
 }
 
-/// `integrator_check = { integrator = "explicit", dt = 1e-4 }`: the reference step.
+/// `integrator_check = { integrator = "explicit", dt = 1e-4, confirm_dt = 5e-5 }`: the
+/// reference step, and a finer one of the same integrator that decides each disagreement.
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "StepReferenceFields")]
 pub struct StepReference {
     pub integrator: Integrator,
     /// The reference's step (s).
-    #[serde(deserialize_with = "crate::serde_checks::positive")]
     pub dt: f64,
+    /// Every run that the study's step and the reference end differently is run once more at
+    /// this step (s, below `dt`): one reference step alone cannot tell which of the two is
+    /// wrong, and where the finer step ends the run as the study's step does, the reference
+    /// was the one that had not converged.
+    pub confirm_dt: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StepReferenceFields {
+    integrator: Integrator,
+    #[serde(deserialize_with = "crate::serde_checks::positive")]
+    dt: f64,
+    #[serde(default, deserialize_with = "crate::serde_checks::positive_opt")]
+    confirm_dt: Option<f64>,
+}
+
+impl TryFrom<StepReferenceFields> for StepReference {
+    type Error = String;
+
+    fn try_from(f: StepReferenceFields) -> Result<Self, String> {
+        if let Some(c) = f.confirm_dt
+            && c >= f.dt
+        {
+            return Err(format!(
+                "confirm_dt = {c:e} s must be below dt = {:e} s: it is the finer step that \
+                 decides where the study's step and the reference disagree",
+                f.dt
+            ));
+        }
+        Ok(StepReference {
+            integrator: f.integrator,
+            dt: f.dt,
+            confirm_dt: f.confirm_dt,
+        })
+    }
 }
 
 fn unit() -> Vec<f64> {
@@ -517,7 +553,6 @@ pub(super) fn contact_sweep(
         paper.len(),
         comparisons.len(),
     )?;
-    write_figure(ctx, cfg, &settings, &tallies, &per_setting, paper.len())?;
     let checked = match &sweep.integrator_check {
         Some(reference) => Some(contact_check::run(
             ctx,
@@ -532,6 +567,14 @@ pub(super) fn contact_sweep(
         )?),
         None => None,
     };
+    write_figure(
+        ctx,
+        cfg,
+        &settings,
+        (&tallies, &per_setting),
+        paper.len(),
+        checked.as_ref().map(|c| &c.pairs[..]),
+    )?;
 
     let grid = grid_text(sweep, &settings);
     let n_set = settings.len();
@@ -658,12 +701,18 @@ pub(super) fn contact_sweep(
             ),
             None => "No setting's sole and stiffness pass the check.".to_string(),
         };
+        let text = contact_check::disagreement_text(&c.pairs, c.finer.as_deref());
+        let whose = match &c.finer {
+            None => "there an outcome is the integrator's, not the contact's".to_string(),
+            Some(f) => format!(
+                "where {f} sides with the reference, an outcome is the integrator's, not the \
+                 contact's, and where it sides with the study's step, the reference's"
+            ),
+        };
         claim.explain(&format!(
-            "The study's step and the reference ({}) end runs differently at {}: there an \
-             outcome is the integrator's, not the contact's \
+            "The study's step and the reference ({}) end runs differently at {text}: {whose} \
              (contact_sweep_integrator_check.csv). {over}",
-            c.reference,
-            contact_check::disagreement_text(&c.pairs)
+            c.reference
         ));
     }
     // With every run judged to its horizon, the best a setting and a lift height do together.
@@ -888,18 +937,34 @@ fn stiffness_scales(settings: &[Setting]) -> Vec<f64> {
     distinct(settings, |s| s.stiffness_scale)
 }
 
+/// The points of a sole's curve (stiffness scale, count) at whose stiffness the integrator
+/// check found the reference ending some run on that sole otherwise than the study's step (and
+/// the finer step, where the check has one, siding with the reference).
+fn disagreeing(curve: &[(f64, f64)], pairs: &[contact_check::Pair], sole: f64) -> Vec<(f64, f64)> {
+    curve
+        .iter()
+        .filter(|(sc, _)| {
+            pairs.iter().any(|p| {
+                p.sole_scale == sole && p.stiffness_scale == *sc && p.differ > p.reference_wrong
+            })
+        })
+        .copied()
+        .collect()
+}
+
 /// `contact_sweep.svg`, against the stiffness scale, one column per sole scale: how many paper
 /// outcomes hold (the fewest and the most over the damping and friction settings at each
 /// stiffness; with the lift height free too), and below, for each experiment whose outcome
 /// moves somewhere on that sole's grid, the share of the damping and friction settings at which
-/// the paper's outcome holds.
+/// the paper's outcome holds. With the integrator check, a ring marks each sole and stiffness
+/// where the reference step ends some checked run differently.
 fn write_figure(
     ctx: &mut StudyContext,
     cfg: &Config,
     settings: &[Setting],
-    tallies: &[Tally],
-    per_setting: &[&[Outcome]],
+    (tallies, per_setting): (&[Tally], &[&[Outcome]]),
     n_paper: usize,
+    checked: Option<&[contact_check::Pair]>,
 ) -> Result<()> {
     let scales = stiffness_scales(settings);
     let soles = distinct(settings, |s| s.sole_scale);
@@ -925,6 +990,7 @@ fn write_figure(
         let count = |k: usize| tallies[k].paper_holding.len() as f64;
         let fewest = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::min));
         let most = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::max));
+        let most_curve = most.clone();
         let free = per_scale(&|ks| {
             ks.iter()
                 .map(|&k| tallies[k].over_lift.as_ref().map(|o| o.0 as f64))
@@ -964,6 +1030,16 @@ fn write_figure(
                     .color(2)
                     .marker(MARKERS[2]),
             );
+        }
+        if let Some(pairs) = checked {
+            let rings = disagreeing(&most_curve, pairs, sole);
+            if !rings.is_empty() {
+                panel = panel.series(
+                    Series::points("integrator check: the reference ends runs otherwise", rings)
+                        .color(3)
+                        .marker(Marker::Ring),
+                );
+            }
         }
         counts.push(panel);
         let mut panel = Panel::new(
@@ -1021,7 +1097,12 @@ fn write_figure(
          sole size when several are swept. Below: each experiment whose outcome changes \
          somewhere on that sole's grid, as the share of the damping and friction settings at \
          each stiffness at which the paper's outcome holds. The paper gives none of these \
-         parameters; the vertical line is the study's contact.",
+         parameters; the vertical line is the study's contact. Rings (with the sweep's \
+         integrator_check): the soles and stiffnesses at which the reference step ends some \
+         of the checked runs (damping x1, the study's friction) otherwise than the study's \
+         step, and the finer step (confirm_dt, where set) ends them as the reference does, so \
+         that there a count is the integrator's as much as the contact's \
+         (contact_sweep_integrator_check.csv).",
     );
     let cols = soles.len();
     let with_shares = shares.iter().any(|s| s.1);
@@ -1224,6 +1305,39 @@ mod tests {
             subset_text(&grid, &[0, 2, 3]),
             "stiffness x1 with damping x1 and friction 0.5 or damping x2 (every friction)"
         );
+    }
+
+    #[test]
+    fn rings_mark_the_stiffnesses_where_the_steps_disagree_on_that_sole() {
+        let pair = |sole_scale: f64, stiffness_scale: f64, differ: usize, reference_wrong| {
+            contact_check::Pair {
+                sole_scale,
+                stiffness_scale,
+                runs: 15,
+                differ,
+                only_ours_fail: 0,
+                reference_wrong,
+            }
+        };
+        let pairs = [
+            pair(1.0, 0.1, 2, 1),
+            pair(1.0, 1.0, 0, 0),
+            pair(1.5, 1.0, 1, 0),
+            pair(1.0, 10.0, 5, 4),
+            // Every disagreement the finer step settles for the study's step: no ring.
+            pair(1.5, 10.0, 3, 3),
+        ];
+        let curve = [(0.1, 7.0), (1.0, 8.0), (10.0, 9.0)];
+        assert_eq!(
+            disagreeing(&curve, &pairs, 1.0),
+            vec![(0.1, 7.0), (10.0, 9.0)]
+        );
+        assert_eq!(
+            disagreeing(&curve, &pairs, 1.5),
+            vec![(1.0, 8.0)],
+            "none at x10"
+        );
+        assert!(disagreeing(&curve, &pairs, 0.75).is_empty());
     }
 
     #[test]

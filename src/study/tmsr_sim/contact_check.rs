@@ -9,7 +9,8 @@ use super::contact::{
     SETTING_COLUMNS, Setting, StepReference, at_runs, fails_before_motion, setting_cells,
 };
 use super::{
-    COMPARED_COLUMNS, Config, Point, StudyContext, compared_cells, integrator_text, run_experiments,
+    COMPARED_COLUMNS, Config, Point, StudyContext, compared_cells, integrator_text, outcome_word,
+    run_experiments,
 };
 use crate::humanoid::closed_loop::{Outcome, Plant, RunSettings};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
@@ -20,8 +21,9 @@ pub(super) struct Checked {
     /// Per sole and stiffness of the grid: whether every checked run there ended as under
     /// the reference.
     pub pairs: Vec<Pair>,
-    /// The reference's integrator and step, as prose.
+    /// The reference's integrator and step, and the finer step's, as prose.
     pub reference: String,
+    pub finer: Option<String>,
     /// Failures before the motion starts under the study's step among the checked runs, and
     /// how many of them the reference also fails before the motion.
     pub standing: (usize, usize),
@@ -37,16 +39,20 @@ pub(super) struct Pair {
     pub differ: usize,
     /// Of those that differ: the study's step fails and the reference succeeds.
     pub only_ours_fail: usize,
+    /// Of those that differ, rerun at the check's finer step (`confirm_dt`): how many it ends
+    /// as the study's step does, so that there the reference had not converged.
+    pub reference_wrong: usize,
 }
 
 impl Checked {
-    /// Whether the reference agrees at this setting's sole and stiffness (true where the grid
-    /// has no check, which cannot happen: every pair is checked).
+    /// Whether the reference agrees at this setting's sole and stiffness, or the finer step
+    /// sides with the study's on every run where it does not (true where the grid has no
+    /// check, which cannot happen: every pair is checked).
     pub fn trusted(&self, s: &Setting) -> bool {
         self.pairs
             .iter()
             .find(|p| p.sole_scale == s.sole_scale && p.stiffness_scale == s.stiffness_scale)
-            .is_none_or(|p| p.differ == 0)
+            .is_none_or(|p| p.differ == p.reference_wrong)
     }
 }
 
@@ -74,29 +80,38 @@ pub(super) fn check_point(settings: &[Setting], friction0: f64) -> (f64, f64) {
 }
 
 /// One checked setting's sole and stiffness, with each experiment's success under the study's
-/// step and under the reference (`success`).
-pub(super) fn pair(s: &Setting, success: impl IntoIterator<Item = (bool, bool)>) -> Pair {
+/// step, under the reference and, where the two differ and the check has a finer step, under
+/// that (`success`).
+pub(super) fn pair(
+    s: &Setting,
+    success: impl IntoIterator<Item = (bool, bool, Option<bool>)>,
+) -> Pair {
     let mut p = Pair {
         sole_scale: s.sole_scale,
         stiffness_scale: s.stiffness_scale,
         runs: 0,
         differ: 0,
         only_ours_fail: 0,
+        reference_wrong: 0,
     };
-    for (a, b) in success {
+    for (a, b, finer) in success {
         p.runs += 1;
         if a != b {
             p.differ += 1;
             if b {
                 p.only_ours_fail += 1;
             }
+            if finer == Some(a) {
+                p.reference_wrong += 1;
+            }
         }
     }
     p
 }
 
-/// The disagreements as prose, grouped by stiffness: "stiffness x0.3: sole x1 5 of 15, ...".
-pub(super) fn disagreement_text(pairs: &[Pair]) -> String {
+/// The disagreements as prose, grouped by stiffness: "stiffness x0.3: sole x1 5 of 15, ...";
+/// `finer` names the check's finer step, when it has one.
+pub(super) fn disagreement_text(pairs: &[Pair], finer: Option<&str>) -> String {
     let mut stiffnesses: Vec<f64> = pairs.iter().map(|p| p.stiffness_scale).collect();
     stiffnesses.sort_by(f64::total_cmp);
     stiffnesses.dedup();
@@ -115,9 +130,13 @@ pub(super) fn disagreement_text(pairs: &[Pair]) -> String {
             .iter()
             .map(|p| format!("sole x{} {} of {}", p.sole_scale, p.differ, p.runs))
             .collect();
+        let decided = finer.map_or(String::new(), |f| {
+            let wrong: usize = at.iter().map(|p| p.reference_wrong).sum();
+            format!("; {f} ends {wrong} of the {d} as the study's step does")
+        });
         parts.push(format!(
             "stiffness x{k}: {} ({ours} of these {d} fail under the study's step and succeed \
-             under the reference)",
+             under the reference{decided})",
             soles.join(", ")
         ));
     }
@@ -155,8 +174,43 @@ pub(super) fn run(
         plant,
         models,
     )?;
-    let theirs: Vec<&[Outcome]> = results.chunks(cfg.experiments.len()).collect();
+    let ne = cfg.experiments.len();
+    let theirs: Vec<&[Outcome]> = results.chunks(ne).collect();
     let ours: Vec<&[Outcome]> = at.iter().map(|&k| per_setting[k]).collect();
+
+    // Each disagreement once more at the finer step.
+    let fine: Vec<RunSettings> = refs
+        .iter()
+        .map(|r| {
+            let mut run = r.clone();
+            run.sim.dt = reference.confirm_dt.unwrap_or(r.sim.dt);
+            run
+        })
+        .collect();
+    let disagree: Vec<(usize, usize)> = (0..at.len())
+        .flat_map(|j| (0..ne).map(move |i| (j, i)))
+        .filter(|&(j, i)| ours[j][i].success != theirs[j][i].success)
+        .collect();
+    let mut finer: Vec<Vec<Option<Outcome>>> = vec![vec![None; ne]; at.len()];
+    if reference.confirm_dt.is_some() {
+        let confirm_points: Vec<Point> = disagree
+            .iter()
+            .map(|&(j, i)| Point {
+                run: &fine[j],
+                ..points[i]
+            })
+            .collect();
+        let outcomes = run_experiments(
+            ctx,
+            "contact_sweep_integrator_confirm",
+            &confirm_points,
+            plant,
+            models,
+        )?;
+        for (&(j, i), o) in disagree.iter().zip(outcomes) {
+            finer[j][i] = Some(o);
+        }
+    }
 
     let mut rows = Vec::new();
     let mut standing = (0, 0);
@@ -166,12 +220,21 @@ pub(super) fn run(
         let c = &runs[k].sim.contact;
         pairs.push(pair(
             &settings[k],
-            ours[j]
-                .iter()
-                .zip(theirs[j])
-                .map(|(a, b)| (a.success, b.success)),
+            (0..ne).map(|i| {
+                (
+                    ours[j][i].success,
+                    theirs[j][i].success,
+                    finer[j][i].as_ref().map(|o| o.success),
+                )
+            }),
         ));
-        for ((e, a), b) in cfg.experiments.iter().zip(ours[j]).zip(theirs[j]) {
+        for (i, ((e, a), b)) in cfg
+            .experiments
+            .iter()
+            .zip(ours[j])
+            .zip(theirs[j])
+            .enumerate()
+        {
             let (fa, fb) = (fails_before_motion(e, a), fails_before_motion(e, b));
             if fa {
                 standing.0 += 1;
@@ -187,6 +250,12 @@ pub(super) fn run(
                 Cell::from(fa),
                 Cell::from(fb),
             ]);
+            let f = finer[j][i].as_ref();
+            row.extend([
+                f.map_or(Cell::from(""), |o| Cell::from(outcome_word(o.success))),
+                f.and_then(|o| o.failure_time)
+                    .map_or(Cell::from(""), Cell::from),
+            ]);
             rows.push(row);
         }
     }
@@ -200,6 +269,8 @@ pub(super) fn run(
                 "same_outcome",
                 "fails_before_motion",
                 "reference_fails_before_motion",
+                "finer_outcome",
+                "finer_failure_time_s",
             ],
         ]
         .concat(),
@@ -207,17 +278,22 @@ pub(super) fn run(
     )?;
 
     let (ours_text, theirs_text) = (integrator_text(&cfg.run), integrator_text(&refs[0]));
+    let finer_text = reference.confirm_dt.map(|_| integrator_text(&fine[0]));
     let n: usize = pairs.iter().map(|p| p.runs).sum();
     let d: usize = pairs.iter().map(|p| p.differ).sum();
+    let wrong: usize = pairs.iter().map(|p| p.reference_wrong).sum();
     let bad = pairs.iter().filter(|p| p.differ > 0).count();
     let claim = Claim::new(
         "tmsr_sim_contact_sweep_integrator",
         "TMSR",
         &format!(
             "every run of the contact sweep ends the same with the study's step ({ours_text}) as \
-             with the reference ({theirs_text}), at each sole and stiffness of the grid (damping \
-             x{damping}, friction {friction}; our check of the simulator, not a claim of the \
-             paper)"
+             with the reference ({theirs_text}{}), at each sole and stiffness of the grid \
+             (damping x{damping}, friction {friction}; our check of the simulator, not a claim \
+             of the paper)",
+            finer_text.as_ref().map_or(String::new(), |f| format!(
+                "; where the two disagree, a run at {f} decides which one had not converged"
+            ))
         ),
         "-",
         format!(
@@ -226,9 +302,14 @@ pub(super) fn run(
                 format!("{n} of {n} agree, at {} soles and stiffnesses", pairs.len())
             } else {
                 format!(
-                    "{d} of {n} differ, at {bad} of {} soles and stiffnesses: {}",
+                    "{d} of {n} differ, at {bad} of {} soles and stiffnesses: {}{}",
                     pairs.len(),
-                    disagreement_text(&pairs)
+                    disagreement_text(&pairs, finer_text.as_deref()),
+                    finer_text.as_ref().map_or(String::new(), |f| format!(
+                        "; at {f}, {wrong} of the {d} end as under the study's step (the \
+                         reference's error) and {} as under the reference",
+                        d - wrong
+                    ))
                 )
             },
             // A run that fails standing under one step and later under the other ends the
@@ -243,7 +324,8 @@ pub(super) fn run(
                 String::new()
             }
         ),
-        Verdict::from_bool(d == 0),
+        // A disagreement the finer step settles in the study's favour is the reference's.
+        Verdict::from_bool(d == wrong),
     )
     .kind(ClaimKind::Check)
     .table("contact_sweep_integrator_check.csv");
@@ -256,11 +338,14 @@ pub(super) fn run(
             "friction": friction,
             "runs": n,
             "differ": d,
+            "finer": finer_text,
+            "reference_wrong": wrong,
         }),
     );
     Ok(Checked {
         pairs,
         reference: theirs_text,
+        finer: finer_text,
         standing,
     })
 }
@@ -312,37 +397,68 @@ mod tests {
 
     #[test]
     fn disagreements_are_counted_per_sole_and_stiffness_with_their_direction() {
-        // (study's step, reference) per experiment.
+        // (study's step, reference, finer step where the two differ) per experiment.
         let p = vec![
             pair(
                 &setting(1.0, 0.3, 1.0),
-                [(false, true), (false, false), (true, true)],
+                [
+                    (false, true, Some(false)),
+                    (false, false, None),
+                    (true, true, None),
+                ],
             ),
             pair(
                 &setting(1.0, 1.0, 1.0),
-                [(true, true), (false, false), (true, true)],
+                [(true, true, None), (false, false, None), (true, true, None)],
             ),
             pair(
                 &setting(1.5, 0.3, 1.0),
-                [(false, true), (true, true), (true, false)],
+                [
+                    (false, true, Some(true)),
+                    (true, true, None),
+                    (true, false, Some(true)),
+                ],
             ),
         ];
         assert_eq!(p.len(), 3);
-        assert_eq!((p[0].runs, p[0].differ, p[0].only_ours_fail), (3, 1, 1));
-        assert_eq!((p[1].differ, p[1].only_ours_fail), (0, 0));
-        assert_eq!((p[2].differ, p[2].only_ours_fail), (2, 1));
         assert_eq!(
-            disagreement_text(&p),
+            (
+                p[0].runs,
+                p[0].differ,
+                p[0].only_ours_fail,
+                p[0].reference_wrong
+            ),
+            (3, 1, 1, 1)
+        );
+        assert_eq!((p[1].differ, p[1].only_ours_fail), (0, 0));
+        assert_eq!(
+            (p[2].differ, p[2].only_ours_fail, p[2].reference_wrong),
+            (2, 1, 1),
+            "the finer step sides with the study's step on the second"
+        );
+        assert_eq!(
+            disagreement_text(&p, None),
             "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (2 of these 3 fail under the \
              study's step and succeed under the reference)"
+        );
+        assert_eq!(
+            disagreement_text(&p, Some("explicit 0.05 ms")),
+            "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (2 of these 3 fail under the \
+             study's step and succeed under the reference; explicit 0.05 ms ends 2 of the 3 as \
+             the study's step does)"
         );
         let checked = Checked {
             pairs: p,
             reference: "explicit 0.1 ms".into(),
+            finer: Some("explicit 0.05 ms".into()),
             standing: (0, 0),
         };
-        assert!(!checked.trusted(&setting(1.0, 0.3, 2.0)), "any damping");
+        // Sole x1 at x0.3: its one disagreement the finer step settles for the study's step.
+        assert!(checked.trusted(&setting(1.0, 0.3, 2.0)), "any damping");
         assert!(checked.trusted(&setting(1.0, 1.0, 0.5)));
-        assert!(!checked.trusted(&setting(1.5, 0.3, 1.0)));
+        assert!(
+            !checked.trusted(&setting(1.5, 0.3, 1.0)),
+            "one of its two the finer step ends as the reference does"
+        );
     }
 }
