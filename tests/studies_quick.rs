@@ -470,10 +470,12 @@ fn stored_references_hold(out: &Path) {
         "peak_foot_force_N",
     );
     // The implicit 1 ms step since 2026-12-17; the explicit 0.1 ms step's value, stored on
-    // 2026-12-13, still holds for the integrator check's reference run.
+    // 2026-12-13, still holds for the integrator check's reference run. Stored again on
+    // 2026-12-24, when the implicit step began to decide its contacts at the step's end
+    // (401.97365618989795 before, 0.02 % apart).
     close(
         &force,
-        401.97365618989795,
+        401.8937511888994,
         1e-6,
         "tmsr_sim push_direct_r4 peak foot force (implicit 1 ms)",
     );

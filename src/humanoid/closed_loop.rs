@@ -411,8 +411,8 @@ pub fn run_experiment(
     if steps + (settings.settle / dt).round() > MAX_STEPS as f64 {
         return Err(HumanoidError::Numerics(format!(
             "run settings: {} s (and {} s of settling) at a step of {dt:e} s ([run.sim] dt, or \
-             [integrator_check] dt for its reference) is {:.1e} steps, above {MAX_STEPS:e}: \
-             raise dt or shorten the horizon",
+             the dt or confirm_dt of an integrator check's reference step) is {:.1e} steps, \
+             above {MAX_STEPS:e}: raise that step or shorten the horizon",
             settings.horizon, settings.settle, steps
         )));
     }
