@@ -557,12 +557,8 @@ fn the_implicit_step_never_pulls_a_foot_that_leaves_the_ground() {
     let weight = robot.model.mass() * 9.81;
     sim.observe_contacts();
     let q = sim.q.clone();
-    let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        q[6], q[3], q[4], q[5],
-    ))
-    .to_rotation_matrix()
-    .into_inner();
-    let root = Vector3::new(q[0], q[1], q[2]);
+    let placement = stance::rbd::JointKind::FreeFlyer.transform(&q.as_slice()[..7]);
+    let (rot, root) = (placement.rotation, placement.translation);
     // Rigid-body rates (world) with zdot(p) = u + wx ry - wy rx = 225 d(p), least squares.
     let n = sim.points.len();
     let a = DMatrix::from_fn(n, 3, |k, j| {

@@ -514,7 +514,6 @@ struct Bounded<'a> {
     interval: Option<bool>,
 }
 
-/// A run's integrator and step, as the tables print it.
 /// The columns of [`compared_cells`]: one run under the study's step beside the same run under
 /// a reference step, in both integrator-check tables.
 const COMPARED_COLUMNS: [&str; 6] = [
@@ -538,6 +537,7 @@ fn compared_cells(a: &Outcome, b: &Outcome) -> [Cell; 6] {
     ]
 }
 
+/// A run's integrator and step, as the tables print it.
 fn integrator_text(run: &RunSettings) -> String {
     format!("{} {} ms", run.sim.integrator.name(), run.sim.dt * 1e3)
 }

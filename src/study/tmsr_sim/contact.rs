@@ -990,7 +990,7 @@ fn write_figure(
         let count = |k: usize| tallies[k].paper_holding.len() as f64;
         let fewest = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::min));
         let most = per_scale(&|ks| ks.iter().map(|&k| count(k)).reduce(f64::max));
-        let most_curve = most.clone();
+        let rings = checked.map_or(Vec::new(), |pairs| disagreeing(&most, pairs, sole));
         let free = per_scale(&|ks| {
             ks.iter()
                 .map(|&k| tallies[k].over_lift.as_ref().map(|o| o.0 as f64))
@@ -1031,15 +1031,12 @@ fn write_figure(
                     .marker(MARKERS[2]),
             );
         }
-        if let Some(pairs) = checked {
-            let rings = disagreeing(&most_curve, pairs, sole);
-            if !rings.is_empty() {
-                panel = panel.series(
-                    Series::points("integrator check: the reference ends runs otherwise", rings)
-                        .color(3)
-                        .marker(Marker::Ring),
-                );
-            }
+        if !rings.is_empty() {
+            panel = panel.series(
+                Series::points("integrator check: the reference ends runs otherwise", rings)
+                    .color(3)
+                    .marker(Marker::Ring),
+            );
         }
         counts.push(panel);
         let mut panel = Panel::new(

@@ -179,20 +179,21 @@ pub(super) fn run(
     let ours: Vec<&[Outcome]> = at.iter().map(|&k| per_setting[k]).collect();
 
     // Each disagreement once more at the finer step.
-    let fine: Vec<RunSettings> = refs
-        .iter()
-        .map(|r| {
-            let mut run = r.clone();
-            run.sim.dt = reference.confirm_dt.unwrap_or(r.sim.dt);
-            run
-        })
-        .collect();
-    let disagree: Vec<(usize, usize)> = (0..at.len())
-        .flat_map(|j| (0..ne).map(move |i| (j, i)))
-        .filter(|&(j, i)| ours[j][i].success != theirs[j][i].success)
-        .collect();
     let mut finer: Vec<Vec<Option<Outcome>>> = vec![vec![None; ne]; at.len()];
-    if reference.confirm_dt.is_some() {
+    let mut finer_text = None;
+    if let Some(confirm_dt) = reference.confirm_dt {
+        let fine: Vec<RunSettings> = refs
+            .iter()
+            .map(|r| {
+                let mut run = r.clone();
+                run.sim.dt = confirm_dt;
+                run
+            })
+            .collect();
+        let disagree: Vec<(usize, usize)> = (0..at.len())
+            .flat_map(|j| (0..ne).map(move |i| (j, i)))
+            .filter(|&(j, i)| ours[j][i].success != theirs[j][i].success)
+            .collect();
         let confirm_points: Vec<Point> = disagree
             .iter()
             .map(|&(j, i)| Point {
@@ -210,6 +211,7 @@ pub(super) fn run(
         for (&(j, i), o) in disagree.iter().zip(outcomes) {
             finer[j][i] = Some(o);
         }
+        finer_text = Some(integrator_text(&fine[0]));
     }
 
     let mut rows = Vec::new();
@@ -278,7 +280,6 @@ pub(super) fn run(
     )?;
 
     let (ours_text, theirs_text) = (integrator_text(&cfg.run), integrator_text(&refs[0]));
-    let finer_text = reference.confirm_dt.map(|_| integrator_text(&fine[0]));
     let n: usize = pairs.iter().map(|p| p.runs).sum();
     let d: usize = pairs.iter().map(|p| p.differ).sum();
     let wrong: usize = pairs.iter().map(|p| p.reference_wrong).sum();
