@@ -201,10 +201,47 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
         reference_wrong +=
             usize::from(r["same_outcome"] == "false" && r["finer_outcome"] == r["outcome"]);
     }
+    // Every step each disagreement ran at: the study's, the study's integrator at the shipped
+    // fractions of its step, the reference's and the finer one, each as the check saw it.
+    let steps = rows(&sim.join("contact_sweep_integrator_steps.csv"));
+    assert_eq!(steps.len(), differ * 7, "{steps:?}");
+    for r in check.iter().filter(|r| r["same_outcome"] == "false") {
+        let at: Vec<&BTreeMap<String, String>> = steps
+            .iter()
+            .filter(|s| {
+                ["sole_scale", "stiffness_scale", "experiment"]
+                    .iter()
+                    .all(|k| s[*k] == r[*k])
+            })
+            .collect();
+        let by_step = |step: &str| {
+            at.iter()
+                .filter(|s| s["step"] == step)
+                .map(|s| (s["dt_s"].parse::<f64>().unwrap(), s["outcome"].clone()))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(by_step("study"), [(1e-3, r["outcome"].clone())]);
+        assert_eq!(
+            by_step("reference"),
+            [(1e-4, r["reference_outcome"].clone())]
+        );
+        assert_eq!(by_step("finer"), [(5e-5, r["finer_outcome"].clone())]);
+        let smaller: Vec<f64> = by_step("study, smaller step").iter().map(|s| s.0).collect();
+        assert_eq!(smaller.len(), 4);
+        for (dt, want) in smaller.iter().zip([5e-4, 2.5e-4, 1e-4, 5e-5]) {
+            assert!((dt - want).abs() < 1e-15, "{smaller:?}");
+        }
+    }
     let check_claim = claims
         .iter()
         .find(|c| c["id"] == "tmsr_sim_contact_sweep_integrator")
         .expect("the check's claim");
+    let check_why = check_claim["why"].as_str().unwrap_or("");
+    assert_eq!(
+        check_why.contains("The disagreements the study's integrator (implicit) ends as"),
+        differ > 0,
+        "{check_claim}"
+    );
     assert_eq!(
         check_claim["verdict"] == "reproduced",
         differ == reference_wrong,
@@ -280,6 +317,97 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
 }
 
 #[test]
+fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
+    let tmp = std::env::temp_dir().join(format!("stance-contact-steps-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    // A reference too coarse to agree everywhere, and as its finer step the study's own
+    // (implicit 1 ms): each disagreement's finer run is then the study's run again, so it must
+    // end exactly as the study's step does, and every disagreement is the reference's.
+    let shipped = "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = 5e-5, \
+                   study_dt_fractions = [0.5, 0.25, 0.1, 0.05] }";
+    let sim = quick_study(&tmp, |t| {
+        assert!(t.contains(shipped), "the shipped check moved");
+        t.replace(
+            shipped,
+            "integrator_check = { integrator = \"implicit\", dt = 1e-2, confirm_dt = 1e-3, \
+             study_dt_fractions = [0.5] }",
+        )
+    });
+    let check = rows(&sim.join("contact_sweep_integrator_check.csv"));
+    let differ: Vec<&BTreeMap<String, String>> = check
+        .iter()
+        .filter(|r| r["same_outcome"] == "false")
+        .collect();
+    assert!(
+        !differ.is_empty(),
+        "the 10 ms reference agrees with the 1 ms step on all {} quick runs: this test needs a \
+         coarser one",
+        check.len()
+    );
+    let steps = rows(&sim.join("contact_sweep_integrator_steps.csv"));
+    assert_eq!(steps.len(), differ.len() * 4, "{steps:?}");
+    for r in &differ {
+        assert_eq!(r["finer_outcome"], r["outcome"], "{r:?}");
+        assert_eq!(r["finer_failure_time_s"], r["failure_time_s"], "{r:?}");
+        let at: Vec<&BTreeMap<String, String>> = steps
+            .iter()
+            .filter(|s| {
+                ["sole_scale", "stiffness_scale", "experiment"]
+                    .iter()
+                    .all(|k| s[*k] == r[*k])
+            })
+            .collect();
+        let step = |name: &str| {
+            let s: Vec<&&BTreeMap<String, String>> =
+                at.iter().filter(|s| s["step"] == name).collect();
+            assert_eq!(s.len(), 1, "{name}: {at:?}");
+            s[0]
+        };
+        let (study, finer) = (step("study"), step("finer"));
+        for k in [
+            "integrator",
+            "dt_s",
+            "outcome",
+            "failure",
+            "peak_foot_force_N",
+        ] {
+            assert_eq!(study[k], finer[k], "{k}: {at:?}");
+        }
+        let reference = step("reference");
+        assert_eq!(
+            (reference["integrator"].as_str(), reference["dt_s"].as_str()),
+            ("implicit", "0.01")
+        );
+        assert_eq!(reference["outcome"], r["reference_outcome"]);
+        let smaller = step("study, smaller step");
+        assert_eq!(
+            (smaller["integrator"].as_str(), smaller["dt_s"].as_str()),
+            ("implicit", "0.0005")
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sim.join("summary.json")).unwrap()).unwrap();
+    let claim = summary["claims"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"] == "tmsr_sim_contact_sweep_integrator")
+        .unwrap();
+    assert_eq!(claim["verdict"], "reproduced", "{claim}");
+    let why = claim["why"].as_str().unwrap();
+    let n = differ.len();
+    assert!(
+        why.starts_with(&format!(
+            "The finer step (implicit 1 ms) ends {n} of the {n} disagreements as the study's \
+             step does"
+        )) && why.contains("there the reference (implicit 10 ms) had not converged")
+            && why.contains("at smaller steps: 0.5 ms: "),
+        "{why}"
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+#[test]
 fn a_bad_grid_names_its_key_and_writes_nothing() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("studies/tmsr_sim.toml")).unwrap();
@@ -307,6 +435,16 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
         (
             "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = -1e-5 }",
             "expected a finite number > 0",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = 5e-5, \
+             study_dt_fractions = [0.5, 1.0] }",
+            "strictly between 0 and 1",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, study_dt_fractions = \
+             [0.5] }",
+            "needs confirm_dt",
         ),
     ] {
         let key = bad.split(' ').next().unwrap();

@@ -66,6 +66,11 @@ pub struct StepReference {
     /// wrong, and where the finer step ends the run as the study's step does, the reference
     /// was the one that had not converged.
     pub confirm_dt: Option<f64>,
+    /// Each disagreement is also run with the study's own integrator at these fractions of the
+    /// study's step (each in (0, 1); needs `confirm_dt`, whose runs they are compared with):
+    /// whether a smaller study step would end it as the converged step does.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub study_dt_fractions: Vec<f64>,
 }
 
 #[derive(Deserialize)]
@@ -76,6 +81,8 @@ struct StepReferenceFields {
     dt: f64,
     #[serde(default, deserialize_with = "crate::serde_checks::positive_opt")]
     confirm_dt: Option<f64>,
+    #[serde(default)]
+    study_dt_fractions: Vec<f64>,
 }
 
 impl TryFrom<StepReferenceFields> for StepReference {
@@ -91,10 +98,32 @@ impl TryFrom<StepReferenceFields> for StepReference {
                 f.dt
             ));
         }
+        if let Some(x) = f
+            .study_dt_fractions
+            .iter()
+            .find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0))
+        {
+            return Err(format!(
+                "study_dt_fractions: {x} is not a fraction of the study's step; expected \
+                 numbers strictly between 0 and 1 (0.5 halves the step)"
+            ));
+        }
+        if !f.study_dt_fractions.is_empty() && f.confirm_dt.is_none() {
+            return Err(
+                "study_dt_fractions needs confirm_dt: the smaller study steps are \
+                        compared with the finer step's runs"
+                    .to_string(),
+            );
+        }
+        let mut fractions = f.study_dt_fractions;
+        // Largest first: the report reads the smallest step that settles every disagreement.
+        fractions.sort_by(|a, b| b.total_cmp(a));
+        fractions.dedup();
         Ok(StepReference {
             integrator: f.integrator,
             dt: f.dt,
             confirm_dt: f.confirm_dt,
+            study_dt_fractions: fractions,
         })
     }
 }

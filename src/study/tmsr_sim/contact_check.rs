@@ -9,10 +9,10 @@ use super::contact::{
     SETTING_COLUMNS, Setting, StepReference, at_runs, fails_before_motion, setting_cells,
 };
 use super::{
-    COMPARED_COLUMNS, Config, Point, StudyContext, compared_cells, integrator_text, outcome_word,
-    run_experiments,
+    COMPARED_COLUMNS, Config, Point, StudyContext, compared_cells, failure_text, integrator_text,
+    outcome_word, run_experiments,
 };
-use crate::humanoid::closed_loop::{Outcome, Plant, RunSettings};
+use crate::humanoid::closed_loop::{Failure, Outcome, Plant, RunSettings};
 use crate::report::{Cell, Claim, ClaimKind, Verdict};
 use anyhow::Result;
 
@@ -42,6 +42,54 @@ pub(super) struct Pair {
     /// Of those that differ, rerun at the check's finer step (`confirm_dt`): how many it ends
     /// as the study's step does, so that there the reference had not converged.
     pub reference_wrong: usize,
+}
+
+/// One run the study's step and the reference end differently, under every step it was run at.
+#[derive(Clone, Debug)]
+pub(super) struct Disagreement {
+    pub setting: Setting,
+    pub experiment: String,
+    pub ours: Ended,
+    pub reference: Ended,
+    /// At the check's finer step (`confirm_dt`), where it has one.
+    pub finer: Option<Ended>,
+    /// With the study's integrator at each of `study_dt_fractions` of its step, largest step
+    /// first: the step (s) and how the run ended.
+    pub smaller: Vec<(f64, Ended)>,
+}
+
+/// How a run ended, as the check's Why reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Ended {
+    pub success: bool,
+    pub peak_foot_force: f64,
+    /// On a failure, the kind of the first rule broken ("toe edge lift", "foot force").
+    pub failure: Option<String>,
+}
+
+impl Ended {
+    pub fn of(o: &Outcome) -> Ended {
+        Ended {
+            success: o.success,
+            peak_foot_force: o.peak_foot_force,
+            failure: if o.success {
+                None
+            } else {
+                o.failure.as_ref().map(failure_kind)
+            },
+        }
+    }
+}
+
+/// A failure's kind without its numbers, so that runs can be counted by it.
+fn failure_kind(f: &Failure) -> String {
+    match f {
+        Failure::Diverged(_) => "divergence".into(),
+        Failure::EdgeLift { edge, .. } => format!("{} edge lift", edge.name()),
+        Failure::Lift { .. } => "point lift".into(),
+        Failure::FootForce { .. } => "foot force".into(),
+        Failure::ComDrop { .. } => "CoM drop".into(),
+    }
 }
 
 impl Checked {
@@ -132,15 +180,179 @@ pub(super) fn disagreement_text(pairs: &[Pair], finer: Option<&str>) -> String {
             .collect();
         let decided = finer.map_or(String::new(), |f| {
             let wrong: usize = at.iter().map(|p| p.reference_wrong).sum();
-            format!("; {f} ends {wrong} of the {d} as the study's step does")
+            format!("; {f} sides with the study's step on {wrong} of the {d}")
         });
         parts.push(format!(
-            "stiffness x{k}: {} ({ours} of these {d} fail under the study's step and succeed \
-             under the reference{decided})",
-            soles.join(", ")
+            "stiffness x{k}: {} (the study's step alone fails {ours}, the reference alone {}\
+             {decided})",
+            soles.join(", "),
+            d - ours
         ));
     }
     parts.join("; ")
+}
+
+/// How runs end, as prose: "fail 3 (toe edge lift 2, foot force 1) and survive 1", "survive
+/// all 7".
+fn ends_text<'a>(ended: impl IntoIterator<Item = &'a Ended>) -> String {
+    let mut kinds: Vec<(String, usize)> = Vec::new();
+    let (mut failed, mut survived) = (0, 0);
+    for e in ended {
+        if e.success {
+            survived += 1;
+            continue;
+        }
+        failed += 1;
+        let kind = e.failure.clone().unwrap_or_else(|| "unknown".into());
+        match kinds.iter_mut().find(|(k, _)| *k == kind) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((kind, 1)),
+        }
+    }
+    kinds.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    let by_kind = kinds
+        .iter()
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    match (failed, survived) {
+        (0, n) => format!("survive all {n}"),
+        (n, 0) => format!("fail all {n} ({by_kind})"),
+        (f, n) => format!("fail {f} ({by_kind}) and survive {n}"),
+    }
+}
+
+/// Ratios as a percentage range: "62-80 %", or "71 %" for one value.
+fn percent_range(ratios: impl IntoIterator<Item = f64>) -> String {
+    let (lo, hi) = ratios
+        .into_iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+            (lo.min(r), hi.max(r))
+        });
+    let (lo, hi) = (format!("{:.0}", lo * 100.0), format!("{:.0}", hi * 100.0));
+    if lo == hi {
+        format!("{lo} %")
+    } else {
+        format!("{lo}-{hi} %")
+    }
+}
+
+/// The check's Why, from the disagreements the finer step decided: on which side it comes down,
+/// where, how the runs end under the step it finds wrong, that step's peak foot forces against
+/// its own, and how the study's `integrator` ends them at smaller steps. `steps` names the
+/// reference and the finer step.
+pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)) -> String {
+    let (reference, finer) = steps;
+    let decided: Vec<&Disagreement> = d.iter().filter(|x| x.finer.is_some()).collect();
+    let finer_of = |x: &Disagreement| x.finer.clone().expect("decided");
+    let (with_ours, with_ref): (Vec<&Disagreement>, Vec<&Disagreement>) = decided
+        .iter()
+        .partition(|x| finer_of(x).success == x.ours.success);
+    let n = decided.len();
+    let mut parts = Vec::new();
+    if !with_ours.is_empty() {
+        let mut at: Vec<(f64, usize)> = Vec::new();
+        for x in &with_ours {
+            match at.iter_mut().find(|(k, _)| *k == x.setting.stiffness_scale) {
+                Some((_, c)) => *c += 1,
+                None => at.push((x.setting.stiffness_scale, 1)),
+            }
+        }
+        at.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let at = at
+            .iter()
+            .map(|(k, c)| format!("{c} at stiffness x{k}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        parts.push(format!(
+            "The finer step ({finer}) ends {} of the {n} disagreements as the study's step \
+             does ({at}): there the reference ({reference}) had not converged. Under it they \
+             {}, with peak foot forces {} of the finer step's.",
+            with_ours.len(),
+            ends_text(with_ours.iter().map(|x| &x.reference)),
+            percent_range(
+                with_ours
+                    .iter()
+                    .map(|x| x.reference.peak_foot_force / finer_of(x).peak_foot_force)
+            )
+        ));
+    }
+    if !with_ref.is_empty() {
+        let which = with_ref
+            .iter()
+            .map(|x| {
+                format!(
+                    "{} at stiffness x{}, sole x{}",
+                    x.experiment, x.setting.stiffness_scale, x.setting.sole_scale
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ");
+        let ratios: Vec<f64> = with_ref
+            .iter()
+            .map(|x| x.ours.peak_foot_force / finer_of(x).peak_foot_force)
+            .collect();
+        let damps = if ratios.iter().all(|&r| r < 1.0) {
+            ", below it in every one: the study's step damps the force transient that the \
+             converged step shows"
+        } else {
+            ""
+        };
+        parts.push(format!(
+            "The finer step ends {} of the {n} as the reference does, so there the study's \
+             step is wrong: {which}. Under the study's step they {}, with peak foot forces {} \
+             of the finer step's{damps}.",
+            with_ref.len(),
+            ends_text(with_ref.iter().map(|x| &x.ours)),
+            percent_range(ratios.iter().copied()),
+        ));
+    }
+    // How many end as the finer step does at each smaller step, largest step first.
+    let n_small = decided.first().map_or(0, |x| x.smaller.len());
+    let mut settled_from = None;
+    let mut at_steps = Vec::new();
+    for s in 0..n_small {
+        let dt = decided[0].smaller[s].0;
+        let agree = |xs: &[&Disagreement]| {
+            xs.iter()
+                .filter(|x| x.smaller[s].1.success == finer_of(x).success)
+                .count()
+        };
+        let (a, b) = (agree(&with_ours), agree(&with_ref));
+        let of_ref = if with_ref.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " ({b} of the {} it ends as the reference does)",
+                with_ref.len()
+            )
+        };
+        at_steps.push(format!("{} ms: {} of {n}{of_ref}", dt * 1e3, a + b));
+        if a + b == n {
+            settled_from.get_or_insert(dt);
+        } else {
+            settled_from = None;
+        }
+    }
+    if n_small > 0 {
+        parts.push(format!(
+            "The disagreements the study's integrator ({integrator}) ends as the finer step \
+             does, at smaller steps: {}. {}",
+            at_steps.join("; "),
+            match settled_from {
+                Some(dt) => format!(
+                    "From {} ms down every disagreement ends as the finer step does (the runs \
+                     the two steps agree on were not rerun at the smaller steps; \
+                     contact_sweep_integrator_steps.csv).",
+                    dt * 1e3
+                ),
+                None => "The smallest step tried does not end every disagreement as the finer \
+                         step does (contact_sweep_integrator_steps.csv)."
+                    .to_string(),
+            }
+        ));
+    }
+    parts.join(" ")
 }
 
 /// Runs the check, writes `contact_sweep_integrator_check.csv` and its claim.
@@ -178,9 +390,15 @@ pub(super) fn run(
     let theirs: Vec<&[Outcome]> = results.chunks(ne).collect();
     let ours: Vec<&[Outcome]> = at.iter().map(|&k| per_setting[k]).collect();
 
-    // Each disagreement once more at the finer step.
+    let disagree: Vec<(usize, usize)> = (0..at.len())
+        .flat_map(|j| (0..ne).map(move |i| (j, i)))
+        .filter(|&(j, i)| ours[j][i].success != theirs[j][i].success)
+        .collect();
+    // Each disagreement once more at the finer step, and with the study's integrator at
+    // smaller steps.
     let mut finer: Vec<Vec<Option<Outcome>>> = vec![vec![None; ne]; at.len()];
     let mut finer_text = None;
+    let mut smaller: Vec<Vec<(f64, Outcome)>> = vec![Vec::new(); disagree.len()];
     if let Some(confirm_dt) = reference.confirm_dt {
         let fine: Vec<RunSettings> = refs
             .iter()
@@ -189,10 +407,6 @@ pub(super) fn run(
                 run.sim.dt = confirm_dt;
                 run
             })
-            .collect();
-        let disagree: Vec<(usize, usize)> = (0..at.len())
-            .flat_map(|j| (0..ne).map(move |i| (j, i)))
-            .filter(|&(j, i)| ours[j][i].success != theirs[j][i].success)
             .collect();
         let confirm_points: Vec<Point> = disagree
             .iter()
@@ -212,6 +426,45 @@ pub(super) fn run(
             finer[j][i] = Some(o);
         }
         finer_text = Some(integrator_text(&fine[0]));
+
+        // [fraction][checked setting]
+        let small: Vec<Vec<RunSettings>> = reference
+            .study_dt_fractions
+            .iter()
+            .map(|f| {
+                at.iter()
+                    .map(|&k| {
+                        let mut run = runs[k].clone();
+                        run.sim.dt *= f;
+                        run
+                    })
+                    .collect()
+            })
+            .collect();
+        let small_points: Vec<Point> = small
+            .iter()
+            .flat_map(|runs| {
+                disagree.iter().map(move |&(j, i)| Point {
+                    run: &runs[j],
+                    ..points[i]
+                })
+            })
+            .collect();
+        if !reference.study_dt_fractions.is_empty() {
+            // Made even when nothing disagrees: a staged run expects every declared stage.
+            let outcomes = run_experiments(
+                ctx,
+                "contact_sweep_integrator_steps",
+                &small_points,
+                plant,
+                models,
+            )?;
+            for (runs, chunk) in small.iter().zip(outcomes.chunks(disagree.len().max(1))) {
+                for ((&(j, _), o), s) in disagree.iter().zip(chunk).zip(&mut smaller) {
+                    s.push((runs[j].sim.dt, o.clone()));
+                }
+            }
+        }
     }
 
     let mut rows = Vec::new();
@@ -279,12 +532,83 @@ pub(super) fn run(
         &rows,
     )?;
 
+    let disagreements: Vec<Disagreement> = disagree
+        .iter()
+        .zip(&smaller)
+        .map(|(&(j, i), small)| Disagreement {
+            setting: settings[at[j]],
+            experiment: cfg.experiments[i].name.clone(),
+            ours: Ended::of(&ours[j][i]),
+            reference: Ended::of(&theirs[j][i]),
+            finer: finer[j][i].as_ref().map(Ended::of),
+            smaller: small.iter().map(|(dt, o)| (*dt, Ended::of(o))).collect(),
+        })
+        .collect();
+    // Every step each disagreement was run at, the study's first.
+    let mut step_rows = Vec::new();
+    for (&(j, i), small) in disagree.iter().zip(&smaller) {
+        let k = at[j];
+        let mut steps: Vec<(&str, &RunSettings, &Outcome)> = vec![("study", &runs[k], &ours[j][i])];
+        let small_runs: Vec<RunSettings> = small
+            .iter()
+            .map(|(dt, _)| {
+                let mut run = runs[k].clone();
+                run.sim.dt = *dt;
+                run
+            })
+            .collect();
+        for (run, (_, o)) in small_runs.iter().zip(small) {
+            steps.push(("study, smaller step", run, o));
+        }
+        steps.push(("reference", &refs[j], &theirs[j][i]));
+        let fine_run = finer[j][i].as_ref().map(|o| {
+            let mut run = refs[j].clone();
+            run.sim.dt = reference.confirm_dt.unwrap_or(run.sim.dt);
+            (run, o)
+        });
+        if let Some((run, o)) = &fine_run {
+            steps.push(("finer", run, o));
+        }
+        for (role, run, o) in steps {
+            let mut row = setting_cells(&settings[k], &runs[k].sim.contact);
+            row.extend([
+                Cell::from(cfg.experiments[i].name.as_str()),
+                Cell::from(role),
+                Cell::from(run.sim.integrator.name()),
+                Cell::from(run.sim.dt),
+                Cell::from(outcome_word(o.success)),
+                Cell::from(failure_text(o.failure.as_ref())),
+                o.failure_time.map_or(Cell::from(""), Cell::from),
+                Cell::from(o.peak_foot_force),
+            ]);
+            step_rows.push(row);
+        }
+    }
+    ctx.write_csv(
+        "contact_sweep_integrator_steps.csv",
+        &[
+            SETTING_COLUMNS.as_slice(),
+            &[
+                "experiment",
+                "step",
+                "integrator",
+                "dt_s",
+                "outcome",
+                "failure",
+                "failure_time_s",
+                "peak_foot_force_N",
+            ],
+        ]
+        .concat(),
+        &step_rows,
+    )?;
+
     let (ours_text, theirs_text) = (integrator_text(&cfg.run), integrator_text(&refs[0]));
     let n: usize = pairs.iter().map(|p| p.runs).sum();
     let d: usize = pairs.iter().map(|p| p.differ).sum();
     let wrong: usize = pairs.iter().map(|p| p.reference_wrong).sum();
     let bad = pairs.iter().filter(|p| p.differ > 0).count();
-    let claim = Claim::new(
+    let mut claim = Claim::new(
         "tmsr_sim_contact_sweep_integrator",
         "TMSR",
         &format!(
@@ -330,6 +654,15 @@ pub(super) fn run(
     )
     .kind(ClaimKind::Check)
     .table("contact_sweep_integrator_check.csv");
+    if let Some(f) = &finer_text
+        && !disagreements.is_empty()
+    {
+        claim.explain(&why_text(
+            &disagreements,
+            cfg.run.sim.integrator.name(),
+            (&theirs_text, f),
+        ));
+    }
     ctx.claim(claim);
     ctx.summary(
         "contact_sweep_integrator_check",
@@ -439,14 +772,14 @@ mod tests {
         );
         assert_eq!(
             disagreement_text(&p, None),
-            "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (2 of these 3 fail under the \
-             study's step and succeed under the reference)"
+            "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (the study's step alone fails \
+             2, the reference alone 1)"
         );
         assert_eq!(
             disagreement_text(&p, Some("explicit 0.05 ms")),
-            "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (2 of these 3 fail under the \
-             study's step and succeed under the reference; explicit 0.05 ms ends 2 of the 3 as \
-             the study's step does)"
+            "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (the study's step alone fails \
+             2, the reference alone 1; explicit 0.05 ms sides with the study's step on 2 of \
+             the 3)"
         );
         let checked = Checked {
             pairs: p,
@@ -460,6 +793,130 @@ mod tests {
         assert!(
             !checked.trusted(&setting(1.5, 0.3, 1.0)),
             "one of its two the finer step ends as the reference does"
+        );
+    }
+
+    fn ended(success: bool, peak_foot_force: f64, failure: Option<&str>) -> Ended {
+        Ended {
+            success,
+            peak_foot_force,
+            failure: failure.map(String::from),
+        }
+    }
+
+    /// A disagreement at `stiffness`: the study's step survives, the reference fails by a foot
+    /// force (or the other way round when `ours` is false), and the finer step and the smaller
+    /// study steps end as `finer` and `smaller` say.
+    fn disagreement(
+        stiffness: f64,
+        ours: bool,
+        (peak_ours, peak_ref, peak_finer): (f64, f64, f64),
+        finer: bool,
+        smaller: &[bool],
+    ) -> Disagreement {
+        let end = |success: bool, peak: f64| {
+            ended(
+                success,
+                peak,
+                (!success).then_some(if peak > 500.0 {
+                    "foot force"
+                } else {
+                    "toe edge lift"
+                }),
+            )
+        };
+        Disagreement {
+            setting: setting(1.25, stiffness, 1.0),
+            experiment: format!("e{stiffness}"),
+            ours: end(ours, peak_ours),
+            reference: end(!ours, peak_ref),
+            finer: Some(end(finer, peak_finer)),
+            smaller: [5e-4, 2.5e-4]
+                .iter()
+                .zip(smaller)
+                .map(|(&dt, &s)| (dt, end(s, peak_ours)))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn a_run_end_is_told_by_its_first_broken_rule_without_its_numbers() {
+        assert_eq!(
+            failure_kind(&Failure::EdgeLift {
+                foot: "left".into(),
+                edge: crate::humanoid::sim::Edge::Toe,
+                height: 0.007,
+            }),
+            "toe edge lift"
+        );
+        assert_eq!(
+            failure_kind(&Failure::FootForce {
+                force: 900.0,
+                limit: 800.0
+            }),
+            "foot force"
+        );
+        let runs = [
+            ended(false, 1.0, Some("toe edge lift")),
+            ended(true, 1.0, None),
+            ended(false, 1.0, Some("foot force")),
+            ended(false, 1.0, Some("toe edge lift")),
+        ];
+        assert_eq!(
+            ends_text(&runs),
+            "fail 3 (toe edge lift 2, foot force 1) and survive 1"
+        );
+        assert_eq!(ends_text(&runs[1..2]), "survive all 1");
+        assert_eq!(
+            ends_text(&runs[2..]),
+            "fail all 2 (foot force 1, toe edge lift 1)"
+        );
+        assert_eq!(percent_range([0.62, 0.8, 0.7]), "62-80 %");
+        assert_eq!(percent_range([0.714]), "71 %");
+    }
+
+    #[test]
+    fn the_why_says_which_step_the_finer_one_sides_with_and_which_smaller_study_step_settles_it() {
+        // Two the finer step decides for the study's step (the reference fails on a force
+        // spike), one for the reference (the study's step survives with a lower peak).
+        let d = vec![
+            disagreement(10.0, true, (400.0, 900.0, 450.0), true, &[true, true]),
+            disagreement(10.0, true, (420.0, 840.0, 420.0), true, &[true, true]),
+            disagreement(0.1, true, (300.0, 480.0, 500.0), false, &[true, false]),
+        ];
+        let why = why_text(&d, "implicit", ("explicit 0.1 ms", "explicit 0.05 ms"));
+        assert_eq!(
+            why,
+            "The finer step (explicit 0.05 ms) ends 2 of the 3 disagreements as the study's \
+             step does (2 at stiffness x10): there the reference (explicit 0.1 ms) had not \
+             converged. Under it they fail all 2 (foot force 2), with peak foot forces 200 % of \
+             the finer step's. The finer step ends 1 of the 3 as the reference does, so there \
+             the study's step is wrong: e0.1 at stiffness x0.1, sole x1.25. Under the study's \
+             step they survive all 1, with peak foot forces 60 % of the finer step's, below it \
+             in every one: the study's step damps the force transient that the converged step \
+             shows. The disagreements the study's integrator (implicit) ends as the finer step \
+             does, at smaller steps: 0.5 ms: 2 of 3 (0 of the 1 it ends as the reference does); \
+             0.25 ms: 3 of 3 (1 of the 1 it ends as the reference does). From 0.25 ms down every \
+             disagreement ends as the finer step does (the runs the two steps agree on were not \
+             rerun at the smaller steps; contact_sweep_integrator_steps.csv)."
+        );
+        // The larger smaller step ends it as the finer step does, the smallest does not:
+        // nothing is settled from a step down.
+        let d = vec![disagreement(
+            0.1,
+            true,
+            (300.0, 480.0, 500.0),
+            false,
+            &[false, true],
+        )];
+        let why = why_text(&d, "implicit", ("explicit 0.1 ms", "explicit 0.05 ms"));
+        assert!(
+            why.ends_with(
+                "0.5 ms: 1 of 1 (1 of the 1 it ends as the reference does); 0.25 ms: 0 of 1 (0 \
+                 of the 1 it ends as the reference does). The smallest step tried does not end \
+                 every disagreement as the finer step does (contact_sweep_integrator_steps.csv)."
+            ),
+            "{why}"
         );
     }
 }
