@@ -164,6 +164,7 @@ fn every_study_runs_quick_and_writes_its_outputs() {
     for (task, r_min, decided) in &at_1e8 {
         assert_eq!((r_min.as_str(), decided.as_str()), ("14", "true"), "{task}");
     }
+    undecided_whys_match_the_abscissae(&t1);
     stored_references_hold(&out);
     figures_render(&out, &outcomes);
     let index = std::fs::read_to_string(out.join("index.html")).unwrap();
@@ -171,6 +172,89 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         assert!(index.contains(&format!("id=\"{}\"", o.name)));
     }
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Each undecided Table I claim's `why` names the orders that `abscissa_vs_r.csv` shows with a
+/// rightmost pole whose error disc contains MSR's tolerance (1e-9), below the r_min that
+/// `table1.csv` gives.
+fn undecided_whys_match_the_abscissae(t1: &Path) {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(t1.join("summary.json")).unwrap()).unwrap();
+    let mut picked = std::collections::BTreeMap::new();
+    for rec in csv::Reader::from_path(t1.join("table1.csv"))
+        .unwrap()
+        .deserialize::<std::collections::BTreeMap<String, String>>()
+    {
+        let rec = rec.unwrap();
+        picked.insert(
+            rec["task"].clone(),
+            (rec["r_min"].clone(), rec["decided"].clone()),
+        );
+    }
+    let abscissae: Vec<(String, usize, f64, f64)> =
+        csv::Reader::from_path(t1.join("abscissa_vs_r.csv"))
+            .unwrap()
+            .records()
+            .map(|r| {
+                let r = r.unwrap();
+                (
+                    r[0].to_string(),
+                    r[1].parse().unwrap(),
+                    r[2].parse().unwrap(),
+                    r[3].parse().unwrap(),
+                )
+            })
+            .collect();
+    let mut checked = 0;
+    for (task, (r_min, decided)) in &picked {
+        let claim = summary["claims"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["id"] == format!("tmsr_rmin_{task}"))
+            .unwrap();
+        let why = claim["why"].as_str().unwrap_or("");
+        if decided == "true" {
+            assert!(why.is_empty(), "{task}: {why}");
+            continue;
+        }
+        assert_eq!(claim["verdict"], "undecided");
+        let k: usize = r_min.parse().unwrap();
+        let below: Vec<usize> = abscissae
+            .iter()
+            .filter(|(t, r, a, _)| t == task && *r < k && !a.is_nan())
+            .map(|x| x.1)
+            .collect();
+        let straddling: Vec<usize> = abscissae
+            .iter()
+            .filter(|(t, r, a, b)| t == task && *r < k && a - b <= 1e-9 && a + b > 1e-9)
+            .map(|x| x.1)
+            .collect();
+        assert!(
+            !straddling.is_empty(),
+            "{task}: nothing straddles below {k}"
+        );
+        let expect = if straddling == below {
+            format!(
+                "every order tried below {k} ({}-{}) has",
+                straddling[0],
+                straddling[straddling.len() - 1]
+            )
+        } else {
+            format!(
+                "{} of the {} orders tried below {k}",
+                straddling.len(),
+                below.len()
+            )
+        };
+        assert!(
+            why.starts_with("At pole_tol = 1e-9, ") && why.contains(&expect),
+            "{task}: {why:?}, expected {expect:?}"
+        );
+        checked += 1;
+    }
+    // humanoid34 at MSR's 1e-9: every task is undecided (README, Table I).
+    assert_eq!(checked, 4);
 }
 
 /// Where a study ran variants, each claim's `why` says what `claims_by_variant.csv` shows: the

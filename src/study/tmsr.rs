@@ -824,6 +824,110 @@ fn undecided_r_min(r: &TaskResult) -> Option<(String, String)> {
     Some((why, alt))
 }
 
+/// Why an r_min that the eigenvalue bounds did not decide is undecided at `tol`: the orders
+/// below it whose rightmost closed-loop pole has an error disc containing the tolerance, and
+/// what the configured tolerances above those bounds decide. None for a decided answer, and
+/// for one the rounding check moved (its "ours" says how).
+fn undecided_why(r: &TaskResult, tol: f64) -> Option<String> {
+    let k = r.r_min.filter(|_| !r.decided && !r.decided_by_bounds)?;
+    let bound = |o: usize| {
+        r.abscissa_bound
+            .iter()
+            .find(|(q, _)| *q == o)
+            .map_or(f64::NAN, |(_, b)| *b)
+    };
+    let below: Vec<(usize, f64, f64)> = r
+        .abscissa
+        .iter()
+        .filter(|(o, a)| *o < k && !a.is_nan())
+        .map(|&(o, a)| (o, a, bound(o)))
+        .collect();
+    let straddling: Vec<(usize, f64, f64)> = below
+        .iter()
+        .copied()
+        .filter(|&(_, a, b)| a - b <= tol && a + b > tol)
+        .collect();
+    let Some(&(first, _, _)) = straddling.first() else {
+        return Some(format!(
+            "At pole_tol = {}, some order tried below {k} has a pole whose error disc contains \
+             the tolerance, though not its rightmost pole (abscissa_vs_r.csv gives the \
+             rightmost only).",
+            sci(tol)
+        ));
+    };
+    let last = straddling[straddling.len() - 1].0;
+    let orders = if straddling.len() == below.len() && last - first + 1 == straddling.len() {
+        format!("every order tried below {k} ({first}-{last}) has")
+    } else {
+        format!(
+            "{} of the {} orders tried below {k} ({}) {}",
+            straddling.len(),
+            below.len(),
+            straddling
+                .iter()
+                .map(|(o, _, _)| o.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            if straddling.len() == 1 { "has" } else { "have" }
+        )
+    };
+    let fold = |f: fn(f64, f64) -> f64, init: f64, g: fn(&(usize, f64, f64)) -> f64| {
+        straddling.iter().map(g).fold(init, f)
+    };
+    let far = fold(f64::max, 0.0, |x| x.1.abs());
+    let (b_lo, b_hi) = (
+        fold(f64::min, f64::INFINITY, |x| x.2),
+        fold(f64::max, 0.0, |x| x.2),
+    );
+    let bounds = if format!("{b_lo:.1e}") == format!("{b_hi:.1e}") {
+        format!("{b_hi:.1e}")
+    } else {
+        format!("{b_lo:.1e} to {b_hi:.1e}")
+    };
+    let at_k = r
+        .abscissa
+        .iter()
+        .find(|(o, _)| *o == k)
+        .map_or(String::new(), |(_, a)| {
+            format!(" (its rightmost at {a:.2e} 1/s)")
+        });
+    // What the configured tolerances above every one of those bounds decide.
+    let mut above: Vec<&Criterion> = r.tols.iter().filter(|c| c.value > b_hi).collect();
+    above.sort_by(|x, y| x.value.total_cmp(&y.value));
+    let decides = match above.as_slice() {
+        [] => "No configured pole_tol lies above those bounds (r_min_vs_pole_tol.csv).".to_string(),
+        [one, ..] if above.iter().all(|c| c.settled() && c.r_min == one.r_min) => format!(
+            "Every configured pole_tol above those bounds ({} to {}) decides r_min = {} \
+             (r_min_vs_pole_tol.csv).",
+            sci(one.value),
+            sci(above[above.len() - 1].value),
+            one.r_min.unwrap_or(0)
+        ),
+        _ => format!(
+            "Above those bounds the configured pole_tols give {} ('?': not decided; \
+             r_min_vs_pole_tol.csv).",
+            above
+                .iter()
+                .map(|c| format!(
+                    "{}{} at {}",
+                    c.r_min.map_or("none".to_string(), |k| k.to_string()),
+                    if c.settled() { "" } else { "?" },
+                    sci(c.value)
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    Some(format!(
+        "At pole_tol = {}, {orders} a rightmost closed-loop pole within {far:.1e} 1/s of \
+         the imaginary axis whose error disc (radius {bounds} 1/s) contains the tolerance: the \
+         bounds cannot place it on either side, so those orders are neither proven stable nor \
+         proven unstable, and {k} is only the first order whose poles lie wholly left of the \
+         tolerance{at_k}. Which side such a pole falls on is rounding's call. {decides}",
+        sci(tol)
+    ))
+}
+
 fn add_claims(
     ctx: &mut StudyContext,
     cfg: &Config,
@@ -865,6 +969,64 @@ fn add_claims(
     }
     if let Some(paper) = &cfg.paper {
         add_paper_claims(ctx, paper, &by_name, n_min, counts, tol);
+    }
+    // Each claim on an undecided r_min says why it is undecided.
+    for r in results {
+        let Some(why) = undecided_why(r, tol) else {
+            continue;
+        };
+        ctx.explain(&format!("tmsr_rmin_{}", r.task), &why);
+        if r.task == "com" {
+            ctx.explain("tmsr_rmin_com_is_unstable_count", &why);
+        }
+    }
+    if let Some(paper) = &cfg.paper {
+        let undecided: Vec<&str> = paper
+            .order
+            .iter()
+            .filter(|t| {
+                by_name
+                    .get(t.as_str())
+                    .is_some_and(|r| undecided_why(r, tol).is_some())
+            })
+            .map(String::as_str)
+            .collect();
+        if !undecided.is_empty() {
+            let deciding = deciding(results, tols_of).map_or(
+                "No configured pole_tol decides every task.".to_string(),
+                |t| {
+                    format!(
+                        "At pole_tol = {}, the smallest configured one that decides every task: \
+                         {}.",
+                        sci(t),
+                        paper
+                            .order
+                            .iter()
+                            .map(|task| format!(
+                                "{task} {}",
+                                by_name
+                                    .get(task.as_str())
+                                    .and_then(|r| r.tols.iter().find(|c| c.value == t))
+                                    .and_then(|c| c.r_min)
+                                    .map_or("none".to_string(), |k| k.to_string())
+                            ))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                },
+            );
+            ctx.explain(
+                "tmsr_rmin_grows_with_task",
+                &format!(
+                    "At pole_tol = {}, {} {} undecided: orders below the r_min rounding picks \
+                     keep a rightmost pole whose error disc contains the tolerance (each task's \
+                     own claim gives the orders and bounds). {deciding}",
+                    sci(tol),
+                    undecided.join(", "),
+                    if undecided.len() == 1 { "is" } else { "are" }
+                ),
+            );
+        }
     }
 }
 
@@ -1191,6 +1353,57 @@ struct AbscissaRow {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_undecided_r_min_is_explained_by_the_orders_whose_disc_holds_the_tolerance() {
+        let criterion = |value, r_min, decided| Criterion {
+            value,
+            r_min: Some(r_min),
+            decided,
+            reruns: Vec::new(),
+        };
+        let mut r = TaskResult::new("com", 6);
+        r.r_min = Some(17);
+        // Orders 14-16 keep a pole at the origin to rounding, with bounds 1.2e-9-3.1e-9 above
+        // the 1e-9 tolerance; 17 is stable.
+        r.abscissa = vec![(14, 3.2e-13), (15, -7.1e-14), (16, 2.0e-14), (17, -5.1e-5)];
+        r.abscissa_bound = vec![(14, 3.1e-9), (15, 1.2e-9), (16, 3.1e-9), (17, 3.1e-9)];
+        r.tols = vec![
+            criterion(1e-9, 17, false),
+            criterion(1e-8, 14, true),
+            criterion(1e-6, 14, true),
+        ];
+        assert_eq!(
+            undecided_why(&r, 1e-9).unwrap(),
+            "At pole_tol = 1e-9, every order tried below 17 (14-16) has a rightmost closed-loop \
+             pole within 3.2e-13 1/s of the imaginary axis whose error disc (radius 1.2e-9 to \
+             3.1e-9 1/s) contains the tolerance: the bounds cannot place it on either side, so \
+             those orders are neither proven stable nor proven unstable, and 17 is only the \
+             first order whose poles lie wholly left of the tolerance (its rightmost at \
+             -5.10e-5 1/s). Which side such a pole falls on is rounding's call. Every \
+             configured pole_tol above those bounds (1e-8 to 1e-6) decides r_min = 14 \
+             (r_min_vs_pole_tol.csv)."
+        );
+        // An order proven unstable is not among them, and tolerances above the bounds that
+        // disagree are listed.
+        r.abscissa[1] = (15, 2e-3);
+        r.tols[2] = criterion(1e-6, 15, false);
+        let why = undecided_why(&r, 1e-9).unwrap();
+        assert!(
+            why.contains("2 of the 3 orders tried below 17 (14, 16) have a rightmost")
+                && why.contains("radius 3.1e-9 1/s")
+                && why.ends_with(
+                    "Above those bounds the configured pole_tols give 14 at 1e-8, 15? at 1e-6 \
+                     ('?': not decided; r_min_vs_pole_tol.csv)."
+                ),
+            "{why}"
+        );
+        // A decided answer, or one the rounding check moved, has no such Why.
+        r.decided_by_bounds = true;
+        assert_eq!(undecided_why(&r, 1e-9), None);
+        r.decided = true;
+        assert_eq!(undecided_why(&r, 1e-9), None);
+    }
 
     #[test]
     fn the_reruns_cell_marks_what_a_rerun_did_not_decide() {
