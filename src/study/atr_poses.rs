@@ -1907,6 +1907,85 @@ fn rule_moves(tol: RuleTolerance, cases: &[RuleRow]) -> (usize, String) {
     (moved.len(), text)
 }
 
+/// Counts of equal texts, most frequent first: "ATR p+ 12, UTR p+ 5".
+fn counted(items: impl IntoIterator<Item = String>) -> String {
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for it in items {
+        match counts.iter_mut().find(|(k, _)| *k == it) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((it, 1)),
+        }
+    }
+    counts.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    counts
+        .iter()
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Where the bounds that move under one reading lie, how they move and what ends them before
+/// and after: the Why of a failure-rule check (None when nothing moves).
+fn moves_why(tol: RuleTolerance, reading: &str, cases: &[RuleRow]) -> Option<String> {
+    let moved: Vec<&RuleRow> = cases.iter().filter(|k| tol.moved(k)).collect();
+    if moved.is_empty() {
+        return None;
+    }
+    let name = |l: Option<Failure>| l.map_or("none (p_max recovered)", Failure::name);
+    let sides = counted(moved.iter().map(|k| {
+        let side = if k.direction == "forward" { "p+" } else { "p-" };
+        format!("{} {side}", k.strategy.name().to_uppercase())
+    }));
+    let (y_lo, y_hi) = moved
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), k| {
+            (lo.min(k.y_com_m), hi.max(k.y_com_m))
+        });
+    let mut families: Vec<String> = Vec::new();
+    for k in &moved {
+        let f = label(k.pose_family);
+        if !families.contains(&f) {
+            families.push(f);
+        }
+    }
+    let (d_lo, d_hi) = moved
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), k| {
+            (lo.min(k.shift()), hi.max(k.shift()))
+        });
+    let farther = moved
+        .iter()
+        .filter(|k| k.bound_again_kgm_per_s.abs() > k.bound_kgm_per_s.abs())
+        .count();
+    let how = match farther {
+        f if f == moved.len() => "each a larger push recovered",
+        0 => "each a smaller push recovered",
+        _ => "some a larger push recovered, some a smaller",
+    };
+    let range = |lo: String, hi: String| {
+        if lo == hi {
+            lo
+        } else {
+            format!("{lo} to {hi}")
+        }
+    };
+    let heights = range(format!("{y_lo:.2}"), format!("{y_hi:.2}"));
+    let shifts = range(format!("{d_lo:+.2}"), format!("{d_hi:+.2}"));
+    let which = if moved.len() == 1 {
+        "the one bound that moves is".to_string()
+    } else {
+        format!("the {} bounds that move are", moved.len())
+    };
+    Some(format!(
+        "{reading}, {which} {sides}, at CoM heights {heights} m, at the {} poses, {how} \
+         (shifts {shifts} kg m/s). Under the study's rules they end by {}; under this reading \
+         by {}.",
+        families.join(", "),
+        counted(moved.iter().map(|k| name(k.limit).to_string())),
+        counted(moved.iter().map(|k| name(k.limit_again).to_string())),
+    ))
+}
+
 fn families_named(families: &[Criterion]) -> String {
     families
         .iter()
@@ -1921,7 +2000,7 @@ fn limited_by(cases: &[RuleRow], f: Failure) -> usize {
 
 fn lift_off_claim(families: &[Criterion], tol: RuleTolerance, cases: &[RuleRow]) -> Claim {
     let (moved, text) = rule_moves(tol, cases);
-    claim(
+    let mut c = claim(
         "atr_rule_lift_off",
         "the rule that the feet keep contact (fy > 0; the paper assumes the foot does not lift \
          off and states no test) decides no bound: with the foot held, the same bounds",
@@ -1936,7 +2015,11 @@ fn lift_off_claim(families: &[Criterion], tol: RuleTolerance, cases: &[RuleRow])
     )
     .kind(ClaimKind::Check)
     .table("failure_rules.csv")
-    .figure("failure_rules.svg")
+    .figure("failure_rules.svg");
+    if let Some(why) = moves_why(tol, "With the foot held", cases) {
+        c.explain(&why);
+    }
+    c
 }
 
 /// `by_rule`: each other fall rule's rows, after the words that name it.
@@ -1956,7 +2039,7 @@ fn link_angle_claim(
         parts.push(format!("{rule} {text}"));
     }
     let first = by_rule.first().map_or(&[][..], |(_, c)| *c);
-    claim(
+    let mut c = claim(
         "atr_rule_link_angle",
         &format!(
             "the fall rule's link-angle limit ({limit:.4} rad; the paper gives none) decides no \
@@ -1974,14 +2057,22 @@ fn link_angle_claim(
     )
     .kind(ClaimKind::Check)
     .table("failure_rules.csv")
-    .figure("failure_rules.svg")
+    .figure("failure_rules.svg");
+    for (rule, cases) in by_rule {
+        let mut rule = rule.clone();
+        rule[..1].make_ascii_uppercase();
+        if let Some(why) = moves_why(tol, &rule, cases) {
+            c.explain(&why);
+        }
+    }
+    c
 }
 
 /// Both rules at once in the reading closest to the paper's words: the foot holds, and a run
 /// fails (besides the CoP leaving the RoT) only when it falls, the body meeting the ground.
 fn both_rules_claim(tol: RuleTolerance, cases: &[RuleRow]) -> Claim {
     let (moved, text) = rule_moves(tol, cases);
-    claim(
+    let mut c = claim(
         "atr_rule_paper_reading",
         "the two failure rules the paper does not state decide no bound together: with the foot \
          held and a fall only where the body meets the ground, the same bounds",
@@ -2006,7 +2097,11 @@ fn both_rules_claim(tol: RuleTolerance, cases: &[RuleRow]) -> Claim {
     )
     .kind(ClaimKind::Check)
     .table("failure_rules.csv")
-    .figure("failure_rules.svg")
+    .figure("failure_rules.svg");
+    if let Some(why) = moves_why(tol, "With the foot held and the body-on-ground rule", cases) {
+        c.explain(&why);
+    }
+    c
 }
 
 /// The paper's robustness claims, in report order, then our checks.
@@ -2615,6 +2710,7 @@ mod tests {
         assert_eq!(lift_off_claim(&fam, tol, &[]).verdict, Verdict::NotRun);
         let same = lift_off_claim(&fam, tol, &[case(40.0, 40.0, Failure::GroundContactLost)]);
         assert_eq!(same.verdict, Verdict::Reproduced);
+        assert_eq!(same.why, None, "nothing moves, nothing to explain");
         assert!(
             same.ours.starts_with("1 of 1 bounds") && same.ours.contains("the same number"),
             "{}",
@@ -2651,6 +2747,12 @@ mod tests {
         );
         assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
         assert!(c.ours.starts_with("0 of 2 bounds"), "{}", c.ours);
+        // The Why names only the reading under which bounds move.
+        let why = c.why.clone().unwrap_or_default();
+        assert!(
+            why.starts_with("At 2.5 rad, the one bound that moves") && !why.contains("At 2 rad"),
+            "{why}"
+        );
         assert!(
             c.ours.contains("at 2.5 rad 1 of 2 move by more than 1%"),
             "{}",
@@ -2666,6 +2768,15 @@ mod tests {
         both[0].limit_again = Some(Failure::BodyOnGround);
         let c = both_rules_claim(tol, &both);
         assert_eq!(c.verdict, Verdict::Differs, "{}", c.ours);
+        assert_eq!(
+            c.why.as_deref(),
+            Some(
+                "With the foot held and the body-on-ground rule, the one bound that moves is \
+                 ATR p+ 1, at CoM heights 0.70 m, at the least effort (SSE) poses, each a \
+                 larger push recovered (shifts +1.00 kg m/s). Under the study's rules they end \
+                 by link_angle 1; under this reading by body_on_ground 1."
+            )
+        );
         assert!(
             c.ours
                 .starts_with("2 of 3 bounds end in lost contact or at the link-angle limit")
