@@ -38,6 +38,22 @@ fn run_key(row: &BTreeMap<String, String>) -> [String; 5] {
     .map(|k| row[k].clone())
 }
 
+/// The rows of contact_sweep_integrator_steps.csv for one checked run (a row of
+/// contact_sweep_integrator_check.csv).
+fn steps_of<'a>(
+    steps: &'a [BTreeMap<String, String>],
+    run: &BTreeMap<String, String>,
+) -> Vec<&'a BTreeMap<String, String>> {
+    steps
+        .iter()
+        .filter(|s| {
+            ["sole_scale", "stiffness_scale", "experiment"]
+                .iter()
+                .all(|k| s[*k] == run[*k])
+        })
+        .collect()
+}
+
 /// experiments.csv's rows under the study's (edge) rule, by experiment.
 fn experiments(sim: &Path) -> BTreeMap<String, [String; 5]> {
     rows(&sim.join("experiments.csv"))
@@ -206,14 +222,7 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
     let steps = rows(&sim.join("contact_sweep_integrator_steps.csv"));
     assert_eq!(steps.len(), differ * 7, "{steps:?}");
     for r in check.iter().filter(|r| r["same_outcome"] == "false") {
-        let at: Vec<&BTreeMap<String, String>> = steps
-            .iter()
-            .filter(|s| {
-                ["sole_scale", "stiffness_scale", "experiment"]
-                    .iter()
-                    .all(|k| s[*k] == r[*k])
-            })
-            .collect();
+        let at = steps_of(&steps, r);
         let by_step = |step: &str| {
             at.iter()
                 .filter(|s| s["step"] == step)
@@ -349,14 +358,7 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
     for r in &differ {
         assert_eq!(r["finer_outcome"], r["outcome"], "{r:?}");
         assert_eq!(r["finer_failure_time_s"], r["failure_time_s"], "{r:?}");
-        let at: Vec<&BTreeMap<String, String>> = steps
-            .iter()
-            .filter(|s| {
-                ["sole_scale", "stiffness_scale", "experiment"]
-                    .iter()
-                    .all(|k| s[*k] == r[*k])
-            })
-            .collect();
+        let at = steps_of(&steps, r);
         let step = |name: &str| {
             let s: Vec<&&BTreeMap<String, String>> =
                 at.iter().filter(|s| s["step"] == name).collect();
