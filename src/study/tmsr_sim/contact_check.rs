@@ -243,16 +243,20 @@ fn percent_range(ratios: impl IntoIterator<Item = f64>) -> String {
 /// reference and the finer step.
 pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)) -> String {
     let (reference, finer) = steps;
-    let decided: Vec<&Disagreement> = d.iter().filter(|x| x.finer.is_some()).collect();
-    let finer_of = |x: &Disagreement| x.finer.clone().expect("decided");
-    let (with_ours, with_ref): (Vec<&Disagreement>, Vec<&Disagreement>) = decided
+    // Each decided disagreement with its finer run.
+    type Decided<'a> = (&'a Disagreement, &'a Ended);
+    let decided: Vec<Decided> = d
         .iter()
-        .partition(|x| finer_of(x).success == x.ours.success);
+        .filter_map(|x| x.finer.as_ref().map(|f| (x, f)))
+        .collect();
+    let (with_ours, with_ref): (Vec<Decided>, Vec<Decided>) = decided
+        .iter()
+        .partition(|(x, f)| f.success == x.ours.success);
     let n = decided.len();
     let mut parts = Vec::new();
     if !with_ours.is_empty() {
         let mut at: Vec<(f64, usize)> = Vec::new();
-        for x in &with_ours {
+        for (x, _) in &with_ours {
             match at.iter_mut().find(|(k, _)| *k == x.setting.stiffness_scale) {
                 Some((_, c)) => *c += 1,
                 None => at.push((x.setting.stiffness_scale, 1)),
@@ -269,18 +273,18 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
              does ({at}): there the reference ({reference}) had not converged. Under it they \
              {}, with peak foot forces {} of the finer step's.",
             with_ours.len(),
-            ends_text(with_ours.iter().map(|x| &x.reference)),
+            ends_text(with_ours.iter().map(|(x, _)| &x.reference)),
             percent_range(
                 with_ours
                     .iter()
-                    .map(|x| x.reference.peak_foot_force / finer_of(x).peak_foot_force)
+                    .map(|(x, f)| x.reference.peak_foot_force / f.peak_foot_force)
             )
         ));
     }
     if !with_ref.is_empty() {
         let which = with_ref
             .iter()
-            .map(|x| {
+            .map(|(x, _)| {
                 format!(
                     "{} at stiffness x{}, sole x{}",
                     x.experiment, x.setting.stiffness_scale, x.setting.sole_scale
@@ -290,7 +294,7 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
             .join("; ");
         let ratios: Vec<f64> = with_ref
             .iter()
-            .map(|x| x.ours.peak_foot_force / finer_of(x).peak_foot_force)
+            .map(|(x, f)| x.ours.peak_foot_force / f.peak_foot_force)
             .collect();
         let damps = if ratios.iter().all(|&r| r < 1.0) {
             ", below it in every one: the study's step damps the force transient that the \
@@ -303,19 +307,19 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
              step is wrong: {which}. Under the study's step they {}, with peak foot forces {} \
              of the finer step's{damps}.",
             with_ref.len(),
-            ends_text(with_ref.iter().map(|x| &x.ours)),
+            ends_text(with_ref.iter().map(|(x, _)| &x.ours)),
             percent_range(ratios.iter().copied()),
         ));
     }
     // How many end as the finer step does at each smaller step, largest step first.
-    let n_small = decided.first().map_or(0, |x| x.smaller.len());
+    let n_small = decided.first().map_or(0, |(x, _)| x.smaller.len());
     let mut settled_from = None;
     let mut at_steps = Vec::new();
     for s in 0..n_small {
-        let dt = decided[0].smaller[s].0;
-        let agree = |xs: &[&Disagreement]| {
+        let dt = decided[0].0.smaller[s].0;
+        let agree = |xs: &[Decided]| {
             xs.iter()
-                .filter(|x| x.smaller[s].1.success == finer_of(x).success)
+                .filter(|(x, f)| x.smaller[s].1.success == f.success)
                 .count()
         };
         let (a, b) = (agree(&with_ours), agree(&with_ref));
