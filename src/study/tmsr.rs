@@ -918,12 +918,18 @@ fn undecided_why(r: &TaskResult, tol: f64) -> Option<String> {
                 .join(", ")
         ),
     };
+    // Below the tolerance no other pole of those orders can lie wholly right of it either.
+    let neither = if far < tol {
+        "so those orders are neither proven stable nor proven unstable"
+    } else {
+        "so the bounds do not prove those orders stable"
+    };
     Some(format!(
         "At pole_tol = {}, {orders} a rightmost closed-loop pole within {far:.1e} 1/s of \
          the imaginary axis whose error disc (radius {bounds} 1/s) contains the tolerance: the \
-         bounds cannot place it on either side, so those orders are neither proven stable nor \
-         proven unstable, and {k} is only the first order whose poles lie wholly left of the \
-         tolerance{at_k}. Which side such a pole falls on is rounding's call. {decides}",
+         bounds cannot place it on either side, {neither}, and {k} is only the first order \
+         whose poles lie wholly left of the tolerance{at_k}. Which side such a pole falls on \
+         is rounding's call. {decides}",
         sci(tol)
     ))
 }
@@ -1396,6 +1402,15 @@ mod tests {
                     "Above those bounds the configured pole_tols give 14 at 1e-8, 15? at 1e-6 \
                      ('?': not decided; r_min_vs_pole_tol.csv)."
                 ),
+            "{why}"
+        );
+        // A straddling pole right of the tolerance: another pole could still prove the order
+        // unstable, so the Why claims only that it is not proven stable.
+        r.abscissa[0] = (14, 2e-9);
+        let why = undecided_why(&r, 1e-9).unwrap();
+        assert!(
+            why.contains("within 2.0e-9 1/s")
+                && why.contains("so the bounds do not prove those orders stable,"),
             "{why}"
         );
         // A decided answer, or one the rounding check moved, has no such Why.
