@@ -1907,23 +1907,6 @@ fn rule_moves(tol: RuleTolerance, cases: &[RuleRow]) -> (usize, String) {
     (moved.len(), text)
 }
 
-/// Counts of equal texts, most frequent first: "ATR p+ 12, UTR p+ 5".
-fn counted(items: impl IntoIterator<Item = String>) -> String {
-    let mut counts: Vec<(String, usize)> = Vec::new();
-    for it in items {
-        match counts.iter_mut().find(|(k, _)| *k == it) {
-            Some((_, n)) => *n += 1,
-            None => counts.push((it, 1)),
-        }
-    }
-    counts.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
-    counts
-        .iter()
-        .map(|(k, n)| format!("{k} {n}"))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 /// Where the bounds that move under one reading lie, how they move and what ends them before
 /// and after: the Why of a failure-rule check (None when nothing moves).
 fn moves_why(tol: RuleTolerance, reading: &str, cases: &[RuleRow]) -> Option<String> {
@@ -1932,7 +1915,7 @@ fn moves_why(tol: RuleTolerance, reading: &str, cases: &[RuleRow]) -> Option<Str
         return None;
     }
     let name = |l: Option<Failure>| l.map_or("none (p_max recovered)", Failure::name);
-    let sides = counted(moved.iter().map(|k| {
+    let sides = crate::report::counted(moved.iter().map(|k| {
         let side = if k.direction == "forward" { "p+" } else { "p-" };
         format!("{} {side}", k.strategy.name().to_uppercase())
     }));
@@ -1981,8 +1964,8 @@ fn moves_why(tol: RuleTolerance, reading: &str, cases: &[RuleRow]) -> Option<Str
          (shifts {shifts} kg m/s). Under the study's rules they end by {}; under this reading \
          by {}.",
         families.join(", "),
-        counted(moved.iter().map(|k| name(k.limit).to_string())),
-        counted(moved.iter().map(|k| name(k.limit_again).to_string())),
+        crate::report::counted(moved.iter().map(|k| name(k.limit).to_string())),
+        crate::report::counted(moved.iter().map(|k| name(k.limit_again).to_string())),
     ))
 }
 

@@ -977,25 +977,22 @@ fn add_claims(
         add_paper_claims(ctx, paper, &by_name, n_min, counts, tol);
     }
     // Each claim on an undecided r_min says why it is undecided.
-    for r in results {
-        let Some(why) = undecided_why(r, tol) else {
-            continue;
-        };
-        ctx.explain(&format!("tmsr_rmin_{}", r.task), &why);
-        if r.task == "com" {
-            ctx.explain("tmsr_rmin_com_is_unstable_count", &why);
+    let whys: BTreeMap<&str, String> = results
+        .iter()
+        .filter_map(|r| Some((r.task.as_str(), undecided_why(r, tol)?)))
+        .collect();
+    for (task, why) in &whys {
+        ctx.explain(&format!("tmsr_rmin_{task}"), why);
+        if *task == "com" {
+            ctx.explain("tmsr_rmin_com_is_unstable_count", why);
         }
     }
     if let Some(paper) = &cfg.paper {
         let undecided: Vec<&str> = paper
             .order
             .iter()
-            .filter(|t| {
-                by_name
-                    .get(t.as_str())
-                    .is_some_and(|r| undecided_why(r, tol).is_some())
-            })
             .map(String::as_str)
+            .filter(|t| whys.contains_key(t))
             .collect();
         if !undecided.is_empty() {
             let deciding = deciding(results, tols_of).map_or(

@@ -195,26 +195,14 @@ pub(super) fn disagreement_text(pairs: &[Pair], finer: Option<&str>) -> String {
 /// How runs end, as prose: "fail 3 (toe edge lift 2, foot force 1) and survive 1", "survive
 /// all 7".
 fn ends_text<'a>(ended: impl IntoIterator<Item = &'a Ended>) -> String {
-    let mut kinds: Vec<(String, usize)> = Vec::new();
-    let (mut failed, mut survived) = (0, 0);
-    for e in ended {
-        if e.success {
-            survived += 1;
-            continue;
-        }
-        failed += 1;
-        let kind = e.failure.clone().unwrap_or_else(|| "unknown".into());
-        match kinds.iter_mut().find(|(k, _)| *k == kind) {
-            Some((_, n)) => *n += 1,
-            None => kinds.push((kind, 1)),
-        }
-    }
-    kinds.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
-    let by_kind = kinds
-        .iter()
-        .map(|(k, n)| format!("{k} {n}"))
-        .collect::<Vec<_>>()
-        .join(", ");
+    let (failures, survived): (Vec<&Ended>, Vec<&Ended>) =
+        ended.into_iter().partition(|e| !e.success);
+    let (failed, survived) = (failures.len(), survived.len());
+    let by_kind = crate::report::counted(
+        failures
+            .iter()
+            .map(|e| e.failure.clone().unwrap_or_else(|| "unknown".into())),
+    );
     match (failed, survived) {
         (0, n) => format!("survive all {n}"),
         (n, 0) => format!("fail all {n} ({by_kind})"),
@@ -463,10 +451,10 @@ pub(super) fn run(
                 plant,
                 models,
             )?;
-            for (runs, chunk) in small.iter().zip(outcomes.chunks(disagree.len().max(1))) {
-                for ((&(j, _), o), s) in disagree.iter().zip(chunk).zip(&mut smaller) {
-                    s.push((runs[j].sim.dt, o.clone()));
-                }
+            // Fraction by fraction, each a span of the disagreements in order.
+            for (n, o) in outcomes.into_iter().enumerate() {
+                let (f, d) = (n / disagree.len(), n % disagree.len());
+                smaller[d].push((small[f][disagree[d].0].sim.dt, o));
             }
         }
     }
@@ -552,34 +540,28 @@ pub(super) fn run(
     let mut step_rows = Vec::new();
     for (&(j, i), small) in disagree.iter().zip(&smaller) {
         let k = at[j];
-        let mut steps: Vec<(&str, &RunSettings, &Outcome)> = vec![("study", &runs[k], &ours[j][i])];
-        let small_runs: Vec<RunSettings> = small
-            .iter()
-            .map(|(dt, _)| {
-                let mut run = runs[k].clone();
-                run.sim.dt = *dt;
-                run
-            })
-            .collect();
-        for (run, (_, o)) in small_runs.iter().zip(small) {
-            steps.push(("study, smaller step", run, o));
+        let (study, theirs_run) = (&runs[k].sim, &refs[j].sim);
+        // (step, integrator, dt, outcome)
+        let mut steps = vec![("study", study.integrator, study.dt, &ours[j][i])];
+        for (dt, o) in small {
+            steps.push(("study, smaller step", study.integrator, *dt, o));
         }
-        steps.push(("reference", &refs[j], &theirs[j][i]));
-        let fine_run = finer[j][i].as_ref().map(|o| {
-            let mut run = refs[j].clone();
-            run.sim.dt = reference.confirm_dt.unwrap_or(run.sim.dt);
-            (run, o)
-        });
-        if let Some((run, o)) = &fine_run {
-            steps.push(("finer", run, o));
+        steps.push((
+            "reference",
+            theirs_run.integrator,
+            theirs_run.dt,
+            &theirs[j][i],
+        ));
+        if let (Some(o), Some(dt)) = (&finer[j][i], reference.confirm_dt) {
+            steps.push(("finer", theirs_run.integrator, dt, o));
         }
-        for (role, run, o) in steps {
+        for (role, integrator, dt, o) in steps {
             let mut row = setting_cells(&settings[k], &runs[k].sim.contact);
             row.extend([
                 Cell::from(cfg.experiments[i].name.as_str()),
                 Cell::from(role),
-                Cell::from(run.sim.integrator.name()),
-                Cell::from(run.sim.dt),
+                Cell::from(integrator.name()),
+                Cell::from(dt),
                 Cell::from(outcome_word(o.success)),
                 Cell::from(failure_text(o.failure.as_ref())),
                 o.failure_time.map_or(Cell::from(""), Cell::from),
