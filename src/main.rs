@@ -43,6 +43,10 @@ enum Command {
         /// Recompute every point instead of reusing cached results.
         #[arg(long)]
         fresh: bool,
+        /// Keep the cache entries of other builds of stance. By default a study run removes
+        /// them from <out>/<study>/cache/, as no other build can read them.
+        #[arg(long)]
+        keep_other_builds: bool,
         /// Print the stages each study runs in (one sweep each, in order) and exit.
         #[arg(long, conflicts_with_all = ["shard", "stage", "fresh"])]
         list_stages: bool,
@@ -179,6 +183,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             jobs,
             quick,
             fresh,
+            keep_other_builds,
             list_stages,
             stage,
             shard,
@@ -189,6 +194,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 jobs,
                 fresh,
                 progress: std::io::stderr().is_terminal(),
+                keep_other_builds,
             };
             if list_stages {
                 for f in &files {

@@ -25,7 +25,7 @@ fn every_study_runs_quick_and_writes_its_outputs() {
         quick: true,
         jobs: Some(2),
         fresh: true,
-        progress: false,
+        ..Default::default()
     };
     let outcomes = stance::study::run_files(&files, &opts).expect("study files load");
     for o in &outcomes {
@@ -651,10 +651,9 @@ fn a_bad_study_file_fails_before_anything_is_written() {
     let out = dir.join("out");
     let opts = stance::study::RunOptions {
         out: out.clone(),
-        quick: false,
         jobs: Some(1),
         fresh: true,
-        progress: false,
+        ..Default::default()
     };
     let mut files = study_files();
     files.push(bad.clone());

@@ -16,7 +16,7 @@ fn run(file: &Path, out: &Path, jobs: usize, fresh: bool) {
         quick: true,
         jobs: Some(jobs),
         fresh,
-        progress: false,
+        ..Default::default()
     };
     let outcomes = stance::study::run_files(&[file.to_path_buf()], &opts).unwrap();
     assert!(outcomes.iter().all(|o| o.error.is_none()), "{outcomes:?}");
@@ -27,13 +27,17 @@ fn demo() -> PathBuf {
 }
 
 fn cache_files(dir: &Path) -> Vec<(PathBuf, std::time::SystemTime)> {
-    let mut v: Vec<_> = std::fs::read_dir(dir.join("hsv_demo/cache/msr"))
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (e.path(), e.metadata().unwrap().modified().unwrap())
-        })
-        .collect();
+    let mut v: Vec<_> = std::fs::read_dir(
+        dir.join("hsv_demo/cache")
+            .join(stance::study::cache::build_dir())
+            .join("msr"),
+    )
+    .unwrap()
+    .map(|e| {
+        let e = e.unwrap();
+        (e.path(), e.metadata().unwrap().modified().unwrap())
+    })
+    .collect();
     v.sort();
     v
 }

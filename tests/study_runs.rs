@@ -30,14 +30,21 @@ fn run(file: &Path, out: &Path) -> Vec<stance::study::Outcome> {
         out: out.to_path_buf(),
         quick: true,
         jobs: Some(2),
-        fresh: false,
-        progress: false,
+        ..Default::default()
     };
     stance::study::run_files(&[file.to_path_buf()], &opts).expect("the study file loads")
 }
 
 fn summary(out: &Path, study: &str) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(out.join(study).join("summary.json")).unwrap()).unwrap()
+}
+
+/// This build's cache folder of one sweep.
+fn cache_dir(out: &Path, study: &str, sweep: &str) -> PathBuf {
+    out.join(study)
+        .join("cache")
+        .join(stance::study::cache::build_dir())
+        .join(sweep)
 }
 
 /// (points, computed) of one sweep in the last run.
@@ -84,13 +91,56 @@ fn an_edit_recomputes_exactly_the_points_it_determines() {
 
     // A tampered cache entry is not trusted: it is recomputed (with a warning), and the table
     // comes out as before.
-    for e in std::fs::read_dir(out.join("tmsr_table1/cache/tasks")).unwrap() {
+    for e in std::fs::read_dir(cache_dir(&out, "tmsr_table1", "tasks")).unwrap() {
         let p = e.unwrap().path();
         let t = std::fs::read_to_string(&p).unwrap();
         std::fs::write(&p, t.replacen("\"r_min\":", "\"r_min\": ", 1)).unwrap();
     }
     run(&file, &out);
     assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 4));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_run_removes_other_builds_entries_and_keeps_its_own() {
+    let dir = scratch("prune");
+    let out = dir.join("out");
+    let (file, _) = copy_study("tmsr_table1", &dir);
+    let root = out.join("tmsr_table1/cache");
+    let planted = |at: &str| {
+        let d = root.join(at);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join(format!("{}.json", "0".repeat(64))), b"{}\n1").unwrap();
+    };
+    // An earlier build's folder, the layout before per-build folders, and a user's file.
+    planted("0123456789abcdef/tasks");
+    planted("tasks");
+    std::fs::create_dir_all(root.join("mine")).unwrap();
+    std::fs::write(root.join("mine/notes.txt"), b"keep me").unwrap();
+
+    let keep = stance::study::RunOptions {
+        out: out.clone(),
+        quick: true,
+        jobs: Some(2),
+        keep_other_builds: true,
+        ..Default::default()
+    };
+    let outcomes = stance::study::run_files(std::slice::from_ref(&file), &keep).unwrap();
+    assert!(outcomes.iter().all(|o| o.error.is_none()));
+    assert!(root.join("0123456789abcdef/tasks").is_dir() && root.join("tasks").is_dir());
+    assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 4));
+
+    assert!(run(&file, &out).iter().all(|o| o.error.is_none()));
+    assert!(!root.join("0123456789abcdef").exists() && !root.join("tasks").exists());
+    assert!(root.join("mine/notes.txt").is_file());
+    // This build's entries were kept and read back.
+    assert_eq!(cache_use(&out, "tmsr_table1", "tasks"), (4, 0));
+    assert_eq!(
+        std::fs::read_dir(cache_dir(&out, "tmsr_table1", "tasks"))
+            .unwrap()
+            .count(),
+        4
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -462,10 +462,9 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
         let out = tmp.join("out");
         let opts = stance::study::RunOptions {
             out: out.clone(),
-            quick: false,
             jobs: Some(1),
             fresh: true,
-            progress: false,
+            ..Default::default()
         };
         let err = format!(
             "{:#}",

@@ -51,7 +51,7 @@ fn run_error(name: &str, study: &str, edit: impl Fn(String) -> String) -> String
         quick: true,
         jobs: Some(1),
         fresh: true,
-        progress: false,
+        ..Default::default()
     };
     let outcomes = stance::study::run_files(&[path], &opts).expect("the study file loads");
     let e = outcomes[0].error.as_ref().expect("the study fails");

@@ -1,5 +1,7 @@
-//! The per-point result cache: one JSON file per point under `output/<study>/cache/<label>/`,
-//! named by a hash of everything that determines the point.
+//! The per-point result cache: one JSON file per point under
+//! `output/<study>/cache/<build>/<label>/`, named by a hash of everything that determines the
+//! point. `<build>` is the start of the program's fingerprint, so the entries no build can read
+//! again sit in folders of their own and [`prune_other_builds`] can remove them whole.
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -20,6 +22,14 @@ pub fn build_id() -> &'static str {
             .map(|bytes| digest(&bytes))
             .unwrap_or_else(|_| "unknown-build".to_string())
     })
+}
+
+/// The folder under `cache/` that holds this build's entries: the first 16 hex digits of
+/// [`build_id`] (64 bits, so two builds share a folder only by a collision that would also
+/// have to hit every key).
+pub fn build_dir() -> &'static str {
+    let id = build_id();
+    &id[..id.len().min(16)]
 }
 
 /// SHA-256 of `bytes` in lower-case hex: the fingerprint of a file (a URDF, the program) in a
@@ -163,6 +173,80 @@ pub fn remove_orphans(dir: &Path) {
     }
 }
 
+/// What [`prune_other_builds`] removed.
+#[derive(Debug, Default, PartialEq, Eq)]
+pub struct Pruned {
+    /// Folders of other builds (or of the layout before per-build folders) removed.
+    pub folders: usize,
+    /// Cache entries in them.
+    pub entries: u64,
+    pub bytes: u64,
+}
+
+/// Removes from `cache_root` (an `output/<study>/cache/`) every folder but `keep`, this build's,
+/// whose contents are cache entries only: every key holds the build, so no other build's entry
+/// can ever be read again, and a user who rebuilds would otherwise fill the disk (one build's
+/// `tmsr_sim` entries take 1.9 GB). A folder holding anything else (a file a user put there) is
+/// left alone and named in the returned warnings, as is one that cannot be removed.
+pub fn prune_other_builds(cache_root: &Path, keep: &str) -> (Pruned, Vec<String>) {
+    let mut pruned = Pruned::default();
+    let mut warnings = Vec::new();
+    let Ok(children) = std::fs::read_dir(cache_root) else {
+        return (pruned, warnings);
+    };
+    for child in children.flatten() {
+        let path = child.path();
+        if child.file_name() == keep || !path.is_dir() {
+            continue;
+        }
+        // Per-build folders hold label folders of entries; the older layout held the label
+        // folders directly.
+        let Some((entries, bytes)) = entry_tree(&path, 2) else {
+            warnings.push(format!(
+                "{} holds files that are not cache entries; left in place",
+                path.display()
+            ));
+            continue;
+        };
+        match std::fs::remove_dir_all(&path) {
+            Ok(()) => {
+                pruned.folders += 1;
+                pruned.entries += entries;
+                pruned.bytes += bytes;
+            }
+            Err(e) => warnings.push(format!("could not remove {}: {e}", path.display())),
+        }
+    }
+    (pruned, warnings)
+}
+
+/// Counts the entries and bytes below `dir` when it holds nothing but cache entries
+/// (`<64 hex digits>.json`, or the temporaries of a killed run) in folders at most `depth` deep.
+fn entry_tree(dir: &Path, depth: usize) -> Option<(u64, u64)> {
+    let (mut entries, mut bytes) = (0, 0);
+    for e in std::fs::read_dir(dir).ok()?.flatten() {
+        let path = e.path();
+        let meta = std::fs::symlink_metadata(&path).ok()?;
+        if meta.is_dir() {
+            let (n, b) = entry_tree(&path, depth.checked_sub(1)?)?;
+            entries += n;
+            bytes += b;
+        } else if meta.is_file() && is_entry_name(&e.file_name().to_string_lossy()) {
+            entries += 1;
+            bytes += meta.len();
+        } else {
+            return None;
+        }
+    }
+    Some((entries, bytes))
+}
+
+fn is_entry_name(name: &str) -> bool {
+    let key = name.strip_suffix(".json").unwrap_or("");
+    let is_key = key.len() == 64 && key.bytes().all(|b| b.is_ascii_hexdigit());
+    is_key || (name.starts_with('.') && name.ends_with(".tmp"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -260,6 +344,59 @@ mod tests {
         remove_orphans(&dir);
         assert!(!dir.join("cache/x/.k.json.123.tmp").exists());
         assert!(dir.join("table.csv").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn only_other_builds_entry_folders_are_pruned() {
+        let dir = scratch("prune");
+        let entry = |p: &Path, k: char| {
+            std::fs::create_dir_all(p).unwrap();
+            let path = p.join(format!("{}.json", k.to_string().repeat(64)));
+            std::fs::write(path, b"{}\n[1]").unwrap();
+        };
+        entry(&dir.join("aaaa/tasks"), 'a');
+        entry(&dir.join("aaaa/experiments"), 'b');
+        std::fs::write(dir.join("aaaa/experiments/.x.json.1.tmp"), b"half").unwrap();
+        entry(&dir.join("bbbb/tasks"), 'c');
+        // The layout before per-build folders: label folders of entries directly under cache/.
+        entry(&dir.join("tasks"), 'd');
+        // Not ours: a user's note, a label folder too deep, an entry name that is not a key.
+        entry(&dir.join("notes"), 'e');
+        std::fs::write(dir.join("notes/README.txt"), b"mine").unwrap();
+        entry(&dir.join("deep/a/b"), 'f');
+        entry(&dir.join("deep/a/b/c"), 'f');
+        std::fs::create_dir_all(dir.join("odd")).unwrap();
+        std::fs::write(dir.join("odd/key.json"), b"{}").unwrap();
+        std::fs::write(dir.join("loose.txt"), b"mine").unwrap();
+        entry(&dir.join("keep/tasks"), 'g');
+
+        let (pruned, warnings) = prune_other_builds(&dir, "keep");
+        assert_eq!(
+            pruned,
+            Pruned {
+                folders: 3,
+                entries: 5,
+                bytes: 4 * 6 + 4,
+            }
+        );
+        for gone in ["aaaa", "bbbb", "tasks"] {
+            assert!(!dir.join(gone).exists(), "{gone} was kept");
+        }
+        for kept in ["notes", "deep", "odd", "loose.txt", "keep/tasks"] {
+            assert!(dir.join(kept).exists(), "{kept} was removed");
+        }
+        assert_eq!(warnings.len(), 3, "{warnings:?}");
+        assert!(warnings.iter().all(|w| w.contains("not cache entries")));
+        // Nothing left to prune: a second pass removes nothing and says the same.
+        let (again, warnings) = prune_other_builds(&dir, "keep");
+        assert_eq!(again, Pruned::default());
+        assert_eq!(warnings.len(), 3);
+        // No cache folder at all is not an error.
+        assert_eq!(
+            prune_other_builds(&dir.join("none"), "keep").0,
+            Pruned::default()
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

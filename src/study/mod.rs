@@ -43,6 +43,22 @@ pub struct RunOptions {
     pub fresh: bool,
     /// Progress bars on a terminal.
     pub progress: bool,
+    /// Keep the cache entries of other builds (by default a whole-study run removes them: no
+    /// other build can read them).
+    pub keep_other_builds: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            out: PathBuf::from("output"),
+            quick: false,
+            jobs: None,
+            fresh: false,
+            progress: false,
+            keep_other_builds: false,
+        }
+    }
 }
 
 /// Which list of `summary.json` an output file belongs to.
@@ -219,7 +235,10 @@ impl StudyContext {
     {
         let started = Instant::now();
         let cache = cache::Cache::new(
-            self.out_dir.join("cache").join(sanitize(label)),
+            self.out_dir
+                .join("cache")
+                .join(cache::build_dir())
+                .join(sanitize(label)),
             self.cache_enabled,
         );
         let bar = if self.progress {
@@ -636,6 +655,9 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
         let start = Instant::now();
         let mut ctx = StudyContext::new(src.clone(), opts);
         cache::remove_orphans(ctx.out_dir());
+        if !opts.keep_other_builds {
+            prune_cache(&name, ctx.out_dir());
+        }
         let result = pool.install(|| run(&mut ctx, &src, opts.quick));
         let seconds = start.elapsed().as_secs_f64();
         let result = result.and_then(|()| ctx.write_summary(seconds));
@@ -676,6 +698,35 @@ pub fn run_files(paths: &[PathBuf], opts: &RunOptions) -> Result<Vec<Outcome>> {
         });
     }
     Ok(outcomes)
+}
+
+/// Removes the other builds' cache entries of one study, saying on stderr what it freed.
+/// Stage and shard runs do not prune: the report job that follows them does, with the same
+/// build.
+fn prune_cache(study: &str, out_dir: &Path) {
+    let root = out_dir.join("cache");
+    let (pruned, warnings) = cache::prune_other_builds(&root, cache::build_dir());
+    for w in warnings {
+        eprintln!("warning: {study}: cache: {w}");
+    }
+    if pruned.folders > 0 {
+        eprintln!(
+            "{study}: removed {} cache entries ({}) of earlier builds from {} \
+             (--keep-other-builds keeps them)",
+            pruned.entries,
+            size_text(pruned.bytes),
+            root.display()
+        );
+    }
+}
+
+fn size_text(bytes: u64) -> String {
+    let b = bytes as f64;
+    match bytes {
+        0..1_000_000 => format!("{:.1} kB", b / 1e3),
+        1_000_000..1_000_000_000 => format!("{:.1} MB", b / 1e6),
+        _ => format!("{:.2} GB", b / 1e9),
+    }
 }
 
 /// Parallelism lives at the level of sweep points. faer's own threads on the 44..100-state
@@ -831,4 +882,16 @@ pub fn run_stage(
         shard,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn sizes_read_in_the_unit_that_fits() {
+        assert_eq!(super::size_text(24), "0.0 kB");
+        assert_eq!(super::size_text(40_960), "41.0 kB");
+        assert_eq!(super::size_text(999_999), "1000.0 kB");
+        assert_eq!(super::size_text(49_000_000), "49.0 MB");
+        assert_eq!(super::size_text(1_900_000_000), "1.90 GB");
+    }
 }

@@ -21,7 +21,7 @@ pub fn quick_study(dir: &Path, edit: impl FnOnce(String) -> String) -> PathBuf {
         quick: true,
         jobs: Some(2),
         fresh: true,
-        progress: false,
+        ..Default::default()
     };
     let outcomes = stance::study::run_files(&[file], &opts).unwrap();
     assert!(outcomes[0].error.is_none(), "{:?}", outcomes[0].error);
