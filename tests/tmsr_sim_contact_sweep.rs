@@ -47,9 +47,15 @@ fn steps_of<'a>(
     steps
         .iter()
         .filter(|s| {
-            ["sole_scale", "stiffness_scale", "experiment"]
-                .iter()
-                .all(|k| s[*k] == run[*k])
+            [
+                "sole_scale",
+                "stiffness_scale",
+                "damping_scale",
+                "friction",
+                "experiment",
+            ]
+            .iter()
+            .all(|k| s[*k] == run[*k])
         })
         .collect()
 }
@@ -334,12 +340,19 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
     // end exactly as the study's step does, and every disagreement is the reference's.
     let shipped = "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = 5e-5, \
                    study_dt_fractions = [0.5, 0.25, 0.1, 0.05] }";
+    // Checked at two dampings: each sole and stiffness counts the runs of both.
+    let quick_grid = "damping_scales = [1.0], friction = [0.8] }";
     let sim = quick_study(&tmp, |t| {
         assert!(t.contains(shipped), "the shipped check moved");
+        assert_eq!(t.matches(quick_grid).count(), 1, "the quick grid moved");
         t.replace(
             shipped,
             "integrator_check = { integrator = \"implicit\", dt = 1e-2, confirm_dt = 1e-3, \
-             study_dt_fractions = [0.5] }",
+             study_dt_fractions = [0.5], damping_scales = [2.0, 1.0] }",
+        )
+        .replace(
+            quick_grid,
+            "damping_scales = [1.0, 2.0], friction = [0.8] }",
         )
     });
     let check = rows(&sim.join("contact_sweep_integrator_check.csv"));
@@ -353,6 +366,14 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
          coarser one",
         check.len()
     );
+    // Every run of the sweep is checked: both dampings, every sole and stiffness.
+    let swept = rows(&sim.join("contact_sweep.csv"));
+    assert_eq!(check.len(), swept.len());
+    for d in ["1.0", "2.0"] {
+        let at =
+            |t: &[BTreeMap<String, String>]| t.iter().filter(|r| r["damping_scale"] == d).count();
+        assert_eq!(at(&check), swept.len() / 2, "damping x{d}");
+    }
     let steps = rows(&sim.join("contact_sweep_integrator_steps.csv"));
     assert_eq!(steps.len(), differ.len() * 4, "{steps:?}");
     for r in &differ {
@@ -396,8 +417,21 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         .find(|c| c["id"] == "tmsr_sim_contact_sweep_integrator")
         .unwrap();
     assert_eq!(claim["verdict"], "reproduced", "{claim}");
-    let why = claim["why"].as_str().unwrap();
     let n = differ.len();
+    let (said, ours) = (
+        claim["claim"].as_str().unwrap(),
+        claim["ours"].as_str().unwrap(),
+    );
+    assert!(said.contains("(damping x1/x2, friction 0.8;"), "{said}");
+    assert!(
+        ours.starts_with(&format!("{n} of {} differ, at ", check.len())),
+        "{ours}"
+    );
+    assert_eq!(
+        summary["contact_sweep_integrator_check"]["damping_scales"],
+        serde_json::json!([1.0, 2.0])
+    );
+    let why = claim["why"].as_str().unwrap();
     assert!(
         why.starts_with(&format!(
             "The finer step (implicit 1 ms) ends {n} of the {n} disagreements as the study's \
@@ -447,6 +481,15 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
             "integrator_check = { integrator = \"explicit\", dt = 1e-4, study_dt_fractions = \
              [0.5] }",
             "needs confirm_dt",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, damping_scales = \
+             [1.0, 3.0] }",
+            "damping_scales has 3, which is not on the grid",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, friction = [0.9] }",
+            "friction has 0.9, which is not on the grid",
         ),
     ] {
         let key = bad.split(' ').next().unwrap();

@@ -199,7 +199,7 @@ pub struct Config {
     pub integrator_check: Option<IntegratorCheck>,
     #[serde(default)]
     pub lift_sweep: Option<LiftSweep>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "contact::checked_sweep")]
     pub contact_sweep: Option<ContactSweep>,
     #[serde(default)]
     pub limits: Limits,

@@ -47,8 +47,9 @@ pub struct ContactSweep {
     )]
     pub sole_scales: Vec<f64>,
     /// Every sole and stiffness of the grid again under this reference integrator and step,
-    /// at damping x1 and the study's friction (each the grid's first when the grid lacks it):
-    /// `[integrator_check]` checks the study's step at the study's own contact only.
+    /// at the check's dampings and frictions (by default damping x1 and the study's friction,
+    /// each the grid's first when the grid lacks it): `[integrator_check]` checks the study's
+    /// step at the study's own contact only.
     #[serde(default)]
     pub integrator_check: Option<StepReference>,
 }
@@ -71,6 +72,13 @@ pub struct StepReference {
     /// whether a smaller study step would end it as the converged step does.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub study_dt_fractions: Vec<f64>,
+    /// The grid's damping scales to check at (default: x1, or the grid's first).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub damping_scales: Vec<f64>,
+    /// The grid's friction coefficients to check at (default: the study's, or the grid's
+    /// first).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub friction: Vec<f64>,
 }
 
 #[derive(Deserialize)]
@@ -83,6 +91,10 @@ struct StepReferenceFields {
     confirm_dt: Option<f64>,
     #[serde(default)]
     study_dt_fractions: Vec<f64>,
+    #[serde(default, deserialize_with = "crate::serde_checks::list_nonneg")]
+    damping_scales: Vec<f64>,
+    #[serde(default, deserialize_with = "crate::serde_checks::list_nonneg")]
+    friction: Vec<f64>,
 }
 
 impl TryFrom<StepReferenceFields> for StepReference {
@@ -124,8 +136,54 @@ impl TryFrom<StepReferenceFields> for StepReference {
             dt: f.dt,
             confirm_dt: f.confirm_dt,
             study_dt_fractions: fractions,
+            damping_scales: sorted_set(f.damping_scales),
+            friction: sorted_set(f.friction),
         })
     }
+}
+
+fn sorted_set(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// `[contact_sweep]`, with the integrator check's dampings and frictions refused unless they
+/// are on the grid: the check reruns runs of the sweep, it adds none.
+pub(super) fn checked_sweep<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<ContactSweep>, D::Error> {
+    use serde::de::Error;
+    let Some(sweep) = Option::<ContactSweep>::deserialize(d)? else {
+        return Ok(None);
+    };
+    if let Some(check) = &sweep.integrator_check {
+        if let Some(x) = check
+            .damping_scales
+            .iter()
+            .find(|x| !sweep.damping_scales.contains(x))
+        {
+            return Err(D::Error::custom(format!(
+                "integrator_check: damping_scales has {x}, which is not on the grid; expected \
+                 some of damping_scales = {:?}",
+                sweep.damping_scales
+            )));
+        }
+        if !check.friction.is_empty() && sweep.friction.is_empty() {
+            return Err(D::Error::custom(
+                "integrator_check: friction needs [contact_sweep] friction; without it the \
+                 grid has the study's friction alone, which the check uses by default",
+            ));
+        }
+        if let Some(x) = check.friction.iter().find(|x| !sweep.friction.contains(x)) {
+            return Err(D::Error::custom(format!(
+                "integrator_check: friction has {x}, which is not on the grid; expected some \
+                 of friction = {:?}",
+                sweep.friction
+            )));
+        }
+    }
+    Ok(Some(sweep))
 }
 
 fn unit() -> Vec<f64> {
@@ -1125,7 +1183,8 @@ fn write_figure(
          each stiffness at which the paper's outcome holds. The paper gives none of these \
          parameters; the vertical line is the study's contact. Rings (with the sweep's \
          integrator_check): the soles and stiffnesses at which the reference step ends some \
-         of the checked runs (damping x1, the study's friction) otherwise than the study's \
+         of the checked runs (at the check's damping and friction, by default x1 and the \
+         study's) otherwise than the study's \
          step, and the finer step (confirm_dt, where set) ends them as the reference does, so \
          that there a count is the integrator's as much as the contact's \
          (contact_sweep_integrator_check.csv).",

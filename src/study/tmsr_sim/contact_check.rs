@@ -104,27 +104,75 @@ impl Checked {
     }
 }
 
-/// The settings the check runs: every sole and stiffness at `damping` and `friction`.
-pub(super) fn checked_settings(settings: &[Setting], damping: f64, friction: f64) -> Vec<usize> {
+/// The settings the check runs: every sole and stiffness at each of `dampings` and
+/// `frictions`.
+pub(super) fn checked_settings(
+    settings: &[Setting],
+    dampings: &[f64],
+    frictions: &[f64],
+) -> Vec<usize> {
     (0..settings.len())
-        .filter(|&k| settings[k].damping_scale == damping && settings[k].friction == friction)
+        .filter(|&k| {
+            dampings.contains(&settings[k].damping_scale)
+                && frictions.contains(&settings[k].friction)
+        })
         .collect()
 }
 
-/// The damping scale and friction the check runs at: x1 and the study's friction where the grid
-/// has them, else the grid's first.
-pub(super) fn check_point(settings: &[Setting], friction0: f64) -> (f64, f64) {
-    let damping = if settings.iter().any(|s| s.damping_scale == 1.0) {
-        1.0
+/// The damping scales and frictions the check runs at: the check's own where it names them
+/// (the file's loader has kept them on the grid), else x1 and the study's friction where the
+/// grid has them, else the grid's first.
+pub(super) fn check_grid(
+    settings: &[Setting],
+    friction0: f64,
+    reference: &StepReference,
+) -> (Vec<f64>, Vec<f64>) {
+    let damping = if !reference.damping_scales.is_empty() {
+        reference.damping_scales.clone()
+    } else if settings.iter().any(|s| s.damping_scale == 1.0) {
+        vec![1.0]
     } else {
-        settings[0].damping_scale
+        vec![settings[0].damping_scale]
     };
-    let friction = if settings.iter().any(|s| s.friction == friction0) {
-        friction0
+    let friction = if !reference.friction.is_empty() {
+        reference.friction.clone()
+    } else if settings.iter().any(|s| s.friction == friction0) {
+        vec![friction0]
     } else {
-        settings[0].friction
+        vec![settings[0].friction]
     };
     (damping, friction)
+}
+
+/// "damping x1, friction 0.8"; several values joined by slashes: "damping x0.5/x1/x2".
+fn sub_grid_text(dampings: &[f64], frictions: &[f64]) -> String {
+    let join = |v: &[f64], prefix: &str| {
+        v.iter()
+            .map(|x| format!("{prefix}{x}"))
+            .collect::<Vec<_>>()
+            .join("/")
+    };
+    format!(
+        "damping {}, friction {}",
+        join(dampings, "x"),
+        join(frictions, "")
+    )
+}
+
+/// Adds one checked setting's runs to its sole and stiffness's pair (in the order first seen).
+fn add_pair(pairs: &mut Vec<Pair>, p: Pair) {
+    match pairs
+        .iter_mut()
+        .find(|q| q.sole_scale == p.sole_scale && q.stiffness_scale == p.stiffness_scale)
+    {
+        Some(q) => {
+            q.runs += p.runs;
+            q.differ += p.differ;
+            q.only_ours_fail += p.only_ours_fail;
+            q.reference_wrong += p.reference_wrong;
+        }
+        None => pairs.push(p),
+    }
 }
 
 /// One checked setting's sole and stiffness, with each experiment's success under the study's
@@ -360,8 +408,8 @@ pub(super) fn run(
     (plant, models): (&Plant, &super::Models),
     friction0: f64,
 ) -> Result<Checked> {
-    let (damping, friction) = check_point(settings, friction0);
-    let at = checked_settings(settings, damping, friction);
+    let (dampings, frictions) = check_grid(settings, friction0, reference);
+    let at = checked_settings(settings, &dampings, &frictions);
     let refs: Vec<RunSettings> = at
         .iter()
         .map(|&k| {
@@ -461,20 +509,23 @@ pub(super) fn run(
 
     let mut rows = Vec::new();
     let mut standing = (0, 0);
-    // One damping and one friction: each checked setting is its own sole and stiffness.
-    let mut pairs = Vec::with_capacity(at.len());
+    // Every damping and friction checked at a sole and stiffness counts in its pair.
+    let mut pairs = Vec::new();
     for (j, &k) in at.iter().enumerate() {
         let c = &runs[k].sim.contact;
-        pairs.push(pair(
-            &settings[k],
-            (0..ne).map(|i| {
-                (
-                    ours[j][i].success,
-                    theirs[j][i].success,
-                    finer[j][i].as_ref().map(|o| o.success),
-                )
-            }),
-        ));
+        add_pair(
+            &mut pairs,
+            pair(
+                &settings[k],
+                (0..ne).map(|i| {
+                    (
+                        ours[j][i].success,
+                        theirs[j][i].success,
+                        finer[j][i].as_ref().map(|o| o.success),
+                    )
+                }),
+            ),
+        );
         for (i, ((e, a), b)) in cfg
             .experiments
             .iter()
@@ -600,11 +651,11 @@ pub(super) fn run(
         &format!(
             "every run of the contact sweep ends the same with the study's step ({ours_text}) as \
              with the reference ({theirs_text}{}), at each sole and stiffness of the grid \
-             (damping x{damping}, friction {friction}; our check of the simulator, not a claim \
-             of the paper)",
+             ({}; our check of the simulator, not a claim of the paper)",
             finer_text.as_ref().map_or(String::new(), |f| format!(
                 "; where the two disagree, a run at {f} decides which one had not converged"
-            ))
+            )),
+            sub_grid_text(&dampings, &frictions)
         ),
         "-",
         format!(
@@ -654,8 +705,8 @@ pub(super) fn run(
         "contact_sweep_integrator_check",
         serde_json::json!({
             "reference": theirs_text,
-            "damping_scale": damping,
-            "friction": friction,
+            "damping_scales": dampings,
+            "friction": frictions,
             "runs": n,
             "differ": d,
             "finer": finer_text,
@@ -684,7 +735,7 @@ mod tests {
     }
 
     #[test]
-    fn the_check_runs_each_sole_and_stiffness_once_at_unit_damping_and_the_study_friction() {
+    fn the_check_runs_at_unit_damping_and_the_study_friction_unless_it_names_its_own() {
         let mut settings = Vec::new();
         for sole in [1.0, 1.5] {
             for k in [0.3, 1.0] {
@@ -698,21 +749,70 @@ mod tests {
                 }
             }
         }
-        let (d, f) = check_point(&settings, 0.8);
-        assert_eq!((d, f), (1.0, 0.8));
-        let at = checked_settings(&settings, d, f);
+        let by_default: StepReference =
+            toml::from_str("integrator = \"explicit\"\ndt = 1e-4").unwrap();
+        let (d, f) = check_grid(&settings, 0.8, &by_default);
+        assert_eq!((&d[..], &f[..]), (&[1.0][..], &[0.8][..]));
+        let at = checked_settings(&settings, &d, &f);
         assert_eq!(at.len(), 4, "two soles x two stiffnesses");
         assert!(
             at.iter()
                 .all(|&k| settings[k].damping_scale == 1.0 && settings[k].friction == 0.8)
         );
+        assert_eq!(sub_grid_text(&d, &f), "damping x1, friction 0.8");
         // Without x1 or the study's friction on the grid, the grid's first of each.
         let only_half: Vec<Setting> = settings
             .iter()
             .copied()
             .filter(|s| s.damping_scale == 0.5 && s.friction == 0.5)
             .collect();
-        assert_eq!(check_point(&only_half, 0.8), (0.5, 0.5));
+        assert_eq!(
+            check_grid(&only_half, 0.8, &by_default),
+            (vec![0.5], vec![0.5])
+        );
+        // The check's own lists, sorted and without repeats, select exactly their settings.
+        let named: StepReference = toml::from_str(
+            "integrator = \"explicit\"\ndt = 1e-4\ndamping_scales = [1.0, 0.5, 1.0]\n\
+             friction = [0.8, 0.5]",
+        )
+        .unwrap();
+        let (d, f) = check_grid(&settings, 0.8, &named);
+        assert_eq!((&d[..], &f[..]), (&[0.5, 1.0][..], &[0.5, 0.8][..]));
+        assert_eq!(checked_settings(&settings, &d, &f).len(), settings.len());
+        assert_eq!(sub_grid_text(&d, &f), "damping x0.5/x1, friction 0.5/0.8");
+    }
+
+    #[test]
+    fn a_pair_counts_every_checked_damping_and_friction_at_its_sole_and_stiffness() {
+        let mut pairs = Vec::new();
+        for (sole, k, runs) in [
+            (1.0, 0.3, [(true, false, Some(true)), (true, true, None)]),
+            (1.0, 0.3, [(false, true, Some(true)), (true, true, None)]),
+            (1.5, 0.3, [(true, true, None), (true, true, None)]),
+        ] {
+            add_pair(&mut pairs, pair(&setting(sole, k, 1.0), runs));
+        }
+        assert_eq!(
+            pairs,
+            vec![
+                Pair {
+                    sole_scale: 1.0,
+                    stiffness_scale: 0.3,
+                    runs: 4,
+                    differ: 2,
+                    only_ours_fail: 1,
+                    reference_wrong: 1,
+                },
+                Pair {
+                    sole_scale: 1.5,
+                    stiffness_scale: 0.3,
+                    runs: 2,
+                    differ: 0,
+                    only_ours_fail: 0,
+                    reference_wrong: 0,
+                },
+            ]
+        );
     }
 
     #[test]
