@@ -348,7 +348,7 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         t.replace(
             shipped,
             "integrator_check = { integrator = \"implicit\", dt = 1e-2, confirm_dt = 1e-3, \
-             study_dt_fractions = [0.5], damping_scales = [2.0, 1.0] }",
+             study_dt_fractions = [0.5], damping_scales = \"all\" }",
         )
         .replace(
             quick_grid,
@@ -486,6 +486,11 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
             "integrator_check = { integrator = \"explicit\", dt = 1e-4, damping_scales = \
              [1.0, 3.0] }",
             "damping_scales has 3, which is not on the grid",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, damping_scales = \
+             \"each\" }",
+            "expected \"all\" or a list",
         ),
         (
             "integrator_check = { integrator = \"explicit\", dt = 1e-4, friction = [0.9] }",

@@ -196,7 +196,9 @@ pub fn prune_other_builds(cache_root: &Path, keep: &str) -> (Pruned, Vec<String>
     };
     for child in children.flatten() {
         let path = child.path();
-        if child.file_name() == keep || !path.is_dir() {
+        // A link is not followed: whatever it points at is not this cache's to remove.
+        let is_dir = child.file_type().is_ok_and(|t| t.is_dir());
+        if child.file_name() == keep || !is_dir {
             continue;
         }
         // Per-build folders hold label folders of entries; the older layout held the label
@@ -370,6 +372,11 @@ mod tests {
         std::fs::write(dir.join("odd/key.json"), b"{}").unwrap();
         std::fs::write(dir.join("loose.txt"), b"mine").unwrap();
         entry(&dir.join("keep/tasks"), 'g');
+        // A link to a folder of entries elsewhere.
+        let elsewhere = scratch("prune-elsewhere");
+        entry(&elsewhere.join("tasks"), 'h');
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&elsewhere, dir.join("linked")).unwrap();
 
         let (pruned, warnings) = prune_other_builds(&dir, "keep");
         assert_eq!(
@@ -386,6 +393,7 @@ mod tests {
         for kept in ["notes", "deep", "odd", "loose.txt", "keep/tasks"] {
             assert!(dir.join(kept).exists(), "{kept} was removed");
         }
+        assert!(elsewhere.join("tasks").is_dir(), "followed a link");
         assert_eq!(warnings.len(), 3, "{warnings:?}");
         assert!(warnings.iter().all(|w| w.contains("not cache entries")));
         // Nothing left to prune: a second pass removes nothing and says the same.
@@ -398,5 +406,6 @@ mod tests {
             Pruned::default()
         );
         std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::remove_dir_all(&elsewhere).unwrap();
     }
 }

@@ -73,12 +73,82 @@ pub struct StepReference {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub study_dt_fractions: Vec<f64>,
     /// The grid's damping scales to check at (default: x1, or the grid's first).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub damping_scales: Vec<f64>,
+    #[serde(default, skip_serializing_if = "GridValues::is_default")]
+    pub damping_scales: GridValues,
     /// The grid's friction coefficients to check at (default: the study's, or the grid's
     /// first).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub friction: Vec<f64>,
+    #[serde(default, skip_serializing_if = "GridValues::is_default")]
+    pub friction: GridValues,
+}
+
+/// Which of a grid axis's values the integrator check runs at: its default one, `"all"` of
+/// them (whatever the grid is, so also under `[quick]`'s smaller grid), or a list, each value of
+/// which must be on the grid.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub enum GridValues {
+    #[default]
+    Default,
+    All,
+    Listed(Vec<f64>),
+}
+
+impl GridValues {
+    fn is_default(&self) -> bool {
+        *self == GridValues::Default
+    }
+
+    /// The values to check at, from the grid's (`grid`, in grid order) and the default one.
+    pub(super) fn pick(&self, grid: &[f64], default: f64) -> Vec<f64> {
+        match self {
+            GridValues::Default => vec![default],
+            GridValues::All => grid.to_vec(),
+            GridValues::Listed(v) => v.clone(),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for GridValues {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = GridValues;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"all\" or a list of numbers >= 0 on the grid")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<GridValues, E> {
+                match v {
+                    "all" => Ok(GridValues::All),
+                    _ => Err(E::custom(format!(
+                        "expected \"all\" or a list of numbers >= 0 on the grid, got \"{v}\""
+                    ))),
+                }
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<GridValues, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    if !(x.is_finite() && x >= 0.0) {
+                        return Err(serde::de::Error::custom(format!(
+                            "expected finite numbers >= 0, got {x}"
+                        )));
+                    }
+                    v.push(x);
+                }
+                if v.is_empty() {
+                    return Err(serde::de::Error::custom(
+                        "expected \"all\" or a non-empty list of numbers on the grid (leave \
+                         the key out for the default)",
+                    ));
+                }
+                v.sort_by(f64::total_cmp);
+                v.dedup();
+                Ok(GridValues::Listed(v))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
 #[derive(Deserialize)]
@@ -91,10 +161,10 @@ struct StepReferenceFields {
     confirm_dt: Option<f64>,
     #[serde(default)]
     study_dt_fractions: Vec<f64>,
-    #[serde(default, deserialize_with = "crate::serde_checks::list_nonneg")]
-    damping_scales: Vec<f64>,
-    #[serde(default, deserialize_with = "crate::serde_checks::list_nonneg")]
-    friction: Vec<f64>,
+    #[serde(default)]
+    damping_scales: GridValues,
+    #[serde(default)]
+    friction: GridValues,
 }
 
 impl TryFrom<StepReferenceFields> for StepReference {
@@ -136,16 +206,10 @@ impl TryFrom<StepReferenceFields> for StepReference {
             dt: f.dt,
             confirm_dt: f.confirm_dt,
             study_dt_fractions: fractions,
-            damping_scales: sorted_set(f.damping_scales),
-            friction: sorted_set(f.friction),
+            damping_scales: f.damping_scales,
+            friction: f.friction,
         })
     }
-}
-
-fn sorted_set(mut v: Vec<f64>) -> Vec<f64> {
-    v.sort_by(f64::total_cmp);
-    v.dedup();
-    v
 }
 
 /// `[contact_sweep]`, with the integrator check's dampings and frictions refused unless they
@@ -158,29 +222,29 @@ pub(super) fn checked_sweep<'de, D: serde::Deserializer<'de>>(
         return Ok(None);
     };
     if let Some(check) = &sweep.integrator_check {
-        if let Some(x) = check
-            .damping_scales
-            .iter()
-            .find(|x| !sweep.damping_scales.contains(x))
+        if let GridValues::Listed(v) = &check.damping_scales
+            && let Some(x) = v.iter().find(|x| !sweep.damping_scales.contains(x))
         {
             return Err(D::Error::custom(format!(
                 "integrator_check: damping_scales has {x}, which is not on the grid; expected \
-                 some of damping_scales = {:?}",
+                 some of damping_scales = {:?}, or \"all\"",
                 sweep.damping_scales
             )));
         }
-        if !check.friction.is_empty() && sweep.friction.is_empty() {
-            return Err(D::Error::custom(
-                "integrator_check: friction needs [contact_sweep] friction; without it the \
-                 grid has the study's friction alone, which the check uses by default",
-            ));
-        }
-        if let Some(x) = check.friction.iter().find(|x| !sweep.friction.contains(x)) {
-            return Err(D::Error::custom(format!(
-                "integrator_check: friction has {x}, which is not on the grid; expected some \
-                 of friction = {:?}",
-                sweep.friction
-            )));
+        if let GridValues::Listed(v) = &check.friction {
+            if sweep.friction.is_empty() {
+                return Err(D::Error::custom(
+                    "integrator_check: friction needs [contact_sweep] friction; without it the \
+                     grid has the study's friction alone, which the check uses by default",
+                ));
+            }
+            if let Some(x) = v.iter().find(|x| !sweep.friction.contains(x)) {
+                return Err(D::Error::custom(format!(
+                    "integrator_check: friction has {x}, which is not on the grid; expected \
+                     some of friction = {:?}, or \"all\"",
+                    sweep.friction
+                )));
+            }
         }
     }
     Ok(Some(sweep))

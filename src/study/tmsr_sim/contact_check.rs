@@ -127,21 +127,25 @@ pub(super) fn check_grid(
     friction0: f64,
     reference: &StepReference,
 ) -> (Vec<f64>, Vec<f64>) {
-    let damping = if !reference.damping_scales.is_empty() {
-        reference.damping_scales.clone()
-    } else if settings.iter().any(|s| s.damping_scale == 1.0) {
-        vec![1.0]
-    } else {
-        vec![settings[0].damping_scale]
+    let axis = |value: fn(&Setting) -> f64| {
+        let mut v: Vec<f64> = Vec::new();
+        for s in settings {
+            if !v.contains(&value(s)) {
+                v.push(value(s));
+            }
+        }
+        v
     };
-    let friction = if !reference.friction.is_empty() {
-        reference.friction.clone()
-    } else if settings.iter().any(|s| s.friction == friction0) {
-        vec![friction0]
-    } else {
-        vec![settings[0].friction]
-    };
-    (damping, friction)
+    let (dampings, frictions) = (axis(|s| s.damping_scale), axis(|s| s.friction));
+    let or_first = |v: &[f64], want: f64| if v.contains(&want) { want } else { v[0] };
+    (
+        reference
+            .damping_scales
+            .pick(&dampings, or_first(&dampings, 1.0)),
+        reference
+            .friction
+            .pick(&frictions, or_first(&frictions, friction0)),
+    )
 }
 
 /// "damping x1, friction 0.8"; several values joined by slashes: "damping x0.5/x1/x2".
@@ -258,19 +262,60 @@ fn ends_text<'a>(ended: impl IntoIterator<Item = &'a Ended>) -> String {
     }
 }
 
-/// Ratios as a percentage range: "62-80 %", or "71 %" for one value.
+/// Ratios as a percentage range: "62-80 %", or "71 %" for one value. Ratios above 10 (a step
+/// whose forces blow up: an explicit step past its stability limit reaches 1e70 N) are not
+/// printed as numbers but counted: "97 % to over 1000 % (5 of them)".
 fn percent_range(ratios: impl IntoIterator<Item = f64>) -> String {
+    const CAP: f64 = 10.0;
+    let ratios: Vec<f64> = ratios.into_iter().collect();
+    // NaN (a peak of a run that blew up) counts as over the cap.
+    let within = |r: f64| r <= CAP;
+    let over = ratios.iter().filter(|r| !within(**r)).count();
     let (lo, hi) = ratios
-        .into_iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+        .iter()
+        .filter(|r| within(**r))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| {
             (lo.min(r), hi.max(r))
         });
+    if over > 0 {
+        let over_text = format!("over {:.0} %", CAP * 100.0);
+        return if lo.is_finite() {
+            format!("{:.0} % to {over_text} ({over} of them)", lo * 100.0)
+        } else {
+            over_text
+        };
+    }
     let (lo, hi) = (format!("{:.0}", lo * 100.0), format!("{:.0}", hi * 100.0));
     if lo == hi {
         format!("{lo} %")
     } else {
         format!("{lo}-{hi} %")
     }
+}
+
+/// Runs named by experiment, stiffness and sole, each once, with how many of the checked
+/// dampings and frictions it stands for when more than one: "push_qp_r1 at stiffness x1, sole
+/// x0.75 (3 dampings and frictions)".
+fn runs_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
+    let mut named: Vec<(String, usize)> = Vec::new();
+    for x in runs {
+        let name = format!(
+            "{} at stiffness x{}, sole x{}",
+            x.experiment, x.setting.stiffness_scale, x.setting.sole_scale
+        );
+        match named.iter_mut().find(|(k, _)| *k == name) {
+            Some((_, n)) => *n += 1,
+            None => named.push((name, 1)),
+        }
+    }
+    named
+        .iter()
+        .map(|(k, n)| match n {
+            1 => k.clone(),
+            n => format!("{k} ({n} dampings and frictions)"),
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The check's Why, from the disagreements the finer step decided: on which side it comes down,
@@ -318,16 +363,7 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
         ));
     }
     if !with_ref.is_empty() {
-        let which = with_ref
-            .iter()
-            .map(|(x, _)| {
-                format!(
-                    "{} at stiffness x{}, sole x{}",
-                    x.experiment, x.setting.stiffness_scale, x.setting.sole_scale
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ");
+        let which = runs_text(with_ref.iter().map(|(x, _)| *x));
         let ratios: Vec<f64> = with_ref
             .iter()
             .map(|(x, f)| x.ours.peak_foot_force / f.peak_foot_force)
@@ -770,16 +806,37 @@ mod tests {
             check_grid(&only_half, 0.8, &by_default),
             (vec![0.5], vec![0.5])
         );
-        // The check's own lists, sorted and without repeats, select exactly their settings.
-        let named: StepReference = toml::from_str(
-            "integrator = \"explicit\"\ndt = 1e-4\ndamping_scales = [1.0, 0.5, 1.0]\n\
-             friction = [0.8, 0.5]",
-        )
-        .unwrap();
+        // The check's own lists, sorted and without repeats, select exactly their settings,
+        // and "all" every value of the grid's axis, whatever the grid.
+        let reference = |extra: &str| -> StepReference {
+            toml::from_str(&format!("integrator = \"explicit\"\ndt = 1e-4\n{extra}")).unwrap()
+        };
+        let named = reference("damping_scales = [1.0, 0.5, 1.0]\nfriction = [0.8]");
         let (d, f) = check_grid(&settings, 0.8, &named);
+        assert_eq!((&d[..], &f[..]), (&[0.5, 1.0][..], &[0.8][..]));
+        assert_eq!(
+            checked_settings(&settings, &d, &f).len(),
+            settings.len() / 2
+        );
+        let all = reference("damping_scales = \"all\"\nfriction = \"all\"");
+        let (d, f) = check_grid(&settings, 0.8, &all);
         assert_eq!((&d[..], &f[..]), (&[0.5, 1.0][..], &[0.5, 0.8][..]));
         assert_eq!(checked_settings(&settings, &d, &f).len(), settings.len());
         assert_eq!(sub_grid_text(&d, &f), "damping x0.5/x1, friction 0.5/0.8");
+        assert_eq!(check_grid(&only_half, 0.8, &all), (vec![0.5], vec![0.5]));
+        for (bad, says) in [
+            ("damping_scales = \"every\"", "got \"every\""),
+            ("damping_scales = []", "non-empty list"),
+            ("friction = [0.8, -1.0]", "numbers >= 0"),
+            ("friction = 0.8", "\"all\" or a list"),
+        ] {
+            let e = toml::from_str::<StepReference>(&format!(
+                "integrator = \"explicit\"\ndt = 1e-4\n{bad}"
+            ))
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
     }
 
     #[test]
@@ -959,6 +1016,28 @@ mod tests {
         );
         assert_eq!(percent_range([0.62, 0.8, 0.7]), "62-80 %");
         assert_eq!(percent_range([0.714]), "71 %");
+        assert_eq!(
+            percent_range([0.97, 1.2, 1.07e72, 15.0]),
+            "97 % to over 1000 % (2 of them)"
+        );
+        assert_eq!(percent_range([f64::INFINITY]), "over 1000 %");
+        assert_eq!(
+            percent_range([f64::NAN, 0.5]),
+            "50 % to over 1000 % (1 of them)"
+        );
+    }
+
+    #[test]
+    fn a_run_checked_at_several_dampings_and_frictions_is_named_once() {
+        let a = disagreement(10.0, true, (1.0, 2.0, 1.0), true, &[]);
+        let mut b = a.clone();
+        b.setting.damping_scale = 2.0;
+        let c = disagreement(0.1, true, (1.0, 2.0, 1.0), true, &[]);
+        assert_eq!(
+            runs_text([&a, &c, &b]),
+            "e10 at stiffness x10, sole x1.25 (2 dampings and frictions); \
+             e0.1 at stiffness x0.1, sole x1.25"
+        );
     }
 
     #[test]
