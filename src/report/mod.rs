@@ -79,8 +79,9 @@ pub enum Verdict {
     Reproduced,
     Differs,
     NotRun,
-    /// Our answer rests on a pole whose error bound straddles the tolerance: rounding, not the
-    /// numbers, would decide it, so it is compared with nothing.
+    /// The numbers cannot decide our answer, so it is compared with nothing: a Table I order
+    /// rests on a pole whose error bound straddles the tolerance (rounding would decide it), or
+    /// the contact check's two integrators part in the limit (neither is known to be right).
     Undecided,
 }
 

@@ -318,6 +318,63 @@ fn runs_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
         .join("; ")
 }
 
+/// Where runs are, by stiffness and damping: "11 at stiffness x10, damping x2; 1 at stiffness
+/// x0.1, damping x1", most first.
+fn where_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
+    let mut at: Vec<((f64, f64), usize)> = Vec::new();
+    for x in runs {
+        let k = (x.setting.stiffness_scale, x.setting.damping_scale);
+        match at.iter_mut().find(|(q, _)| *q == k) {
+            Some((_, n)) => *n += 1,
+            None => at.push((k, 1)),
+        }
+    }
+    at.sort_by(|a, b| b.1.cmp(&a.1));
+    at.iter()
+        .map(|((k, d), n)| format!("{n} at stiffness x{k}, damping x{d}"))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// How close (relative) the peak foot forces of the study's integrator at its two smallest
+/// steps must be for it to count as settled.
+const SETTLED: f64 = 0.02;
+
+/// Whether the study's integrator ends `x` as the study's step does at its two smallest steps,
+/// with peak foot forces within [`SETTLED`] of each other.
+fn settled_on_own(x: &Disagreement) -> bool {
+    let [.., (_, a), (_, b)] = &x.smaller[..] else {
+        return false;
+    };
+    let (pa, pb) = (a.peak_foot_force, b.peak_foot_force);
+    a.success == x.ours.success
+        && b.success == x.ours.success
+        && (pa - pb).abs() <= SETTLED * pa.abs().max(pb.abs())
+}
+
+/// The check's verdict: reproduced when the finer step sides with the study's step on every
+/// disagreement (`all_reference_wrong`), undecided when every disagreement it decides for the
+/// reference has the study's integrator [settled](settled_on_own) on its own outcome, else
+/// differs.
+fn check_verdict(d: &[Disagreement], all_reference_wrong: bool) -> Verdict {
+    if all_reference_wrong {
+        return Verdict::Reproduced;
+    }
+    let against: Vec<&Disagreement> = d
+        .iter()
+        .filter(|x| {
+            x.finer
+                .as_ref()
+                .is_some_and(|f| f.success != x.ours.success)
+        })
+        .collect();
+    if !against.is_empty() && against.iter().all(|x| settled_on_own(x)) {
+        Verdict::Undecided
+    } else {
+        Verdict::Differs
+    }
+}
+
 /// The check's Why, from the disagreements the finer step decided: on which side it comes down,
 /// where, how the runs end under the step it finds wrong, that step's peak foot forces against
 /// its own, and how the study's `integrator` ends them at smaller steps. `steps` names the
@@ -381,6 +438,30 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
             with_ref.len(),
             ends_text(with_ref.iter().map(|(x, _)| &x.ours)),
             percent_range(ratios.iter().copied()),
+        ));
+    }
+    // Where the study's integrator, refined, keeps its own outcome and stops moving, the
+    // finer step's verdict is one integrator's limit against the other's, not a converged
+    // answer against an unconverged one.
+    let settled: Vec<&Decided> = with_ref.iter().filter(|(x, _)| settled_on_own(x)).collect();
+    if let Some((x, _)) = settled.first()
+        && let [.., (dt_a, _), (dt_b, _)] = x.smaller[..]
+    {
+        parts.push(format!(
+            "In {} of those {} the study's integrator ends the run as the study's step does at \
+             its two smallest steps ({} and {} ms too), with peak foot forces within {:.0} % of \
+             each other and {} of the finer step's ({}): there it has settled, on another \
+             outcome than the finer step's, so the two integrators part in the limit and the \
+             check cannot say which one is right.",
+            settled.len(),
+            with_ref.len(),
+            dt_a * 1e3,
+            dt_b * 1e3,
+            SETTLED * 100.0,
+            percent_range(settled.iter().map(|(x, f)| {
+                x.smaller[x.smaller.len() - 1].1.peak_foot_force / f.peak_foot_force
+            })),
+            where_text(settled.iter().map(|(x, _)| *x)),
         ));
     }
     // How many end as the finer step does at each smaller step, largest step first.
@@ -722,8 +803,10 @@ pub(super) fn run(
                 String::new()
             }
         ),
-        // A disagreement the finer step settles in the study's favour is the reference's.
-        Verdict::from_bool(d == wrong),
+        // A disagreement the finer step settles in the study's favour is the reference's; where
+        // every other one has the study's integrator settled on its own outcome, the two
+        // integrators part and nothing says which is right.
+        check_verdict(&disagreements, d == wrong),
     )
     .kind(ClaimKind::Check)
     .table("contact_sweep_integrator_check.csv");
@@ -1065,6 +1148,35 @@ mod tests {
              disagreement ends as the finer step does (the runs the two steps agree on were not \
              rerun at the smaller steps; contact_sweep_integrator_steps.csv)."
         );
+        // The study's integrator keeps its outcome and its peak at both smaller steps: it has
+        // settled, on the other outcome.
+        let d = vec![
+            disagreement(10.0, true, (400.0, 900.0, 450.0), true, &[true, true]),
+            disagreement(0.1, true, (300.0, 480.0, 500.0), false, &[true, true]),
+        ];
+        let why = why_text(&d, "implicit", ("explicit 0.1 ms", "explicit 0.05 ms"));
+        assert!(
+            why.contains(
+                "In 1 of those 1 the study's integrator ends the run as the study's step does at \
+                 its two smallest steps (0.5 and 0.25 ms too), with peak foot forces within 2 % \
+                 of each other and 60 % of the finer step's (1 at stiffness x0.1, damping x1): \
+                 there it has settled, on another outcome than the finer step's"
+            ),
+            "{why}"
+        );
+        // A peak still moving by more than 2 % is not settled.
+        let mut moving = d[1].clone();
+        moving.smaller[1].1.peak_foot_force *= 1.03;
+        assert!(!settled_on_own(&moving));
+        assert!(settled_on_own(&d[1]));
+        // Every disagreement against the study's step settled on its own outcome: undecided;
+        // one that is not: differs; none against it: reproduced.
+        assert_eq!(check_verdict(&d, false), Verdict::Undecided);
+        assert_eq!(
+            check_verdict(&[d[0].clone(), d[1].clone(), moving], false),
+            Verdict::Differs
+        );
+        assert_eq!(check_verdict(&d[..1], true), Verdict::Reproduced);
         // The larger smaller step ends it as the finer step does, the smallest does not:
         // nothing is settled from a step down.
         let d = vec![disagreement(
