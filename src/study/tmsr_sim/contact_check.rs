@@ -329,7 +329,7 @@ fn where_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
             None => at.push((k, 1)),
         }
     }
-    at.sort_by(|a, b| b.1.cmp(&a.1));
+    at.sort_by_key(|a| std::cmp::Reverse(a.1));
     at.iter()
         .map(|((k, d), n)| format!("{n} at stiffness x{k}, damping x{d}"))
         .collect::<Vec<_>>()
