@@ -38,26 +38,26 @@ fn run_key(row: &BTreeMap<String, String>) -> [String; 5] {
     .map(|k| row[k].clone())
 }
 
+/// Whether two rows (of any of the sweep's tables) are the same run: setting and experiment.
+fn same_run(a: &BTreeMap<String, String>, b: &BTreeMap<String, String>) -> bool {
+    [
+        "sole_scale",
+        "stiffness_scale",
+        "damping_scale",
+        "friction",
+        "experiment",
+    ]
+    .iter()
+    .all(|k| a[*k] == b[*k])
+}
+
 /// The rows of contact_sweep_integrator_steps.csv for one checked run (a row of
 /// contact_sweep_integrator_check.csv).
 fn steps_of<'a>(
     steps: &'a [BTreeMap<String, String>],
     run: &BTreeMap<String, String>,
 ) -> Vec<&'a BTreeMap<String, String>> {
-    steps
-        .iter()
-        .filter(|s| {
-            [
-                "sole_scale",
-                "stiffness_scale",
-                "damping_scale",
-                "friction",
-                "experiment",
-            ]
-            .iter()
-            .all(|k| s[*k] == run[*k])
-        })
-        .collect()
+    steps.iter().filter(|s| same_run(s, run)).collect()
 }
 
 /// experiments.csv's rows under the study's (edge) rule, by experiment.
@@ -188,17 +188,7 @@ fn the_sweep_repeats_the_study_at_its_contact_and_matches_a_rerun_elsewhere() {
     for r in &check {
         let swept_run = all
             .iter()
-            .find(|a| {
-                [
-                    "sole_scale",
-                    "stiffness_scale",
-                    "damping_scale",
-                    "friction",
-                    "experiment",
-                ]
-                .iter()
-                .all(|k| a[*k] == r[*k])
-            })
+            .find(|a| same_run(a, r))
             .expect("every checked run is a run of the sweep");
         assert_eq!(r["outcome"], swept_run["outcome"], "{r:?}");
         assert_eq!(r["fails_before_motion"], swept_run["fails_before_motion"]);
