@@ -313,16 +313,22 @@ pub fn csv_bytes(header: &[&str], rows: &[Vec<Cell>]) -> anyhow::Result<Vec<u8>>
     Ok(w.into_inner()?)
 }
 
-/// Counts of equal texts as prose, most frequent first and ties by name: "ATR p+ 12, UTR p+
-/// 5", for a claim's Why.
-pub fn counted(items: impl IntoIterator<Item = String>) -> String {
-    let mut counts: Vec<(String, usize)> = Vec::new();
+/// Each distinct item with how often it occurs, in the order first seen.
+pub fn tally<K: PartialEq>(items: impl IntoIterator<Item = K>) -> Vec<(K, usize)> {
+    let mut counts: Vec<(K, usize)> = Vec::new();
     for it in items {
         match counts.iter_mut().find(|(k, _)| *k == it) {
             Some((_, n)) => *n += 1,
             None => counts.push((it, 1)),
         }
     }
+    counts
+}
+
+/// Counts of equal texts as prose, most frequent first and ties by name: "ATR p+ 12, UTR p+
+/// 5", for a claim's Why.
+pub fn counted(items: impl IntoIterator<Item = String>) -> String {
+    let mut counts = tally(items);
     counts.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
     counts
         .iter()

@@ -125,23 +125,11 @@ impl<'de> Deserialize<'de> for GridValues {
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(
                 self,
-                mut seq: A,
+                seq: A,
             ) -> Result<GridValues, A::Error> {
-                let mut v = Vec::new();
-                while let Some(x) = seq.next_element::<f64>()? {
-                    if !(x.is_finite() && x >= 0.0) {
-                        return Err(serde::de::Error::custom(format!(
-                            "expected finite numbers >= 0, got {x}"
-                        )));
-                    }
-                    v.push(x);
-                }
-                if v.is_empty() {
-                    return Err(serde::de::Error::custom(
-                        "expected \"all\" or a non-empty list of numbers on the grid (leave \
-                         the key out for the default)",
-                    ));
-                }
+                let mut v = crate::serde_checks::nonempty_nonneg(
+                    serde::de::value::SeqAccessDeserializer::new(seq),
+                )?;
                 v.sort_by(f64::total_cmp);
                 v.dedup();
                 Ok(GridValues::Listed(v))

@@ -297,38 +297,28 @@ fn percent_range(ratios: impl IntoIterator<Item = f64>) -> String {
 /// dampings and frictions it stands for when more than one: "push_qp_r1 at stiffness x1, sole
 /// x0.75 (3 dampings and frictions)".
 fn runs_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
-    let mut named: Vec<(String, usize)> = Vec::new();
-    for x in runs {
-        let name = format!(
+    crate::report::tally(runs.into_iter().map(|x| {
+        format!(
             "{} at stiffness x{}, sole x{}",
             x.experiment, x.setting.stiffness_scale, x.setting.sole_scale
-        );
-        match named.iter_mut().find(|(k, _)| *k == name) {
-            Some((_, n)) => *n += 1,
-            None => named.push((name, 1)),
-        }
-    }
-    named
-        .iter()
-        .map(|(k, n)| match n {
-            1 => k.clone(),
-            n => format!("{k} ({n} dampings and frictions)"),
-        })
-        .collect::<Vec<_>>()
-        .join("; ")
+        )
+    }))
+    .iter()
+    .map(|(k, n)| match n {
+        1 => k.clone(),
+        n => format!("{k} ({n} dampings and frictions)"),
+    })
+    .collect::<Vec<_>>()
+    .join("; ")
 }
 
 /// Where runs are, by stiffness and damping: "11 at stiffness x10, damping x2; 1 at stiffness
 /// x0.1, damping x1", most first.
 fn where_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
-    let mut at: Vec<((f64, f64), usize)> = Vec::new();
-    for x in runs {
-        let k = (x.setting.stiffness_scale, x.setting.damping_scale);
-        match at.iter_mut().find(|(q, _)| *q == k) {
-            Some((_, n)) => *n += 1,
-            None => at.push((k, 1)),
-        }
-    }
+    let mut at = crate::report::tally(
+        runs.into_iter()
+            .map(|x| (x.setting.stiffness_scale, x.setting.damping_scale)),
+    );
     at.sort_by_key(|a| std::cmp::Reverse(a.1));
     at.iter()
         .map(|((k, d), n)| format!("{n} at stiffness x{k}, damping x{d}"))
@@ -393,13 +383,7 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
     let n = decided.len();
     let mut parts = Vec::new();
     if !with_ours.is_empty() {
-        let mut at: Vec<(f64, usize)> = Vec::new();
-        for (x, _) in &with_ours {
-            match at.iter_mut().find(|(k, _)| *k == x.setting.stiffness_scale) {
-                Some((_, c)) => *c += 1,
-                None => at.push((x.setting.stiffness_scale, 1)),
-            }
-        }
+        let mut at = crate::report::tally(with_ours.iter().map(|(x, _)| x.setting.stiffness_scale));
         at.sort_by(|a, b| a.0.total_cmp(&b.0));
         let at = at
             .iter()
