@@ -327,9 +327,11 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
     let _ = std::fs::remove_dir_all(&tmp);
     // A reference too coarse to agree everywhere, and as its finer step the study's own
     // (implicit 1 ms): each disagreement's finer run is then the study's run again, so it must
-    // end exactly as the study's step does, and every disagreement is the reference's.
+    // end exactly as the study's step does, and every disagreement is the reference's where
+    // the finer step has converged. Its half step is the study's half step again, so whether
+    // it has converged can be read off the study's two rows.
     let shipped = "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = 5e-5, \
-                   study_dt_fractions = [0.5, 0.25, 0.1, 0.05] }";
+                   confirm_dt_fractions = [0.5], study_dt_fractions = [0.5, 0.25, 0.1, 0.05] }";
     // Checked at two dampings: each sole and stiffness counts the runs of both.
     let quick_grid = "damping_scales = [1.0], friction = [0.8] }";
     let sim = quick_study(&tmp, |t| {
@@ -338,7 +340,7 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         t.replace(
             shipped,
             "integrator_check = { integrator = \"implicit\", dt = 1e-2, confirm_dt = 1e-3, \
-             study_dt_fractions = [0.5], damping_scales = \"all\" }",
+             confirm_dt_fractions = [0.5], study_dt_fractions = [0.5], damping_scales = \"all\" }",
         )
         .replace(
             quick_grid,
@@ -365,7 +367,8 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         assert_eq!(at(&check), swept.len() / 2, "damping x{d}");
     }
     let steps = rows(&sim.join("contact_sweep_integrator_steps.csv"));
-    assert_eq!(steps.len(), differ.len() * 4, "{steps:?}");
+    assert_eq!(steps.len(), differ.len() * 5, "{steps:?}");
+    let mut unconverged = 0;
     for r in &differ {
         assert_eq!(r["finer_outcome"], r["outcome"], "{r:?}");
         assert_eq!(r["finer_failure_time_s"], r["failure_time_s"], "{r:?}");
@@ -397,6 +400,23 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
             (smaller["integrator"].as_str(), smaller["dt_s"].as_str()),
             ("implicit", "0.0005")
         );
+        let finest = step("finer, smaller step");
+        for k in [
+            "integrator",
+            "dt_s",
+            "outcome",
+            "failure",
+            "peak_foot_force_N",
+        ] {
+            assert_eq!(smaller[k], finest[k], "{k}: {at:?}");
+        }
+        // Converged: the same outcome at 1 and 0.5 ms, peak foot forces within 2 %.
+        let peak = |s: &BTreeMap<String, String>| s["peak_foot_force_N"].parse::<f64>().unwrap();
+        let (a, b) = (peak(finer), peak(finest));
+        let converged =
+            finer["outcome"] == finest["outcome"] && (a - b).abs() <= 0.02 * a.abs().max(b.abs());
+        assert_eq!(r["finer_converged"], converged.to_string(), "{at:?}");
+        unconverged += usize::from(!converged);
     }
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(sim.join("summary.json")).unwrap()).unwrap();
@@ -406,7 +426,18 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         .iter()
         .find(|c| c["id"] == "tmsr_sim_contact_sweep_integrator")
         .unwrap();
-    assert_eq!(claim["verdict"], "reproduced", "{claim}");
+    // Every disagreement sides with the study's step; it is proven only where the finer step
+    // has converged.
+    let verdict = if unconverged == 0 {
+        "reproduced"
+    } else {
+        "undecided"
+    };
+    assert_eq!(claim["verdict"], verdict, "{claim}");
+    assert_eq!(
+        summary["contact_sweep_integrator_check"]["finer_unconverged"],
+        unconverged
+    );
     let n = differ.len();
     let (said, ours) = (
         claim["claim"].as_str().unwrap(),
@@ -422,14 +453,29 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         serde_json::json!([1.0, 2.0])
     );
     let why = claim["why"].as_str().unwrap();
-    assert!(
-        why.starts_with(&format!(
-            "The finer step (implicit 1 ms) ends {n} of the {n} disagreements as the study's \
-             step does"
-        )) && why.contains("there the reference (implicit 10 ms) had not converged")
-            && why.contains("at smaller steps: 0.5 ms: "),
-        "{why}"
-    );
+    // The quick runs fail by a toe lift at both steps, with peaks 2-4 % apart: whether any
+    // counts as converged moves with the build, so the Why is checked either way.
+    let decided = n - unconverged;
+    let rerun = "Rerun under the reference integrator at 0.5 ms, ";
+    if decided == 0 {
+        assert!(
+            why.starts_with(&format!(
+                "{rerun}none of the {n} disagreements ends as at the next larger step"
+            )) && why.ends_with("so the finer step decides none of them."),
+            "{why}"
+        );
+    } else {
+        assert!(
+            why.starts_with(&format!(
+                "{rerun}{decided} of the {n} disagreements end as at the next larger step"
+            )) && why.contains(&format!(
+                "The finer step (implicit 1 ms) ends {decided} of the {decided} disagreements \
+                 as the study's step does"
+            )) && why.contains("there the reference (implicit 10 ms) had not converged")
+                && why.contains("at smaller steps: 0.5 ms: "),
+            "{why}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
@@ -471,6 +517,16 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
             "integrator_check = { integrator = \"explicit\", dt = 1e-4, study_dt_fractions = \
              [0.5] }",
             "needs confirm_dt",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt = 5e-5, \
+             confirm_dt_fractions = [0.0] }",
+            "0 is not a fraction of confirm_dt",
+        ),
+        (
+            "integrator_check = { integrator = \"explicit\", dt = 1e-4, confirm_dt_fractions = \
+             [0.5] }",
+            "confirm_dt_fractions needs confirm_dt",
         ),
         (
             "integrator_check = { integrator = \"explicit\", dt = 1e-4, damping_scales = \

@@ -404,6 +404,11 @@ pub fn stages(cfg: &Config, _: &super::Source) -> Result<Vec<super::Stage>> {
             stages.push(super::Stage::first("contact_sweep_integrator_check"));
             if check.confirm_dt.is_some() {
                 stages.push(super::Stage::first("contact_sweep_integrator_confirm"));
+                if !check.confirm_dt_fractions.is_empty() {
+                    stages.push(super::Stage::first(
+                        "contact_sweep_integrator_confirm_steps",
+                    ));
+                }
                 if !check.study_dt_fractions.is_empty() {
                     stages.push(super::Stage::first("contact_sweep_integrator_steps"));
                 }

@@ -67,6 +67,12 @@ pub struct StepReference {
     /// wrong, and where the finer step ends the run as the study's step does, the reference
     /// was the one that had not converged.
     pub confirm_dt: Option<f64>,
+    /// Each disagreement is also run under the reference integrator at these fractions of
+    /// `confirm_dt` (each in (0, 1); needs `confirm_dt`): whether the finer step has itself
+    /// converged there. Where its two smallest steps end a run differently, or with peak foot
+    /// forces more than 2 % apart, the finer step decides nothing about that run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub confirm_dt_fractions: Vec<f64>,
     /// Each disagreement is also run with the study's own integrator at these fractions of the
     /// study's step (each in (0, 1); needs `confirm_dt`, whose runs they are compared with):
     /// whether a smaller study step would end it as the converged step does.
@@ -148,6 +154,8 @@ struct StepReferenceFields {
     #[serde(default, deserialize_with = "crate::serde_checks::positive_opt")]
     confirm_dt: Option<f64>,
     #[serde(default)]
+    confirm_dt_fractions: Vec<f64>,
+    #[serde(default)]
     study_dt_fractions: Vec<f64>,
     #[serde(default)]
     damping_scales: GridValues,
@@ -168,32 +176,43 @@ impl TryFrom<StepReferenceFields> for StepReference {
                 f.dt
             ));
         }
-        if let Some(x) = f
-            .study_dt_fractions
-            .iter()
-            .find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0))
-        {
-            return Err(format!(
-                "study_dt_fractions: {x} is not a fraction of the study's step; expected \
-                 numbers strictly between 0 and 1 (0.5 halves the step)"
-            ));
-        }
-        if !f.study_dt_fractions.is_empty() && f.confirm_dt.is_none() {
-            return Err(
-                "study_dt_fractions needs confirm_dt: the smaller study steps are \
-                        compared with the finer step's runs"
-                    .to_string(),
-            );
-        }
-        let mut fractions = f.study_dt_fractions;
-        // Largest first: the report reads the smallest step that settles every disagreement.
-        fractions.sort_by(|a, b| b.total_cmp(a));
-        fractions.dedup();
+        // Largest first: the report reads the smallest steps of each.
+        let fractions = |key: &str, of: &str, v: Vec<f64>| -> Result<Vec<f64>, String> {
+            if let Some(x) = v
+                .iter()
+                .find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0))
+            {
+                return Err(format!(
+                    "{key}: {x} is not a fraction of {of}; expected numbers strictly between 0 \
+                     and 1 (0.5 halves the step)"
+                ));
+            }
+            if !v.is_empty() && f.confirm_dt.is_none() {
+                return Err(format!(
+                    "{key} needs confirm_dt: its runs are compared with the finer step's"
+                ));
+            }
+            let mut v = v;
+            v.sort_by(|a, b| b.total_cmp(a));
+            v.dedup();
+            Ok(v)
+        };
+        let study_dt_fractions = fractions(
+            "study_dt_fractions",
+            "the study's step",
+            f.study_dt_fractions.clone(),
+        )?;
+        let confirm_dt_fractions = fractions(
+            "confirm_dt_fractions",
+            "confirm_dt",
+            f.confirm_dt_fractions.clone(),
+        )?;
         Ok(StepReference {
             integrator: f.integrator,
             dt: f.dt,
             confirm_dt: f.confirm_dt,
-            study_dt_fractions: fractions,
+            confirm_dt_fractions,
+            study_dt_fractions,
             damping_scales: f.damping_scales,
             friction: f.friction,
         })
@@ -1454,6 +1473,7 @@ mod tests {
                 differ,
                 only_ours_fail: 0,
                 reference_wrong,
+                unconverged: 0,
             }
         };
         let pairs = [

@@ -40,8 +40,11 @@ pub(super) struct Pair {
     /// Of those that differ: the study's step fails and the reference succeeds.
     pub only_ours_fail: usize,
     /// Of those that differ, rerun at the check's finer step (`confirm_dt`): how many it ends
-    /// as the study's step does, so that there the reference had not converged.
+    /// as the study's step does, so that there the reference had not converged. A run at which
+    /// the finer step has [not converged](finer_converged) does not count.
     pub reference_wrong: usize,
+    /// Of those that differ: how many the finer step has not converged on.
+    pub unconverged: usize,
 }
 
 /// One run the study's step and the reference end differently, under every step it was run at.
@@ -53,6 +56,9 @@ pub(super) struct Disagreement {
     pub reference: Ended,
     /// At the check's finer step (`confirm_dt`), where it has one.
     pub finer: Option<Ended>,
+    /// Under the reference integrator at each of `confirm_dt_fractions` of the finer step,
+    /// largest step first: the step (s) and how the run ended.
+    pub finest: Vec<(f64, Ended)>,
     /// With the study's integrator at each of `study_dt_fractions` of its step, largest step
     /// first: the step (s) and how the run ended.
     pub smaller: Vec<(f64, Ended)>,
@@ -174,6 +180,7 @@ fn add_pair(pairs: &mut Vec<Pair>, p: Pair) {
             q.differ += p.differ;
             q.only_ours_fail += p.only_ours_fail;
             q.reference_wrong += p.reference_wrong;
+            q.unconverged += p.unconverged;
         }
         None => pairs.push(p),
     }
@@ -181,10 +188,10 @@ fn add_pair(pairs: &mut Vec<Pair>, p: Pair) {
 
 /// One checked setting's sole and stiffness, with each experiment's success under the study's
 /// step, under the reference and, where the two differ and the check has a finer step, under
-/// that (`success`).
+/// that (`success`), with whether the finer step has converged there (`None`: not tested).
 pub(super) fn pair(
     s: &Setting,
-    success: impl IntoIterator<Item = (bool, bool, Option<bool>)>,
+    success: impl IntoIterator<Item = (bool, bool, Option<bool>, Option<bool>)>,
 ) -> Pair {
     let mut p = Pair {
         sole_scale: s.sole_scale,
@@ -193,15 +200,18 @@ pub(super) fn pair(
         differ: 0,
         only_ours_fail: 0,
         reference_wrong: 0,
+        unconverged: 0,
     };
-    for (a, b, finer) in success {
+    for (a, b, finer, converged) in success {
         p.runs += 1;
         if a != b {
             p.differ += 1;
             if b {
                 p.only_ours_fail += 1;
             }
-            if finer == Some(a) {
+            if converged == Some(false) {
+                p.unconverged += 1;
+            } else if finer == Some(a) {
                 p.reference_wrong += 1;
             }
         }
@@ -232,7 +242,13 @@ pub(super) fn disagreement_text(pairs: &[Pair], finer: Option<&str>) -> String {
             .collect();
         let decided = finer.map_or(String::new(), |f| {
             let wrong: usize = at.iter().map(|p| p.reference_wrong).sum();
-            format!("; {f} sides with the study's step on {wrong} of the {d}")
+            let unconverged: usize = at.iter().map(|p| p.unconverged).sum();
+            let not = if unconverged > 0 {
+                format!(" and has not converged on {unconverged}")
+            } else {
+                String::new()
+            };
+            format!("; {f} sides with the study's step on {wrong} of the {d}{not}")
         });
         parts.push(format!(
             "stiffness x{k}: {} (the study's step alone fails {ours}, the reference alone {}\
@@ -330,58 +346,141 @@ fn where_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
 /// steps must be for it to count as settled.
 const SETTLED: f64 = 0.02;
 
+/// Whether two runs of one integrator at neighbouring steps end alike: the same outcome, and
+/// peak foot forces within [`SETTLED`] of each other.
+fn settles(a: &Ended, b: &Ended) -> bool {
+    let (pa, pb) = (a.peak_foot_force, b.peak_foot_force);
+    a.success == b.success && (pa - pb).abs() <= SETTLED * pa.abs().max(pb.abs())
+}
+
 /// Whether the study's integrator ends `x` as the study's step does at its two smallest steps,
 /// with peak foot forces within [`SETTLED`] of each other.
 fn settled_on_own(x: &Disagreement) -> bool {
     let [.., (_, a), (_, b)] = &x.smaller[..] else {
         return false;
     };
-    let (pa, pb) = (a.peak_foot_force, b.peak_foot_force);
-    a.success == x.ours.success
-        && b.success == x.ours.success
-        && (pa - pb).abs() <= SETTLED * pa.abs().max(pb.abs())
+    a.success == x.ours.success && settles(a, b)
 }
 
-/// The check's verdict: reproduced when the finer step sides with the study's step on every
-/// disagreement (`all_reference_wrong`), undecided when every disagreement it decides for the
-/// reference has the study's integrator [settled](settled_on_own) on its own outcome, else
-/// differs.
+/// Whether the finer step has converged on `x`: its reference integrator's two smallest steps
+/// (the finer one and `confirm_dt_fractions` of it) [settle](settles). `None` where it was not
+/// tested (no finer step, or no fractions of it).
+pub(super) fn finer_converged(x: &Disagreement) -> Option<bool> {
+    finer_last_two(x).map(|(a, b)| settles(a, b))
+}
+
+/// The reference integrator's two smallest steps on `x`, larger first, where it has a finer
+/// step and fractions of it.
+fn finer_last_two(x: &Disagreement) -> Option<(&Ended, &Ended)> {
+    let finer = x.finer.as_ref()?;
+    let (_, last) = x.finest.last()?;
+    let before = match &x.finest[..] {
+        [.., (_, b), _] => b,
+        _ => finer,
+    };
+    Some((before, last))
+}
+
+/// The check's verdict: reproduced when the finer step, converged, sides with the study's step
+/// on every disagreement (`all_reference_wrong`); differs when some disagreement counts against
+/// the study's step (there is no finer step, or it sides with the reference without being found
+/// [unconverged](finer_converged), and the study's integrator has not [settled](settled_on_own)
+/// on its own outcome); else undecided.
 fn check_verdict(d: &[Disagreement], all_reference_wrong: bool) -> Verdict {
     if all_reference_wrong {
         return Verdict::Reproduced;
     }
-    let against: Vec<&Disagreement> = d
-        .iter()
-        .filter(|x| {
-            x.finer
-                .as_ref()
-                .is_some_and(|f| f.success != x.ours.success)
-        })
-        .collect();
-    if !against.is_empty() && against.iter().all(|x| settled_on_own(x)) {
-        Verdict::Undecided
-    } else {
+    let against = |x: &Disagreement| match &x.finer {
+        None => true,
+        Some(f) => {
+            f.success != x.ours.success && finer_converged(x) != Some(false) && !settled_on_own(x)
+        }
+    };
+    if d.iter().any(against) {
         Verdict::Differs
+    } else {
+        Verdict::Undecided
     }
 }
 
-/// The check's Why, from the disagreements the finer step decided: on which side it comes down,
-/// where, how the runs end under the step it finds wrong, that step's peak foot forces against
-/// its own, and how the study's `integrator` ends them at smaller steps. `steps` names the
-/// reference and the finer step.
+/// The check's Why, from the disagreements the finer step decided: whether it has converged
+/// on them, on which side it comes down, where, how the runs end under the step it finds
+/// wrong, that step's peak foot forces against its own, and how the study's `integrator` ends
+/// them at smaller steps. `steps` names the reference and the finer step.
 pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)) -> String {
     let (reference, finer) = steps;
+    let mut parts = Vec::new();
+    // A finer step that moves again when refined decides nothing; those runs are told apart
+    // and left out of the rest.
+    let tested: Vec<&Disagreement> = d.iter().filter(|x| finer_converged(x).is_some()).collect();
+    if let Some(x) = tested.first() {
+        let unconverged: Vec<&Disagreement> = tested
+            .iter()
+            .copied()
+            .filter(|x| finer_converged(x) == Some(false))
+            .collect();
+        let dts: Vec<String> = x
+            .finest
+            .iter()
+            .map(|(dt, _)| format!("{}", dt * 1e3))
+            .collect();
+        let (t, c) = (tested.len(), tested.len() - unconverged.len());
+        let at = format!(
+            "Rerun under the reference integrator at {} ms",
+            dts.join(" and ")
+        );
+        let within = format!(
+            "with peak foot forces within {:.0} % of it",
+            SETTLED * 100.0
+        );
+        let mut text = if c > 0 {
+            format!(
+                "{at}, {c} of the {t} disagreements end as at the next larger step, {within}: \
+                 there the finer step has converged."
+            )
+        } else {
+            format!("{at}, none of the {t} disagreements ends as at the next larger step {within}.")
+        };
+        if !unconverged.is_empty() {
+            let two: Vec<(&Ended, &Ended)> = unconverged
+                .iter()
+                .filter_map(|x| finer_last_two(x))
+                .collect();
+            text.push_str(&format!(
+                " On {} it has not converged ({}): at {} ms they {}, with peak foot forces {} of \
+                 the next larger step's, so the finer step decides {}.",
+                if c == 0 {
+                    "all".to_string()
+                } else {
+                    unconverged.len().to_string()
+                },
+                where_text(unconverged.iter().copied()),
+                dts[dts.len() - 1],
+                ends_text(two.iter().map(|(_, b)| *b)),
+                percent_range(
+                    two.iter()
+                        .map(|(a, b)| b.peak_foot_force / a.peak_foot_force)
+                ),
+                if c == 0 {
+                    "none of them"
+                } else {
+                    "nothing about them, and they are left out below"
+                },
+            ));
+        }
+        parts.push(text);
+    }
     // Each decided disagreement with its finer run.
     type Decided<'a> = (&'a Disagreement, &'a Ended);
     let decided: Vec<Decided> = d
         .iter()
+        .filter(|x| finer_converged(x) != Some(false))
         .filter_map(|x| x.finer.as_ref().map(|f| (x, f)))
         .collect();
     let (with_ours, with_ref): (Vec<Decided>, Vec<Decided>) = decided
         .iter()
         .partition(|(x, f)| f.success == x.ours.success);
     let n = decided.len();
-    let mut parts = Vec::new();
     if !with_ours.is_empty() {
         let mut at = crate::report::tally(with_ours.iter().map(|(x, _)| x.setting.stiffness_scale));
         at.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -540,6 +639,7 @@ pub(super) fn run(
     let mut finer: Vec<Vec<Option<Outcome>>> = vec![vec![None; ne]; at.len()];
     let mut finer_text = None;
     let mut smaller: Vec<Vec<(f64, Outcome)>> = vec![Vec::new(); disagree.len()];
+    let mut finest: Vec<Vec<(f64, Outcome)>> = vec![Vec::new(); disagree.len()];
     if let Some(confirm_dt) = reference.confirm_dt {
         let fine: Vec<RunSettings> = refs
             .iter()
@@ -567,6 +667,43 @@ pub(super) fn run(
             finer[j][i] = Some(o);
         }
         finer_text = Some(integrator_text(&fine[0]));
+
+        // [fraction][checked setting], under the reference integrator.
+        let finer_still: Vec<Vec<RunSettings>> = reference
+            .confirm_dt_fractions
+            .iter()
+            .map(|f| {
+                fine.iter()
+                    .map(|r| {
+                        let mut run = r.clone();
+                        run.sim.dt = confirm_dt * f;
+                        run
+                    })
+                    .collect()
+            })
+            .collect();
+        if !finer_still.is_empty() {
+            let still_points: Vec<Point> = finer_still
+                .iter()
+                .flat_map(|runs| {
+                    disagree.iter().map(move |&(j, i)| Point {
+                        run: &runs[j],
+                        ..points[i]
+                    })
+                })
+                .collect();
+            let outcomes = run_experiments(
+                ctx,
+                "contact_sweep_integrator_confirm_steps",
+                &still_points,
+                plant,
+                models,
+            )?;
+            for (n, o) in outcomes.into_iter().enumerate() {
+                let (f, d) = (n / disagree.len(), n % disagree.len());
+                finest[d].push((finer_still[f][disagree[d].0].sim.dt, o));
+            }
+        }
 
         // [fraction][checked setting]
         let small: Vec<Vec<RunSettings>> = reference
@@ -608,6 +745,26 @@ pub(super) fn run(
         }
     }
 
+    let ended = |runs: &[(f64, Outcome)]| runs.iter().map(|(dt, o)| (*dt, Ended::of(o))).collect();
+    let disagreements: Vec<Disagreement> = disagree
+        .iter()
+        .zip(smaller.iter().zip(&finest))
+        .map(|(&(j, i), (small, still))| Disagreement {
+            setting: settings[at[j]],
+            experiment: cfg.experiments[i].name.clone(),
+            ours: Ended::of(&ours[j][i]),
+            reference: Ended::of(&theirs[j][i]),
+            finer: finer[j][i].as_ref().map(Ended::of),
+            finest: ended(still),
+            smaller: ended(small),
+        })
+        .collect();
+    // [checked setting][experiment]: whether the finer step has converged (None: not tested).
+    let mut converged: Vec<Vec<Option<bool>>> = vec![vec![None; ne]; at.len()];
+    for (&(j, i), x) in disagree.iter().zip(&disagreements) {
+        converged[j][i] = finer_converged(x);
+    }
+
     let mut rows = Vec::new();
     let mut standing = (0, 0);
     // Every damping and friction checked at a sole and stiffness counts in its pair.
@@ -623,6 +780,7 @@ pub(super) fn run(
                         ours[j][i].success,
                         theirs[j][i].success,
                         finer[j][i].as_ref().map(|o| o.success),
+                        converged[j][i],
                     )
                 }),
             ),
@@ -654,6 +812,7 @@ pub(super) fn run(
                 f.map_or(Cell::from(""), |o| Cell::from(outcome_word(o.success))),
                 f.and_then(|o| o.failure_time)
                     .map_or(Cell::from(""), Cell::from),
+                converged[j][i].map_or(Cell::from(""), Cell::from),
             ]);
             rows.push(row);
         }
@@ -670,27 +829,16 @@ pub(super) fn run(
                 "reference_fails_before_motion",
                 "finer_outcome",
                 "finer_failure_time_s",
+                "finer_converged",
             ],
         ]
         .concat(),
         &rows,
     )?;
 
-    let disagreements: Vec<Disagreement> = disagree
-        .iter()
-        .zip(&smaller)
-        .map(|(&(j, i), small)| Disagreement {
-            setting: settings[at[j]],
-            experiment: cfg.experiments[i].name.clone(),
-            ours: Ended::of(&ours[j][i]),
-            reference: Ended::of(&theirs[j][i]),
-            finer: finer[j][i].as_ref().map(Ended::of),
-            smaller: small.iter().map(|(dt, o)| (*dt, Ended::of(o))).collect(),
-        })
-        .collect();
     // Every step each disagreement was run at, the study's first.
     let mut step_rows = Vec::new();
-    for (&(j, i), small) in disagree.iter().zip(&smaller) {
+    for (&(j, i), (small, still)) in disagree.iter().zip(smaller.iter().zip(&finest)) {
         let k = at[j];
         let (study, theirs_run) = (&runs[k].sim, &refs[j].sim);
         // (step, integrator, dt, outcome)
@@ -706,6 +854,9 @@ pub(super) fn run(
         ));
         if let (Some(o), Some(dt)) = (&finer[j][i], reference.confirm_dt) {
             steps.push(("finer", theirs_run.integrator, dt, o));
+        }
+        for (dt, o) in still {
+            steps.push(("finer, smaller step", theirs_run.integrator, *dt, o));
         }
         for (role, integrator, dt, o) in steps {
             let mut row = setting_cells(&settings[k], &runs[k].sim.contact);
@@ -745,6 +896,7 @@ pub(super) fn run(
     let n: usize = pairs.iter().map(|p| p.runs).sum();
     let d: usize = pairs.iter().map(|p| p.differ).sum();
     let wrong: usize = pairs.iter().map(|p| p.reference_wrong).sum();
+    let unconverged: usize = pairs.iter().map(|p| p.unconverged).sum();
     let bad = pairs.iter().filter(|p| p.differ > 0).count();
     let mut claim = Claim::new(
         "tmsr_sim_contact_sweep_integrator",
@@ -770,8 +922,16 @@ pub(super) fn run(
                     disagreement_text(&pairs, finer_text.as_deref()),
                     finer_text.as_ref().map_or(String::new(), |f| format!(
                         "; at {f}, {wrong} of the {d} end as under the study's step (the \
-                         reference's error) and {} as under the reference",
-                        d - wrong
+                         reference's error) and {} as under the reference{}",
+                        d - wrong - unconverged,
+                        if unconverged > 0 {
+                            format!(
+                                ", and on {unconverged} the finer step has not converged \
+                                 (it moves again at a smaller step)"
+                            )
+                        } else {
+                            String::new()
+                        }
                     ))
                 )
             },
@@ -814,6 +974,8 @@ pub(super) fn run(
             "differ": d,
             "finer": finer_text,
             "reference_wrong": wrong,
+            "finer_unconverged": unconverged,
+            "confirm_dt_fractions": reference.confirm_dt_fractions,
         }),
     );
     Ok(Checked {
@@ -910,9 +1072,24 @@ mod tests {
     fn a_pair_counts_every_checked_damping_and_friction_at_its_sole_and_stiffness() {
         let mut pairs = Vec::new();
         for (sole, k, runs) in [
-            (1.0, 0.3, [(true, false, Some(true)), (true, true, None)]),
-            (1.0, 0.3, [(false, true, Some(true)), (true, true, None)]),
-            (1.5, 0.3, [(true, true, None), (true, true, None)]),
+            (
+                1.0,
+                0.3,
+                [(true, false, Some(true), None), (true, true, None, None)],
+            ),
+            (
+                1.0,
+                0.3,
+                [(false, true, Some(true), None), (true, true, None, None)],
+            ),
+            (
+                1.5,
+                0.3,
+                [
+                    (true, true, None, None),
+                    (true, false, Some(true), Some(false)),
+                ],
+            ),
         ] {
             add_pair(&mut pairs, pair(&setting(sole, k, 1.0), runs));
         }
@@ -926,14 +1103,16 @@ mod tests {
                     differ: 2,
                     only_ours_fail: 1,
                     reference_wrong: 1,
+                    unconverged: 0,
                 },
                 Pair {
                     sole_scale: 1.5,
                     stiffness_scale: 0.3,
                     runs: 2,
-                    differ: 0,
+                    differ: 1,
                     only_ours_fail: 0,
                     reference_wrong: 0,
+                    unconverged: 1,
                 },
             ]
         );
@@ -941,30 +1120,44 @@ mod tests {
 
     #[test]
     fn disagreements_are_counted_per_sole_and_stiffness_with_their_direction() {
-        // (study's step, reference, finer step where the two differ) per experiment.
+        // (study's step, reference, finer step where the two differ, whether the finer step
+        // has converged there) per experiment.
         let p = vec![
             pair(
                 &setting(1.0, 0.3, 1.0),
                 [
-                    (false, true, Some(false)),
-                    (false, false, None),
-                    (true, true, None),
+                    (false, true, Some(false), Some(true)),
+                    (false, false, None, None),
+                    (true, true, None, None),
                 ],
             ),
             pair(
                 &setting(1.0, 1.0, 1.0),
-                [(true, true, None), (false, false, None), (true, true, None)],
+                [
+                    (true, true, None, None),
+                    (false, false, None, None),
+                    (true, true, None, None),
+                ],
             ),
             pair(
                 &setting(1.5, 0.3, 1.0),
                 [
-                    (false, true, Some(true)),
-                    (true, true, None),
-                    (true, false, Some(true)),
+                    (false, true, Some(true), None),
+                    (true, true, None, None),
+                    (true, false, Some(true), None),
+                ],
+            ),
+            // The finer step sides with the study's step here, but moves again when refined.
+            pair(
+                &setting(1.5, 1.0, 1.0),
+                [
+                    (true, false, Some(true), Some(false)),
+                    (true, true, None, None),
+                    (true, true, None, None),
                 ],
             ),
         ];
-        assert_eq!(p.len(), 3);
+        assert_eq!(p.len(), 4);
         assert_eq!(
             (
                 p[0].runs,
@@ -981,15 +1174,23 @@ mod tests {
             "the finer step sides with the study's step on the second"
         );
         assert_eq!(
+            (p[3].differ, p[3].reference_wrong, p[3].unconverged),
+            (1, 0, 1),
+            "an unconverged finer step decides nothing"
+        );
+        assert_eq!(
             disagreement_text(&p, None),
             "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (the study's step alone fails \
-             2, the reference alone 1)"
+             2, the reference alone 1); stiffness x1: sole x1.5 1 of 3 (the study's step alone \
+             fails 0, the reference alone 1)"
         );
         assert_eq!(
             disagreement_text(&p, Some("explicit 0.05 ms")),
             "stiffness x0.3: sole x1 1 of 3, sole x1.5 2 of 3 (the study's step alone fails \
              2, the reference alone 1; explicit 0.05 ms sides with the study's step on 2 of \
-             the 3)"
+             the 3); stiffness x1: sole x1.5 1 of 3 (the study's step alone fails 0, the \
+             reference alone 1; explicit 0.05 ms sides with the study's step on 0 of the 1 \
+             and has not converged on 1)"
         );
         let checked = Checked {
             pairs: p,
@@ -1003,6 +1204,10 @@ mod tests {
         assert!(
             !checked.trusted(&setting(1.5, 0.3, 1.0)),
             "one of its two the finer step ends as the reference does"
+        );
+        assert!(
+            !checked.trusted(&setting(1.5, 1.0, 1.0)),
+            "an unconverged finer step does not clear the study's step"
         );
     }
 
@@ -1041,6 +1246,7 @@ mod tests {
             ours: end(ours, peak_ours),
             reference: end(!ours, peak_ref),
             finer: Some(end(finer, peak_finer)),
+            finest: Vec::new(),
             smaller: [5e-4, 2.5e-4]
                 .iter()
                 .zip(smaller)
@@ -1178,6 +1384,74 @@ mod tests {
                  every disagreement as the finer step does (contact_sweep_integrator_steps.csv)."
             ),
             "{why}"
+        );
+    }
+
+    #[test]
+    fn a_finer_step_that_moves_again_when_refined_decides_nothing() {
+        // The finer step sides with the study's step on the first and with the reference on
+        // the second and third; rerun at 0.025 ms, it holds on the first two and moves on the
+        // third (its peak by 10 %).
+        let mut d = vec![
+            disagreement(10.0, true, (400.0, 900.0, 450.0), true, &[true, true]),
+            disagreement(0.1, true, (300.0, 480.0, 500.0), false, &[false, false]),
+            disagreement(0.3, true, (300.0, 480.0, 500.0), false, &[false, false]),
+        ];
+        assert_eq!(finer_converged(&d[0]), None, "not tested without fractions");
+        for (x, peak) in d.iter_mut().zip([455.0, 505.0, 550.0]) {
+            let success = x.finer.as_ref().unwrap().success;
+            let failure = (!success).then_some("toe edge lift");
+            x.finest = vec![(2.5e-5, ended(success, peak, failure))];
+        }
+        assert_eq!(
+            d.iter().map(finer_converged).collect::<Vec<_>>(),
+            [Some(true), Some(true), Some(false)]
+        );
+        let mut flipped = d[0].clone();
+        flipped.finest[0].1.success = false;
+        assert_eq!(finer_converged(&flipped), Some(false), "another outcome");
+        // With two fractions, the two smallest steps decide, not the finer step.
+        let mut two = d[2].clone();
+        two.finest.push((1.25e-5, ended(false, 552.0, None)));
+        assert_eq!(finer_converged(&two), Some(true));
+
+        let why = why_text(&d, "implicit", ("explicit 0.1 ms", "explicit 0.05 ms"));
+        assert!(
+            why.starts_with(
+                "Rerun under the reference integrator at 0.025 ms, 2 of the 3 disagreements end \
+                 as at the next larger step, with peak foot forces within 2 % of it: there the \
+                 finer step has converged. On 1 it has not converged (1 at stiffness x0.3, \
+                 damping x1): at 0.025 ms they fail all 1 (toe edge lift 1)"
+            ),
+            "{why}"
+        );
+        assert!(
+            why.contains(
+                "with peak foot forces 110 % of the next larger step's, so the finer step decides \
+                 nothing about them, and they are left out below. The finer step (explicit"
+            ),
+            "{why}"
+        );
+        let alone = why_text(&d[2..], "implicit", ("explicit 0.1 ms", "explicit 0.05 ms"));
+        assert!(
+            alone.starts_with(
+                "Rerun under the reference integrator at 0.025 ms, none of the 1 disagreements \
+                 ends as at the next larger step with peak foot forces within 2 % of it. On all \
+                 it has not converged"
+            ) && alone.ends_with("so the finer step decides none of them."),
+            "{alone}"
+        );
+        // The rest counts the two it decided only.
+        assert!(
+            why.contains("The finer step ends 1 of the 2 as the reference does"),
+            "{why}"
+        );
+        // The converged one against the study's step, not settled: differs. Without it, the
+        // unconverged one alone against the study's step: undecided.
+        assert_eq!(check_verdict(&d, false), Verdict::Differs);
+        assert_eq!(
+            check_verdict(&[d[0].clone(), d[2].clone()], false),
+            Verdict::Undecided
         );
     }
 }
