@@ -380,15 +380,19 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
             s[0]
         };
         let (study, finer) = (step("study"), step("finer"));
-        for k in [
-            "integrator",
-            "dt_s",
-            "outcome",
-            "failure",
-            "peak_foot_force_N",
-        ] {
-            assert_eq!(study[k], finer[k], "{k}: {at:?}");
-        }
+        // The same run twice: every field that describes it agrees.
+        let same = |a: &BTreeMap<String, String>, b: &BTreeMap<String, String>| {
+            for k in [
+                "integrator",
+                "dt_s",
+                "outcome",
+                "failure",
+                "peak_foot_force_N",
+            ] {
+                assert_eq!(a[k], b[k], "{k}: {at:?}");
+            }
+        };
+        same(study, finer);
         let reference = step("reference");
         assert_eq!(
             (reference["integrator"].as_str(), reference["dt_s"].as_str()),
@@ -401,15 +405,7 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
             ("implicit", "0.0005")
         );
         let finest = step("finer, smaller step");
-        for k in [
-            "integrator",
-            "dt_s",
-            "outcome",
-            "failure",
-            "peak_foot_force_N",
-        ] {
-            assert_eq!(smaller[k], finest[k], "{k}: {at:?}");
-        }
+        same(smaller, finest);
         // Converged: the same outcome at 1 and 0.5 ms, peak foot forces within 2 %.
         let peak = |s: &BTreeMap<String, String>| s["peak_foot_force_N"].parse::<f64>().unwrap();
         let (a, b) = (peak(finer), peak(finest));

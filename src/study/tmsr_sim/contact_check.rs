@@ -595,6 +595,55 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
     parts.join(" ")
 }
 
+/// Each disagreement (`disagree`: checked setting, experiment) rerun at each of `fractions` of
+/// its checked setting's step in `base` (one run per checked setting), in sweep `label`:
+/// per disagreement, the step (s) and outcome at each fraction, in the order given. Nothing
+/// is run, and no sweep made, without fractions.
+fn at_fractions(
+    ctx: &mut StudyContext,
+    label: &str,
+    (base, fractions): (&[RunSettings], &[f64]),
+    disagree: &[(usize, usize)],
+    points: &[Point],
+    (plant, models): (&Plant, &super::Models),
+) -> Result<Vec<Vec<(f64, Outcome)>>> {
+    let mut out = vec![Vec::new(); disagree.len()];
+    if fractions.is_empty() {
+        return Ok(out);
+    }
+    // [fraction][checked setting]
+    let runs: Vec<Vec<RunSettings>> = fractions
+        .iter()
+        .map(|f| {
+            base.iter()
+                .map(|r| {
+                    let mut run = r.clone();
+                    run.sim.dt *= f;
+                    run
+                })
+                .collect()
+        })
+        .collect();
+    let at: Vec<Point> = runs
+        .iter()
+        .flat_map(|runs| {
+            disagree.iter().map(move |&(j, i)| Point {
+                run: &runs[j],
+                ..points[i]
+            })
+        })
+        .collect();
+    // Fraction by fraction, each a span of the disagreements in order.
+    for (n, o) in run_experiments(ctx, label, &at, plant, models)?
+        .into_iter()
+        .enumerate()
+    {
+        let (f, d) = (n / disagree.len(), n % disagree.len());
+        out[d].push((runs[f][disagree[d].0].sim.dt, o));
+    }
+    Ok(out)
+}
+
 /// Runs the check, writes `contact_sweep_integrator_check.csv` and its claim.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn run(
@@ -668,81 +717,30 @@ pub(super) fn run(
         }
         finer_text = Some(integrator_text(&fine[0]));
 
-        // [fraction][checked setting], under the reference integrator.
-        let finer_still: Vec<Vec<RunSettings>> = reference
-            .confirm_dt_fractions
-            .iter()
-            .map(|f| {
-                fine.iter()
-                    .map(|r| {
-                        let mut run = r.clone();
-                        run.sim.dt = confirm_dt * f;
-                        run
-                    })
-                    .collect()
-            })
-            .collect();
-        if !finer_still.is_empty() {
-            let still_points: Vec<Point> = finer_still
-                .iter()
-                .flat_map(|runs| {
-                    disagree.iter().map(move |&(j, i)| Point {
-                        run: &runs[j],
-                        ..points[i]
-                    })
-                })
-                .collect();
-            let outcomes = run_experiments(
+        // Made even when nothing disagrees: a staged run expects every declared stage.
+        let rerun = |ctx: &mut StudyContext, label, base: &[RunSettings], fractions: &[f64]| {
+            at_fractions(
                 ctx,
-                "contact_sweep_integrator_confirm_steps",
-                &still_points,
-                plant,
-                models,
-            )?;
-            for (n, o) in outcomes.into_iter().enumerate() {
-                let (f, d) = (n / disagree.len(), n % disagree.len());
-                finest[d].push((finer_still[f][disagree[d].0].sim.dt, o));
-            }
-        }
-
-        // [fraction][checked setting]
-        let small: Vec<Vec<RunSettings>> = reference
-            .study_dt_fractions
-            .iter()
-            .map(|f| {
-                at.iter()
-                    .map(|&k| {
-                        let mut run = runs[k].clone();
-                        run.sim.dt *= f;
-                        run
-                    })
-                    .collect()
-            })
-            .collect();
-        let small_points: Vec<Point> = small
-            .iter()
-            .flat_map(|runs| {
-                disagree.iter().map(move |&(j, i)| Point {
-                    run: &runs[j],
-                    ..points[i]
-                })
-            })
-            .collect();
-        if !reference.study_dt_fractions.is_empty() {
-            // Made even when nothing disagrees: a staged run expects every declared stage.
-            let outcomes = run_experiments(
-                ctx,
-                "contact_sweep_integrator_steps",
-                &small_points,
-                plant,
-                models,
-            )?;
-            // Fraction by fraction, each a span of the disagreements in order.
-            for (n, o) in outcomes.into_iter().enumerate() {
-                let (f, d) = (n / disagree.len(), n % disagree.len());
-                smaller[d].push((small[f][disagree[d].0].sim.dt, o));
-            }
-        }
+                label,
+                (base, fractions),
+                &disagree,
+                points,
+                (plant, models),
+            )
+        };
+        finest = rerun(
+            ctx,
+            "contact_sweep_integrator_confirm_steps",
+            &fine,
+            &reference.confirm_dt_fractions,
+        )?;
+        let study: Vec<RunSettings> = at.iter().map(|&k| runs[k].clone()).collect();
+        smaller = rerun(
+            ctx,
+            "contact_sweep_integrator_steps",
+            &study,
+            &reference.study_dt_fractions,
+        )?;
     }
 
     let ended = |runs: &[(f64, Outcome)]| runs.iter().map(|(dt, o)| (*dt, Ended::of(o))).collect();
