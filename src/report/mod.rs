@@ -81,7 +81,8 @@ pub enum Verdict {
     NotRun,
     /// The numbers cannot decide our answer, so it is compared with nothing: a Table I order
     /// rests on a pole whose error bound straddles the tolerance (rounding would decide it), or
-    /// the contact check's two integrators part in the limit (neither is known to be right).
+    /// the contact check's finer step has not converged where it would decide, or its two
+    /// integrators part in the limit (neither is known to be right).
     Undecided,
 }
 

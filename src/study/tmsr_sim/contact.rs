@@ -177,7 +177,8 @@ impl TryFrom<StepReferenceFields> for StepReference {
             ));
         }
         // Largest first: the report reads the smallest steps of each.
-        let fractions = |key: &str, of: &str, v: Vec<f64>| -> Result<Vec<f64>, String> {
+        let confirm_dt = f.confirm_dt;
+        let fractions = |key: &str, of: &str, mut v: Vec<f64>| -> Result<Vec<f64>, String> {
             if let Some(x) = v
                 .iter()
                 .find(|x| !(x.is_finite() && **x > 0.0 && **x < 1.0))
@@ -187,12 +188,11 @@ impl TryFrom<StepReferenceFields> for StepReference {
                      and 1 (0.5 halves the step)"
                 ));
             }
-            if !v.is_empty() && f.confirm_dt.is_none() {
+            if !v.is_empty() && confirm_dt.is_none() {
                 return Err(format!(
                     "{key} needs confirm_dt: its runs are compared with the finer step's"
                 ));
             }
-            let mut v = v;
             v.sort_by(|a, b| b.total_cmp(a));
             v.dedup();
             Ok(v)
@@ -200,13 +200,10 @@ impl TryFrom<StepReferenceFields> for StepReference {
         let study_dt_fractions = fractions(
             "study_dt_fractions",
             "the study's step",
-            f.study_dt_fractions.clone(),
+            f.study_dt_fractions,
         )?;
-        let confirm_dt_fractions = fractions(
-            "confirm_dt_fractions",
-            "confirm_dt",
-            f.confirm_dt_fractions.clone(),
-        )?;
+        let confirm_dt_fractions =
+            fractions("confirm_dt_fractions", "confirm_dt", f.confirm_dt_fractions)?;
         Ok(StepReference {
             integrator: f.integrator,
             dt: f.dt,

@@ -342,8 +342,8 @@ fn where_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
         .join("; ")
 }
 
-/// How close (relative) the peak foot forces of the study's integrator at its two smallest
-/// steps must be for it to count as settled.
+/// How close (relative) the peak foot forces of one integrator at its two smallest steps must
+/// be for it to count as settled there: the study's own, and the reference's finer step.
 const SETTLED: f64 = 0.02;
 
 /// Whether two runs of one integrator at neighbouring steps end alike: the same outcome, and
@@ -412,19 +412,17 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
     let mut parts = Vec::new();
     // A finer step that moves again when refined decides nothing; those runs are told apart
     // and left out of the rest.
-    let tested: Vec<&Disagreement> = d.iter().filter(|x| finer_converged(x).is_some()).collect();
-    if let Some(x) = tested.first() {
-        let unconverged: Vec<&Disagreement> = tested
-            .iter()
-            .copied()
-            .filter(|x| finer_converged(x) == Some(false))
-            .collect();
+    let (converged, unconverged): (Vec<&Disagreement>, Vec<&Disagreement>) = d
+        .iter()
+        .filter(|x| finer_converged(x).is_some())
+        .partition(|x| finer_converged(x) == Some(true));
+    if let Some(x) = converged.first().or(unconverged.first()) {
         let dts: Vec<String> = x
             .finest
             .iter()
             .map(|(dt, _)| format!("{}", dt * 1e3))
             .collect();
-        let (t, c) = (tested.len(), tested.len() - unconverged.len());
+        let (c, t) = (converged.len(), converged.len() + unconverged.len());
         let at = format!(
             "Rerun under the reference integrator at {} ms",
             dts.join(" and ")
