@@ -406,11 +406,21 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         );
         let finest = step("finer, smaller step");
         same(smaller, finest);
-        // Converged: the same outcome at 1 and 0.5 ms, peak foot forces within 2 %.
-        let peak = |s: &BTreeMap<String, String>| s["peak_foot_force_N"].parse::<f64>().unwrap();
-        let (a, b) = (peak(finer), peak(finest));
-        let converged =
-            finer["outcome"] == finest["outcome"] && (a - b).abs() <= 0.02 * a.abs().max(b.abs());
+        // Converged: at 1 and 0.5 ms both survive with peak foot forces within 2 %, or both
+        // fail by the same kind of rule at failure times within 2 % (or one 1 ms step).
+        let num = |s: &BTreeMap<String, String>, k: &str| s[k].parse::<f64>().unwrap();
+        let converged = finer["outcome"] == finest["outcome"]
+            && if finer["outcome"] == "success" {
+                let (a, b) = (
+                    num(finer, "peak_foot_force_N"),
+                    num(finest, "peak_foot_force_N"),
+                );
+                (a - b).abs() <= 0.02 * a.max(b)
+            } else {
+                let (a, b) = (num(finer, "failure_time_s"), num(finest, "failure_time_s"));
+                failure_kind(&finer["failure"]) == failure_kind(&finest["failure"])
+                    && (a - b).abs() <= (0.02 * a.max(b)).max(1e-3)
+            };
         assert_eq!(r["finer_converged"], converged.to_string(), "{at:?}");
         unconverged += usize::from(!converged);
     }
@@ -449,8 +459,9 @@ fn each_disagreement_runs_at_every_step_and_the_finer_step_decides_it() {
         serde_json::json!([1.0, 2.0])
     );
     let why = claim["why"].as_str().unwrap();
-    // The quick runs fail by a toe lift at both steps, with peaks 2-4 % apart: whether any
-    // counts as converged moves with the build, so the Why is checked either way.
+    // The quick runs fail by a toe lift at both steps (their peaks 2-4 % apart): whether
+    // their failure times are within 2 % may move with the build, so the Why is checked
+    // either way.
     let decided = n - unconverged;
     let rerun = "Rerun under the reference integrator at 0.5 ms, ";
     if decided == 0 {
@@ -570,4 +581,20 @@ fn a_bad_grid_names_its_key_and_writes_nothing() {
         assert!(!out.exists(), "{bad}: nothing may be written");
     }
     let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// A failure's text without its foot and numbers: "l_sole toe edge lifted 5.0 mm" is "toe
+/// edge", "foot normal force 1082 N exceeds the limit 1074 N" is "foot normal force N exceeds
+/// the limit N".
+fn failure_kind(failure: &str) -> String {
+    let words: Vec<&str> = failure.split_whitespace().collect();
+    match words.iter().position(|&w| w == "edge") {
+        Some(i) if i > 0 => format!("{} edge", words[i - 1]),
+        _ => words
+            .iter()
+            .filter(|w| !w.chars().any(|c| c.is_ascii_digit()))
+            .copied()
+            .collect::<Vec<_>>()
+            .join(" "),
+    }
 }

@@ -71,10 +71,15 @@ pub(super) struct Ended {
     pub peak_foot_force: f64,
     /// On a failure, the kind of the first rule broken ("toe edge lift", "foot force").
     pub failure: Option<String>,
+    /// On a failure, when it happened (s).
+    pub failure_time: Option<f64>,
+    /// The step the run was made with (s).
+    pub dt: f64,
 }
 
 impl Ended {
-    pub fn of(o: &Outcome) -> Ended {
+    /// How `o`, run with step `dt`, ended.
+    pub fn of(o: &Outcome, dt: f64) -> Ended {
         Ended {
             success: o.success,
             peak_foot_force: o.peak_foot_force,
@@ -83,6 +88,8 @@ impl Ended {
             } else {
                 o.failure.as_ref().map(failure_kind)
             },
+            failure_time: if o.success { None } else { o.failure_time },
+            dt,
         }
     }
 }
@@ -342,19 +349,40 @@ fn where_text<'a>(runs: impl IntoIterator<Item = &'a Disagreement>) -> String {
         .join("; ")
 }
 
-/// How close (relative) the peak foot forces of one integrator at its two smallest steps must
-/// be for it to count as settled there: the study's own, and the reference's finer step.
+/// How close (relative) two runs of one integrator at its two smallest steps must end for it
+/// to count as settled there (the study's own, and the reference's finer step): survived runs
+/// in their peak foot forces, failed ones in their failure times.
 const SETTLED: f64 = 0.02;
 
-/// Whether two runs of one integrator at neighbouring steps end alike: the same outcome, and
-/// peak foot forces within [`SETTLED`] of each other.
+/// The rule of [`settles`], as the Why states it.
+const ALIKE: &str = "alike (survived with peak foot forces within 2 % of each other, or failed \
+                     by the same rule within 2 % of the failure time)";
+
+/// Whether two runs of one integrator at neighbouring steps end alike: both survive with peak
+/// foot forces within [`SETTLED`] of each other, or both fail by the same kind of rule at
+/// failure times within [`SETTLED`] of each other (at least one step of the larger, the
+/// resolution of a failure time). A failed run's peak is taken up to its failure, where the
+/// force often climbs fast, so the same failure a few steps apart can leave peaks several per
+/// cent apart; and two peaks that agree say nothing when the failures are seconds apart.
 fn settles(a: &Ended, b: &Ended) -> bool {
-    let (pa, pb) = (a.peak_foot_force, b.peak_foot_force);
-    a.success == b.success && (pa - pb).abs() <= SETTLED * pa.abs().max(pb.abs())
+    match (a.success, b.success) {
+        (true, true) => {
+            let (pa, pb) = (a.peak_foot_force, b.peak_foot_force);
+            (pa - pb).abs() <= SETTLED * pa.abs().max(pb.abs())
+        }
+        (false, false) => match (a.failure_time, b.failure_time) {
+            (Some(ta), Some(tb)) => {
+                a.failure == b.failure
+                    && (ta - tb).abs() <= (SETTLED * ta.max(tb)).max(a.dt.max(b.dt))
+            }
+            _ => false,
+        },
+        _ => false,
+    }
 }
 
 /// Whether the study's integrator ends `x` as the study's step does at its two smallest steps,
-/// with peak foot forces within [`SETTLED`] of each other.
+/// and [alike](settles) at both.
 fn settled_on_own(x: &Disagreement) -> bool {
     let [.., (_, a), (_, b)] = &x.smaller[..] else {
         return false;
@@ -427,26 +455,37 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
             "Rerun under the reference integrator at {} ms",
             dts.join(" and ")
         );
-        let within = format!(
-            "with peak foot forces within {:.0} % of it",
-            SETTLED * 100.0
-        );
         let mut text = if c > 0 {
             format!(
-                "{at}, {c} of the {t} disagreements end as at the next larger step, {within}: \
-                 there the finer step has converged."
+                "{at}, {c} of the {t} disagreements end as at the next larger step, and \
+                 {ALIKE}: there the finer step has converged."
             )
         } else {
-            format!("{at}, none of the {t} disagreements ends as at the next larger step {within}.")
+            format!(
+                "{at}, none of the {t} disagreements ends as at the next larger step, and {ALIKE}."
+            )
         };
         if !unconverged.is_empty() {
             let two: Vec<(&Ended, &Ended)> = unconverged
                 .iter()
                 .filter_map(|x| finer_last_two(x))
                 .collect();
+            // Where both steps fail, how far the failure moved.
+            let times: Vec<f64> = two
+                .iter()
+                .filter_map(|(a, b)| Some(b.failure_time? / a.failure_time?))
+                .collect();
+            let times = if times.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " and, where both fail, failure times {} of its",
+                    percent_range(times)
+                )
+            };
             text.push_str(&format!(
                 " On {} it has not converged ({}): at {} ms they {}, with peak foot forces {} of \
-                 the next larger step's, so the finer step decides {}.",
+                 the next larger step's{times}, so the finer step decides {}.",
                 if c == 0 {
                     "all".to_string()
                 } else {
@@ -530,15 +569,14 @@ pub(super) fn why_text(d: &[Disagreement], integrator: &str, steps: (&str, &str)
     {
         parts.push(format!(
             "In {} of those {} the study's integrator ends the run as the study's step does at \
-             its two smallest steps ({} and {} ms too), with peak foot forces within {:.0} % of \
-             each other and {} of the finer step's ({}): there it has settled, on another \
+             its two smallest steps ({} and {} ms too), and {ALIKE}, with peak foot forces {} of \
+             the finer step's ({}): there it has settled, on another \
              outcome than the finer step's, so the two integrators part in the limit and the \
              check cannot say which one is right.",
             settled.len(),
             with_ref.len(),
             dt_a * 1e3,
             dt_b * 1e3,
-            SETTLED * 100.0,
             percent_range(settled.iter().map(|(x, f)| {
                 x.smaller[x.smaller.len() - 1].1.peak_foot_force / f.peak_foot_force
             })),
@@ -741,16 +779,23 @@ pub(super) fn run(
         )?;
     }
 
-    let ended = |runs: &[(f64, Outcome)]| runs.iter().map(|(dt, o)| (*dt, Ended::of(o))).collect();
+    let ended = |runs: &[(f64, Outcome)]| {
+        runs.iter()
+            .map(|(dt, o)| (*dt, Ended::of(o, *dt)))
+            .collect()
+    };
     let disagreements: Vec<Disagreement> = disagree
         .iter()
         .zip(smaller.iter().zip(&finest))
         .map(|(&(j, i), (small, still))| Disagreement {
             setting: settings[at[j]],
             experiment: cfg.experiments[i].name.clone(),
-            ours: Ended::of(&ours[j][i]),
-            reference: Ended::of(&theirs[j][i]),
-            finer: finer[j][i].as_ref().map(Ended::of),
+            ours: Ended::of(&ours[j][i], runs[at[j]].sim.dt),
+            reference: Ended::of(&theirs[j][i], reference.dt),
+            finer: finer[j][i]
+                .as_ref()
+                .zip(reference.confirm_dt)
+                .map(|(o, dt)| Ended::of(o, dt)),
             finest: ended(still),
             smaller: ended(small),
         })
@@ -1207,11 +1252,14 @@ mod tests {
         );
     }
 
+    /// A run with step 0.1 ms; one that fails does so at 1 s.
     fn ended(success: bool, peak_foot_force: f64, failure: Option<&str>) -> Ended {
         Ended {
             success,
             peak_foot_force,
             failure: failure.map(String::from),
+            failure_time: (!success).then_some(1.0),
+            dt: 1e-4,
         }
     }
 
@@ -1344,9 +1392,11 @@ mod tests {
         assert!(
             why.contains(
                 "In 1 of those 1 the study's integrator ends the run as the study's step does at \
-                 its two smallest steps (0.5 and 0.25 ms too), with peak foot forces within 2 % \
-                 of each other and 60 % of the finer step's (1 at stiffness x0.1, damping x1): \
-                 there it has settled, on another outcome than the finer step's"
+                 its two smallest steps (0.5 and 0.25 ms too), and alike (survived with peak \
+                 foot forces within 2 % of each other, or failed by the same rule within 2 % of \
+                 the failure time), with peak foot forces 60 % of the finer step's (1 at \
+                 stiffness x0.1, damping x1): there it has settled, on another outcome than the \
+                 finer step's"
             ),
             "{why}"
         );
@@ -1386,18 +1436,22 @@ mod tests {
     #[test]
     fn a_finer_step_that_moves_again_when_refined_decides_nothing() {
         // The finer step sides with the study's step on the first and with the reference on
-        // the second and third; rerun at 0.025 ms, it holds on the first two and moves on the
-        // third (its peak by 10 %).
+        // the second and third, which it fails by a toe lift at 1 s; rerun at 0.025 ms, it
+        // holds on the first two (the second's peak 10 % higher, at the same failure) and
+        // moves on the third (the failure half a second later, at a peak 1 % higher).
         let mut d = vec![
             disagreement(10.0, true, (400.0, 900.0, 450.0), true, &[true, true]),
             disagreement(0.1, true, (300.0, 480.0, 500.0), false, &[false, false]),
             disagreement(0.3, true, (300.0, 480.0, 500.0), false, &[false, false]),
         ];
         assert_eq!(finer_converged(&d[0]), None, "not tested without fractions");
-        for (x, peak) in d.iter_mut().zip([455.0, 505.0, 550.0]) {
+        for (x, (peak, at)) in d.iter_mut().zip([(455.0, 1.0), (550.0, 1.0), (505.0, 1.5)]) {
             let success = x.finer.as_ref().unwrap().success;
             let failure = (!success).then_some("toe edge lift");
-            x.finest = vec![(2.5e-5, ended(success, peak, failure))];
+            let mut end = ended(success, peak, failure);
+            end.failure_time = end.failure_time.map(|_| at);
+            end.dt = 2.5e-5;
+            x.finest = vec![(2.5e-5, end)];
         }
         assert_eq!(
             d.iter().map(finer_converged).collect::<Vec<_>>(),
@@ -1406,25 +1460,65 @@ mod tests {
         let mut flipped = d[0].clone();
         flipped.finest[0].1.success = false;
         assert_eq!(finer_converged(&flipped), Some(false), "another outcome");
+        let mut moved = d[0].clone();
+        moved.finest[0].1.peak_foot_force = 500.0;
+        assert_eq!(
+            finer_converged(&moved),
+            Some(false),
+            "a survived peak 10 % away"
+        );
+        // A failure by another rule at the same time has moved; one within 2 % of its time, or
+        // one step of the larger even when that is more, has not.
+        let fail_at = |x: &Disagreement, failure: &str, at: f64| {
+            let mut x = x.clone();
+            let end = &mut x.finest[0].1;
+            end.failure = Some(failure.into());
+            end.failure_time = Some(at);
+            x
+        };
+        let other = fail_at(&d[1], "heel edge lift", 1.0);
+        assert_eq!(finer_converged(&other), Some(false), "another rule");
+        assert_eq!(
+            finer_converged(&fail_at(&d[1], "toe edge lift", 1.0199)),
+            Some(true)
+        );
+        assert_eq!(
+            finer_converged(&fail_at(&d[1], "toe edge lift", 0.9795)),
+            Some(false)
+        );
+        let mut early = fail_at(&d[1], "toe edge lift", 0.0031);
+        early.finer.as_mut().unwrap().failure_time = Some(0.003);
+        assert_eq!(
+            finer_converged(&early),
+            Some(true),
+            "within one 0.1 ms step"
+        );
+        early.finest[0].1.failure_time = Some(0.0032);
+        assert_eq!(finer_converged(&early), Some(false), "two steps off");
         // With two fractions, the two smallest steps decide, not the finer step.
         let mut two = d[2].clone();
-        two.finest.push((1.25e-5, ended(false, 552.0, None)));
+        let mut last = ended(false, 552.0, Some("toe edge lift"));
+        last.failure_time = Some(1.5);
+        two.finest.push((1.25e-5, last));
         assert_eq!(finer_converged(&two), Some(true));
+        assert!(ALIKE.contains(&format!("within {:.0} % of each other", SETTLED * 100.0)));
 
         let why = why_text(&d, "implicit", ("explicit 0.1 ms", "explicit 0.05 ms"));
         assert!(
             why.starts_with(
                 "Rerun under the reference integrator at 0.025 ms, 2 of the 3 disagreements end \
-                 as at the next larger step, with peak foot forces within 2 % of it: there the \
-                 finer step has converged. On 1 it has not converged (1 at stiffness x0.3, \
-                 damping x1): at 0.025 ms they fail all 1 (toe edge lift 1)"
+                 as at the next larger step, and alike (survived with peak foot forces within 2 \
+                 % of each other, or failed by the same rule within 2 % of the failure time): \
+                 there the finer step has converged. On 1 it has not converged (1 at stiffness \
+                 x0.3, damping x1): at 0.025 ms they fail all 1 (toe edge lift 1)"
             ),
             "{why}"
         );
         assert!(
             why.contains(
-                "with peak foot forces 110 % of the next larger step's, so the finer step decides \
-                 nothing about them, and they are left out below. The finer step (explicit"
+                "with peak foot forces 101 % of the next larger step's and, where both fail, \
+                 failure times 150 % of its, so the finer step decides nothing about them, and \
+                 they are left out below. The finer step (explicit"
             ),
             "{why}"
         );
@@ -1432,8 +1526,9 @@ mod tests {
         assert!(
             alone.starts_with(
                 "Rerun under the reference integrator at 0.025 ms, none of the 1 disagreements \
-                 ends as at the next larger step with peak foot forces within 2 % of it. On all \
-                 it has not converged"
+                 ends as at the next larger step, and alike (survived with peak foot forces \
+                 within 2 % of each other, or failed by the same rule within 2 % of the failure \
+                 time). On all it has not converged"
             ) && alone.ends_with("so the finer step decides none of them."),
             "{alone}"
         );
