@@ -6,6 +6,11 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The finest resolution, relative to the largest load, that a study may ask a bisection or a
+/// bracket for. Below it the trials' own rounding decides the boundary, and a bracket grown
+/// from a finer step takes up to a thousand doublings to reach the load's scale.
+pub const MIN_RELATIVE_TOL: f64 = 1e-12;
+
 /// The verdict of one trial.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Trial<F> {
@@ -149,7 +154,8 @@ fn bracket_around<F, E>(
     }
 }
 
-/// Halves the bracket until it is no wider than `tol`.
+/// Halves the bracket until it is no wider than `tol`, or until no double lies between its
+/// ends (a `tol` below their spacing would otherwise loop for ever on the same midpoint).
 pub fn bisect<F, E>(
     mut trial: impl FnMut(f64) -> Result<Trial<F>, E>,
     mut b: Bracket<F>,
@@ -157,6 +163,9 @@ pub fn bisect<F, E>(
 ) -> Result<Bracket<F>, E> {
     while b.failed - b.survived > tol {
         let mid = 0.5 * (b.survived + b.failed);
+        if !(b.survived < mid && mid < b.failed) {
+            break;
+        }
         match trial(mid)? {
             Trial::Survived => b.survived = mid,
             Trial::Failed(f) => {
@@ -227,6 +236,21 @@ mod tests {
             } else {
                 Trial::Failed(x)
             })
+        }
+    }
+
+    #[test]
+    fn a_tolerance_below_the_spacing_of_doubles_stops_at_adjacent_ends() {
+        for tol in [0.0, 1e-300] {
+            let mut runs = Vec::new();
+            let b = largest_survived(threshold(37.3, &mut runs), 100.0, tol).unwrap();
+            let Boundary::Between(b) = b else {
+                panic!("{b:?}")
+            };
+            assert!(b.survived <= 37.3 && 37.3 < b.failed, "{b:?}");
+            assert_eq!(b.failed, b.survived.next_up(), "adjacent doubles: {b:?}");
+            // 100 / 2^k reaches the spacing of doubles near 37 (2^-47) after 53 halvings.
+            assert!(runs.len() <= 2 + 54, "{} trials", runs.len());
         }
     }
 

@@ -151,6 +151,54 @@ fn settings_with_an_unbounded_bisection_are_refused() {
     ] {
         assert!(s.validate().is_err(), "{s:?}");
     }
+    // Resolutions below p_max x 1e-12: a bisection or bracket that rounding, not the
+    // simulation, would end.
+    let mut fine = Settings {
+        p_tol: 1e-300,
+        ..Settings::default()
+    };
+    let e = fine.validate().unwrap_err().to_string();
+    assert!(e.contains("p_tol") && e.contains("p_max x 1e-12"), "{e}");
+    fine.p_tol = Settings::default().p_max * 1e-12;
+    fine.validate().unwrap();
+    fine.bracket_step = 1e-300;
+    let e = fine.validate().unwrap_err().to_string();
+    assert!(e.contains("bracket_step"), "{e}");
+    fine.bracket_step = 1.0;
+    fine.pose.grid_p_tol = 1e-300;
+    let e = fine.validate().unwrap_err().to_string();
+    assert!(e.contains("pose.grid_p_tol"), "{e}");
+}
+
+#[test]
+fn a_bisection_finer_than_rounding_is_a_load_error() {
+    // The fuzzer's case: this ran for over 600 s when the bisection could not end.
+    let edit = replace(
+        "settings = { p_tol = 1.0, horizon = 2.5 }",
+        "settings = { p_tol = 1e-300, horizon = 2.5 }",
+    );
+    load_error("ptol-fine", "atr_locked", edit, &["p_tol", "p_max x 1e-12"]);
+    let edit = replace("tolerance = 2.0\n", "tolerance = 1e-300\n");
+    load_error(
+        "push-tol",
+        "tmsr_sim",
+        edit,
+        &["push_bounds", "line", "tolerance", "max_force x 1e-12"],
+    );
+    let edit = replace("tolerance = 2.0\n", "tolerance = 500.0\n");
+    load_error(
+        "push-tol-big",
+        "tmsr_sim",
+        edit,
+        &["tolerance", "must not exceed"],
+    );
+    let edit = replace("scan_step = 10.0", "scan_step = 1e-300");
+    load_error(
+        "push-scan",
+        "tmsr_sim",
+        edit,
+        &["scan_step", "pushes per setup", "at most"],
+    );
 }
 
 #[test]

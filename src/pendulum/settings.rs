@@ -242,6 +242,17 @@ impl Settings {
                 self.p_tol, self.p_max
             )));
         }
+        let finest = self.p_max * crate::search::MIN_RELATIVE_TOL;
+        for (key, v) in [("p_tol", self.p_tol), ("bracket_step", self.bracket_step)] {
+            if v < finest {
+                return Err(PendulumError::Settings(format!(
+                    "{key} ({v:e} kg m/s) is below p_max x {:e} = {finest:e} kg m/s; expected at \
+                     least that: a finer resolution is below the rounding of a simulated bound \
+                     and only multiplies the trials",
+                    crate::search::MIN_RELATIVE_TOL
+                )));
+            }
+        }
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         if !(positive(self.r) && nonneg(self.q_angle) && nonneg(self.q_rate)) {
             return bad("need finite r > 0, q_angle >= 0, q_rate >= 0");
@@ -249,7 +260,7 @@ impl Settings {
         if !(positive(self.theta_tol) && positive(self.thetadot_tol)) {
             return bad("need finite theta_tol > 0 and thetadot_tol > 0");
         }
-        self.pose.validate(self.max_link_angle)
+        self.pose.validate(self.max_link_angle, self.p_max)
     }
 }
 
@@ -257,7 +268,7 @@ impl PoseSettings {
     /// Largest grid points per dimension (and local starts) a study may ask for.
     pub const MAX_GRID: usize = 10000;
 
-    fn validate(&self, max_link_angle: f64) -> Result<()> {
+    fn validate(&self, max_link_angle: f64, p_max: f64) -> Result<()> {
         let bad = |what: &str| Err(PendulumError::Settings(what.to_string()));
         let grids = [self.effort_grid, self.robust_grid];
         if grids.iter().any(|g| !(2..=Self::MAX_GRID).contains(g)) {
@@ -274,6 +285,14 @@ impl PoseSettings {
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         if !(self.grid_p_tol.is_finite() && self.grid_p_tol > 0.0) {
             return bad("pose.grid_p_tol must be a finite number > 0");
+        }
+        if self.grid_p_tol < p_max * crate::search::MIN_RELATIVE_TOL {
+            return bad(&format!(
+                "pose.grid_p_tol ({:e} kg m/s) is below p_max x {:e}; expected at least that: a \
+                 finer resolution is below the rounding of a simulated bound",
+                self.grid_p_tol,
+                crate::search::MIN_RELATIVE_TOL
+            ));
         }
         if !(nonneg(self.weak_fraction) && nonneg(self.tie_weight) && nonneg(self.link_margin)) {
             return bad("pose.weak_fraction, tie_weight and link_margin must be finite and >= 0");

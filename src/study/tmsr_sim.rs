@@ -73,23 +73,82 @@ pub struct Comparison {
 
 /// Largest push each (controller, task) survives, by bisection on the force.
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "PushBoundsFields")]
 pub struct PushBounds {
     pub enabled: bool,
     pub controllers: Vec<ControllerKind>,
     pub tasks: Vec<String>,
     /// Force interval (N) and resolution (N).
-    #[serde(deserialize_with = "super::config::value::positive")]
     pub max_force: f64,
-    #[serde(deserialize_with = "super::config::value::positive")]
     pub tolerance: f64,
     /// Simulated time per trial (s).
-    #[serde(deserialize_with = "super::config::value::duration")]
     pub horizon: f64,
     /// Also run every multiple of `scan_step` (N) up to `max_force`: the bisection assumes the
     /// survived pushes form an interval `[0, f*]`, and the scan shows whether they do.
-    #[serde(default, deserialize_with = "super::config::value::positive_opt")]
     pub scan_step: Option<f64>,
+}
+
+/// The most pushes a scan may run per setup (each a simulation of `horizon`).
+const MAX_SCAN_PUSHES: f64 = 10_000.0;
+
+/// `[push_bounds]` as written, checked as a whole into [`PushBounds`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PushBoundsFields {
+    enabled: bool,
+    controllers: Vec<ControllerKind>,
+    tasks: Vec<String>,
+    #[serde(deserialize_with = "super::config::value::positive")]
+    max_force: f64,
+    #[serde(deserialize_with = "super::config::value::positive")]
+    tolerance: f64,
+    #[serde(deserialize_with = "super::config::value::duration")]
+    horizon: f64,
+    #[serde(default, deserialize_with = "super::config::value::positive_opt")]
+    scan_step: Option<f64>,
+}
+
+impl TryFrom<PushBoundsFields> for PushBounds {
+    type Error = String;
+
+    fn try_from(f: PushBoundsFields) -> Result<Self, String> {
+        if f.tolerance > f.max_force {
+            return Err(format!(
+                "tolerance = {} N must not exceed max_force = {} N: the bisection would stop at \
+                 once",
+                f.tolerance, f.max_force
+            ));
+        }
+        let finest = f.max_force * crate::search::MIN_RELATIVE_TOL;
+        if f.tolerance < finest {
+            return Err(format!(
+                "tolerance = {:e} N is below max_force x {:e} = {finest:e} N; expected at least \
+                 that: a finer resolution is below the rounding of a simulated bound",
+                f.tolerance,
+                crate::search::MIN_RELATIVE_TOL
+            ));
+        }
+        if let Some(step) = f.scan_step {
+            let pushes = f.max_force / step;
+            if pushes > MAX_SCAN_PUSHES {
+                return Err(format!(
+                    "scan_step = {step:e} N gives {pushes:e} pushes per setup up to max_force = \
+                     {} N; expected at most {MAX_SCAN_PUSHES:e} (raise scan_step or lower \
+                     max_force)",
+                    f.max_force
+                ));
+            }
+        }
+        Ok(PushBounds {
+            enabled: f.enabled,
+            controllers: f.controllers,
+            tasks: f.tasks,
+            max_force: f.max_force,
+            tolerance: f.tolerance,
+            horizon: f.horizon,
+            scan_step: f.scan_step,
+        })
+    }
 }
 
 /// `[success_maps]`: the QP with each task's model over a grid of the parameters the paper
