@@ -11,6 +11,26 @@ use serde::{Deserialize, Serialize};
 /// from a finer step takes up to a thousand doublings to reach the load's scale.
 pub const MIN_RELATIVE_TOL: f64 = 1e-12;
 
+/// Refuses a resolution `value` (a tolerance or a step, in `unit`) finer than
+/// [`MIN_RELATIVE_TOL`] of the largest load `max`, with a message naming its `key` and `of`,
+/// the setting that gives `max`.
+pub fn check_resolution(
+    key: &str,
+    value: f64,
+    (of, max): (&str, f64),
+    unit: &str,
+) -> Result<(), String> {
+    let finest = max * MIN_RELATIVE_TOL;
+    if value < finest {
+        return Err(format!(
+            "{key} ({value:e} {unit}) is below {of} x {MIN_RELATIVE_TOL:e} = {finest:e} {unit}; \
+             expected at least that: a finer resolution is below the rounding of a simulated \
+             bound and only multiplies the trials"
+        ));
+    }
+    Ok(())
+}
+
 /// The verdict of one trial.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Trial<F> {

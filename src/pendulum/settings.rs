@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::{PendulumError, Result};
+use crate::search::check_resolution;
 
 /// Most integration steps one simulation may take (`horizon / dt`).
 pub const MAX_STEPS: usize = 1_000_000;
@@ -242,16 +243,9 @@ impl Settings {
                 self.p_tol, self.p_max
             )));
         }
-        let finest = self.p_max * crate::search::MIN_RELATIVE_TOL;
         for (key, v) in [("p_tol", self.p_tol), ("bracket_step", self.bracket_step)] {
-            if v < finest {
-                return Err(PendulumError::Settings(format!(
-                    "{key} ({v:e} kg m/s) is below p_max x {:e} = {finest:e} kg m/s; expected at \
-                     least that: a finer resolution is below the rounding of a simulated bound \
-                     and only multiplies the trials",
-                    crate::search::MIN_RELATIVE_TOL
-                )));
-            }
+            check_resolution(key, v, ("p_max", self.p_max), "kg m/s")
+                .map_err(PendulumError::Settings)?;
         }
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         if !(positive(self.r) && nonneg(self.q_angle) && nonneg(self.q_rate)) {
@@ -286,14 +280,13 @@ impl PoseSettings {
         if !(self.grid_p_tol.is_finite() && self.grid_p_tol > 0.0) {
             return bad("pose.grid_p_tol must be a finite number > 0");
         }
-        if self.grid_p_tol < p_max * crate::search::MIN_RELATIVE_TOL {
-            return bad(&format!(
-                "pose.grid_p_tol ({:e} kg m/s) is below p_max x {:e}; expected at least that: a \
-                 finer resolution is below the rounding of a simulated bound",
-                self.grid_p_tol,
-                crate::search::MIN_RELATIVE_TOL
-            ));
-        }
+        check_resolution(
+            "pose.grid_p_tol",
+            self.grid_p_tol,
+            ("p_max", p_max),
+            "kg m/s",
+        )
+        .map_err(PendulumError::Settings)?;
         if !(nonneg(self.weak_fraction) && nonneg(self.tie_weight) && nonneg(self.link_margin)) {
             return bad("pose.weak_fraction, tie_weight and link_margin must be finite and >= 0");
         }

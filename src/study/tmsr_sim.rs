@@ -119,15 +119,7 @@ impl TryFrom<PushBoundsFields> for PushBounds {
                 f.tolerance, f.max_force
             ));
         }
-        let finest = f.max_force * crate::search::MIN_RELATIVE_TOL;
-        if f.tolerance < finest {
-            return Err(format!(
-                "tolerance = {:e} N is below max_force x {:e} = {finest:e} N; expected at least \
-                 that: a finer resolution is below the rounding of a simulated bound",
-                f.tolerance,
-                crate::search::MIN_RELATIVE_TOL
-            ));
-        }
+        crate::search::check_resolution("tolerance", f.tolerance, ("max_force", f.max_force), "N")?;
         if let Some(step) = f.scan_step {
             let pushes = f.max_force / step;
             if pushes > MAX_SCAN_PUSHES {
